@@ -1,0 +1,85 @@
+cmake_minimum_required(VERSION 3.10)
+project(mass_spring_sim)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+# Our own code builds with warnings as errors (STYLE.md, principle 10).
+set(MSS_WARNINGS -Wall -Wextra -Wpedantic -Werror)
+
+find_package(catkin REQUIRED COMPONENTS
+  roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers tf2_ros
+  diagnostic_updater diagnostic_msgs message_generation)
+find_package(Eigen3 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+
+file(GLOB MSS_MSG_FILES RELATIVE ${PROJECT_SOURCE_DIR}/msg ${PROJECT_SOURCE_DIR}/msg/*.msg)
+file(GLOB MSS_SRV_FILES RELATIVE ${PROJECT_SOURCE_DIR}/srv ${PROJECT_SOURCE_DIR}/srv/*.srv)
+if(MSS_MSG_FILES)
+  add_message_files(FILES ${MSS_MSG_FILES})
+endif()
+if(MSS_SRV_FILES)
+  add_service_files(FILES ${MSS_SRV_FILES})
+endif()
+if(MSS_MSG_FILES OR MSS_SRV_FILES)
+  generate_messages(DEPENDENCIES std_msgs geometry_msgs)
+endif()
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES mass_spring_core
+  CATKIN_DEPENDS roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers
+                 tf2_ros diagnostic_updater diagnostic_msgs message_runtime
+  DEPENDS EIGEN3)
+
+# --- core: the physics, Eigen and yaml-cpp only, no ROS header -------------------------------
+add_library(mass_spring_core
+  src/core/settings.cpp
+  src/core/model.cpp
+  src/core/scene.cpp
+  src/core/builders.cpp
+  src/core/forces.cpp
+  src/core/central_difference.cpp
+  src/core/stability.cpp
+  src/core/world.cpp)
+target_include_directories(mass_spring_core PUBLIC include ${EIGEN3_INCLUDE_DIR})
+target_link_libraries(mass_spring_core PUBLIC yaml-cpp)
+target_compile_options(mass_spring_core PRIVATE ${MSS_WARNINGS})
+
+# --- tools: batch runner ----------------------------------------------------------------------
+add_executable(mass_spring_run src/tools/mass_spring_run.cpp src/tools/run_options.cpp)
+target_include_directories(mass_spring_run PRIVATE src/tools)
+target_link_libraries(mass_spring_run mass_spring_core)
+target_compile_options(mass_spring_run PRIVATE ${MSS_WARNINGS})
+
+# --- ROS layer: translation only (parameters and commands in, messages out) ------------------
+include(cmake/ros_layer.cmake OPTIONAL)
+
+# --- tests --------------------------------------------------------------------------------------
+if(CATKIN_ENABLE_TESTING)
+  catkin_add_gtest(test_core
+    test/core/test_builders.cpp
+    test/core/test_physics.cpp
+    test/core/test_stability.cpp
+    test/core/test_world.cpp
+    test/core/test_scene.cpp
+    test/core/test_runner.cpp)
+  if(TARGET test_core)
+    target_link_libraries(test_core mass_spring_core)
+    target_compile_options(test_core PRIVATE ${MSS_WARNINGS})
+    target_compile_definitions(test_core PRIVATE
+      MSS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      MSS_RUNNER="$<TARGET_FILE:mass_spring_run>")
+    add_dependencies(test_core mass_spring_run)
+  endif()
+  include(cmake/ros_tests.cmake OPTIONAL)
+endif()
+
+install(TARGETS mass_spring_core mass_spring_run
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(DIRECTORY config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

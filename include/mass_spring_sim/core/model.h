@@ -1,0 +1,77 @@
+// The constant model: masses, springs, surface triangles and bodies, fixed once a scene is built
+// (like MuJoCo's mjModel). Everything that changes while simulating lives in State (state.h).
+//
+// Node indices are global and flat: node n of body b is global index bodies[b].first_node + n.
+// Shapes are documented beside each array; N = number of nodes, S = number of springs,
+// T = number of surface triangles.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "mass_spring_sim/core/settings.h"
+
+namespace mass_spring_sim {
+
+enum class BodyType { kCloth, kCube, kRope, kCustom };
+std::string body_type_name(BodyType type);
+
+// Which builder family a spring comes from; used for display and for per-family parameters.
+enum class SpringFamily : std::uint8_t {
+  kEdge = 0,           // cloth/cube cell edges, rope segments, custom springs
+  kShear = 1,          // cloth cell diagonals
+  kBend = 2,           // cloth/rope springs to the node two away
+  kFaceDiagonal = 3,   // cube face diagonals (paper Fig. 2)
+  kSpaceDiagonal = 4,  // cube space diagonals (paper Fig. 2)
+};
+
+// Structure of arrays: spring s joins nodes i[s] and j[s]. Shapes: all S.
+struct Springs {
+  std::vector<int> i;                  // global node index
+  std::vector<int> j;                  // global node index
+  std::vector<double> stiffness;       // k [N/m], >= 0
+  std::vector<double> damping;         // d [N*s/m], >= 0 (along the spring, Eq. 2)
+  std::vector<double> rest_length;     // l0 [m], >= 0
+  std::vector<SpringFamily> family;
+
+  int size() const { return static_cast<int>(i.size()); }
+  void reserve(std::size_t n);
+  void clear();
+  void add(int a, int b, double k, double d, double l0, SpringFamily f);
+};
+
+struct Body {
+  std::string name;
+  BodyType type = BodyType::kCustom;
+  int first_node = 0;      // global index of local node 0
+  int node_count = 0;
+  int first_spring = 0;    // springs of this body are [first_spring, first_spring + spring_count)
+  int spring_count = 0;
+  int first_triangle = 0;  // triangles of this body are [first_triangle, first_triangle + count)
+  int triangle_count = 0;
+  // Builder grid, for tools that address nodes by (row, col) or (i, j, k); zero where unused.
+  std::array<int, 3> grid{{0, 0, 0}};
+};
+
+struct Model {
+  Settings settings;
+  std::vector<Body> bodies;
+  std::vector<double> mass;                     // m_i [kg], shape N, > 0 (lumped, M diagonal)
+  std::vector<double> inv_mass;                 // 1/m_i [1/kg], shape N
+  Springs springs;                              // shape S
+  std::vector<std::array<int, 3>> triangles;    // global node indices, shape T
+  Eigen::Matrix3Xd initial_positions;           // x_0 [m], 3 x N
+  Eigen::Matrix3Xd initial_velocities;          // v_0 [m/s], 3 x N
+  std::vector<std::uint8_t> initially_pinned;   // shape N, 1 = pinned at x_0
+
+  int node_count() const { return static_cast<int>(mass.size()); }
+  int spring_count() const { return springs.size(); }
+  // Index into bodies, or -1.
+  int find_body(const std::string& name) const;
+  bool has_spring_damping() const;
+};
+
+}  // namespace mass_spring_sim

@@ -1,0 +1,105 @@
+// The scene description: what a YAML scene file declares, as plain structs, and the loader.
+// One format for the batch runner and the ROS node. See config/cloth.yaml for every key.
+//
+// Errors name the key and the value, and the line where yaml-cpp reports one:
+//   "cloth.yaml:14: bodies[0].stiffness: must be >= 0 N/m, got -5"
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "mass_spring_sim/core/model.h"
+#include "mass_spring_sim/core/settings.h"
+
+namespace mass_spring_sim {
+
+class SceneError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Parameters of one spring family. A family that is not declared is not built (costs nothing).
+struct SpringParams {
+  bool enabled = false;
+  double stiffness_n_per_m = 0.0;
+  double damping_n_s_per_m = 0.0;
+};
+
+struct CustomSpring {
+  int i = 0;
+  int j = 0;
+  double stiffness_n_per_m = 0.0;
+  double damping_n_s_per_m = 0.0;
+  double rest_length_m = -1.0;  // < 0: the initial distance
+};
+
+struct BodySpec {
+  std::string name;
+  BodyType type = BodyType::kCloth;
+  Eigen::Vector3d origin_m{0.0, 0.0, 0.0};  // cloth/cube: position of node 0
+
+  // cloth: rows x cols nodes in the x-y plane; node (r, c) = r*cols + c at
+  // origin + (c * size.x/(cols-1), r * size.y/(rows-1), 0).
+  int rows = 0;
+  int cols = 0;
+  Eigen::Vector2d cloth_size_m{1.0, 1.0};
+
+  // cube: cells nx x ny x nz; node (i, j, k) = (k*(ny+1) + j)*(nx+1) + i at
+  // origin + (i*sx/nx, j*sy/ny, k*sz/nz).
+  std::array<int, 3> cells{{0, 0, 0}};
+  Eigen::Vector3d cube_size_m{1.0, 1.0, 1.0};
+
+  // rope: `rope_nodes` nodes from start (index 0) to end.
+  int rope_nodes = 0;
+  Eigen::Vector3d start_m{0.0, 0.0, 0.0};
+  Eigen::Vector3d end_m{1.0, 0.0, 0.0};
+
+  // Mass: exactly one of total (spread evenly over the nodes) or per node. Custom bodies give
+  // the mass of each node in their node list instead.
+  double mass_kg = -1.0;
+  double node_mass_kg = -1.0;
+
+  // Spring families. cloth: edges (+ optional shear, bend); cube: edges, face_diagonals,
+  // space_diagonals (each switchable); rope: edges (+ optional bend).
+  SpringParams edges;
+  SpringParams shear;
+  SpringParams bend;
+  SpringParams face_diagonals;
+  SpringParams space_diagonals;
+
+  // custom
+  std::vector<Eigen::Vector4d> custom_nodes;   // x, y, z [m], mass [kg]
+  std::vector<CustomSpring> custom_springs;
+  std::vector<std::array<int, 3>> custom_triangles;
+  std::vector<Eigen::Vector3d> custom_velocities;  // empty, or one per node
+
+  Eigen::Vector3d initial_velocity_m_per_s{0.0, 0.0, 0.0};  // added to every node
+  std::vector<int> pinned;  // local node indices
+};
+
+struct Scene {
+  Settings settings;
+  std::vector<BodySpec> bodies;
+  std::string source = "<scene>";  // file name used in messages
+  // Line (1-based) of each key the parser saw, by path: "time_step", "bodies[0].stiffness".
+  // Lets build_model() name the line of a value it rejects.
+  std::map<std::string, int> key_lines;
+
+  // "cloth.yaml:14: " for a key the parser saw, "cloth.yaml: " otherwise.
+  std::string where(const std::string& key) const;
+};
+
+// Parses YAML text. Throws SceneError naming the key, the value and the line.
+Scene parse_scene(const std::string& yaml_text, const std::string& source_name = "<scene>");
+// Reads and parses a file. Throws SceneError (also for a missing or unreadable file).
+Scene load_scene_file(const std::string& path);
+
+// Builds the constant model from a scene (builders.cpp). Throws SceneError for a body that
+// cannot be built (too few nodes, zero size, index out of range, duplicate name...).
+Model build_model(const Scene& scene);
+
+}  // namespace mass_spring_sim

@@ -1,0 +1,36 @@
+// Critical time step of the central-difference scheme, paper Eq. 9: dt <= dt_cr = 2 / omega_max,
+// with the damping correction dt_cr = (2 / omega_max) (sqrt(1 + xi^2) - xi) for lagged spring
+// damping (Bathe, Finite Element Procedures, 9.2).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "mass_spring_sim/core/model.h"
+
+namespace mass_spring_sim {
+
+struct StabilityEstimate {
+  double omega_max_rad_per_s = 0.0;  // upper bound on the highest angular eigenfrequency
+  double damping_ratio = 0.0;        // xi used in the correction (upper bound for the top mode)
+  double critical_time_step_s = 0.0; // +inf when no spring limits the step
+};
+
+// Block Gershgorin bound on M^-1/2 K M^-1/2 over the free degrees of freedom:
+//   omega_max^2 <= max_i sum_{s at i} k_eff,s (1/m_i + [j free] / sqrt(m_i m_j)),
+//   k_eff,s = k_s max(1, |1 - l0_s / l_s|)  (the tension, or geometric, stiffness term).
+// Fixed nodes (`fixed[i] != 0`: pinned, grabbed or cut) have no degrees of freedom: their rows
+// are skipped and their off-diagonal blocks vanish. Never optimistic.
+// The damping ratio is bounded by xi = omega_max * max_s(d_s / k_s) / 2 (spring damping is
+// stiffness-proportional per spring); environmental damping C = cM is centred in the scheme and
+// does not lower the limit.
+StabilityEstimate estimate_critical_time_step(const Springs& springs,
+                                              const std::vector<double>& mass,
+                                              const std::vector<std::uint8_t>& fixed,
+                                              const Eigen::Matrix3Xd& x);
+
+// dt_cr = (2 / omega) (sqrt(1 + xi^2) - xi); +inf for omega <= 0.
+double critical_time_step(double omega_max_rad_per_s, double damping_ratio);
+
+}  // namespace mass_spring_sim

@@ -1,0 +1,127 @@
+// A world: the constant model, the mutable state and the operations that interaction performs on
+// them. The only place where the simulation changes.
+//
+// Threading: a World is not thread-safe. The ROS node calls it from one thread only (callbacks
+// are served by a single-threaded spinner between steps), so operations always fall between
+// steps and the hot loop needs no lock.
+//
+// Every operation validates first and changes nothing when it fails; the returned Status names
+// the body, the index or the value that was wrong.
+#pragma once
+
+#include <Eigen/Core>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "mass_spring_sim/core/central_difference.h"
+#include "mass_spring_sim/core/diagnostics.h"
+#include "mass_spring_sim/core/model.h"
+#include "mass_spring_sim/core/stability.h"
+#include "mass_spring_sim/core/state.h"
+#include "mass_spring_sim/core/status.h"
+
+namespace mass_spring_sim {
+
+// What happened when a step was refused or rolled back.
+struct InstabilityReport {
+  bool unstable = false;
+  std::int64_t step = 0;       // step index at which it was detected
+  double time_s = 0.0;
+  std::string reason;          // "non-finite position" or "energy growth ..."
+};
+
+class World {
+ public:
+  // Builds the state from the model (initial positions, velocities, pins) and picks the time
+  // step. The model must come from build_model() (it is trusted).
+  explicit World(Model model);
+
+  const Model& model() const { return model_; }
+  const State& state() const { return state_; }
+
+  // --- time step ----------------------------------------------------------------------------
+  double time_step_s() const { return dt_s_; }
+  const StabilityEstimate& stability() const { return stability_; }
+  double critical_time_step_s() const { return stability_.critical_time_step_s; }
+  // Fixed step [s] (> 0, finite). A step above the critical one is accepted (stability studies
+  // need it); `warning` is set then.
+  Status set_time_step(double dt_s, std::string* warning = nullptr);
+  // Back to safety_factor * dt_cr, re-estimated whenever pins, cuts or parameters change.
+  void set_time_step_auto();
+  bool time_step_auto() const { return dt_auto_; }
+  // Number of substeps of at most the automatic step that fit `outer_step_s` (>= 1).
+  int substeps_for(double outer_step_s) const;
+
+  // --- stepping -----------------------------------------------------------------------------
+  // One step. Returns false when the step was unstable: the state is rolled back to the last
+  // good one, the event is counted and reported (instability()), and nothing NaN is kept.
+  bool step();
+  // `n` steps; stops early on instability. Returns the number of good steps taken.
+  int step_n(int n);
+  const InstabilityReport& instability() const { return instability_; }
+  int instability_events() const { return instability_events_; }
+
+  // --- operations (validated; nothing changes on error) -------------------------------------
+  // Global index of local node `node` of `body`, or an error naming them.
+  Status resolve(const std::string& body, int node, int* global) const;
+  // Pins (pinned = true) or unpins nodes. With `positions` (one per node, or empty), the
+  // pinned nodes are moved there: a prescribed displacement at the next step.
+  Status pin(const std::string& body, const std::vector<int>& nodes, bool pinned,
+             const std::vector<Eigen::Vector3d>& positions = {});
+  // The node follows `target` (prescribed displacement) until released.
+  Status grab(const std::string& body, int node, const Eigen::Vector3d& target);
+  Status release(const std::string& body, int node);
+  // Removes the nodes and every spring and triangle that touches them. Other indices keep
+  // their meaning. `springs_removed` may be null.
+  Status cut(const std::string& body, const std::vector<int>& nodes, int* springs_removed);
+  // Back to the scene's initial state (time 0, initial pins, nothing cut, nothing grabbed).
+  void reset();
+  // Multiplies the scene's stiffness and damping of one body's springs (live tuning).
+  Status set_spring_scale(const std::string& body, double stiffness_scale, double damping_scale);
+  Status set_environment_damping(double c_per_s);
+  Status set_safety_factor(double factor);
+
+  // --- read-only views ----------------------------------------------------------------------
+  Diagnostics diagnostics() const;
+  // Springs that are alive, with the current scales: what the step integrates. Shape S_live.
+  const Springs& active_springs() const { return active_; }
+  // Indices into model().triangles that are still alive (no vertex cut).
+  const std::vector<int>& live_triangles() const { return live_triangles_; }
+  // Position of the centre of mass of the live nodes of body b [m].
+  Eigen::Vector3d body_center_of_mass(int b) const;
+  // Nearest live node to `point` over all bodies; returns false if there is none.
+  bool nearest_node(const Eigen::Vector3d& point, int* body, int* node, double* distance) const;
+
+ private:
+  void rebuild_active_springs();
+  void rebuild_fixed_nodes();
+  // Re-estimate dt_cr after any change; with an automatic step this also changes dt.
+  void on_change();
+  void restart_scheme();
+  void take_snapshot();
+  void roll_back();
+  StepParams step_params() const;
+  Status check_nodes(const std::string& body, const std::vector<int>& nodes, int* b) const;
+
+  Model model_;
+  State state_;
+  State snapshot_;  // last state known good (instability roll-back)
+  Springs active_;
+  std::vector<int> live_triangles_;
+  std::vector<double> stiffness_scale_;  // per body
+  std::vector<double> damping_scale_;    // per body
+  double environment_damping_per_s_ = 0.0;
+  double safety_factor_ = 0.9;
+  StepScratch scratch_;
+  StabilityEstimate stability_;
+  bool dt_auto_ = true;
+  double dt_s_ = 1e-3;
+  // Energy-growth check (every kCheckEvery steps): explicit blow-up grows geometrically.
+  double last_check_energy_j_ = 0.0;
+  int growth_checks_ = 0;
+  InstabilityReport instability_;
+  int instability_events_ = 0;
+};
+
+}  // namespace mass_spring_sim

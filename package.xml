@@ -1,0 +1,32 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>mass_spring_sim</name>
+  <version>0.1.0</version>
+  <description>
+    Mass-spring simulator of deformable bodies (cloth, ropes, volumetric cubes) integrated with the
+    explicit central-difference method, with a ROS-free physics core, a batch runner and a ROS node
+    that publishes rviz markers and takes dragging, pinning and cutting commands.
+  </description>
+  <maintainer email="maintainers@mass-spring-sim.org">mass_spring_sim maintainers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+
+  <depend>eigen</depend>
+  <depend>yaml-cpp</depend>
+  <depend>roscpp</depend>
+  <depend>std_msgs</depend>
+  <depend>std_srvs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>visualization_msgs</depend>
+  <depend>interactive_markers</depend>
+  <depend>tf2_ros</depend>
+  <depend>diagnostic_updater</depend>
+  <depend>diagnostic_msgs</depend>
+  <build_depend>message_generation</build_depend>
+  <exec_depend>message_runtime</exec_depend>
+
+  <test_depend>rosunit</test_depend>
+  <test_depend>rostest</test_depend>
+  <test_depend>gtest</test_depend>
+</package>

@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# Installs what is missing (Debian packages only), creates the catkin workspace .ws/ inside the
+# checkout, links this package into it and builds it (Release). Safe to run again: it only
+# installs what is missing and rebuilds what changed.
+#
+#   scripts/setup.sh            install + build
+#   MSS_SKIP_INSTALL=1 ...      build only
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# A pyenv (or any other) python3 first on PATH has no ROS modules: Debian's comes first.
+export PATH="/usr/bin:/bin:/usr/sbin:/sbin:${PATH}"
+
+PACKAGES=(
+  build-essential cmake catkin ros-core-dev python3-catkin-pkg python3-rospkg
+  libeigen3-dev libyaml-cpp-dev googletest libgtest-dev libbenchmark-dev
+  libvisualization-msgs-dev libgeometry-msgs-dev libstd-msgs-dev libstd-srvs-dev
+  libinteractive-markers-dev libtf2-ros-dev libtf2-geometry-msgs-dev libtf2-eigen-dev tf2-tools
+  libdiagnostic-updater-dev libdiagnostic-msgs-dev
+  librosbag-dev python3-rosbag librostest-dev python3-rostest rosbash
+  python3-visualization-msgs python3-geometry-msgs python3-std-srvs python3-std-msgs
+  python3-diagnostic-msgs python3-numpy
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ "${#missing[@]}" -gt 0 ] && [ -z "${MSS_SKIP_INSTALL:-}" ]; then
+  echo "[setup] installing ${#missing[@]} Debian packages: ${missing[*]}"
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -q >/dev/null
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+WS="${ROOT}/.ws"
+mkdir -p "${WS}/src"
+if [ ! -e "${WS}/src/mass_spring_sim" ]; then
+  ln -s "${ROOT}" "${WS}/src/mass_spring_sim"
+fi
+cd "${WS}"
+echo "[setup] building in .ws/ (catkin_make, Release)"
+catkin_make -DCMAKE_BUILD_TYPE=Release \
+  -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 \
+  -j"$(nproc)" "$@" > "${WS}/build.log" 2>&1 || {
+  tail -n 60 "${WS}/build.log"
+  echo "[setup] build failed; full log in .ws/build.log" >&2
+  exit 1
+}
+echo "[setup] built: .ws/devel"

@@ -1,0 +1,372 @@
+// Builders: cloth, cube, rope and custom bodies from their scene description (scene.h), and
+// build_model(), which validates every value and assembles the constant model.
+#include <cmath>
+#include <set>
+#include <sstream>
+
+#include "mass_spring_sim/core/scene.h"
+
+namespace mass_spring_sim {
+
+namespace {
+
+// Collects what one body adds to the model; global indices start at `base`.
+struct BodyBuilder {
+  Model& model;
+  int base;
+
+  int add_node(const Eigen::Vector3d& x, double m) {
+    const int n = model.node_count();
+    model.mass.push_back(m);
+    model.inv_mass.push_back(1.0 / m);
+    positions.push_back(x);
+    return n - base;
+  }
+  // Spring between local nodes a and b with rest length = their initial distance.
+  void add_spring(int a, int b, const SpringParams& p, SpringFamily f) {
+    const double l0 = (positions[a] - positions[b]).norm();
+    model.springs.add(base + a, base + b, p.stiffness_n_per_m, p.damping_n_s_per_m, l0, f);
+  }
+  void add_triangle(int a, int b, int c) {
+    model.triangles.push_back({{base + a, base + b, base + c}});
+  }
+  std::vector<Eigen::Vector3d> positions;  // local, built here
+};
+
+class Checker {
+ public:
+  Checker(const Scene& scene, int body_index) : scene_(scene) {
+    std::ostringstream p;
+    p << "bodies[" << body_index << "]";
+    prefix_ = p.str();
+  }
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const {
+    const std::string path = key.empty() ? prefix_ : prefix_ + "." + key;
+    throw SceneError(scene_.where(path) + path + ": " + what);
+  }
+  template <typename T>
+  void require(bool ok, const std::string& key, const std::string& rule, const T& got) const {
+    if (ok) return;
+    std::ostringstream m;
+    m << rule << ", got " << got;
+    fail(key, m.str());
+  }
+  void positive(double v, const std::string& key, const char* unit) const {
+    require(std::isfinite(v) && v > 0.0, key, std::string("must be > 0 ") + unit, v);
+  }
+  void non_negative(double v, const std::string& key, const char* unit) const {
+    require(std::isfinite(v) && v >= 0.0, key, std::string("must be >= 0 ") + unit, v);
+  }
+  void finite(const Eigen::Vector3d& v, const std::string& key) const {
+    if (!v.allFinite()) fail(key, "must be finite");
+  }
+  // A family's values come from its own map (`key.stiffness`) or, where the map does not give
+  // them, from the body's `stiffness` and `damping`: the message names the key that was written.
+  void family(const SpringParams& p, const std::string& key) const {
+    if (!p.enabled) return;
+    non_negative(p.stiffness_n_per_m, written(key + ".stiffness", "stiffness"), "N/m");
+    non_negative(p.damping_n_s_per_m, written(key + ".damping", "damping"), "N*s/m");
+  }
+  std::string written(const std::string& key, const std::string& fallback) const {
+    return scene_.key_lines.count(prefix_ + "." + key) ? key : fallback;
+  }
+
+ private:
+  const Scene& scene_;
+  std::string prefix_;
+};
+
+// Node mass from `mass` (total) or `node_mass` for a body of `count` nodes.
+double node_mass(const BodySpec& spec, int count, const Checker& check) {
+  const bool total = spec.mass_kg >= 0.0 || std::isnan(spec.mass_kg);
+  const bool each = spec.node_mass_kg >= 0.0 || std::isnan(spec.node_mass_kg);
+  if (total && each) check.fail("mass", "give either mass (total) or node_mass, not both");
+  if (!total && !each) check.fail("mass", "missing: give mass (kg, total) or node_mass (kg)");
+  if (total) {
+    check.positive(spec.mass_kg, "mass", "kg");
+    return spec.mass_kg / count;
+  }
+  check.positive(spec.node_mass_kg, "node_mass", "kg");
+  return spec.node_mass_kg;
+}
+
+void build_cloth(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker& check) {
+  check.require(spec.rows >= 2, "rows", "must be >= 2", spec.rows);
+  check.require(spec.cols >= 2, "cols", "must be >= 2", spec.cols);
+  check.positive(spec.cloth_size_m.x(), "size[0]", "m");
+  check.positive(spec.cloth_size_m.y(), "size[1]", "m");
+  check.require(spec.edges.enabled, "stiffness", "missing: edge springs need a stiffness", "none");
+  const int rows = spec.rows;
+  const int cols = spec.cols;
+  const double m = node_mass(spec, rows * cols, check);
+  const double dx = spec.cloth_size_m.x() / (cols - 1);
+  const double dy = spec.cloth_size_m.y() / (rows - 1);
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      bb.add_node(spec.origin_m + Eigen::Vector3d(c * dx, r * dy, 0.0), m);
+    }
+  }
+  auto id = [cols](int r, int c) { return r * cols + c; };
+  // Edge springs along the cell edges (paper Fig. 1).
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      if (c + 1 < cols) bb.add_spring(id(r, c), id(r, c + 1), spec.edges, SpringFamily::kEdge);
+      if (r + 1 < rows) bb.add_spring(id(r, c), id(r + 1, c), spec.edges, SpringFamily::kEdge);
+    }
+  }
+  if (spec.shear.enabled) {  // both diagonals of every cell
+    for (int r = 0; r + 1 < rows; ++r) {
+      for (int c = 0; c + 1 < cols; ++c) {
+        bb.add_spring(id(r, c), id(r + 1, c + 1), spec.shear, SpringFamily::kShear);
+        bb.add_spring(id(r, c + 1), id(r + 1, c), spec.shear, SpringFamily::kShear);
+      }
+    }
+  }
+  if (spec.bend.enabled) {  // to the node two away along rows and columns
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < cols; ++c) {
+        if (c + 2 < cols) bb.add_spring(id(r, c), id(r, c + 2), spec.bend, SpringFamily::kBend);
+        if (r + 2 < rows) bb.add_spring(id(r, c), id(r + 2, c), spec.bend, SpringFamily::kBend);
+      }
+    }
+  }
+  for (int r = 0; r + 1 < rows; ++r) {
+    for (int c = 0; c + 1 < cols; ++c) {
+      bb.add_triangle(id(r, c), id(r, c + 1), id(r + 1, c + 1));
+      bb.add_triangle(id(r, c), id(r + 1, c + 1), id(r + 1, c));
+    }
+  }
+  body.grid = {{rows, cols, 0}};
+}
+
+void build_cube(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker& check) {
+  const int nx = spec.cells[0], ny = spec.cells[1], nz = spec.cells[2];
+  check.require(nx >= 1, "cells[0]", "must be >= 1", nx);
+  check.require(ny >= 1, "cells[1]", "must be >= 1", ny);
+  check.require(nz >= 1, "cells[2]", "must be >= 1", nz);
+  check.positive(spec.cube_size_m.x(), "size[0]", "m");
+  check.positive(spec.cube_size_m.y(), "size[1]", "m");
+  check.positive(spec.cube_size_m.z(), "size[2]", "m");
+  if (!spec.edges.enabled && !spec.face_diagonals.enabled && !spec.space_diagonals.enabled) {
+    check.fail("edges", "a cube needs at least one spring family (edges, face_diagonals, "
+                        "space_diagonals) and a stiffness");
+  }
+  const int count = (nx + 1) * (ny + 1) * (nz + 1);
+  const double m = node_mass(spec, count, check);
+  const Eigen::Vector3d h(spec.cube_size_m.x() / nx, spec.cube_size_m.y() / ny,
+                          spec.cube_size_m.z() / nz);
+  auto id = [nx, ny](int i, int j, int k) { return (k * (ny + 1) + j) * (nx + 1) + i; };
+  for (int k = 0; k <= nz; ++k) {
+    for (int j = 0; j <= ny; ++j) {
+      for (int i = 0; i <= nx; ++i) {
+        bb.add_node(spec.origin_m + Eigen::Vector3d(i * h.x(), j * h.y(), k * h.z()), m);
+      }
+    }
+  }
+  // Each family is generated over the lattice, not per cell, so that a spring shared by two
+  // cells is created once (paper Fig. 2).
+  if (spec.edges.enabled) {
+    const SpringParams& p = spec.edges;
+    for (int k = 0; k <= nz; ++k)
+      for (int j = 0; j <= ny; ++j)
+        for (int i = 0; i <= nx; ++i) {
+          if (i < nx) bb.add_spring(id(i, j, k), id(i + 1, j, k), p, SpringFamily::kEdge);
+          if (j < ny) bb.add_spring(id(i, j, k), id(i, j + 1, k), p, SpringFamily::kEdge);
+          if (k < nz) bb.add_spring(id(i, j, k), id(i, j, k + 1), p, SpringFamily::kEdge);
+        }
+  }
+  if (spec.face_diagonals.enabled) {
+    const SpringParams& p = spec.face_diagonals;
+    const SpringFamily f = SpringFamily::kFaceDiagonal;
+    for (int k = 0; k <= nz; ++k)
+      for (int j = 0; j <= ny; ++j)
+        for (int i = 0; i <= nx; ++i) {
+          if (j < ny && k < nz) {  // face normal to x
+            bb.add_spring(id(i, j, k), id(i, j + 1, k + 1), p, f);
+            bb.add_spring(id(i, j + 1, k), id(i, j, k + 1), p, f);
+          }
+          if (i < nx && k < nz) {  // face normal to y
+            bb.add_spring(id(i, j, k), id(i + 1, j, k + 1), p, f);
+            bb.add_spring(id(i + 1, j, k), id(i, j, k + 1), p, f);
+          }
+          if (i < nx && j < ny) {  // face normal to z
+            bb.add_spring(id(i, j, k), id(i + 1, j + 1, k), p, f);
+            bb.add_spring(id(i + 1, j, k), id(i, j + 1, k), p, f);
+          }
+        }
+  }
+  if (spec.space_diagonals.enabled) {
+    const SpringParams& p = spec.space_diagonals;
+    const SpringFamily f = SpringFamily::kSpaceDiagonal;
+    for (int k = 0; k < nz; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+          bb.add_spring(id(i, j, k), id(i + 1, j + 1, k + 1), p, f);
+          bb.add_spring(id(i + 1, j, k), id(i, j + 1, k + 1), p, f);
+          bb.add_spring(id(i, j + 1, k), id(i + 1, j, k + 1), p, f);
+          bb.add_spring(id(i, j, k + 1), id(i + 1, j + 1, k), p, f);
+        }
+  }
+  // Surface: two triangles per boundary quad, wound so the normal points out of the cube.
+  auto quad = [&bb](int a, int b, int c, int d) {  // a-b-c-d counter-clockwise seen from outside
+    bb.add_triangle(a, b, c);
+    bb.add_triangle(a, c, d);
+  };
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      quad(id(i, j, 0), id(i, j + 1, 0), id(i + 1, j + 1, 0), id(i + 1, j, 0));      // -z
+      quad(id(i, j, nz), id(i + 1, j, nz), id(i + 1, j + 1, nz), id(i, j + 1, nz));  // +z
+    }
+  for (int k = 0; k < nz; ++k)
+    for (int i = 0; i < nx; ++i) {
+      quad(id(i, 0, k), id(i + 1, 0, k), id(i + 1, 0, k + 1), id(i, 0, k + 1));      // -y
+      quad(id(i, ny, k), id(i, ny, k + 1), id(i + 1, ny, k + 1), id(i + 1, ny, k));  // +y
+    }
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j) {
+      quad(id(0, j, k), id(0, j, k + 1), id(0, j + 1, k + 1), id(0, j + 1, k));      // -x
+      quad(id(nx, j, k), id(nx, j + 1, k), id(nx, j + 1, k + 1), id(nx, j, k + 1));  // +x
+    }
+  body.grid = {{nx + 1, ny + 1, nz + 1}};
+}
+
+void build_rope(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker& check) {
+  check.require(spec.rope_nodes >= 2, "nodes", "must be >= 2", spec.rope_nodes);
+  check.finite(spec.start_m, "start");
+  check.finite(spec.end_m, "end");
+  if ((spec.end_m - spec.start_m).norm() <= 0.0) check.fail("end", "must differ from start");
+  check.require(spec.edges.enabled, "stiffness", "missing: rope springs need a stiffness", "none");
+  const int n = spec.rope_nodes;
+  const double m = node_mass(spec, n, check);
+  for (int k = 0; k < n; ++k) {
+    const double t = static_cast<double>(k) / (n - 1);
+    bb.add_node(spec.start_m + t * (spec.end_m - spec.start_m), m);
+  }
+  for (int k = 0; k + 1 < n; ++k) bb.add_spring(k, k + 1, spec.edges, SpringFamily::kEdge);
+  if (spec.bend.enabled) {
+    for (int k = 0; k + 2 < n; ++k) bb.add_spring(k, k + 2, spec.bend, SpringFamily::kBend);
+  }
+  body.grid = {{n, 0, 0}};
+}
+
+void build_custom(const BodySpec& spec, BodyBuilder& bb, const Checker& check) {
+  const int n = static_cast<int>(spec.custom_nodes.size());
+  check.require(n >= 1, "nodes", "must list at least one node", n);
+  for (int k = 0; k < n; ++k) {
+    const Eigen::Vector4d& row = spec.custom_nodes[k];
+    const std::string key = "nodes[" + std::to_string(k) + "]";
+    check.finite(row.head<3>(), key);
+    check.positive(row[3], key + "[3]", "kg (mass)");
+    bb.add_node(row.head<3>(), row[3]);
+  }
+  for (std::size_t s = 0; s < spec.custom_springs.size(); ++s) {
+    const CustomSpring& cs = spec.custom_springs[s];
+    const std::string key = "springs[" + std::to_string(s) + "]";
+    check.require(cs.i >= 0 && cs.i < n, key + "[0]", "node index out of range 0.." +
+                  std::to_string(n - 1), cs.i);
+    check.require(cs.j >= 0 && cs.j < n, key + "[1]", "node index out of range 0.." +
+                  std::to_string(n - 1), cs.j);
+    check.require(cs.i != cs.j, key, "a spring must join two different nodes, got i = j =", cs.i);
+    check.non_negative(cs.stiffness_n_per_m, key + "[2]", "N/m (stiffness)");
+    check.non_negative(cs.damping_n_s_per_m, key + "[3]", "N*s/m (damping)");
+    if (cs.rest_length_m >= 0.0 || std::isnan(cs.rest_length_m)) {
+      check.non_negative(cs.rest_length_m, key + "[4]", "m (rest length)");
+      bb.model.springs.add(bb.base + cs.i, bb.base + cs.j, cs.stiffness_n_per_m,
+                           cs.damping_n_s_per_m, cs.rest_length_m, SpringFamily::kEdge);
+    } else {
+      bb.add_spring(cs.i, cs.j, SpringParams{true, cs.stiffness_n_per_m, cs.damping_n_s_per_m},
+                    SpringFamily::kEdge);
+    }
+  }
+  for (std::size_t t = 0; t < spec.custom_triangles.size(); ++t) {
+    const auto& tri = spec.custom_triangles[t];
+    for (int c = 0; c < 3; ++c) {
+      check.require(tri[c] >= 0 && tri[c] < n,
+                    "triangles[" + std::to_string(t) + "][" + std::to_string(c) + "]",
+                    "node index out of range 0.." + std::to_string(n - 1), tri[c]);
+    }
+    bb.add_triangle(tri[0], tri[1], tri[2]);
+  }
+  if (!spec.custom_velocities.empty()) {
+    check.require(static_cast<int>(spec.custom_velocities.size()) == n, "velocities",
+                  "must give one velocity per node (" + std::to_string(n) + ")",
+                  spec.custom_velocities.size());
+    for (int k = 0; k < n; ++k) check.finite(spec.custom_velocities[k], "velocities");
+  }
+}
+
+}  // namespace
+
+std::string Scene::where(const std::string& key) const {
+  auto it = key_lines.find(key);
+  if (it == key_lines.end()) return source + ": ";
+  return source + ":" + std::to_string(it->second) + ": ";
+}
+
+Model build_model(const Scene& scene) {
+  Status s = scene.settings.validate();
+  if (!s) {
+    const std::string key = s.message.substr(0, s.message.find(':'));
+    throw SceneError(scene.where(key) + s.message);
+  }
+  if (scene.bodies.empty()) throw SceneError(scene.where("bodies") + "bodies: no body declared");
+  Model model;
+  model.settings = scene.settings;
+  std::vector<Eigen::Vector3d> positions;
+  std::vector<Eigen::Vector3d> velocities;
+  std::set<std::string> names;
+  for (std::size_t b = 0; b < scene.bodies.size(); ++b) {
+    const BodySpec& spec = scene.bodies[b];
+    Checker check(scene, static_cast<int>(b));
+    if (spec.name.empty()) check.fail("name", "missing: every body needs a name");
+    if (!names.insert(spec.name).second) check.fail("name", "duplicate body name '" + spec.name + "'");
+    check.finite(spec.origin_m, "origin");
+    check.finite(spec.initial_velocity_m_per_s, "velocity");
+    check.family(spec.edges, "edges");
+    check.family(spec.shear, "shear");
+    check.family(spec.bend, "bend");
+    check.family(spec.face_diagonals, "face_diagonals");
+    check.family(spec.space_diagonals, "space_diagonals");
+
+    Body body;
+    body.name = spec.name;
+    body.type = spec.type;
+    body.first_node = model.node_count();
+    body.first_spring = model.spring_count();
+    body.first_triangle = static_cast<int>(model.triangles.size());
+    BodyBuilder bb{model, body.first_node, {}};
+    switch (spec.type) {
+      case BodyType::kCloth: build_cloth(spec, bb, body, check); break;
+      case BodyType::kCube: build_cube(spec, bb, body, check); break;
+      case BodyType::kRope: build_rope(spec, bb, body, check); break;
+      case BodyType::kCustom: build_custom(spec, bb, check); break;
+    }
+    body.node_count = model.node_count() - body.first_node;
+    positions.insert(positions.end(), bb.positions.begin(), bb.positions.end());
+    body.spring_count = model.spring_count() - body.first_spring;
+    body.triangle_count = static_cast<int>(model.triangles.size()) - body.first_triangle;
+    for (int k = 0; k < body.node_count; ++k) {
+      Eigen::Vector3d v = spec.initial_velocity_m_per_s;
+      if (!spec.custom_velocities.empty()) v += spec.custom_velocities[k];
+      velocities.push_back(v);
+    }
+    model.initially_pinned.resize(model.node_count(), 0);
+    for (std::size_t k = 0; k < spec.pinned.size(); ++k) {
+      const int p = spec.pinned[k];
+      check.require(p >= 0 && p < body.node_count, "pinned[" + std::to_string(k) + "]",
+                    "node index out of range 0.." + std::to_string(body.node_count - 1), p);
+      model.initially_pinned[body.first_node + p] = 1;
+    }
+    model.bodies.push_back(body);
+  }
+  const int n = model.node_count();
+  model.initial_positions.resize(3, n);
+  model.initial_velocities.resize(3, n);
+  for (int k = 0; k < n; ++k) {
+    model.initial_positions.col(k) = positions[k];
+    model.initial_velocities.col(k) = velocities[k];
+  }
+  return model;
+}
+
+}  // namespace mass_spring_sim

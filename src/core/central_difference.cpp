@@ -1,0 +1,93 @@
+#include "mass_spring_sim/core/central_difference.h"
+
+#include <cmath>
+
+#include "mass_spring_sim/core/forces.h"
+
+namespace mass_spring_sim {
+
+namespace {
+
+// Puts the prescribed nodes where they belong after the free update (x_prev already holds u_t).
+void apply_prescribed(State& state, const StepScratch& scratch, double inv_dt) {
+  for (int n : scratch.fixed_nodes) {
+    if (state.alive[n] && (state.pinned[n] || state.grabbed[n])) {
+      // Prescribed displacement: u_{t+dt} = target (a still pin has target = u_t).
+      state.x.col(n) = state.target.col(n);
+      state.v.col(n) = (state.x.col(n) - state.x_prev.col(n)) * inv_dt;
+    } else {
+      // Cut off the model: stays where it was, out of the simulation.
+      state.x.col(n) = state.x_prev.col(n);
+      state.v.col(n).setZero();
+    }
+  }
+}
+
+}  // namespace
+
+bool central_difference_step(const Model& model, const Springs& active_springs,
+                             const StepParams& params, State& state, StepScratch& scratch) {
+  const double dt = params.dt_s;
+  const double inv_dt = 1.0 / dt;
+  scratch.force.setZero();
+  add_spring_forces(active_springs, state.x, state.x_prev, inv_dt, params.spring_damping,
+                    scratch.force);
+
+  // Eq. 11 per degree of freedom:
+  //   u_{t+dt} = [dt^2 a_t + 2 u_t - (1 - c dt/2) u_{t-dt}] / (1 + c dt/2),
+  //   a_t = g + f_t / m   (f_t: sum of spring forces on the node, f_ext - f_int without C)
+  // and the reported velocity v_{t+dt} = (3 u_{t+dt} - 4 u_t + u_{t-dt}) / (2 dt).
+  const double half_c_dt = 0.5 * params.environment_damping_per_s * dt;
+  const double inv_denominator = 1.0 / (1.0 + half_c_dt);
+  const double prev_factor = 1.0 - half_c_dt;
+  const double dt2 = dt * dt;
+  const double half_inv_dt = 0.5 * inv_dt;
+  const int n_nodes = model.node_count();
+  const double* __restrict inv_m = model.inv_mass.data();
+  const double* __restrict f = scratch.force.data();
+  double* __restrict x = state.x.data();
+  double* __restrict xp = state.x_prev.data();
+  double* __restrict v = state.v.data();
+  const double g[3] = {params.gravity_m_per_s2.x(), params.gravity_m_per_s2.y(),
+                       params.gravity_m_per_s2.z()};
+  double checksum = 0.0;
+  for (int n = 0; n < n_nodes; ++n) {
+    for (int c = 0; c < 3; ++c) {
+      const int k = 3 * n + c;
+      const double a = g[c] + f[k] * inv_m[n];
+      const double x_now = x[k];
+      const double x_old = xp[k];
+      const double x_new = (dt2 * a + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
+      v[k] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
+      xp[k] = x_now;
+      x[k] = x_new;
+      checksum += x_new;
+    }
+  }
+  apply_prescribed(state, scratch, inv_dt);
+  state.time_s += dt;
+  state.step += 1;
+  return std::isfinite(checksum);
+}
+
+void central_difference_start(const Model& model, const Springs& active_springs,
+                              const StepParams& params, State& state, StepScratch& scratch) {
+  const double dt = params.dt_s;
+  // With x_prev = u_0 - dt u'_0 the lagged damping velocity of the force loop is u'_0.
+  state.x_prev = state.x - dt * state.v;
+  scratch.force.setZero();
+  add_spring_forces(active_springs, state.x, state.x_prev, 1.0 / dt, params.spring_damping,
+                    scratch.force);
+  // Eq. 3 at t = 0: u''_0 = g + f_0 / m - c u'_0; Eq. 6: u_{-dt} = u_0 - dt u'_0 + dt^2/2 u''_0.
+  for (int n = 0; n < model.node_count(); ++n) {
+    const Eigen::Vector3d a = params.gravity_m_per_s2 + scratch.force.col(n) * model.inv_mass[n] -
+                              params.environment_damping_per_s * state.v.col(n);
+    state.x_prev.col(n) += 0.5 * dt * dt * a;
+  }
+  for (int n : scratch.fixed_nodes) {
+    // Prescribed nodes keep their own motion: u_{-dt} = u_0 - dt u'_0 (zero for a still pin).
+    state.x_prev.col(n) = state.x.col(n) - dt * state.v.col(n);
+  }
+}
+
+}  // namespace mass_spring_sim

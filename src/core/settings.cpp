@@ -1,0 +1,50 @@
+#include "mass_spring_sim/core/settings.h"
+
+#include <cmath>
+#include <sstream>
+
+namespace mass_spring_sim {
+
+bool parse_integrator(const std::string& name, IntegratorType* out) {
+  if (name == "central_difference") {
+    *out = IntegratorType::kCentralDifference;
+    return true;
+  }
+  return false;
+}
+
+std::string integrator_name(IntegratorType type) {
+  switch (type) {
+    case IntegratorType::kCentralDifference:
+      return "central_difference";
+  }
+  return "unknown";
+}
+
+Status Settings::validate() const {
+  std::ostringstream msg;
+  if (!gravity_m_per_s2.allFinite()) {
+    msg << "gravity: must be finite, got [" << gravity_m_per_s2.transpose() << "]";
+    return Status::error(msg.str());
+  }
+  if (!std::isfinite(environment_damping_per_s) || environment_damping_per_s < 0.0) {
+    msg << "environment_damping: must be >= 0 1/s, got " << environment_damping_per_s;
+    return Status::error(msg.str());
+  }
+  if (!time_step_auto && (!std::isfinite(time_step_s) || time_step_s <= 0.0)) {
+    msg << "time_step: must be > 0 s or 'auto', got " << time_step_s;
+    return Status::error(msg.str());
+  }
+  if (!std::isfinite(safety_factor) || safety_factor <= 0.0 || safety_factor > 1.0) {
+    msg << "safety_factor: must be in (0, 1], got " << safety_factor;
+    return Status::error(msg.str());
+  }
+  if (!std::isfinite(max_time_step_s) || max_time_step_s <= 0.0) {
+    msg << "max_time_step: must be > 0 s, got " << max_time_step_s;
+    return Status::error(msg.str());
+  }
+  if (frame_id.empty()) return Status::error("frame_id: must not be empty");
+  return Status::success();
+}
+
+}  // namespace mass_spring_sim

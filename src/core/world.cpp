@@ -1,0 +1,475 @@
+#include "mass_spring_sim/core/world.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "mass_spring_sim/core/forces.h"
+
+namespace mass_spring_sim {
+
+namespace {
+
+// The energy-growth check runs every kCheckEvery steps. An explicit scheme past its stability
+// limit amplifies its top mode geometrically; a passive system driven by gravity grows at most
+// polynomially. kGrowthChecks consecutive checks in which the kinetic energy grows more than
+// kGrowthFactor times (so 4^3 = 64x in 96 steps) is taken as blow-up.
+constexpr int kCheckEvery = 32;
+constexpr int kGrowthChecks = 3;
+constexpr double kGrowthFactor = 4.0;
+// Below this kinetic energy [J] growth is not judged (a body starting from rest).
+constexpr double kEnergyFloorJ = 1e-9;
+
+std::string node_name(const Model& model, int b, int node) {
+  std::ostringstream s;
+  s << "node " << node << " of body '" << model.bodies[b].name << "'";
+  return s.str();
+}
+
+double kinetic_energy(const Model& model, const State& state) {
+  double ke = 0.0;
+  for (int n = 0; n < model.node_count(); ++n) {
+    if (state.alive[n]) ke += 0.5 * model.mass[n] * state.v.col(n).squaredNorm();
+  }
+  return ke;
+}
+
+}  // namespace
+
+World::World(Model model) : model_(std::move(model)) {
+  stiffness_scale_.assign(model_.bodies.size(), 1.0);
+  damping_scale_.assign(model_.bodies.size(), 1.0);
+  environment_damping_per_s_ = model_.settings.environment_damping_per_s;
+  safety_factor_ = model_.settings.safety_factor;
+  dt_auto_ = model_.settings.time_step_auto;
+  dt_s_ = dt_auto_ ? model_.settings.max_time_step_s : model_.settings.time_step_s;
+  const int n = model_.node_count();
+  scratch_.force.setZero(3, n);
+  scratch_.fixed_nodes.reserve(n);
+  active_.reserve(model_.springs.size());
+  live_triangles_.reserve(model_.triangles.size());
+  reset();
+}
+
+void World::reset() {
+  const int n = model_.node_count();
+  state_.x = model_.initial_positions;
+  state_.v = model_.initial_velocities;
+  state_.x_prev = state_.x;
+  state_.target = state_.x;
+  state_.time_s = 0.0;
+  state_.step = 0;
+  state_.pinned = model_.initially_pinned;
+  state_.alive.assign(n, 1);
+  state_.grabbed.assign(n, 0);
+  state_.spring_alive.assign(model_.springs.size(), 1);
+  for (int i = 0; i < n; ++i) {
+    if (state_.pinned[i]) state_.v.col(i).setZero();
+  }
+  live_triangles_.clear();
+  for (std::size_t t = 0; t < model_.triangles.size(); ++t) {
+    live_triangles_.push_back(static_cast<int>(t));
+  }
+  instability_ = InstabilityReport{};
+  instability_events_ = 0;
+  rebuild_active_springs();
+  rebuild_fixed_nodes();
+  on_change();
+  restart_scheme();
+  take_snapshot();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Time step
+
+StepParams World::step_params() const {
+  StepParams p;
+  p.dt_s = dt_s_;
+  p.environment_damping_per_s = environment_damping_per_s_;
+  p.gravity_m_per_s2 = model_.settings.gravity_m_per_s2;
+  p.spring_damping = false;
+  for (double d : active_.damping) {
+    if (d > 0.0) {
+      p.spring_damping = true;
+      break;
+    }
+  }
+  return p;
+}
+
+void World::on_change() {
+  std::vector<std::uint8_t> fixed(model_.node_count(), 0);
+  for (int n : scratch_.fixed_nodes) fixed[n] = 1;
+  stability_ = estimate_critical_time_step(active_, model_.mass, fixed, state_.x);
+  if (dt_auto_) {
+    const double dt = std::min(safety_factor_ * stability_.critical_time_step_s,
+                               model_.settings.max_time_step_s);
+    if (dt != dt_s_) {
+      dt_s_ = dt;
+      restart_scheme();
+    }
+  }
+  growth_checks_ = 0;
+  last_check_energy_j_ = kinetic_energy(model_, state_);
+  // Roll-back must never undo an operation: the last good state is the one just changed.
+  take_snapshot();
+}
+
+void World::restart_scheme() {
+  central_difference_start(model_, active_, step_params(), state_, scratch_);
+}
+
+Status World::set_time_step(double dt_s, std::string* warning) {
+  if (!std::isfinite(dt_s) || dt_s <= 0.0) {
+    std::ostringstream m;
+    m << "time_step: must be > 0 s and finite, got " << dt_s;
+    return Status::error(m.str());
+  }
+  dt_auto_ = false;
+  if (warning) {
+    warning->clear();
+    if (dt_s > stability_.critical_time_step_s) {
+      std::ostringstream m;
+      m << "time step " << dt_s << " s is above the estimated critical time step "
+        << stability_.critical_time_step_s << " s: the scheme may be unstable";
+      *warning = m.str();
+    }
+  }
+  if (dt_s != dt_s_) {
+    dt_s_ = dt_s;
+    restart_scheme();
+    take_snapshot();
+  }
+  return Status::success();
+}
+
+void World::set_time_step_auto() {
+  dt_auto_ = true;
+  on_change();
+}
+
+int World::substeps_for(double outer_step_s) const {
+  double dt = std::min(safety_factor_ * stability_.critical_time_step_s,
+                       model_.settings.max_time_step_s);
+  if (!(outer_step_s > 0.0) || !(dt > 0.0)) return 1;
+  return std::max(1, static_cast<int>(std::ceil(outer_step_s / dt - 1e-9)));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Stepping
+
+void World::take_snapshot() { snapshot_ = state_; }
+
+void World::roll_back() {
+  state_ = snapshot_;
+  growth_checks_ = 0;
+  last_check_energy_j_ = kinetic_energy(model_, state_);
+}
+
+bool World::step() {
+  const bool finite = central_difference_step(model_, active_, step_params(), state_, scratch_);
+  std::string reason;
+  if (!finite) {
+    reason = "non-finite position";
+  } else if (state_.step % kCheckEvery == 0) {
+    const double ke = kinetic_energy(model_, state_);
+    if (last_check_energy_j_ > kEnergyFloorJ && ke > kGrowthFactor * last_check_energy_j_) {
+      ++growth_checks_;
+    } else {
+      growth_checks_ = 0;
+    }
+    last_check_energy_j_ = ke;
+    if (growth_checks_ >= kGrowthChecks) {
+      std::ostringstream m;
+      m << "energy growth: kinetic energy rose more than " << kGrowthFactor << "x in each of "
+        << kGrowthChecks << " checks " << kCheckEvery << " steps apart (now " << ke << " J)";
+      reason = m.str();
+    } else if (growth_checks_ == 0) {
+      take_snapshot();
+      instability_.unstable = false;
+    }
+  }
+  if (reason.empty()) return true;
+  ++instability_events_;
+  instability_.unstable = true;
+  instability_.step = state_.step;
+  instability_.time_s = state_.time_s;
+  std::ostringstream m;
+  m << reason << " at step " << state_.step << " (t = " << state_.time_s << " s, dt = " << dt_s_
+    << " s, dt_cr = " << stability_.critical_time_step_s << " s); rolled back to step "
+    << snapshot_.step;
+  instability_.reason = m.str();
+  roll_back();
+  return false;
+}
+
+int World::step_n(int n) {
+  for (int k = 0; k < n; ++k) {
+    if (!step()) return k;
+  }
+  return n;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Operations
+
+Status World::resolve(const std::string& body, int node, int* global) const {
+  const int b = model_.find_body(body);
+  if (b < 0) return Status::error("unknown body '" + body + "'");
+  const Body& bd = model_.bodies[b];
+  if (node < 0 || node >= bd.node_count) {
+    std::ostringstream m;
+    m << "node index " << node << " out of range for body '" << body << "' (0.."
+      << bd.node_count - 1 << ")";
+    return Status::error(m.str());
+  }
+  *global = bd.first_node + node;
+  return Status::success();
+}
+
+Status World::check_nodes(const std::string& body, const std::vector<int>& nodes, int* b) const {
+  *b = model_.find_body(body);
+  if (*b < 0) return Status::error("unknown body '" + body + "'");
+  if (nodes.empty()) return Status::error("nodes: empty list");
+  for (int node : nodes) {
+    int g = 0;
+    Status s = resolve(body, node, &g);
+    if (!s) return s;
+    if (!state_.alive[g]) return Status::error(node_name(model_, *b, node) + " was cut");
+  }
+  return Status::success();
+}
+
+Status World::pin(const std::string& body, const std::vector<int>& nodes, bool pinned,
+                  const std::vector<Eigen::Vector3d>& positions) {
+  int b = 0;
+  Status s = check_nodes(body, nodes, &b);
+  if (!s) return s;
+  if (!positions.empty()) {
+    if (!pinned) return Status::error("positions: only allowed when pinning");
+    if (positions.size() != nodes.size()) {
+      std::ostringstream m;
+      m << "positions: " << positions.size() << " given for " << nodes.size() << " nodes";
+      return Status::error(m.str());
+    }
+    for (std::size_t k = 0; k < positions.size(); ++k) {
+      if (!positions[k].allFinite()) {
+        std::ostringstream m;
+        m << "positions[" << k << "]: not finite";
+        return Status::error(m.str());
+      }
+    }
+  }
+  for (std::size_t k = 0; k < nodes.size(); ++k) {
+    const int g = model_.bodies[b].first_node + nodes[k];
+    if (pinned) {
+      if (!state_.pinned[g] && !state_.grabbed[g]) state_.target.col(g) = state_.x.col(g);
+      state_.pinned[g] = 1;
+      if (!positions.empty()) state_.target.col(g) = positions[k];
+    } else {
+      state_.pinned[g] = 0;
+    }
+  }
+  rebuild_fixed_nodes();
+  on_change();
+  return Status::success();
+}
+
+Status World::grab(const std::string& body, int node, const Eigen::Vector3d& target) {
+  int b = 0;
+  Status s = check_nodes(body, {node}, &b);
+  if (!s) return s;
+  if (!target.allFinite()) return Status::error("target: not finite");
+  const int g = model_.bodies[b].first_node + node;
+  state_.target.col(g) = target;
+  if (state_.grabbed[g]) {  // moving the target changes no topology: no re-estimate
+    snapshot_.target.col(g) = target;
+    return Status::success();
+  }
+  state_.grabbed[g] = 1;
+  rebuild_fixed_nodes();
+  on_change();
+  return Status::success();
+}
+
+Status World::release(const std::string& body, int node) {
+  int b = 0;
+  Status s = check_nodes(body, {node}, &b);
+  if (!s) return s;
+  const int g = model_.bodies[b].first_node + node;
+  if (!state_.grabbed[g]) return Status::error(node_name(model_, b, node) + " is not grabbed");
+  state_.grabbed[g] = 0;
+  // A pinned node released stays pinned where it was let go.
+  if (state_.pinned[g]) state_.target.col(g) = state_.x.col(g);
+  rebuild_fixed_nodes();
+  on_change();
+  return Status::success();
+}
+
+Status World::cut(const std::string& body, const std::vector<int>& nodes, int* springs_removed) {
+  int b = 0;
+  Status s = check_nodes(body, nodes, &b);
+  if (!s) return s;
+  for (int node : nodes) {
+    const int g = model_.bodies[b].first_node + node;
+    state_.alive[g] = 0;
+    state_.pinned[g] = 0;
+    state_.grabbed[g] = 0;
+    state_.v.col(g).setZero();
+  }
+  int removed = 0;
+  for (int k = 0; k < model_.springs.size(); ++k) {
+    if (state_.spring_alive[k] &&
+        (!state_.alive[model_.springs.i[k]] || !state_.alive[model_.springs.j[k]])) {
+      state_.spring_alive[k] = 0;
+      ++removed;
+    }
+  }
+  live_triangles_.erase(
+      std::remove_if(live_triangles_.begin(), live_triangles_.end(),
+                     [&](int t) {
+                       const auto& tri = model_.triangles[t];
+                       return !state_.alive[tri[0]] || !state_.alive[tri[1]] ||
+                              !state_.alive[tri[2]];
+                     }),
+      live_triangles_.end());
+  if (springs_removed) *springs_removed = removed;
+  rebuild_active_springs();
+  rebuild_fixed_nodes();
+  on_change();
+  return Status::success();
+}
+
+Status World::set_spring_scale(const std::string& body, double stiffness_scale,
+                               double damping_scale) {
+  const int b = model_.find_body(body);
+  if (b < 0) return Status::error("unknown body '" + body + "'");
+  if (!std::isfinite(stiffness_scale) || stiffness_scale <= 0.0) {
+    std::ostringstream m;
+    m << "stiffness_scale: must be > 0, got " << stiffness_scale;
+    return Status::error(m.str());
+  }
+  if (!std::isfinite(damping_scale) || damping_scale < 0.0) {
+    std::ostringstream m;
+    m << "damping_scale: must be >= 0, got " << damping_scale;
+    return Status::error(m.str());
+  }
+  stiffness_scale_[b] = stiffness_scale;
+  damping_scale_[b] = damping_scale;
+  rebuild_active_springs();
+  on_change();
+  return Status::success();
+}
+
+Status World::set_environment_damping(double c_per_s) {
+  if (!std::isfinite(c_per_s) || c_per_s < 0.0) {
+    std::ostringstream m;
+    m << "environment_damping: must be >= 0 1/s, got " << c_per_s;
+    return Status::error(m.str());
+  }
+  environment_damping_per_s_ = c_per_s;
+  return Status::success();
+}
+
+Status World::set_safety_factor(double factor) {
+  if (!std::isfinite(factor) || factor <= 0.0 || factor > 1.0) {
+    std::ostringstream m;
+    m << "safety_factor: must be in (0, 1], got " << factor;
+    return Status::error(m.str());
+  }
+  safety_factor_ = factor;
+  on_change();
+  return Status::success();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Internal bookkeeping (never in the step loop)
+
+void World::rebuild_active_springs() {
+  active_.clear();
+  for (std::size_t b = 0; b < model_.bodies.size(); ++b) {
+    const Body& body = model_.bodies[b];
+    for (int k = body.first_spring; k < body.first_spring + body.spring_count; ++k) {
+      if (!state_.spring_alive[k]) continue;
+      active_.add(model_.springs.i[k], model_.springs.j[k],
+                  model_.springs.stiffness[k] * stiffness_scale_[b],
+                  model_.springs.damping[k] * damping_scale_[b], model_.springs.rest_length[k],
+                  model_.springs.family[k]);
+    }
+  }
+}
+
+void World::rebuild_fixed_nodes() {
+  scratch_.fixed_nodes.clear();
+  for (int n = 0; n < model_.node_count(); ++n) {
+    if (!state_.alive[n] || state_.pinned[n] || state_.grabbed[n]) {
+      scratch_.fixed_nodes.push_back(n);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Views
+
+Diagnostics World::diagnostics() const {
+  Diagnostics d;
+  d.time_s = state_.time_s;
+  d.steps = state_.step;
+  d.kinetic_energy_j = kinetic_energy(model_, state_);
+  spring_energy_and_strain(active_, state_.x, &d.elastic_energy_j, &d.max_strain);
+  for (int n = 0; n < model_.node_count(); ++n) {
+    if (!state_.alive[n]) continue;
+    ++d.live_nodes;
+    d.gravitational_energy_j -= model_.mass[n] * model_.settings.gravity_m_per_s2.dot(state_.x.col(n));
+    if (state_.pinned[n]) ++d.pinned_nodes;
+    if (state_.grabbed[n]) ++d.grabbed_nodes;
+  }
+  d.live_springs = active_.size();
+  d.instability_events = instability_events_;
+  d.time_step_s = dt_s_;
+  d.critical_time_step_s = stability_.critical_time_step_s;
+  return d;
+}
+
+Eigen::Vector3d World::body_center_of_mass(int b) const {
+  const Body& body = model_.bodies[b];
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double m = 0.0;
+  for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
+    if (!state_.alive[n]) continue;
+    sum += model_.mass[n] * state_.x.col(n);
+    m += model_.mass[n];
+  }
+  if (m > 0.0) return sum / m;
+  // Every node was cut: the centroid of where they were, still finite.
+  return state_.x.middleCols(body.first_node, body.node_count).rowwise().mean();
+}
+
+bool World::nearest_node(const Eigen::Vector3d& point, int* body, int* node,
+                         double* distance) const {
+  if (!point.allFinite()) return false;
+  double best = std::numeric_limits<double>::infinity();
+  int best_g = -1;
+  for (int n = 0; n < model_.node_count(); ++n) {
+    if (!state_.alive[n]) continue;
+    const double d2 = (state_.x.col(n) - point).squaredNorm();
+    if (d2 < best) {
+      best = d2;
+      best_g = n;
+    }
+  }
+  if (best_g < 0) return false;
+  for (std::size_t b = 0; b < model_.bodies.size(); ++b) {
+    const Body& bd = model_.bodies[b];
+    if (best_g >= bd.first_node && best_g < bd.first_node + bd.node_count) {
+      *body = static_cast<int>(b);
+      *node = best_g - bd.first_node;
+      *distance = std::sqrt(best);
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace mass_spring_sim

@@ -1,0 +1,149 @@
+// mass_spring_run: runs a scene without ROS and prints one JSON object on stdout.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "mass_spring_sim/core/scene.h"
+#include "mass_spring_sim/core/world.h"
+#include "run_options.h"
+
+namespace mss = mass_spring_sim;
+
+namespace {
+
+void write_rows(std::ostream& out, const mss::World& world) {
+  const mss::Model& m = world.model();
+  const mss::State& s = world.state();
+  char line[512];
+  for (const mss::Body& b : m.bodies) {
+    for (int k = 0; k < b.node_count; ++k) {
+      const int g = b.first_node + k;
+      std::snprintf(line, sizeof line, "%.9g,%s,%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
+                    s.time_s, b.name.c_str(), k, s.x(0, g), s.x(1, g), s.x(2, g), s.v(0, g),
+                    s.v(1, g), s.v(2, g));
+      out << line;
+    }
+  }
+}
+
+const char* kCsvHeader = "time,body,node,x,y,z,vx,vy,vz\n";
+
+std::string json_number(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  mss::RunOptions opt;
+  std::string error;
+  bool help = false;
+  if (!mss::parse_run_options(std::vector<std::string>(argv + 1, argv + argc), &opt, &error,
+                              &help)) {
+    std::cerr << "mass_spring_run: " << error << "\n" << mss::run_usage();
+    return 2;
+  }
+  if (help) {
+    std::cout << mss::run_usage();
+    return 0;
+  }
+
+  mss::Scene scene;
+  try {
+    scene = mss::load_scene_file(opt.scene_path);
+    if (!opt.integrator.empty() &&
+        !mss::parse_integrator(opt.integrator, &scene.settings.integrator)) {
+      throw mss::SceneError("--integrator: unknown integrator '" + opt.integrator +
+                            "' (expected central_difference)");
+    }
+  } catch (const mss::SceneError& e) {
+    std::cerr << "mass_spring_run: " << e.what() << "\n";
+    return 2;
+  }
+  mss::Model model;
+  try {
+    model = mss::build_model(scene);
+  } catch (const mss::SceneError& e) {
+    std::cerr << "mass_spring_run: " << e.what() << "\n";
+    return 2;
+  }
+  mss::World world(std::move(model));
+  if (opt.time_step_given) {
+    if (opt.time_step_auto) {
+      world.set_time_step_auto();
+    } else {
+      std::string warning;
+      world.set_time_step(opt.time_step_s, &warning);
+      if (!warning.empty()) std::cerr << "mass_spring_run: warning: " << warning << "\n";
+    }
+  }
+
+  std::ofstream trajectory;
+  if (!opt.trajectory_path.empty()) {
+    trajectory.open(opt.trajectory_path);
+    if (!trajectory) {
+      std::cerr << "mass_spring_run: --trajectory: cannot write '" << opt.trajectory_path << "'\n";
+      return 2;
+    }
+    trajectory << kCsvHeader;
+    write_rows(trajectory, world);
+  }
+
+  const double dt = world.time_step_s();
+  const long long steps = static_cast<long long>(std::ceil(opt.duration_s / dt - 1e-9));
+  const auto t0 = std::chrono::steady_clock::now();
+  auto last_report = t0;
+  bool blew_up = false;
+  long long done = 0;
+  for (; done < steps; ++done) {
+    if (!world.step()) {
+      blew_up = true;
+      break;
+    }
+    if (trajectory.is_open() && (done + 1) % opt.every == 0) write_rows(trajectory, world);
+    if (!opt.quiet && (done & 1023) == 0) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last_report > std::chrono::seconds(2)) {
+        last_report = now;
+        std::fprintf(stderr, "mass_spring_run: %5.1f %%  t = %.4g s of %.4g s\n",
+                     100.0 * done / steps, world.state().time_s, opt.duration_s);
+      }
+    }
+  }
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  if (!opt.final_path.empty()) {
+    std::ofstream final_out(opt.final_path);
+    if (!final_out) {
+      std::cerr << "mass_spring_run: --final: cannot write '" << opt.final_path << "'\n";
+      return 2;
+    }
+    final_out << kCsvHeader;
+    write_rows(final_out, world);
+  }
+
+  const mss::Diagnostics d = world.diagnostics();
+  std::cout << "{\"nodes\": " << world.model().node_count()
+            << ", \"springs\": " << world.model().spring_count() << ", \"steps\": " << d.steps
+            << ", \"time_step\": " << json_number(d.time_step_s)
+            << ", \"critical_time_step\": " << json_number(d.critical_time_step_s)
+            << ", \"simulated_seconds\": " << json_number(d.time_s)
+            << ", \"wall_seconds\": " << json_number(wall)
+            << ", \"kinetic_energy\": " << json_number(d.kinetic_energy_j)
+            << ", \"potential_energy\": " << json_number(d.potential_energy_j())
+            << ", \"max_strain\": " << json_number(d.max_strain)
+            << ", \"instability_events\": " << d.instability_events << "}" << std::endl;
+  if (blew_up) {
+    std::cerr << "mass_spring_run: numerical blow-up: " << world.instability().reason << "\n";
+    return 3;
+  }
+  return 0;
+}
