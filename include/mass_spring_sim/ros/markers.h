@@ -1,0 +1,48 @@
+// rviz markers of a world: per body, stable namespaces and ids (id 0 in each namespace):
+//   <body>/springs  LINE_LIST, one segment per live spring, coloured by strain
+//                   (blue compressed, white at rest, red stretched)
+//   <body>/surface  TRIANGLE_LIST of the live surface triangles (cloth, cube)
+//   <body>/nodes    SPHERE_LIST of every live node
+//   <body>/pinned   SPHERE_LIST of the pinned nodes, larger, in a distinct colour
+//   <body>/grabbed  SPHERE_LIST of the grabbed nodes, highlighted
+// A list that becomes empty (all pins released, everything cut) is sent as DELETE, so cut parts
+// disappear. Read-only: builds messages from a const World, no physics.
+#pragma once
+
+#include <visualization_msgs/MarkerArray.h>
+
+#include <string>
+#include <vector>
+
+#include "mass_spring_sim/core/world.h"
+
+namespace mass_spring_sim {
+namespace ros_layer {
+
+struct MarkerStyle {
+  double strain_color_scale = 0.05;  // |strain| at which the colour saturates
+};
+
+class MarkerBuilder {
+ public:
+  // Precomputes per-body sizes (from the mean rest length) and the node -> body table.
+  MarkerBuilder(const Model& model, MarkerStyle style);
+
+  // Fills `out` with the markers of every body. `delete_all_first` prepends a DELETEALL (used
+  // once after a new scene, so markers of bodies that no longer exist go away).
+  // Non-finite points are left out (never published).
+  void build(const World& world, const std::string& frame_id, const ros::Time& stamp,
+             bool delete_all_first, visualization_msgs::MarkerArray& out) const;
+
+  // Size used for node spheres of body b [m]; the interaction layer sizes its handles with it.
+  double node_diameter(int body) const { return node_diameter_m_[static_cast<std::size_t>(body)]; }
+  const std::vector<int>& node_body() const { return node_body_; }
+
+ private:
+  MarkerStyle style_;
+  std::vector<int> node_body_;           // shape N
+  std::vector<double> node_diameter_m_;  // per body
+};
+
+}  // namespace ros_layer
+}  // namespace mass_spring_sim

@@ -1,0 +1,44 @@
+// Parameters of mass_spring_node: one struct, units in the names, defaults in one place, one
+// validate() (STYLE.md principle 5). ROS parameters are read onto the defaults, then validated
+// once; an error names the parameter and the value.
+#pragma once
+
+#include <ros/node_handle.h>
+
+#include <string>
+
+#include "mass_spring_sim/core/status.h"
+
+namespace mass_spring_sim {
+namespace ros_layer {
+
+struct NodeParams {
+  std::string scene_path;             // ~scene; empty: the package's config/cloth.yaml
+  std::string frame_id;               // ~frame_id; empty: the scene's frame
+  double markers_rate_hz = 30.0;      // ~markers_rate (wall clock); 0 disables markers
+  double state_rate_hz = 100.0;       // ~state_rate (wall clock); 0 disables ~state and tf
+  double outer_step_s = 0.001;        // ~outer_step: simulated time per loop iteration
+  double real_time_factor = 1.0;      // ~real_time_factor; 0 runs as fast as possible
+  bool publish_clock = false;         // ~publish_clock: publish /clock from simulated time
+  // ~clock_start: the first /clock value [s]. Must be above 1 s: the interactive-marker server
+  // drops feedback while ROS time is under 1 s.
+  double clock_start_s = 2.0;
+  double interaction_rate_hz = 5.0;   // ~interaction_rate: body interactive marker refresh
+  int max_pin_handles = 16;           // ~max_pin_handles: interactive markers for pins (few!)
+  double strain_color_scale = 0.05;   // ~strain_color_scale: |strain| drawn fully red / blue
+  bool start_paused = false;          // ~start_paused
+
+  Status validate() const;
+};
+
+// Reads every private parameter onto the defaults (does not validate).
+NodeParams read_params(const ros::NodeHandle& private_nh);
+
+// "package://pkg/rest" -> <path of pkg>/rest; other paths unchanged. Empty on an unknown package.
+std::string resolve_path(const std::string& path);
+
+// The package's config/cloth.yaml.
+std::string default_scene_path();
+
+}  // namespace ros_layer
+}  // namespace mass_spring_sim

@@ -1,0 +1,57 @@
+#include "mass_spring_sim/ros/conversions.h"
+
+#include <cmath>
+
+namespace mass_spring_sim {
+namespace ros_layer {
+
+bool is_finite(const geometry_msgs::Point& p) {
+  return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
+}
+
+std::vector<int> node_to_body(const Model& model) {
+  std::vector<int> out(static_cast<std::size_t>(model.node_count()), -1);
+  for (std::size_t b = 0; b < model.bodies.size(); ++b) {
+    const Body& body = model.bodies[b];
+    for (int n = 0; n < body.node_count; ++n)
+      out[static_cast<std::size_t>(body.first_node + n)] = static_cast<int>(b);
+  }
+  return out;
+}
+
+bool fill_snapshot(const World& world, const LoopInfo& loop, const std::string& frame_id,
+                   StateSnapshot& out) {
+  const Model& model = world.model();
+  const State& s = world.state();
+  if (!s.x.allFinite() || !s.v.allFinite()) return false;
+
+  out.frame_id = frame_id;
+  out.body_names.clear();
+  out.body_first_node.clear();
+  out.body_node_count.clear();
+  for (const Body& body : model.bodies) {
+    out.body_names.push_back(body.name);
+    out.body_first_node.push_back(body.first_node);
+    out.body_node_count.push_back(body.node_count);
+  }
+  out.x = s.x;  // no allocation once sized: same N every time
+  out.v = s.v;
+  out.pinned = s.pinned;
+  out.grabbed = s.grabbed;
+  out.alive = s.alive;
+  out.diag = world.diagnostics();
+  out.instability_events = world.instability_events();
+  out.time_step_s = world.time_step_s();
+  out.critical_time_step_s = world.critical_time_step_s();
+  out.loop = loop;
+  const Diagnostics& d = out.diag;
+  const double scalars[] = {d.kinetic_energy_j, d.elastic_energy_j, d.gravitational_energy_j,
+                            d.max_strain,       d.time_s,           out.time_step_s,
+                            loop.real_time_factor};
+  for (double v : scalars)
+    if (!std::isfinite(v)) return false;
+  return !std::isnan(out.critical_time_step_s);
+}
+
+}  // namespace ros_layer
+}  // namespace mass_spring_sim

@@ -1,0 +1,309 @@
+#include "mass_spring_sim/ros/interaction.h"
+
+#include <ros/console.h>
+
+#include <limits>
+
+#include "mass_spring_sim/ros/conversions.h"
+
+namespace mass_spring_sim {
+namespace ros_layer {
+
+namespace {
+
+using visualization_msgs::InteractiveMarker;
+using visualization_msgs::InteractiveMarkerControl;
+using visualization_msgs::InteractiveMarkerFeedback;
+using visualization_msgs::Marker;
+
+Eigen::Vector3d to_eigen_pos(const geometry_msgs::Pose& pose) {
+  return {pose.position.x, pose.position.y, pose.position.z};
+}
+
+geometry_msgs::Pose pose_at(const Eigen::Vector3d& p) {
+  geometry_msgs::Pose pose;
+  pose.position = to_point(p);
+  pose.orientation.w = 1.0;
+  return pose;
+}
+
+}  // namespace
+
+Interaction::Interaction(ros::NodeHandle& pnh, int max_pin_handles)
+    : server_(std::make_unique<interactive_markers::InteractiveMarkerServer>(
+          pnh.resolveName("interaction"), "", false)),
+      max_pin_handles_(max_pin_handles) {}
+
+std::string Interaction::pin_marker_name(const std::string& body, int node) {
+  return body + "/pin/" + std::to_string(node);
+}
+
+void Interaction::set_world(const World& world, const MarkerBuilder& markers,
+                            const std::string& frame_id) {
+  world_ = &world;
+  markers_ = &markers;
+  frame_id_ = frame_id;
+  drag_ = Drag();
+  dragged_pin_.clear();
+  handles_.clear();
+  pending_.clear();
+  server_->clear();
+
+  // One menu for every body; the entry tells the action, the marker name the body.
+  menu_ = interactive_markers::MenuHandler();
+  auto menu_cb = [this](const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
+    const int b = world_->model().find_body(f->marker_name);
+    if (b >= 0) on_menu(b, f);
+  };
+  pin_entry_ = menu_.insert("Pin here", menu_cb);
+  unpin_entry_ = menu_.insert("Unpin", menu_cb);
+  cut_entry_ = menu_.insert("Cut here", menu_cb);
+  release_entry_ = menu_.insert("Release", menu_cb);
+
+  for (int b = 0; b < static_cast<int>(world.model().bodies.size()); ++b) insert_body_marker(b);
+  update_pin_handles();
+  server_->applyChanges();
+}
+
+void Interaction::insert_body_marker(int b) {
+  const Model& model = world_->model();
+  const State& s = world_->state();
+  const Body& body = model.bodies[static_cast<std::size_t>(b)];
+  const double d = markers_->node_diameter(b);
+
+  InteractiveMarker im;
+  im.header.frame_id = frame_id_;
+  im.name = body.name;
+  im.description = body.name;
+  im.scale = 1.0f;
+  // The marker sits at the frame origin and its shapes are given in frame coordinates, so a
+  // drag's displacement is simply the marker position.
+  im.pose.orientation.w = 1.0;
+
+  InteractiveMarkerControl control;
+  control.name = "drag";
+  control.interaction_mode = InteractiveMarkerControl::MOVE_3D;
+  control.always_visible = true;
+  control.orientation.w = 1.0;
+
+  // Click targets: the surface if there is one, and the nodes; faint, the real look is ~markers.
+  Marker nodes;
+  nodes.type = Marker::SPHERE_LIST;
+  nodes.pose.orientation.w = 1.0;
+  nodes.scale.x = nodes.scale.y = nodes.scale.z = 1.5 * d;
+  nodes.color = rgba(0.6f, 0.8f, 1.0f, 0.15f);
+  Marker surface;
+  surface.type = Marker::TRIANGLE_LIST;
+  surface.pose.orientation.w = 1.0;
+  surface.scale.x = surface.scale.y = surface.scale.z = 1.0;
+  surface.color = rgba(0.6f, 0.8f, 1.0f, 0.1f);
+  for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
+    const Eigen::Vector3d x = s.x.col(n);
+    if (s.alive[static_cast<std::size_t>(n)] && x.allFinite()) nodes.points.push_back(to_point(x));
+  }
+  for (int t : world_->live_triangles()) {
+    if (t < body.first_triangle || t >= body.first_triangle + body.triangle_count) continue;
+    const auto& tri = model.triangles[static_cast<std::size_t>(t)];
+    const Eigen::Vector3d a = s.x.col(tri[0]), bb = s.x.col(tri[1]), c = s.x.col(tri[2]);
+    if (!a.allFinite() || !bb.allFinite() || !c.allFinite()) continue;
+    surface.points.push_back(to_point(a));
+    surface.points.push_back(to_point(bb));
+    surface.points.push_back(to_point(c));
+  }
+  if (!surface.points.empty()) control.markers.push_back(surface);
+  if (!nodes.points.empty()) control.markers.push_back(nodes);
+  im.controls.push_back(control);
+
+  server_->insert(im, [this, b](const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
+    on_body_feedback(b, f);
+  });
+  menu_.apply(*server_, im.name);
+}
+
+void Interaction::update_pin_handles() {
+  const Model& model = world_->model();
+  const State& s = world_->state();
+  std::map<std::string, Eigen::Vector3d> wanted;
+  std::map<std::string, std::pair<int, int>> where;  // name -> (body, local node)
+  for (int b = 0; b < static_cast<int>(model.bodies.size()); ++b) {
+    const Body& body = model.bodies[static_cast<std::size_t>(b)];
+    for (int n = 0; n < body.node_count; ++n) {
+      if (static_cast<int>(wanted.size()) >= max_pin_handles_) break;
+      const int g = body.first_node + n;
+      const auto k = static_cast<std::size_t>(g);
+      if (!s.pinned[k] || !s.alive[k]) continue;
+      const Eigen::Vector3d x = s.x.col(g);
+      if (!x.allFinite()) continue;
+      const std::string name = pin_marker_name(body.name, n);
+      wanted[name] = x;
+      where[name] = {b, n};
+    }
+  }
+  // Remove handles of nodes no longer pinned.
+  for (auto it = handles_.begin(); it != handles_.end();) {
+    if (wanted.count(it->first) == 0 && it->first != dragged_pin_) {
+      server_->erase(it->first);
+      it = handles_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  for (const auto& w : wanted) {
+    if (w.first == dragged_pin_) continue;  // rviz owns its pose while dragging
+    auto it = handles_.find(w.first);
+    if (it != handles_.end()) {
+      if ((it->second - w.second).norm() > 1e-9) {
+        server_->setPose(w.first, pose_at(w.second));
+        it->second = w.second;
+      }
+      continue;
+    }
+    const int b = where[w.first].first;
+    const int n = where[w.first].second;
+    InteractiveMarker im;
+    im.header.frame_id = frame_id_;
+    im.name = w.first;
+    im.description = "";
+    im.pose = pose_at(w.second);
+    im.scale = static_cast<float>(4.0 * markers_->node_diameter(b));
+    InteractiveMarkerControl control;
+    control.name = "move_pin";
+    control.interaction_mode = InteractiveMarkerControl::MOVE_3D;
+    control.always_visible = true;
+    control.orientation.w = 1.0;
+    Marker handle;
+    handle.type = Marker::CUBE;
+    handle.pose.orientation.w = 1.0;
+    const double size = 2.5 * markers_->node_diameter(b);
+    handle.scale.x = handle.scale.y = handle.scale.z = size;
+    handle.color = rgba(1.0f, 0.45f, 0.0f, 0.5f);
+    control.markers.push_back(handle);
+    im.controls.push_back(control);
+    server_->insert(im, [this, b, n](const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
+      on_pin_feedback(b, n, f);
+    });
+    handles_[w.first] = w.second;
+  }
+}
+
+void Interaction::update() {
+  if (world_ == nullptr) return;
+  if (!drag_.active) {
+    for (int b = 0; b < static_cast<int>(world_->model().bodies.size()); ++b)
+      insert_body_marker(b);
+  }
+  update_pin_handles();
+  server_->applyChanges();
+}
+
+std::vector<Command> Interaction::take_commands() {
+  std::vector<Command> out;
+  out.swap(pending_);
+  return out;
+}
+
+int Interaction::nearest_in_body(int b, const Eigen::Vector3d& p, bool pinned_only) const {
+  const Body& body = world_->model().bodies[static_cast<std::size_t>(b)];
+  const State& s = world_->state();
+  int best = -1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (int n = 0; n < body.node_count; ++n) {
+    const int g = body.first_node + n;
+    const auto k = static_cast<std::size_t>(g);
+    if (!s.alive[k] || (pinned_only && !s.pinned[k])) continue;
+    const double d = (s.x.col(g) - p).squaredNorm();
+    if (d < best_d) {
+      best_d = d;
+      best = n;
+    }
+  }
+  return best;
+}
+
+void Interaction::on_body_feedback(int b, const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
+  const std::string& name = world_->model().bodies[static_cast<std::size_t>(b)].name;
+  switch (f->event_type) {
+    case InteractiveMarkerFeedback::MOUSE_DOWN: {
+      if (!f->mouse_point_valid) {
+        ROS_WARN_THROTTLE(1.0, "interaction: click on '%s' without a 3-D point, ignored", name.c_str());
+        return;
+      }
+      const Eigen::Vector3d click = to_eigen(f->mouse_point);
+      const int n = nearest_in_body(b, click, false);
+      if (n < 0 || !click.allFinite()) return;
+      drag_.active = true;
+      drag_.marker = name;
+      drag_.body = b;
+      drag_.node = n;
+      drag_.node_start = world_->state().x.col(world_->model().bodies[static_cast<std::size_t>(b)].first_node + n);
+      drag_.pose_start = to_eigen_pos(f->pose);
+      pending_.push_back(Command{Command::Type::kGrab, name, {n}, {drag_.node_start}});
+      break;
+    }
+    case InteractiveMarkerFeedback::POSE_UPDATE: {
+      if (!drag_.active || drag_.body != b) return;
+      const Eigen::Vector3d target = drag_.node_start + (to_eigen_pos(f->pose) - drag_.pose_start);
+      if (!target.allFinite()) return;
+      pending_.push_back(Command{Command::Type::kGrab, name, {drag_.node}, {target}});
+      break;
+    }
+    case InteractiveMarkerFeedback::MOUSE_UP: {
+      if (!drag_.active || drag_.body != b) return;
+      pending_.push_back(Command{Command::Type::kRelease, name, {drag_.node}, {}});
+      drag_ = Drag();
+      // Back to the origin: the body shapes are given in frame coordinates.
+      server_->setPose(name, pose_at(Eigen::Vector3d::Zero()));
+      server_->applyChanges();
+      break;
+    }
+    default:
+      break;
+  }
+}
+
+void Interaction::on_pin_feedback(int b, int n, const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
+  const std::string& body = world_->model().bodies[static_cast<std::size_t>(b)].name;
+  const Eigen::Vector3d p = to_eigen_pos(f->pose);
+  switch (f->event_type) {
+    case InteractiveMarkerFeedback::MOUSE_DOWN:
+      dragged_pin_ = f->marker_name;
+      break;
+    case InteractiveMarkerFeedback::POSE_UPDATE:
+    case InteractiveMarkerFeedback::MOUSE_UP:
+      if (p.allFinite()) pending_.push_back(Command{Command::Type::kPin, body, {n}, {p}});
+      if (f->event_type == InteractiveMarkerFeedback::MOUSE_UP) dragged_pin_.clear();
+      break;
+    default:
+      break;
+  }
+}
+
+void Interaction::on_menu(int b, const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
+  if (f->event_type != InteractiveMarkerFeedback::MENU_SELECT) return;
+  const Body& body = world_->model().bodies[static_cast<std::size_t>(b)];
+  const State& s = world_->state();
+  if (f->menu_entry_id == release_entry_) {
+    for (int n = 0; n < body.node_count; ++n)
+      if (s.grabbed[static_cast<std::size_t>(body.first_node + n)])
+        pending_.push_back(Command{Command::Type::kRelease, body.name, {n}, {}});
+    return;
+  }
+  if (!f->mouse_point_valid) {
+    ROS_WARN("interaction: menu on '%s' without a 3-D point, ignored", body.name.c_str());
+    return;
+  }
+  const Eigen::Vector3d p = to_eigen(f->mouse_point);
+  if (f->menu_entry_id == pin_entry_) {
+    const int n = nearest_in_body(b, p, false);
+    if (n >= 0) pending_.push_back(Command{Command::Type::kPin, body.name, {n}, {}});
+  } else if (f->menu_entry_id == unpin_entry_) {
+    const int n = nearest_in_body(b, p, true);
+    if (n >= 0) pending_.push_back(Command{Command::Type::kUnpin, body.name, {n}, {}});
+  } else if (f->menu_entry_id == cut_entry_) {
+    const int n = nearest_in_body(b, p, false);
+    if (n >= 0) pending_.push_back(Command{Command::Type::kCut, body.name, {n}, {}});
+  }
+}
+
+}  // namespace ros_layer
+}  // namespace mass_spring_sim

@@ -1,0 +1,461 @@
+#include "mass_spring_sim/ros/node.h"
+
+#include <geometry_msgs/TransformStamped.h>
+#include <rosgraph_msgs/Clock.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "mass_spring_sim/core/scene.h"
+#include "mass_spring_sim/ros/conversions.h"
+
+namespace mass_spring_sim {
+namespace ros_layer {
+
+namespace {
+
+// A loop that falls this far behind real time re-anchors instead of sprinting to catch up:
+// the physics never changes to keep up, only the real-time factor drops.
+constexpr double kMaxLagS = 0.1;
+// Paused, the loop still serves callbacks and publishes at this period [s].
+constexpr double kPausedSleepS = 0.002;
+constexpr int kMaxStepService = 100000;
+
+ros::WallDuration period(double rate_hz) { return ros::WallDuration(1.0 / rate_hz); }
+
+// Next due time of a periodic output: one period on, or from now if we fell behind.
+ros::WallTime next_due(const ros::WallTime& due, const ros::WallTime& now, double rate_hz) {
+  const ros::WallTime next = due + period(rate_hz);
+  return next < now ? now + period(rate_hz) : next;
+}
+
+Status check_finite(const std::vector<geometry_msgs::Point>& points, const char* field) {
+  for (std::size_t k = 0; k < points.size(); ++k)
+    if (!is_finite(points[k]))
+      return Status::error(std::string(field) + "[" + std::to_string(k) + "] is not finite");
+  return Status::success();
+}
+
+}  // namespace
+
+SimulationNode::SimulationNode(const ros::NodeHandle& nh, const ros::NodeHandle& pnh)
+    : nh_(nh), pnh_(pnh) {}
+
+Status SimulationNode::init() {
+  params_ = read_params(pnh_);
+  if (Status st = params_.validate(); !st) return st;
+  paused_ = params_.start_paused;
+
+  scene_path_ = params_.scene_path.empty() ? default_scene_path() : params_.scene_path;
+  std::unique_ptr<World> world;
+  if (Status st = load_world(scene_path_, &world); !st) return st;
+
+  state_pub_.advertise(pnh_, "state", 100);
+  markers_pub_ = pnh_.advertise<visualization_msgs::MarkerArray>("markers", 2);
+  events_pub_ = pnh_.advertise<Event>("events", 100);
+  if (params_.publish_clock) clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
+  interaction_ = std::make_unique<Interaction>(pnh_, params_.max_pin_handles);
+  swap_in(std::move(world), scene_path_);
+
+  services_.push_back(pnh_.advertiseService("pin", &SimulationNode::on_pin, this));
+  services_.push_back(pnh_.advertiseService("grab", &SimulationNode::on_grab, this));
+  services_.push_back(pnh_.advertiseService("release", &SimulationNode::on_release, this));
+  services_.push_back(pnh_.advertiseService("cut", &SimulationNode::on_cut, this));
+  services_.push_back(pnh_.advertiseService("nearest_node", &SimulationNode::on_nearest_node, this));
+  services_.push_back(pnh_.advertiseService("step", &SimulationNode::on_step, this));
+  services_.push_back(pnh_.advertiseService("load_scene", &SimulationNode::on_load_scene, this));
+  services_.push_back(pnh_.advertiseService("reset", &SimulationNode::on_reset, this));
+  services_.push_back(pnh_.advertiseService("pause", &SimulationNode::on_pause, this));
+
+  diagnostics_ = std::make_unique<diagnostic_updater::Updater>(nh_, pnh_);
+  diagnostics_->setHardwareID("mass_spring_sim");
+  diagnostics_->add("simulation", this, &SimulationNode::diagnose);
+
+  clock_s_ = params_.clock_start_s;
+  publish_clock();
+  ROS_INFO("mass_spring_node: scene '%s', frame '%s', %zu bodies, %d nodes, outer step %g s, "
+           "%d substeps%s",
+           scene_path_.c_str(), frame_id_.c_str(), world_->model().bodies.size(),
+           world_->model().node_count(), params_.outer_step_s, substeps(),
+           paused_ ? ", paused" : "");
+  return Status::success();
+}
+
+Status SimulationNode::load_world(const std::string& path, std::unique_ptr<World>* world) const {
+  const std::string resolved = resolve_path(path);
+  if (resolved.empty()) return Status::error("scene '" + path + "': unknown package");
+  try {
+    Model model = build_model(load_scene_file(resolved));
+    *world = std::make_unique<World>(std::move(model));
+  } catch (const SceneError& e) {
+    return Status::error(e.what());
+  } catch (const std::exception& e) {
+    return Status::error("scene '" + path + "': " + e.what());
+  }
+  if ((*world)->model().bodies.empty()) {
+    world->reset();
+    return Status::error("scene '" + path + "': has no bodies");
+  }
+  return Status::success();
+}
+
+void SimulationNode::swap_in(std::unique_ptr<World> world, const std::string& path) {
+  // Order matters: the interaction layer observes world_ and markers_, so it is pointed at the
+  // new ones before anything else runs (nothing else runs: single thread).
+  world_ = std::move(world);
+  scene_path_ = path;
+  frame_id_ = params_.frame_id.empty() ? world_->model().settings.frame_id : params_.frame_id;
+  scene_fixed_dt_ = !world_->time_step_auto();
+  MarkerStyle style;
+  style.strain_color_scale = params_.strain_color_scale;
+  markers_ = std::make_unique<MarkerBuilder>(world_->model(), style);
+  interaction_->set_world(*world_, *markers_, frame_id_);
+  scene_changed_ = true;
+  last_substeps_ = substeps();
+}
+
+int SimulationNode::substeps() const {
+  if (scene_fixed_dt_) {
+    const double n = std::round(params_.outer_step_s / world_->time_step_s());
+    return std::max(1, static_cast<int>(std::min(n, 1e6)));
+  }
+  return world_->substeps_for(params_.outer_step_s);
+}
+
+bool SimulationNode::outer_step() {
+  const int n = substeps();
+  if (!scene_fixed_dt_) {
+    // n steps of outer/n each: simulated time advances by exactly the outer step, and the step
+    // stays below safety_factor * dt_cr (the core picks n). set_time_step restarts the scheme
+    // (Eq. 6) only when dt actually changes (after a pin, cut or reset).
+    const double dt = params_.outer_step_s / n;
+    if (std::abs(world_->time_step_s() - dt) > 1e-12 * dt) {
+      std::string warning;
+      if (Status st = world_->set_time_step(dt, &warning); !st)
+        ROS_ERROR_THROTTLE(5.0, "set_time_step(%g): %s", dt, st.message.c_str());
+    }
+  }
+  last_substeps_ = n;
+  const double t0 = world_->state().time_s;
+  const int good = world_->step_n(n);
+  const double advanced = world_->state().time_s - t0;
+  if (advanced > 0.0 && std::isfinite(advanced)) clock_s_ += advanced;
+  ++outer_steps_;
+  window_steps_ += good;
+  if (good < n) {
+    ROS_WARN_THROTTLE(2.0, "unstable step at t = %.4f s (%s); rolled back, %d events so far",
+                      world_->instability().time_s, world_->instability().reason.c_str(),
+                      world_->instability_events());
+    return false;
+  }
+  return true;
+}
+
+CommandResult SimulationNode::execute(const Command& command) {
+  const CommandResult result = apply(*world_, command);
+  if (result.status) publish_event(make_event(*world_, command, result));
+  return result;
+}
+
+void SimulationNode::publish_event(Event event) {
+  event.header.seq = event_seq_++;
+  event.header.stamp = stamp_now();
+  event.header.frame_id = frame_id_;
+  events_pub_.publish(event);
+}
+
+ros::Time SimulationNode::stamp_now() const {
+  return params_.publish_clock ? ros::Time(clock_s_) : ros::Time::now();
+}
+
+void SimulationNode::publish_clock() {
+  if (!params_.publish_clock) return;
+  rosgraph_msgs::Clock msg;
+  msg.clock = ros::Time(clock_s_);
+  clock_pub_.publish(msg);
+}
+
+void SimulationNode::publish_state(const ros::Time& stamp) {
+  LoopInfo loop;
+  loop.substeps = last_substeps_;
+  loop.outer_step_s = params_.outer_step_s;
+  loop.real_time_factor = measured_rtf_;
+  loop.paused = paused_;
+  if (!fill_snapshot(*world_, loop, frame_id_, snapshot_)) {
+    ROS_ERROR_THROTTLE(2.0, "state has non-finite values: not published");
+    return;
+  }
+  state_pub_.publish(snapshot_, stamp);
+}
+
+void SimulationNode::publish_markers(const ros::Time& stamp) {
+  // Markers are only built while someone subscribes.
+  if (markers_pub_.getNumSubscribers() == 0) return;
+  markers_->build(*world_, frame_id_, stamp, scene_changed_, marker_array_);
+  scene_changed_ = false;
+  markers_pub_.publish(marker_array_);
+}
+
+void SimulationNode::publish_tf(const ros::Time& stamp) {
+  // A frame per body at its centre of mass; never twice with one stamp (paused, sim clock).
+  if (stamp <= last_tf_stamp_) return;
+  std::vector<geometry_msgs::TransformStamped> transforms;
+  const Model& model = world_->model();
+  for (int b = 0; b < static_cast<int>(model.bodies.size()); ++b) {
+    const std::string& name = model.bodies[static_cast<std::size_t>(b)].name;
+    if (name == frame_id_) continue;
+    const Eigen::Vector3d com = world_->body_center_of_mass(b);
+    if (!com.allFinite()) continue;  // e.g. every node cut
+    geometry_msgs::TransformStamped t;
+    t.header.stamp = stamp;
+    t.header.frame_id = frame_id_;
+    t.child_frame_id = name;
+    t.transform.translation = to_vector3(com);
+    t.transform.rotation.w = 1.0;
+    transforms.push_back(t);
+  }
+  if (!transforms.empty()) tf_.sendTransform(transforms);
+  last_tf_stamp_ = stamp;
+}
+
+void SimulationNode::publish_outputs(const ros::WallTime& now) {
+  const ros::Time stamp = stamp_now();
+  if (params_.state_rate_hz > 0.0 && now >= next_state_) {
+    publish_state(stamp);
+    publish_tf(stamp);
+    next_state_ = next_due(next_state_, now, params_.state_rate_hz);
+  }
+  if (params_.markers_rate_hz > 0.0 && now >= next_markers_) {
+    publish_markers(stamp);
+    next_markers_ = next_due(next_markers_, now, params_.markers_rate_hz);
+  }
+  if (params_.interaction_rate_hz > 0.0 && now >= next_interaction_) {
+    interaction_->update();
+    next_interaction_ = next_due(next_interaction_, now, params_.interaction_rate_hz);
+  }
+  if (now >= next_diagnostics_) {
+    diagnostics_->force_update();
+    next_diagnostics_ = next_due(next_diagnostics_, now, 1.0);
+  }
+}
+
+void SimulationNode::measure(const ros::WallTime& now) {
+  const double dt_wall = (now - window_start_).toSec();
+  if (dt_wall < 1.0) return;
+  measured_rtf_ = (clock_s_ - window_clock_s_) / dt_wall;
+  outer_step_rate_hz_ = static_cast<double>(outer_steps_ - window_outer_steps_) / dt_wall;
+  step_rate_hz_ = static_cast<double>(window_steps_) / dt_wall;
+  window_start_ = now;
+  window_clock_s_ = clock_s_;
+  window_outer_steps_ = outer_steps_;
+  window_steps_ = 0;
+}
+
+void SimulationNode::pace() {
+  if (paused_ || params_.real_time_factor <= 0.0) {
+    if (paused_) ros::WallDuration(kPausedSleepS).sleep();
+    wall_anchor_ = ros::WallTime::now();
+    clock_anchor_s_ = clock_s_;
+    return;
+  }
+  const ros::WallTime due =
+      wall_anchor_ + ros::WallDuration((clock_s_ - clock_anchor_s_) / params_.real_time_factor);
+  const ros::WallTime now = ros::WallTime::now();
+  if (due > now) {
+    (due - now).sleep();
+  } else if ((now - due).toSec() > kMaxLagS) {
+    ++lag_events_;
+    ROS_WARN_THROTTLE(5.0, "cannot keep up with real_time_factor %.2f (measured %.2f, %d substeps "
+                      "per outer step); the physics is unchanged, only slower",
+                      params_.real_time_factor, measured_rtf_, last_substeps_);
+    wall_anchor_ = now;
+    clock_anchor_s_ = clock_s_;
+  }
+}
+
+void SimulationNode::run() {
+  const ros::WallTime start = ros::WallTime::now();
+  wall_anchor_ = window_start_ = start;
+  clock_anchor_s_ = window_clock_s_ = clock_s_;
+  next_state_ = next_markers_ = next_interaction_ = next_diagnostics_ = next_clock_ = start;
+  while (ros::ok()) {
+    // Every callback (services, marker feedback, /clock) runs here, between two steps.
+    ros::spinOnce();
+    for (const Command& c : interaction_->take_commands()) {
+      const CommandResult r = execute(c);
+      if (!r.status)
+        ROS_DEBUG("interaction %s ignored: %s", command_name(c.type), r.status.message.c_str());
+    }
+    if (!paused_) {
+      outer_step();
+      publish_clock();
+    } else {
+      const ros::WallTime now = ros::WallTime::now();
+      if (now >= next_clock_) {  // late subscribers still get the (frozen) time
+        publish_clock();
+        next_clock_ = now + ros::WallDuration(0.1);
+      }
+    }
+    const ros::WallTime now = ros::WallTime::now();
+    measure(now);
+    publish_outputs(now);
+    pace();
+  }
+}
+
+void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
+  const Diagnostics d = world_->diagnostics();
+  const double dt_cr = world_->critical_time_step_s();
+  const double ratio = std::isfinite(dt_cr) && dt_cr > 0.0 ? world_->time_step_s() / dt_cr : 0.0;
+  if (world_->instability_events() > 0) {
+    stat.summaryf(diagnostic_msgs::DiagnosticStatus::ERROR, "%d instability events",
+                  world_->instability_events());
+  } else if (ratio > 1.0) {
+    stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "time step above the critical step");
+  } else if (!paused_ && params_.real_time_factor > 0.0 &&
+             measured_rtf_ < 0.9 * params_.real_time_factor) {
+    stat.summaryf(diagnostic_msgs::DiagnosticStatus::WARN,
+                  "cannot keep up: real-time factor %.2f of %.2f", measured_rtf_,
+                  params_.real_time_factor);
+  } else {
+    stat.summary(diagnostic_msgs::DiagnosticStatus::OK, paused_ ? "paused" : "running");
+  }
+  stat.add("scene", scene_path_);
+  stat.add("paused", paused_);
+  stat.add("simulated time [s]", d.time_s);
+  stat.add("outer step rate [Hz]", outer_step_rate_hz_);
+  stat.add("step rate [Hz]", step_rate_hz_);
+  stat.add("real-time factor (measured)", measured_rtf_);
+  stat.add("real-time factor (target)", params_.real_time_factor);
+  stat.add("time step [s]", world_->time_step_s());
+  stat.add("critical time step [s]", dt_cr);
+  stat.add("time step / critical", ratio);
+  stat.add("substeps", last_substeps_);
+  stat.add("instability events", world_->instability_events());
+  stat.add("fell behind real time", lag_events_);
+  stat.add("live nodes", d.live_nodes);
+  stat.add("live springs", d.live_springs);
+  stat.add("kinetic energy [J]", d.kinetic_energy_j);
+  stat.add("potential energy [J]", d.potential_energy_j());
+}
+
+// --- services: validate (the World's Status), apply, answer; nothing changes on error --------
+
+bool SimulationNode::on_pin(Pin::Request& req, Pin::Response& res) {
+  Status st = check_finite(req.positions, "positions");
+  if (st) {
+    Command c{req.pinned ? Command::Type::kPin : Command::Type::kUnpin, req.body,
+              std::vector<int>(req.nodes.begin(), req.nodes.end()), {}};
+    for (const auto& p : req.positions) c.positions.push_back(to_eigen(p));
+    st = execute(c).status;
+  }
+  res.success = st.ok;
+  res.message = st.message;
+  return true;
+}
+
+bool SimulationNode::on_grab(Grab::Request& req, Grab::Response& res) {
+  Status st = is_finite(req.target) ? Status::success() : Status::error("target is not finite");
+  if (st) st = execute(Command{Command::Type::kGrab, req.body, {req.node}, {to_eigen(req.target)}}).status;
+  res.success = st.ok;
+  res.message = st.message;
+  return true;
+}
+
+bool SimulationNode::on_release(Release::Request& req, Release::Response& res) {
+  const Status st = execute(Command{Command::Type::kRelease, req.body, {req.node}, {}}).status;
+  res.success = st.ok;
+  res.message = st.message;
+  return true;
+}
+
+bool SimulationNode::on_cut(Cut::Request& req, Cut::Response& res) {
+  const CommandResult r = execute(
+      Command{Command::Type::kCut, req.body, std::vector<int>(req.nodes.begin(), req.nodes.end()), {}});
+  res.success = r.status.ok;
+  res.message = r.status.message;
+  res.springs_removed = r.status ? r.springs_removed : 0;
+  return true;
+}
+
+bool SimulationNode::on_nearest_node(NearestNode::Request& req, NearestNode::Response& res) {
+  res.success = false;
+  if (!is_finite(req.point)) {
+    res.message = "point is not finite";
+    return true;
+  }
+  int body = -1, node = -1;
+  double distance = 0.0;
+  if (!world_->nearest_node(to_eigen(req.point), &body, &node, &distance)) {
+    res.message = "no live node";
+    return true;
+  }
+  res.success = true;
+  res.body = world_->model().bodies[static_cast<std::size_t>(body)].name;
+  res.node = node;
+  res.distance = distance;
+  return true;
+}
+
+bool SimulationNode::on_step(Step::Request& req, Step::Response& res) {
+  res.success = false;
+  res.steps_taken = 0;
+  if (!paused_) {
+    res.message = "~step works while paused: call ~pause with data: true first";
+  } else if (req.steps < 1 || req.steps > kMaxStepService) {
+    res.message = "steps: must be in [1, " + std::to_string(kMaxStepService) + "], got " +
+                  std::to_string(req.steps);
+  } else {
+    res.success = true;
+    for (int k = 0; k < req.steps; ++k) {
+      ++res.steps_taken;
+      if (!outer_step()) {
+        res.success = false;
+        res.message = "unstable at step " + std::to_string(k) + ": " + world_->instability().reason;
+        break;
+      }
+    }
+    publish_clock();
+    publish_event(make_event(*world_, "step", std::to_string(res.steps_taken)));
+  }
+  res.sim_time = world_->state().time_s;
+  return true;
+}
+
+bool SimulationNode::on_load_scene(LoadScene::Request& req, LoadScene::Response& res) {
+  std::unique_ptr<World> world;
+  Status st = req.path.empty() ? Status::error("path is empty") : load_world(req.path, &world);
+  if (st) {
+    swap_in(std::move(world), req.path);
+    publish_event(make_event(*world_, "load_scene", req.path));
+    std::ostringstream msg;
+    msg << "loaded '" << req.path << "': " << world_->model().bodies.size() << " bodies, "
+        << world_->model().node_count() << " nodes";
+    st.message = msg.str();
+    ROS_INFO("%s", st.message.c_str());
+  }
+  res.success = st.ok;
+  res.message = st.message;
+  return true;
+}
+
+bool SimulationNode::on_reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  world_->reset();
+  interaction_->set_world(*world_, *markers_, frame_id_);  // drops a drag in progress
+  publish_event(make_event(*world_, "reset", ""));
+  res.success = true;
+  res.message = "reset to the scene's initial state";
+  return true;
+}
+
+bool SimulationNode::on_pause(std_srvs::SetBool::Request& req, std_srvs::SetBool::Response& res) {
+  paused_ = req.data;
+  publish_event(make_event(*world_, paused_ ? "pause" : "resume", ""));
+  res.success = true;
+  res.message = paused_ ? "paused" : "running";
+  return true;
+}
+
+}  // namespace ros_layer
+}  // namespace mass_spring_sim

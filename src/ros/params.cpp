@@ -1,0 +1,76 @@
+#include "mass_spring_sim/ros/params.h"
+
+#include <ros/package.h>
+
+#include <cmath>
+#include <sstream>
+
+namespace mass_spring_sim {
+namespace ros_layer {
+
+namespace {
+
+std::string describe(const std::string& key, double value, const std::string& must) {
+  std::ostringstream out;
+  out << "~" << key << ": must be " << must << ", got " << value;
+  return out.str();
+}
+
+}  // namespace
+
+Status NodeParams::validate() const {
+  if (!std::isfinite(markers_rate_hz) || markers_rate_hz < 0.0)
+    return Status::error(describe("markers_rate", markers_rate_hz, ">= 0 Hz"));
+  if (!std::isfinite(state_rate_hz) || state_rate_hz < 0.0)
+    return Status::error(describe("state_rate", state_rate_hz, ">= 0 Hz"));
+  if (!std::isfinite(outer_step_s) || outer_step_s <= 0.0 || outer_step_s > 0.1)
+    return Status::error(describe("outer_step", outer_step_s, "in (0, 0.1] s"));
+  if (!std::isfinite(real_time_factor) || real_time_factor < 0.0)
+    return Status::error(describe("real_time_factor", real_time_factor, ">= 0 (0: as fast as possible)"));
+  if (!std::isfinite(clock_start_s) || clock_start_s <= 1.0)
+    return Status::error(describe("clock_start", clock_start_s,
+                                  "> 1 s (interactive markers drop feedback before 1 s)"));
+  if (!std::isfinite(interaction_rate_hz) || interaction_rate_hz < 0.0)
+    return Status::error(describe("interaction_rate", interaction_rate_hz, ">= 0 Hz"));
+  if (max_pin_handles < 0)
+    return Status::error(describe("max_pin_handles", max_pin_handles, ">= 0"));
+  if (!std::isfinite(strain_color_scale) || strain_color_scale <= 0.0)
+    return Status::error(describe("strain_color_scale", strain_color_scale, "> 0"));
+  return Status::success();
+}
+
+NodeParams read_params(const ros::NodeHandle& pnh) {
+  NodeParams p;
+  pnh.param("scene", p.scene_path, p.scene_path);
+  pnh.param("frame_id", p.frame_id, p.frame_id);
+  pnh.param("markers_rate", p.markers_rate_hz, p.markers_rate_hz);
+  pnh.param("state_rate", p.state_rate_hz, p.state_rate_hz);
+  pnh.param("outer_step", p.outer_step_s, p.outer_step_s);
+  pnh.param("real_time_factor", p.real_time_factor, p.real_time_factor);
+  pnh.param("publish_clock", p.publish_clock, p.publish_clock);
+  pnh.param("clock_start", p.clock_start_s, p.clock_start_s);
+  pnh.param("interaction_rate", p.interaction_rate_hz, p.interaction_rate_hz);
+  pnh.param("max_pin_handles", p.max_pin_handles, p.max_pin_handles);
+  pnh.param("strain_color_scale", p.strain_color_scale, p.strain_color_scale);
+  pnh.param("start_paused", p.start_paused, p.start_paused);
+  return p;
+}
+
+std::string resolve_path(const std::string& path) {
+  const std::string prefix = "package://";
+  if (path.compare(0, prefix.size(), prefix) != 0) return path;
+  const std::string rest = path.substr(prefix.size());
+  const std::size_t slash = rest.find('/');
+  const std::string package = rest.substr(0, slash);
+  const std::string dir = ros::package::getPath(package);
+  if (dir.empty()) return {};
+  return slash == std::string::npos ? dir : dir + rest.substr(slash);
+}
+
+std::string default_scene_path() {
+  const std::string dir = ros::package::getPath("mass_spring_sim");
+  return dir.empty() ? std::string("config/cloth.yaml") : dir + "/config/cloth.yaml";
+}
+
+}  // namespace ros_layer
+}  // namespace mass_spring_sim
