@@ -1,0 +1,68 @@
+"""Helpers shared by the rostest scripts of mass_spring_sim (no test cases here)."""
+import math
+import threading
+import time
+
+import rospy
+from mass_spring_sim.msg import State
+from visualization_msgs.msg import MarkerArray
+
+NODE = '/mass_spring_node'
+
+
+class Latest(object):
+    """Keeps the latest message of a topic, and a count."""
+
+    def __init__(self, topic, msg_type):
+        self._lock = threading.Lock()
+        self._msg = None
+        self.count = 0
+        self.sub = rospy.Subscriber(topic, msg_type, self._cb, queue_size=5)
+
+    def _cb(self, msg):
+        with self._lock:
+            self._msg = msg
+            self.count += 1
+
+    def get(self):
+        with self._lock:
+            return self._msg
+
+    def wait_next(self, timeout=10.0, pred=None):
+        """A message received after this call (and satisfying pred), or None on timeout."""
+        with self._lock:
+            start = self.count
+        deadline = time.time() + timeout
+        while time.time() < deadline and not rospy.is_shutdown():
+            with self._lock:
+                msg, count = self._msg, self.count
+            if count > start and (pred is None or pred(msg)):
+                return msg
+            time.sleep(0.01)
+        return None
+
+
+def state_listener():
+    return Latest(NODE + '/state', State)
+
+
+def markers_listener():
+    return Latest(NODE + '/markers', MarkerArray)
+
+
+def finite_point(p):
+    return math.isfinite(p.x) and math.isfinite(p.y) and math.isfinite(p.z)
+
+
+def body_slice(state, name):
+    b = list(state.body_names).index(name)
+    first = state.body_first_node[b]
+    return first, first + state.body_node_count[b]
+
+
+def markers_by_ns(array):
+    return {m.ns: m for m in array.markers}
+
+
+def wait_for_service(name, timeout=20.0):
+    rospy.wait_for_service(name, timeout=timeout)
