@@ -1,0 +1,70 @@
+#!/usr/bin/python3
+"""Recording ~state with rosbag for a few seconds gives messages without gaps that play back."""
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+import rosbag
+import rospy
+import rostest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import mss_test_util as util  # noqa: E402
+from mass_spring_sim.msg import State  # noqa: E402
+
+TOPIC = util.NODE + '/state'
+
+
+class RosbagTest(unittest.TestCase):
+    def setUp(self):
+        self.dir = tempfile.mkdtemp(prefix='mss_rosbag_')
+        self.bag = os.path.join(self.dir, 'state.bag')
+
+    def tearDown(self):
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+    def record(self, seconds):
+        self.assertIsNotNone(util.state_listener().wait_next(20.0), 'no ~state')
+        p = subprocess.Popen(['rosbag', 'record', '--buffsize=256', '-O', self.bag, TOPIC],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(seconds)
+        p.send_signal(signal.SIGINT)
+        p.wait(timeout=20)
+        self.assertTrue(os.path.exists(self.bag), 'no bag written')
+
+    def test_record_without_gaps_and_play_back(self):
+        self.record(4.0)
+        with rosbag.Bag(self.bag) as bag:
+            msgs = [m for _, m, _ in bag.read_messages(topics=[TOPIC])]
+        self.assertGreater(len(msgs), 250, 'about 100 Hz for ~3 s expected')
+        seqs = [m.header.seq for m in msgs]
+        self.assertEqual(seqs, list(range(seqs[0], seqs[0] + len(seqs))), 'gaps in header.seq')
+        stamps = [m.header.stamp for m in msgs]
+        self.assertTrue(all(a < b for a, b in zip(stamps, stamps[1:])), 'stamps not increasing')
+        times = [m.sim_time for m in msgs]
+        self.assertTrue(all(a < b for a, b in zip(times, times[1:])), 'sim_time not increasing')
+        self.assertTrue(all(len(m.positions) == 400 for m in msgs))
+        self.assertTrue(all(util.finite_point(p) for m in msgs[::25] for p in m.positions))
+
+        # Play back onto another topic and receive it.
+        received = []
+        sub = rospy.Subscriber('/playback/state', State, lambda m: received.append(m.header.seq),
+                               queue_size=1000)
+        time.sleep(0.5)
+        subprocess.run(['rosbag', 'play', '-q', self.bag, TOPIC + ':=/playback/state'],
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=60,
+                       check=True)
+        time.sleep(1.0)
+        sub.unregister()
+        self.assertGreater(len(received), 0.9 * len(msgs), 'playback lost messages')
+        self.assertTrue(set(received) <= set(seqs))
+
+
+if __name__ == '__main__':
+    rospy.init_node('test_rosbag')
+    rostest.rosrun('mass_spring_sim', 'rosbag', RosbagTest)
