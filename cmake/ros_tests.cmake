@@ -1,0 +1,16 @@
+# Tests of the ROS layer. Included by CMakeLists.txt inside if(CATKIN_ENABLE_TESTING).
+find_package(rostest REQUIRED)
+
+# Without a master: marker building and parameter validation.
+catkin_add_gtest(test_ros_layer test/ros/test_ros_layer.cpp)
+if(TARGET test_ros_layer)
+  target_link_libraries(test_ros_layer mass_spring_ros)
+  target_compile_options(test_ros_layer PRIVATE ${MSS_WARNINGS})
+endif()
+
+# With a master and the node (rostest): every service, markers, interaction, rate, rosbag.
+add_rostest(test/ros/services.test DEPENDENCIES mass_spring_node)
+add_rostest(test/ros/markers.test DEPENDENCIES mass_spring_node)
+add_rostest(test/ros/interaction.test DEPENDENCIES mass_spring_node)
+add_rostest(test/ros/state_hz.test DEPENDENCIES mass_spring_node)
+add_rostest(test/ros/rosbag.test DEPENDENCIES mass_spring_node)
