@@ -4,6 +4,7 @@ find_package(rostest REQUIRED)
 # Without a master: marker building and parameter validation.
 catkin_add_gtest(test_ros_layer test/ros/test_ros_layer.cpp)
 if(TARGET test_ros_layer)
+  target_include_directories(test_ros_layer SYSTEM PRIVATE ${MSS_ROS_INCLUDE_DIRS})
   target_link_libraries(test_ros_layer mass_spring_ros)
   target_compile_options(test_ros_layer PRIVATE ${MSS_WARNINGS})
 endif()
