@@ -44,7 +44,8 @@ add_library(mass_spring_core
   src/core/central_difference.cpp
   src/core/stability.cpp
   src/core/world.cpp)
-target_include_directories(mass_spring_core PUBLIC include ${EIGEN3_INCLUDE_DIR})
+target_include_directories(mass_spring_core PUBLIC include)
+target_include_directories(mass_spring_core SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 target_link_libraries(mass_spring_core PUBLIC yaml-cpp)
 target_compile_options(mass_spring_core PRIVATE ${MSS_WARNINGS})
 
@@ -55,7 +56,10 @@ target_link_libraries(mass_spring_run mass_spring_core)
 target_compile_options(mass_spring_run PRIVATE ${MSS_WARNINGS})
 
 # --- ROS layer: translation only (parameters and commands in, messages out) ------------------
-include(cmake/ros_layer.cmake OPTIONAL)
+option(MSS_WITH_ROS "Build the ROS layer (node, interaction); OFF builds the core alone" ON)
+if(MSS_WITH_ROS)
+  include(cmake/ros_layer.cmake OPTIONAL)
+endif()
 
 # --- tests --------------------------------------------------------------------------------------
 if(CATKIN_ENABLE_TESTING)
@@ -65,7 +69,8 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_stability.cpp
     test/core/test_world.cpp
     test/core/test_scene.cpp
-    test/core/test_runner.cpp)
+    test/core/test_runner.cpp
+    test/core/main.cpp)
   if(TARGET test_core)
     target_link_libraries(test_core mass_spring_core)
     target_compile_options(test_core PRIVATE ${MSS_WARNINGS})
@@ -74,7 +79,9 @@ if(CATKIN_ENABLE_TESTING)
       MSS_RUNNER="$<TARGET_FILE:mass_spring_run>")
     add_dependencies(test_core mass_spring_run)
   endif()
-  include(cmake/ros_tests.cmake OPTIONAL)
+  if(MSS_WITH_ROS)
+    include(cmake/ros_tests.cmake OPTIONAL)
+  endif()
 endif()
 
 install(TARGETS mass_spring_core mass_spring_run

@@ -78,16 +78,18 @@ class Checker {
 
 // Node mass from `mass` (total) or `node_mass` for a body of `count` nodes.
 double node_mass(const BodySpec& spec, int count, const Checker& check) {
-  const bool total = spec.mass_kg >= 0.0 || std::isnan(spec.mass_kg);
-  const bool each = spec.node_mass_kg >= 0.0 || std::isnan(spec.node_mass_kg);
-  if (total && each) check.fail("mass", "give either mass (total) or node_mass, not both");
-  if (!total && !each) check.fail("mass", "missing: give mass (kg, total) or node_mass (kg)");
-  if (total) {
-    check.positive(spec.mass_kg, "mass", "kg");
-    return spec.mass_kg / count;
+  if (spec.mass_kg && spec.node_mass_kg) {
+    check.fail("mass", "give either mass (total) or node_mass, not both");
   }
-  check.positive(spec.node_mass_kg, "node_mass", "kg");
-  return spec.node_mass_kg;
+  if (spec.mass_kg) {
+    check.positive(*spec.mass_kg, "mass", "kg");
+    return *spec.mass_kg / count;
+  }
+  if (spec.node_mass_kg) {
+    check.positive(*spec.node_mass_kg, "node_mass", "kg");
+    return *spec.node_mass_kg;
+  }
+  check.fail("mass", "missing: give mass (kg, total) or node_mass (kg)");
 }
 
 void build_cloth(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker& check) {

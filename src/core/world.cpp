@@ -11,13 +11,20 @@ namespace mass_spring_sim {
 
 namespace {
 
-// The energy-growth check runs every kCheckEvery steps. An explicit scheme past its stability
-// limit amplifies its top mode geometrically; a passive system driven by gravity grows at most
-// polynomially. kGrowthChecks consecutive checks in which the kinetic energy grows more than
-// kGrowthFactor times (so 4^3 = 64x in 96 steps) is taken as blow-up.
+// Blow-up detection runs every kCheckEvery steps (a check costs about one force pass, so about
+// 3 % of the stepping). Two signs of an explicit scheme past its stability limit:
+// - growth rate: the kinetic energy grows more than kGrowthFactor times in each of
+//   kGrowthChecks consecutive checks (64x in 96 steps). A passive system driven by gravity grows
+//   at most polynomially and never trips it.
+// - energy from nowhere: with no node prescribed, the total energy (kinetic + elastic +
+//   gravitational) may only oscillate about its value after the last operation; a gain larger
+//   than kEnergyGainFactor times the reference scale (the measured kinetic energy of a mode near
+//   the limit is up to 4x off, so the margin is wide) (kinetic + elastic + m |g| L, L the size of
+//   the body) is blow-up, even when the geometric nonlinearity saturates the growth.
 constexpr int kCheckEvery = 32;
 constexpr int kGrowthChecks = 3;
 constexpr double kGrowthFactor = 4.0;
+constexpr double kEnergyGainFactor = 10.0;
 // Below this kinetic energy [J] growth is not judged (a body starting from rest).
 constexpr double kEnergyFloorJ = 1e-9;
 
@@ -110,8 +117,7 @@ void World::on_change() {
       restart_scheme();
     }
   }
-  growth_checks_ = 0;
-  last_check_energy_j_ = kinetic_energy(model_, state_);
+  reset_energy_reference();
   // Roll-back must never undo an operation: the last good state is the one just changed.
   take_snapshot();
 }
@@ -163,8 +169,63 @@ void World::take_snapshot() { snapshot_ = state_; }
 
 void World::roll_back() {
   state_ = snapshot_;
+  reset_energy_reference();
+}
+
+void World::reset_energy_reference() {
   growth_checks_ = 0;
   last_check_energy_j_ = kinetic_energy(model_, state_);
+  take_energy_reference();
+}
+
+void World::take_energy_reference() {
+  const Diagnostics d = diagnostics();
+  energy_reference_pending_ = false;
+  reference_energy_j_ = d.total_energy_j();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  double mass = 0.0;
+  for (int n = 0; n < model_.node_count(); ++n) {
+    if (!state_.alive[n]) continue;
+    lo = lo.cwiseMin(state_.x.col(n));
+    hi = hi.cwiseMax(state_.x.col(n));
+    mass += model_.mass[n];
+  }
+  const double size = mass > 0.0 ? (hi - lo).norm() : 0.0;
+  reference_scale_j_ = d.kinetic_energy_j + d.elastic_energy_j +
+                       mass * model_.settings.gravity_m_per_s2.norm() * size + kEnergyFloorJ;
+}
+
+std::string World::check_energy() {
+  std::ostringstream m;
+  const double ke = kinetic_energy(model_, state_);
+  if (last_check_energy_j_ > kEnergyFloorJ && ke > kGrowthFactor * last_check_energy_j_) {
+    ++growth_checks_;
+  } else {
+    growth_checks_ = 0;
+  }
+  last_check_energy_j_ = ke;
+  if (growth_checks_ >= kGrowthChecks) {
+    m << "energy growth: kinetic energy rose more than " << kGrowthFactor << "x in each of "
+      << kGrowthChecks << " checks " << kCheckEvery << " steps apart (now " << ke << " J)";
+    return m.str();
+  }
+  for (int n : scratch_.fixed_nodes) {
+    // Work done by a grabbed node is real: no energy bound while one is grabbed.
+    if (state_.grabbed[n]) return {};
+  }
+  if (energy_reference_pending_) {
+    take_energy_reference();
+    return {};
+  }
+  const Diagnostics d = diagnostics();
+  const double gain = d.total_energy_j() - reference_energy_j_;
+  if (gain > kEnergyGainFactor * reference_scale_j_) {
+    m << "energy growth: total energy rose by " << gain << " J with nothing doing work (reference "
+      << reference_energy_j_ << " J, scale " << reference_scale_j_ << " J)";
+    return m.str();
+  }
+  return {};
 }
 
 bool World::step() {
@@ -173,19 +234,8 @@ bool World::step() {
   if (!finite) {
     reason = "non-finite position";
   } else if (state_.step % kCheckEvery == 0) {
-    const double ke = kinetic_energy(model_, state_);
-    if (last_check_energy_j_ > kEnergyFloorJ && ke > kGrowthFactor * last_check_energy_j_) {
-      ++growth_checks_;
-    } else {
-      growth_checks_ = 0;
-    }
-    last_check_energy_j_ = ke;
-    if (growth_checks_ >= kGrowthChecks) {
-      std::ostringstream m;
-      m << "energy growth: kinetic energy rose more than " << kGrowthFactor << "x in each of "
-        << kGrowthChecks << " checks " << kCheckEvery << " steps apart (now " << ke << " J)";
-      reason = m.str();
-    } else if (growth_checks_ == 0) {
+    reason = check_energy();
+    if (reason.empty() && growth_checks_ == 0) {
       take_snapshot();
       instability_.unstable = false;
     }
@@ -273,6 +323,8 @@ Status World::pin(const std::string& body, const std::vector<int>& nodes, bool p
   }
   rebuild_fixed_nodes();
   on_change();
+  // A moved pin does work at the next step: the energy reference is taken after it.
+  if (!positions.empty()) energy_reference_pending_ = true;
   return Status::success();
 }
 

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <map>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -60,8 +61,8 @@ struct BodySpec {
 
   // Mass: exactly one of total (spread evenly over the nodes) or per node. Custom bodies give
   // the mass of each node in their node list instead.
-  double mass_kg = -1.0;
-  double node_mass_kg = -1.0;
+  std::optional<double> mass_kg;
+  std::optional<double> node_mass_kg;
 
   // Spring families. cloth: edges (+ optional shear, bend); cube: edges, face_diagonals,
   // space_diagonals (each switchable); rope: edges (+ optional bend).

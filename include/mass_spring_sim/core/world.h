@@ -117,9 +117,16 @@ class World {
   StabilityEstimate stability_;
   bool dt_auto_ = true;
   double dt_s_ = 1e-3;
-  // Energy-growth check (every kCheckEvery steps): explicit blow-up grows geometrically.
+  // Blow-up detection (world.cpp, check_energy): kinetic-energy growth rate, and total energy
+  // gained without anything doing work, against the reference taken after the last operation.
+  std::string check_energy();
+  void reset_energy_reference();
+  void take_energy_reference();
   double last_check_energy_j_ = 0.0;
   int growth_checks_ = 0;
+  bool energy_reference_pending_ = true;
+  double reference_energy_j_ = 0.0;
+  double reference_scale_j_ = 0.0;
   InstabilityReport instability_;
   int instability_events_ = 0;
 };

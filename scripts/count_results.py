@@ -1,0 +1,55 @@
+#!/usr/bin/python3
+"""Counts the test cases in the JUnit XML files under a folder and prints
+'N passed, N failed' (and ', N skipped'). Exits 1 if any failed or none ran.
+
+catkin_make run_tests exits 0 even when tests fail, so this is what judges a run.
+"""
+import os
+import sys
+import xml.etree.ElementTree as ET
+
+
+def main(folder, build_failed):
+    passed = failed = skipped = 0
+    failures = []
+    for root, _dirs, files in os.walk(folder):
+        for name in sorted(files):
+            if not name.endswith(".xml"):
+                continue
+            path = os.path.join(root, name)
+            try:
+                tree = ET.parse(path)
+            except ET.ParseError as exc:
+                failed += 1
+                failures.append("%s: unreadable result file (%s)" % (name, exc))
+                continue
+            for case in tree.iter("testcase"):
+                label = "%s.%s" % (case.get("classname", "?"), case.get("name", "?"))
+                if case.find("failure") is not None or case.find("error") is not None:
+                    failed += 1
+                    failures.append(label + " (" + name + ")")
+                elif case.find("skipped") is not None or case.get("status") == "notrun":
+                    skipped += 1
+                else:
+                    passed += 1
+    if build_failed:
+        # The build or the test run itself failed: count it, so the run cannot look green.
+        failed += 1
+        failures.append("building or running the tests (catkin_make run_tests)")
+    for f in failures:
+        print("FAILED: " + f)
+    line = "%d passed, %d failed" % (passed, failed)
+    if skipped:
+        line += ", %d skipped" % skipped
+    print(line)
+    return 1 if failed or passed == 0 else 0
+
+
+if __name__ == "__main__":
+    args = sys.argv[1:]
+    build_rc = 0
+    if "--build-failed" in args:
+        k = args.index("--build-failed")
+        build_rc = int(args[k + 1])
+        del args[k:k + 2]
+    sys.exit(main(args[0], build_rc != 0))

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Runs every test: installs what is missing, builds, runs the core gtests (no roscore) and the
+# rostest integration tests, then prints 'N passed, N failed' and exits non-zero on a failure.
+#
+#   scripts/test.sh
+set -uo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+export PATH="/usr/bin:/bin:/usr/sbin:/sbin:${PATH}"
+cd "${ROOT}"
+
+if ! scripts/setup.sh; then
+  echo "0 passed, 1 failed"
+  exit 1
+fi
+
+WS="${ROOT}/.ws"
+RESULTS="${WS}/build/test_results"
+rm -rf "${RESULTS}"
+# ROS logs and rostest's own files stay inside the workspace.
+export ROS_HOME="${WS}/ros_home"
+mkdir -p "${ROS_HOME}"
+# shellcheck disable=SC1091
+set +u
+source "${WS}/devel/setup.bash"
+set -u
+
+echo "[test] building and running the tests (catkin_make run_tests)"
+(cd "${WS}" && catkin_make run_tests -j"$(nproc)" \
+  -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3) \
+  > "${WS}/test.log" 2>&1
+build_rc=$?
+grep -E "^\[ +(RUN|OK|FAILED) +\]|^\[ROSTEST\]|^\[ROSUNIT\]|FAILURE|Ran [0-9]+ test|tests? (passed|failed)" \
+  "${WS}/test.log" | grep -vE "^\[ +(RUN|OK) +\]" | tail -n 60 || true
+
+if [ ${build_rc} -ne 0 ]; then
+  tail -n 40 "${WS}/test.log"
+  echo "[test] building or running the tests failed (log: .ws/test.log)"
+fi
+# The closing line 'N passed, N failed' comes last.
+python3 scripts/count_results.py "${RESULTS}" --build-failed ${build_rc}

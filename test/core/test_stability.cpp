@@ -1,0 +1,153 @@
+// The critical time step (Eq. 9): the estimate is never optimistic, and is exact where the
+// answer is known.
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <random>
+#include <sstream>
+
+#include "test_util.h"
+
+namespace mass_spring_sim {
+namespace {
+
+using test::model_from_yaml;
+
+TEST(CriticalStep, Formula) {
+  EXPECT_DOUBLE_EQ(critical_time_step(100.0, 0.0), 0.02);
+  EXPECT_NEAR(critical_time_step(100.0, 0.1), 0.02 * (std::sqrt(1.01) - 0.1), 1e-15);
+  EXPECT_TRUE(std::isinf(critical_time_step(0.0, 0.0)));
+}
+
+// Two equal free masses on one spring: omega = sqrt(2 k / m) exactly, and the block Gershgorin
+// bound is exact for it.
+std::string dumbbell(double d) {
+  std::ostringstream s;
+  s << "gravity: [0, 0, 0]\nmax_time_step: 1.0\nbodies:\n  - name: d\n    type: custom\n"
+    << "    nodes: [[0, 0, 0, 0.25], [1.01, 0, 0, 0.25]]\n"
+    << "    springs: [[0, 1, 500, " << d << ", 1.0]]\n";
+  return s.str();
+}
+
+TEST(CriticalStep, ExactForOneSpring) {
+  World w(model_from_yaml(dumbbell(0.0)));
+  const double omega = std::sqrt(2.0 * 500.0 / 0.25);
+  EXPECT_NEAR(w.stability().omega_max_rad_per_s, omega, 1e-9 * omega);
+  EXPECT_NEAR(w.critical_time_step_s(), 2.0 / omega, 1e-12);
+  EXPECT_NEAR(w.time_step_s(), 0.9 * 2.0 / omega, 1e-12);  // safety_factor 0.9
+}
+
+// Runs `steps` steps at dt = factor * dt_cr; true if no instability was detected.
+bool stable_at(const std::string& yaml, double factor, int steps) {
+  World w(model_from_yaml(yaml));
+  const double dt_cr = w.critical_time_step_s();
+  EXPECT_TRUE(w.set_time_step(factor * dt_cr));
+  const bool ok = w.step_n(steps) == steps;
+  EXPECT_TRUE(w.state().x.allFinite());
+  if (ok) {
+    EXPECT_LT(w.state().x.cwiseAbs().maxCoeff(), 10.0);
+  }
+  return ok;
+}
+
+TEST(CriticalStep, MeasuredLimitMatchesTheEstimate) {
+  EXPECT_TRUE(stable_at(dumbbell(0.0), 0.99, 4000));
+  EXPECT_FALSE(stable_at(dumbbell(0.0), 1.03, 4000));
+}
+
+TEST(CriticalStep, LaggedDampingLowersTheLimitAsPredicted) {
+  // d = 2 N s/m: xi = (d / k) omega / 2 for this mode, dt_cr = (2/w)(sqrt(1 + xi^2) - xi).
+  World w(model_from_yaml(dumbbell(2.0)));
+  const double omega = std::sqrt(2.0 * 500.0 / 0.25);
+  const double xi = 0.5 * omega * 2.0 / 500.0;
+  EXPECT_NEAR(w.stability().damping_ratio, xi, 1e-12);
+  EXPECT_NEAR(w.critical_time_step_s(), 2.0 / omega * (std::sqrt(1 + xi * xi) - xi), 1e-12);
+  EXPECT_LT(w.critical_time_step_s(), 0.95 * 2.0 / omega);
+  EXPECT_TRUE(stable_at(dumbbell(2.0), 0.99, 4000));
+  EXPECT_FALSE(stable_at(dumbbell(2.0), 1.03, 4000));
+}
+
+// Dense stiffness matrix of the free degrees of freedom with the geometric (tension) term:
+// K_s = k e e^T + k (1 - l0 / l)(I - e e^T), and omega_max^2 = max eig of M^-1/2 K M^-1/2.
+double dense_omega_max(const Springs& s, const std::vector<double>& mass,
+                       const std::vector<std::uint8_t>& fixed, const Eigen::Matrix3Xd& x) {
+  const int n = static_cast<int>(mass.size());
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(3 * n, 3 * n);
+  for (int k = 0; k < s.size(); ++k) {
+    const int a = s.i[k], b = s.j[k];
+    const Eigen::Vector3d r = x.col(a) - x.col(b);
+    const double l = r.norm();
+    const Eigen::Vector3d e = r / l;
+    const Eigen::Matrix3d P = e * e.transpose();
+    const Eigen::Matrix3d Ks =
+        s.stiffness[k] * P + s.stiffness[k] * (1.0 - s.rest_length[k] / l) * (Eigen::Matrix3d::Identity() - P);
+    K.block<3, 3>(3 * a, 3 * a) += Ks;
+    K.block<3, 3>(3 * b, 3 * b) += Ks;
+    K.block<3, 3>(3 * a, 3 * b) -= Ks;
+    K.block<3, 3>(3 * b, 3 * a) -= Ks;
+  }
+  std::vector<int> dofs;
+  for (int i = 0; i < n; ++i)
+    if (!fixed[i])
+      for (int c = 0; c < 3; ++c) dofs.push_back(3 * i + c);
+  if (dofs.empty()) return 0.0;
+  Eigen::MatrixXd A(dofs.size(), dofs.size());
+  for (std::size_t p = 0; p < dofs.size(); ++p)
+    for (std::size_t q = 0; q < dofs.size(); ++q)
+      A(p, q) = K(dofs[p], dofs[q]) / std::sqrt(mass[dofs[p] / 3] * mass[dofs[q] / 3]);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(A);
+  return std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
+}
+
+TEST(CriticalStep, NeverOptimisticOnRandomSpringGraphs) {
+  std::mt19937 rng(12345);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  int checked = 0;
+  double worst_ratio = 0.0;  // dense / estimate, must stay <= 1
+  for (int trial = 0; trial < 300; ++trial) {
+    const int n = 3 + trial % 7;
+    Springs s;
+    std::vector<double> mass(n);
+    std::vector<std::uint8_t> fixed(n, 0);
+    Eigen::Matrix3Xd x(3, n);
+    for (int i = 0; i < n; ++i) {
+      mass[i] = std::pow(10.0, 2.0 * u01(rng) - 1.0);  // 0.1 .. 10 kg
+      x.col(i) = Eigen::Vector3d(u01(rng), u01(rng), u01(rng));
+      fixed[i] = u01(rng) < 0.15;
+    }
+    for (int a = 0; a < n; ++a) {
+      for (int b = a + 1; b < n; ++b) {
+        if (u01(rng) < 0.5) continue;
+        const double l = (x.col(a) - x.col(b)).norm();
+        // Rest lengths from 0.2 l (strong tension) to 1.8 l (compression).
+        s.add(a, b, std::pow(10.0, 3.0 * u01(rng)), 0.0, l * (0.2 + 1.6 * u01(rng)),
+              SpringFamily::kEdge);
+      }
+    }
+    const StabilityEstimate est = estimate_critical_time_step(s, mass, fixed, x);
+    const double dense = dense_omega_max(s, mass, fixed, x);
+    if (dense == 0.0) continue;
+    ++checked;
+    worst_ratio = std::max(worst_ratio, dense / est.omega_max_rad_per_s);
+    EXPECT_LE(dense, est.omega_max_rad_per_s * (1.0 + 1e-12)) << "trial " << trial;
+    EXPECT_LE(est.critical_time_step_s, 2.0 / dense * (1.0 + 1e-12));
+  }
+  EXPECT_GT(checked, 250);
+  EXPECT_LE(worst_ratio, 1.0 + 1e-12);
+}
+
+TEST(CriticalStep, ShippedScenesAreWithinABoundOfTheTruth) {
+  // On the shipped cloth the Gershgorin bound is pessimistic but not wildly so.
+  for (const char* scene : {"config/cloth.yaml", "config/cube.yaml"}) {
+    World w(build_model(load_scene_file(test::source_path(scene))));
+    std::vector<std::uint8_t> fixed(w.state().pinned);
+    const double dense = dense_omega_max(w.active_springs(), w.model().mass, fixed, w.state().x);
+    const double ratio = w.stability().omega_max_rad_per_s / dense;
+    EXPECT_GE(ratio, 1.0) << scene;
+    EXPECT_LE(ratio, 2.0) << scene;
+  }
+}
+
+}  // namespace
+}  // namespace mass_spring_sim
