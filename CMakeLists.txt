@@ -41,7 +41,13 @@ add_library(mass_spring_core
   src/core/scene.cpp
   src/core/builders.cpp
   src/core/forces.cpp
+  src/core/integrator.cpp
   src/core/central_difference.cpp
+  src/core/integrators/symplectic_euler.cpp
+  src/core/integrators/velocity_verlet.cpp
+  src/core/integrators/rk4.cpp
+  src/core/integrators/implicit_euler.cpp
+  src/core/integrators/projective_dynamics.cpp
   src/core/stability.cpp
   src/core/world.cpp)
 target_include_directories(mass_spring_core PUBLIC include)

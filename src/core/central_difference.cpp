@@ -6,25 +6,6 @@
 
 namespace mass_spring_sim {
 
-namespace {
-
-// Puts the prescribed nodes where they belong after the free update (x_prev already holds u_t).
-void apply_prescribed(State& state, const StepScratch& scratch, double inv_dt) {
-  for (int n : scratch.fixed_nodes) {
-    if (state.alive[n] && (state.pinned[n] || state.grabbed[n])) {
-      // Prescribed displacement: u_{t+dt} = target (a still pin has target = u_t).
-      state.x.col(n) = state.target.col(n);
-      state.v.col(n) = (state.x.col(n) - state.x_prev.col(n)) * inv_dt;
-    } else {
-      // Cut off the model: stays where it was, out of the simulation.
-      state.x.col(n) = state.x_prev.col(n);
-      state.v.col(n).setZero();
-    }
-  }
-}
-
-}  // namespace
-
 bool central_difference_step(const Model& model, const Springs& active_springs,
                              const StepParams& params, State& state, StepScratch& scratch) {
   const double dt = params.dt_s;
@@ -51,6 +32,7 @@ bool central_difference_step(const Model& model, const Springs& active_springs,
   const double g[3] = {params.gravity_m_per_s2.x(), params.gravity_m_per_s2.y(),
                        params.gravity_m_per_s2.z()};
   double checksum = 0.0;
+  // Flat loop over the 3N degrees of freedom: vectorised.
   for (int n = 0; n < n_nodes; ++n) {
     for (int c = 0; c < 3; ++c) {
       const int k = 3 * n + c;
@@ -64,7 +46,7 @@ bool central_difference_step(const Model& model, const Springs& active_springs,
       checksum += x_new;
     }
   }
-  apply_prescribed(state, scratch, inv_dt);
+  apply_prescribed(state, scratch, dt);
   state.time_s += dt;
   state.step += 1;
   return std::isfinite(checksum);
@@ -88,6 +70,34 @@ void central_difference_start(const Model& model, const Springs& active_springs,
     // Prescribed nodes keep their own motion: u_{-dt} = u_0 - dt u'_0 (zero for a still pin).
     state.x_prev.col(n) = state.x.col(n) - dt * state.v.col(n);
   }
+}
+
+
+namespace {
+
+class CentralDifference final : public Integrator {
+ public:
+  IntegratorType type() const override { return IntegratorType::kCentralDifference; }
+  // Lagged spring damping: omega dt <= 2 (sqrt(1 + xi^2) - xi) (Eq. 9 with the correction).
+  double stable_omega_dt(double xi) const override {
+    return 2.0 * (std::sqrt(1.0 + xi * xi) - xi);
+  }
+  void prepare(const Model&, const Springs&, const StepParams&, const State&,
+               StepScratch&) override {}
+  void restart(const Model& model, const Springs& springs, const StepParams& params,
+               State& state, StepScratch& scratch) override {
+    central_difference_start(model, springs, params, state, scratch);
+  }
+  bool step(const Model& model, const Springs& springs, const StepParams& params, State& state,
+            StepScratch& scratch) override {
+    return central_difference_step(model, springs, params, state, scratch);
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<Integrator> make_central_difference() {
+  return std::make_unique<CentralDifference>();
 }
 
 }  // namespace mass_spring_sim

@@ -292,7 +292,7 @@ class Reader {
   void top(const YAML::Node& root) {
     if (!root.IsMap()) fail("scene", root, "expected a map with 'bodies', got " + text(root));
     only_keys(root, "", {"frame_id", "gravity", "environment_damping", "integrator", "time_step",
-                         "safety_factor", "max_time_step", "bodies"});
+                         "safety_factor", "max_time_step", "projective_iterations", "bodies"});
     Settings& s = scene_.settings;
     if (root["frame_id"]) s.frame_id = string(root["frame_id"], "frame_id");
     if (root["gravity"]) s.gravity_m_per_s2 = vec3(root["gravity"], "gravity");
@@ -303,7 +303,7 @@ class Reader {
       const std::string name = string(root["integrator"], "integrator");
       if (!parse_integrator(name, &s.integrator)) {
         fail("integrator", root["integrator"],
-             "unknown integrator '" + name + "' (expected central_difference)");
+             "unknown integrator '" + name + "' (expected one of: " + integrator_names() + ")");
       }
     }
     if (root["time_step"]) {
@@ -318,6 +318,9 @@ class Reader {
     }
     if (root["safety_factor"]) s.safety_factor = number(root["safety_factor"], "safety_factor");
     if (root["max_time_step"]) s.max_time_step_s = number(root["max_time_step"], "max_time_step");
+    if (root["projective_iterations"]) {
+      s.projective_iterations = integer(root["projective_iterations"], "projective_iterations");
+    }
     if (!root["bodies"]) fail("bodies", root, "missing (a list of bodies)");
     const YAML::Node& bodies = root["bodies"];
     mark("bodies", bodies);

@@ -5,20 +5,47 @@
 
 namespace mass_spring_sim {
 
+namespace {
+
+struct IntegratorName {
+  IntegratorType type;
+  const char* name;
+};
+
+constexpr IntegratorName kIntegratorNames[] = {
+    {IntegratorType::kCentralDifference, "central_difference"},
+    {IntegratorType::kSymplecticEuler, "symplectic_euler"},
+    {IntegratorType::kVelocityVerlet, "velocity_verlet"},
+    {IntegratorType::kRk4, "rk4"},
+    {IntegratorType::kImplicitEuler, "implicit_euler"},
+    {IntegratorType::kProjectiveDynamics, "projective_dynamics"},
+};
+
+}  // namespace
+
 bool parse_integrator(const std::string& name, IntegratorType* out) {
-  if (name == "central_difference") {
-    *out = IntegratorType::kCentralDifference;
-    return true;
+  for (const IntegratorName& n : kIntegratorNames) {
+    if (name == n.name) {
+      *out = n.type;
+      return true;
+    }
   }
   return false;
 }
 
 std::string integrator_name(IntegratorType type) {
-  switch (type) {
-    case IntegratorType::kCentralDifference:
-      return "central_difference";
+  for (const IntegratorName& n : kIntegratorNames) {
+    if (type == n.type) return n.name;
   }
   return "unknown";
+}
+
+std::string integrator_names() {
+  std::string out;
+  for (const IntegratorName& n : kIntegratorNames) {
+    out += std::string(out.empty() ? "" : ", ") + n.name;
+  }
+  return out;
 }
 
 Status Settings::validate() const {
@@ -41,6 +68,10 @@ Status Settings::validate() const {
   }
   if (!std::isfinite(max_time_step_s) || max_time_step_s <= 0.0) {
     msg << "max_time_step: must be > 0 s, got " << max_time_step_s;
+    return Status::error(msg.str());
+  }
+  if (projective_iterations < 1 || projective_iterations > 1000) {
+    msg << "projective_iterations: must be in 1..1000, got " << projective_iterations;
     return Status::error(msg.str());
   }
   if (frame_id.empty()) return Status::error("frame_id: must not be empty");

@@ -44,7 +44,9 @@ double kinetic_energy(const Model& model, const State& state) {
 
 }  // namespace
 
-World::World(Model model) : model_(std::move(model)) {
+World::World(Model model)
+    : model_(std::move(model)), integrator_(make_integrator(model_.settings.integrator)) {
+  projective_iterations_ = model_.settings.projective_iterations;
   stiffness_scale_.assign(model_.bodies.size(), 1.0);
   damping_scale_.assign(model_.bodies.size(), 1.0);
   environment_damping_per_s_ = model_.settings.environment_damping_per_s;
@@ -54,6 +56,7 @@ World::World(Model model) : model_(std::move(model)) {
   const int n = model_.node_count();
   scratch_.force.setZero(3, n);
   scratch_.fixed_nodes.reserve(n);
+  scratch_.fixed.assign(n, 0);
   active_.reserve(model_.springs.size());
   live_triangles_.reserve(model_.triangles.size());
   reset();
@@ -95,6 +98,7 @@ StepParams World::step_params() const {
   p.dt_s = dt_s_;
   p.environment_damping_per_s = environment_damping_per_s_;
   p.gravity_m_per_s2 = model_.settings.gravity_m_per_s2;
+  p.projective_iterations = projective_iterations_;
   p.spring_damping = false;
   for (double d : active_.damping) {
     if (d > 0.0) {
@@ -105,17 +109,23 @@ StepParams World::step_params() const {
   return p;
 }
 
+double World::auto_time_step_s() const {
+  return std::min(safety_factor_ * stability_.critical_time_step_s,
+                  model_.settings.max_time_step_s);
+}
+
 void World::on_change() {
-  std::vector<std::uint8_t> fixed(model_.node_count(), 0);
-  for (int n : scratch_.fixed_nodes) fixed[n] = 1;
-  stability_ = estimate_critical_time_step(active_, model_.mass, fixed, state_.x);
-  if (dt_auto_) {
-    const double dt = std::min(safety_factor_ * stability_.critical_time_step_s,
-                               model_.settings.max_time_step_s);
-    if (dt != dt_s_) {
-      dt_s_ = dt;
-      restart_scheme();
-    }
+  stability_ = estimate_critical_time_step(active_, model_.mass, scratch_.fixed, state_.x);
+  // The integrator's own limit (central difference: Eq. 9 with the damping correction).
+  const double omega = stability_.omega_max_rad_per_s;
+  stability_.critical_time_step_s =
+      omega > 0.0 ? integrator_->stable_omega_dt(stability_.damping_ratio) / omega
+                  : std::numeric_limits<double>::infinity();
+  if (dt_auto_ && auto_time_step_s() != dt_s_) {
+    dt_s_ = auto_time_step_s();
+    restart_scheme();
+  } else {
+    integrator_->prepare(model_, active_, step_params(), state_, scratch_);
   }
   reset_energy_reference();
   // Roll-back must never undo an operation: the last good state is the one just changed.
@@ -123,7 +133,35 @@ void World::on_change() {
 }
 
 void World::restart_scheme() {
-  central_difference_start(model_, active_, step_params(), state_, scratch_);
+  const StepParams params = step_params();
+  integrator_->prepare(model_, active_, params, state_, scratch_);
+  integrator_->restart(model_, active_, params, state_, scratch_);
+}
+
+void World::set_integrator(IntegratorType type) {
+  integrator_ = make_integrator(type);
+  on_change();
+  restart_scheme();
+  take_snapshot();
+}
+
+Status World::set_integrator(const std::string& name) {
+  IntegratorType type;
+  if (!parse_integrator(name, &type)) {
+    return Status::error("integrator: unknown integrator '" + name + "' (expected one of: " +
+                         integrator_names() + ")");
+  }
+  set_integrator(type);
+  return Status::success();
+}
+
+Status World::set_projective_iterations(int iterations) {
+  if (iterations < 1 || iterations > 1000) {
+    return Status::error("projective_iterations: must be in 1..1000, got " +
+                         std::to_string(iterations));
+  }
+  projective_iterations_ = iterations;
+  return Status::success();
 }
 
 Status World::set_time_step(double dt_s, std::string* warning) {
@@ -156,8 +194,7 @@ void World::set_time_step_auto() {
 }
 
 int World::substeps_for(double outer_step_s) const {
-  double dt = std::min(safety_factor_ * stability_.critical_time_step_s,
-                       model_.settings.max_time_step_s);
+  const double dt = auto_time_step_s();
   if (!(outer_step_s > 0.0) || !(dt > 0.0)) return 1;
   return std::max(1, static_cast<int>(std::ceil(outer_step_s / dt - 1e-9)));
 }
@@ -229,7 +266,7 @@ std::string World::check_energy() {
 }
 
 bool World::step() {
-  const bool finite = central_difference_step(model_, active_, step_params(), state_, scratch_);
+  const bool finite = integrator_->step(model_, active_, step_params(), state_, scratch_);
   std::string reason;
   if (!finite) {
     reason = "non-finite position";
@@ -421,6 +458,7 @@ Status World::set_environment_damping(double c_per_s) {
     return Status::error(m.str());
   }
   environment_damping_per_s_ = c_per_s;
+  on_change();  // projective dynamics factorises with c
   return Status::success();
 }
 
@@ -455,9 +493,8 @@ void World::rebuild_active_springs() {
 void World::rebuild_fixed_nodes() {
   scratch_.fixed_nodes.clear();
   for (int n = 0; n < model_.node_count(); ++n) {
-    if (!state_.alive[n] || state_.pinned[n] || state_.grabbed[n]) {
-      scratch_.fixed_nodes.push_back(n);
-    }
+    scratch_.fixed[n] = !state_.alive[n] || state_.pinned[n] || state_.grabbed[n];
+    if (scratch_.fixed[n]) scratch_.fixed_nodes.push_back(n);
   }
 }
 

@@ -61,7 +61,7 @@ int main(int argc, char** argv) {
     if (!opt.integrator.empty() &&
         !mss::parse_integrator(opt.integrator, &scene.settings.integrator)) {
       throw mss::SceneError("--integrator: unknown integrator '" + opt.integrator +
-                            "' (expected central_difference)");
+                            "' (expected one of: " + mss::integrator_names() + ")");
     }
   } catch (const mss::SceneError& e) {
     std::cerr << "mass_spring_run: " << e.what() << "\n";

@@ -9,40 +9,25 @@
 // Starting procedure (Eq. 6): u_{-dt} = u_0 - dt u'_0 + (dt^2 / 2) u''_0, u''_0 from Eq. 3.
 //
 // Damping velocity: the spring damping of Eq. 2 needs a velocity at t, but the centred one needs
-// u_{t+dt}. We use the lagged velocity (u_t - u_{t-dt}) / dt, which keeps the scheme explicit and
-// lowers the stability limit to dt_cr = (2/omega)(sqrt(1 + xi^2) - xi) (stability.h). The
-// environmental damping C = cM stays centred (it is diagonal), so it costs no stability.
+// u_{t+dt}. We use the lagged velocity (u_t - u_{t-dt}) / dt, which keeps the scheme explicit,
+// makes spring damping first-order accurate (test_physics.cpp checks it), and lowers the
+// stability limit to dt_cr = (2/omega)(sqrt(1 + xi^2) - xi) (stability.h). The environmental
+// damping C = cM stays centred (it is diagonal), so it costs neither accuracy nor stability.
+//
+// Cost per step: one pass over the springs (about 30 flops each) and one over the nodes.
 #pragma once
 
-#include <Eigen/Core>
-#include <vector>
-
-#include "mass_spring_sim/core/model.h"
-#include "mass_spring_sim/core/state.h"
+#include "mass_spring_sim/core/integrator.h"
 
 namespace mass_spring_sim {
 
-// Preallocated buffers of a step, sized once at scene build: a step allocates nothing.
-struct StepScratch {
-  Eigen::Matrix3Xd force;   // total force on each node [N], 3 x N
-  std::vector<int> fixed_nodes;  // nodes whose motion is prescribed (pinned, grabbed, cut)
-};
-
-struct StepParams {
-  double dt_s = 1e-3;
-  double environment_damping_per_s = 0.0;  // c
-  Eigen::Vector3d gravity_m_per_s2{0.0, 0.0, -9.81};
-  bool spring_damping = false;  // false: no damping pass in the force loop
-};
-
-// One step of Eq. 11 over all nodes, then the prescribed nodes are put at their targets
-// (a prescribed displacement: u_{t+dt} = target; a pin keeps u_{t+dt} = u_t).
+// One step of Eq. 11 over all nodes, then the prescribed nodes are put at their targets.
 // Returns false if any position became non-finite (the state is then garbage: roll back).
 bool central_difference_step(const Model& model, const Springs& active_springs,
                              const StepParams& params, State& state, StepScratch& scratch);
 
 // Eq. 6: sets x_prev from x, v and the acceleration at the current time, for step `dt_s`.
-// Called at start and whenever dt changes (re-estimated after a pin, cut or parameter change).
+// Called at start and whenever dt changes, or when switching to this method.
 void central_difference_start(const Model& model, const Springs& active_springs,
                               const StepParams& params, State& state, StepScratch& scratch);
 

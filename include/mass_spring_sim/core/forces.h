@@ -20,6 +20,12 @@ void add_spring_forces(const Springs& springs, const Eigen::Matrix3Xd& x,
                        const Eigen::Matrix3Xd& x_prev, double inv_dt, bool with_damping,
                        Eigen::Matrix3Xd& f);
 
+// The same with the nodes' velocities given directly [m/s], 3 x N (for the velocity-based
+// integrators of the ladder: symplectic Euler, velocity Verlet, RK4, implicit Euler).
+void add_spring_forces_at_velocity(const Springs& springs, const Eigen::Matrix3Xd& x,
+                                   const Eigen::Matrix3Xd& v, bool with_damping,
+                                   Eigen::Matrix3Xd& f);
+
 // Elastic energy sum 1/2 k (l - l0)^2 [J] and the largest strain |l - l0| / l0 (springs with
 // l0 = 0 are left out of the strain).
 void spring_energy_and_strain(const Springs& springs, const Eigen::Matrix3Xd& x,

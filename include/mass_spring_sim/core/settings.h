@@ -9,13 +9,21 @@
 
 namespace mass_spring_sim {
 
+// The integrator ladder (integrator.h). Names as in scene files and on the command line.
 enum class IntegratorType {
-  kCentralDifference,  // the paper's explicit central-difference scheme (Eqs. 4-11)
+  kCentralDifference,   // "central_difference": the paper's explicit scheme (Eqs. 4-11)
+  kSymplecticEuler,     // "symplectic_euler"
+  kVelocityVerlet,      // "velocity_verlet"
+  kRk4,                 // "rk4"
+  kImplicitEuler,       // "implicit_euler": linearised backward Euler (Baraff and Witkin 1998)
+  kProjectiveDynamics,  // "projective_dynamics": Liu, Bargteil, O'Brien and Kavan (2013)
 };
 
-// "central_difference" -> kCentralDifference. Returns false for an unknown name.
+// Name -> type. Returns false for an unknown name.
 bool parse_integrator(const std::string& name, IntegratorType* out);
 std::string integrator_name(IntegratorType type);
+// "central_difference, symplectic_euler, ..." for messages.
+std::string integrator_names();
 
 struct Settings {
   std::string frame_id = "world";
@@ -27,8 +35,11 @@ struct Settings {
   bool time_step_auto = true;
   double time_step_s = 0.0;
   double safety_factor = 0.9;
-  // Upper bound for an automatic step when the scene has no spring that limits it (s).
+  // Upper bound for an automatic step when the scene has no spring that limits it, and the
+  // automatic step of the unconditionally stable integrators (s).
   double max_time_step_s = 1e-3;
+  // Local/global iterations per step of projective_dynamics (>= 1).
+  int projective_iterations = 10;
 
   // Checks every value; the message names the key and the value. Changes nothing.
   Status validate() const;

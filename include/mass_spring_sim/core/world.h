@@ -11,11 +11,12 @@
 
 #include <Eigen/Core>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
-#include "mass_spring_sim/core/central_difference.h"
 #include "mass_spring_sim/core/diagnostics.h"
+#include "mass_spring_sim/core/integrator.h"
 #include "mass_spring_sim/core/model.h"
 #include "mass_spring_sim/core/stability.h"
 #include "mass_spring_sim/core/state.h"
@@ -40,6 +41,13 @@ class World {
   const Model& model() const { return model_; }
   const State& state() const { return state_; }
 
+  // --- integrator (integrator.h) -------------------------------------------------------------
+  IntegratorType integrator() const { return integrator_->type(); }
+  // Switches the method between steps; the critical step and an automatic dt follow it.
+  void set_integrator(IntegratorType type);
+  Status set_integrator(const std::string& name);
+  Status set_projective_iterations(int iterations);
+
   // --- time step ----------------------------------------------------------------------------
   double time_step_s() const { return dt_s_; }
   const StabilityEstimate& stability() const { return stability_; }
@@ -50,6 +58,8 @@ class World {
   // Back to safety_factor * dt_cr, re-estimated whenever pins, cuts or parameters change.
   void set_time_step_auto();
   bool time_step_auto() const { return dt_auto_; }
+  // The integrator's own critical step: stable_omega_dt(xi) / omega_max (+inf for the
+  // unconditionally stable methods); the stability() estimate holds omega_max and xi.
   // Number of substeps of at most the automatic step that fit `outer_step_s` (>= 1).
   int substeps_for(double outer_step_s) const;
 
@@ -104,7 +114,11 @@ class World {
   StepParams step_params() const;
   Status check_nodes(const std::string& body, const std::vector<int>& nodes, int* b) const;
 
+  double auto_time_step_s() const;
+
   Model model_;
+  std::unique_ptr<Integrator> integrator_;
+  int projective_iterations_ = 10;
   State state_;
   State snapshot_;  // last state known good (instability roll-back)
   Springs active_;

@@ -1,0 +1,72 @@
+// The integrator ladder: one interface, six methods (src/core/integrators/). Users trade speed for
+// accuracy by choosing one; the trade study (mass_spring_trade) measures the trade.
+//
+// Canonical state between steps: positions x = u_t, velocities v at t, and x_prev = u_{t-dt}.
+// Every method keeps all three up to date, so that the world can switch methods at any step
+// (prepare() makes the state consistent for the new method, e.g. Eq. 6 for central difference).
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <vector>
+
+#include "mass_spring_sim/core/model.h"
+#include "mass_spring_sim/core/settings.h"
+#include "mass_spring_sim/core/state.h"
+
+namespace mass_spring_sim {
+
+struct StepParams {
+  double dt_s = 1e-3;
+  double environment_damping_per_s = 0.0;  // c in C = cM
+  Eigen::Vector3d gravity_m_per_s2{0.0, 0.0, -9.81};
+  bool spring_damping = false;  // false: no damping term in the force loop at all
+  int projective_iterations = 10;
+};
+
+// Buffers shared by the methods, sized once at scene build: a step allocates nothing (except the
+// sparse solver of implicit_euler, see there).
+struct StepScratch {
+  Eigen::Matrix3Xd force;        // total spring force on each node [N], 3 x N
+  std::vector<int> fixed_nodes;  // nodes whose motion is prescribed (pinned, grabbed, cut)
+  std::vector<std::uint8_t> fixed;  // shape N: 1 for the nodes in fixed_nodes
+};
+
+class Integrator {
+ public:
+  virtual ~Integrator() = default;
+  virtual IntegratorType type() const = 0;
+  // Largest stable omega * dt for the top mode with damping ratio xi (linear analysis);
+  // +inf for an unconditionally stable method.
+  virtual double stable_omega_dt(double damping_ratio) const = 0;
+  // After any change of dt, topology, pins or parameters: (re)builds the method's caches
+  // (buffers, sparse patterns, factorisations). Reads the state, does not change it. May
+  // allocate.
+  virtual void prepare(const Model& model, const Springs& springs, const StepParams& params,
+                       const State& state, StepScratch& scratch) = 0;
+  // When dt changes or the world switches to this method: makes the state consistent for it
+  // from (x, v) (central difference: x_prev by Eq. 6). Default: nothing to do.
+  virtual void restart(const Model& /*model*/, const Springs& /*springs*/,
+                       const StepParams& /*params*/, State& /*state*/,
+                       StepScratch& /*scratch*/) {}
+  // One step of dt. Returns false if a position became non-finite.
+  virtual bool step(const Model& model, const Springs& springs, const StepParams& params,
+                    State& state, StepScratch& scratch) = 0;
+};
+
+std::unique_ptr<Integrator> make_integrator(IntegratorType type);
+
+// Shared pieces of the methods (integrator.cpp).
+//
+// a = g + f / m - c v on free nodes, 0 on fixed ones, with the spring forces f of Eqs. 1-2 at
+// (x, v). Uses scratch.force. Shapes 3 x N.
+void accelerations(const Model& model, const Springs& springs, const StepParams& params,
+                   const Eigen::Matrix3Xd& x, const Eigen::Matrix3Xd& v, StepScratch& scratch,
+                   Eigen::Matrix3Xd& a);
+// Puts the prescribed nodes at their targets after a step (x_prev must hold u_t): a pinned or
+// grabbed node gets u_{t+dt} = target and v = (target - u_t)/dt, a cut node stays where it was.
+void apply_prescribed(State& state, const StepScratch& scratch, double dt_s);
+// True if every entry is finite (a reduction the compiler vectorises).
+bool all_finite(const Eigen::Matrix3Xd& m);
+
+}  // namespace mass_spring_sim

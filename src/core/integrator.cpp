@@ -1,0 +1,60 @@
+#include "mass_spring_sim/core/integrator.h"
+
+#include <cmath>
+
+#include "mass_spring_sim/core/forces.h"
+
+namespace mass_spring_sim {
+
+// Factories of the methods, one per file in src/core/integrators/ (and central_difference.cpp).
+std::unique_ptr<Integrator> make_central_difference();
+std::unique_ptr<Integrator> make_symplectic_euler();
+std::unique_ptr<Integrator> make_velocity_verlet();
+std::unique_ptr<Integrator> make_rk4();
+std::unique_ptr<Integrator> make_implicit_euler();
+std::unique_ptr<Integrator> make_projective_dynamics();
+
+std::unique_ptr<Integrator> make_integrator(IntegratorType type) {
+  switch (type) {
+    case IntegratorType::kCentralDifference: return make_central_difference();
+    case IntegratorType::kSymplecticEuler: return make_symplectic_euler();
+    case IntegratorType::kVelocityVerlet: return make_velocity_verlet();
+    case IntegratorType::kRk4: return make_rk4();
+    case IntegratorType::kImplicitEuler: return make_implicit_euler();
+    case IntegratorType::kProjectiveDynamics: return make_projective_dynamics();
+  }
+  return make_central_difference();
+}
+
+void accelerations(const Model& model, const Springs& springs, const StepParams& params,
+                   const Eigen::Matrix3Xd& x, const Eigen::Matrix3Xd& v, StepScratch& scratch,
+                   Eigen::Matrix3Xd& a) {
+  scratch.force.setZero();
+  add_spring_forces_at_velocity(springs, x, v, params.spring_damping, scratch.force);
+  const int n = model.node_count();
+  const double c = params.environment_damping_per_s;
+  for (int i = 0; i < n; ++i) {
+    // Eq. 3 solved for u'': u'' = g + f / m - c u'
+    a.col(i) = params.gravity_m_per_s2 + scratch.force.col(i) * model.inv_mass[i] - c * v.col(i);
+  }
+  for (int i : scratch.fixed_nodes) a.col(i).setZero();
+}
+
+void apply_prescribed(State& state, const StepScratch& scratch, double dt_s) {
+  const double inv_dt = 1.0 / dt_s;
+  for (int n : scratch.fixed_nodes) {
+    if (state.alive[n] && (state.pinned[n] || state.grabbed[n])) {
+      // Prescribed displacement: u_{t+dt} = target (a still pin has target = u_t).
+      state.x.col(n) = state.target.col(n);
+      state.v.col(n) = (state.x.col(n) - state.x_prev.col(n)) * inv_dt;
+    } else {
+      // Cut off the model: stays where it was, out of the simulation.
+      state.x.col(n) = state.x_prev.col(n);
+      state.v.col(n).setZero();
+    }
+  }
+}
+
+bool all_finite(const Eigen::Matrix3Xd& m) { return m.allFinite(); }
+
+}  // namespace mass_spring_sim
