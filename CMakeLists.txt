@@ -76,6 +76,8 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_world.cpp
     test/core/test_scene.cpp
     test/core/test_runner.cpp
+    test/core/test_integrators.cpp
+    test/core/alloc_counter.cpp
     test/core/main.cpp)
   if(TARGET test_core)
     target_link_libraries(test_core mass_spring_core)

@@ -1,0 +1,218 @@
+// The integrator ladder: orders of accuracy, measured stability limits against theory,
+// unconditional stability of the implicit methods, switching mid-run, and allocation-free steps.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "alloc_counter.h"
+#include "test_util.h"
+
+namespace mass_spring_sim {
+namespace {
+
+using test::model_from_yaml;
+
+const IntegratorType kAll[] = {IntegratorType::kCentralDifference, IntegratorType::kSymplecticEuler,
+                               IntegratorType::kVelocityVerlet,    IntegratorType::kRk4,
+                               IntegratorType::kImplicitEuler,     IntegratorType::kProjectiveDynamics};
+
+// Undamped oscillator: mass 0.5 kg on a 200 N/m spring to a pin, 5 cm from rest; exact
+// y = a0 cos(w t). Largest position error over 1 s.
+double oscillator_error(IntegratorType type, double dt) {
+  World w(model_from_yaml(
+      "gravity: [0, 0, 0]\nprojective_iterations: 200\nbodies:\n  - name: o\n    type: custom\n"
+      "    nodes: [[0, 0, 0, 1.0], [1.05, 0, 0, 0.5]]\n    springs: [[0, 1, 200, 0, 1.0]]\n"
+      "    pinned: [0]\n"));
+  w.set_integrator(type);
+  EXPECT_TRUE(w.set_time_step(dt));
+  const double omega = 20.0;
+  double err = 0.0;
+  const int steps = static_cast<int>(std::lround(1.0 / dt));
+  for (int n = 0; n < steps; ++n) {
+    EXPECT_TRUE(w.step());
+    const double y = w.state().x(0, 1) - 1.0;
+    err = std::max(err, std::abs(y - 0.05 * std::cos(omega * w.state().time_s)));
+  }
+  return err;
+}
+
+TEST(Ladder, OrdersOfAccuracy) {
+  struct Expect {
+    IntegratorType type;
+    double order;
+  };
+  for (const Expect& e : {Expect{IntegratorType::kCentralDifference, 2},
+                          Expect{IntegratorType::kSymplecticEuler, 1},
+                          Expect{IntegratorType::kVelocityVerlet, 2}, Expect{IntegratorType::kRk4, 4},
+                          Expect{IntegratorType::kImplicitEuler, 1},
+                          Expect{IntegratorType::kProjectiveDynamics, 1}}) {
+    const double dt = e.order == 4 ? 4e-3 : 1e-3;
+    const double e1 = oscillator_error(e.type, dt);
+    const double e2 = oscillator_error(e.type, dt / 2);
+    const double measured = std::log2(e1 / e2);
+    EXPECT_NEAR(measured, e.order, 0.25) << integrator_name(e.type) << ": " << e1 << " -> " << e2;
+  }
+}
+
+// Fixed-fixed chain of N masses, started in its top mode with a tiny amplitude (linear regime).
+// True if `steps` steps at dt = factor * (2 / omega_max) stay bounded.
+bool chain_stable(IntegratorType type, double omega_dt, int steps) {
+  const int N = 12;
+  const double m = 0.02, k = 50.0, spacing = 0.05, amplitude = 1e-7;
+  std::ostringstream s;
+  s << "gravity: [0, 0, 0]\nmax_time_step: 10\nbodies:\n  - name: chain\n    type: custom\n"
+    << "    nodes: [";
+  for (int i = 0; i <= N + 1; ++i) {
+    const double u = (i == 0 || i == N + 1) ? 0.0 : amplitude * std::sin(i * N * M_PI / (N + 1));
+    s << (i ? ", " : "") << "[" << i * spacing + u << ", 0, 0, " << m << "]";
+  }
+  s << "]\n    springs: [";
+  for (int i = 0; i <= N; ++i) s << (i ? ", " : "") << "[" << i << ", " << i + 1 << ", " << k << ", 0, " << spacing << "]";
+  s << "]\n    pinned: [0, " << N + 1 << "]\n";
+  World w(model_from_yaml(s.str()));
+  w.set_integrator(type);
+  const double omega_max = 2.0 * std::sqrt(k / m) * std::sin(N * M_PI / (2.0 * (N + 1)));
+  EXPECT_TRUE(w.set_time_step(omega_dt / omega_max));
+  for (int n = 0; n < steps; ++n) {
+    if (!w.step()) return false;
+    for (int i = 1; i <= N; ++i) {
+      if (std::abs(w.state().x(0, i) - i * spacing) > 100 * amplitude) return false;
+    }
+  }
+  return true;
+}
+
+double measured_limit(IntegratorType type) {
+  double lo = 0.5, hi = 4.0;  // omega dt
+  for (int it = 0; it < 30; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (chain_stable(type, mid, 3000) ? lo : hi) = mid;
+  }
+  return lo;
+}
+
+TEST(Ladder, MeasuredStabilityLimitsMatchTheory) {
+  // Largest stable omega dt found by bisection on an undamped chain, against the linear
+  // analysis: 2 for central difference, symplectic Euler and velocity Verlet, 2 sqrt(2) for RK4.
+  EXPECT_NEAR(measured_limit(IntegratorType::kCentralDifference) / 2.0, 1.0, 0.02);
+  EXPECT_NEAR(measured_limit(IntegratorType::kSymplecticEuler) / 2.0, 1.0, 0.02);
+  EXPECT_NEAR(measured_limit(IntegratorType::kVelocityVerlet) / 2.0, 1.0, 0.02);
+  EXPECT_NEAR(measured_limit(IntegratorType::kRk4) / (2.0 * std::sqrt(2.0)), 1.0, 0.02);
+  // And each method's critical step knows its own limit.
+  for (IntegratorType t : kAll) {
+    World w(model_from_yaml("bodies: [{name: r, type: rope, nodes: 4, node_mass: 0.1, stiffness: 10}]"));
+    w.set_integrator(t);
+    const double omega = w.stability().omega_max_rad_per_s;
+    const double expected = t == IntegratorType::kRk4 ? 2.0 * std::sqrt(2.0) / omega
+                            : (t == IntegratorType::kImplicitEuler ||
+                               t == IntegratorType::kProjectiveDynamics)
+                                ? std::numeric_limits<double>::infinity()
+                                : 2.0 / omega;
+    EXPECT_EQ(w.critical_time_step_s(), expected) << integrator_name(t);
+  }
+}
+
+TEST(Ladder, ImplicitMethodsAreStableFarBeyondTheExplicitLimit) {
+  const char* stiff = R"(
+environment_damping: 0.5
+bodies:
+  - {name: c, type: cloth, rows: 12, cols: 12, mass: 0.1, stiffness: 100000, damping: 0.5,
+     shear: {stiffness: 40000}, pinned: [0, 11]})";
+  for (IntegratorType t : {IntegratorType::kImplicitEuler, IntegratorType::kProjectiveDynamics}) {
+    World explicit_world(model_from_yaml(stiff));
+    const double dt_cr = explicit_world.critical_time_step_s();
+    for (double factor : {10.0, 100.0}) {
+      World w(model_from_yaml(stiff));
+      w.set_integrator(t);
+      ASSERT_TRUE(w.set_time_step(factor * dt_cr));
+      EXPECT_EQ(w.step_n(300), 300) << integrator_name(t) << " at " << factor << " dt_cr";
+      EXPECT_TRUE(w.state().x.allFinite());
+      // Hangs below its pins, not flung away: within the cloth's size of where it started.
+      EXPECT_LT((w.body_center_of_mass(0) - Eigen::Vector3d(0.5, 0.5, 0)).norm(), 1.0);
+      EXPECT_EQ(w.instability_events(), 0);
+    }
+  }
+}
+
+TEST(Ladder, EveryMethodHangsTheChainAtTheExactStaticDrop) {
+  // The static answer does not depend on the method: m g / k * (N - 1) N / 2.
+  for (IntegratorType t : kAll) {
+    World w(model_from_yaml(
+        "environment_damping: 4\nprojective_iterations: 50\nbodies: [{name: c, type: rope, "
+        "nodes: 6, start: [0, 0, 0], end: [0, 0, -0.5], node_mass: 0.05, stiffness: 40, "
+        "pinned: [0]}]"));
+    w.set_integrator(t);
+    w.step_n(static_cast<int>(30.0 / w.time_step_s()));
+    const double drop = -w.state().x(2, 5) - 0.5;
+    EXPECT_NEAR(drop / (0.05 * 9.81 / 40 * 15), 1.0, 1e-4) << integrator_name(t);
+  }
+}
+
+TEST(Ladder, SwitchingMidRunKeepsTheState) {
+  World w(model_from_yaml(R"(
+environment_damping: 0.3
+bodies:
+  - {name: c, type: cloth, rows: 10, cols: 10, mass: 0.1, stiffness: 300, damping: 0.02,
+     pinned: [0, 9]})"));
+  w.step_n(300);
+  for (IntegratorType t : {IntegratorType::kRk4, IntegratorType::kProjectiveDynamics,
+                           IntegratorType::kImplicitEuler, IntegratorType::kVelocityVerlet,
+                           IntegratorType::kSymplecticEuler, IntegratorType::kCentralDifference}) {
+    const Eigen::Matrix3Xd x = w.state().x, v = w.state().v;
+    w.set_integrator(t);
+    EXPECT_EQ(w.integrator(), t);
+    EXPECT_EQ(w.state().x, x);  // switching changes nothing but the method
+    EXPECT_EQ(w.state().v, v);
+    ASSERT_TRUE(w.step());
+    // The next step continues the motion: each node moves about v dt.
+    const double dt = w.time_step_s();
+    const double moved = (w.state().x - x).colwise().norm().maxCoeff();
+    EXPECT_LE(moved, v.colwise().norm().maxCoeff() * dt * 1.5 + 9.81 * dt * dt * 10)
+        << integrator_name(t);
+    EXPECT_EQ(w.step_n(200), 200) << integrator_name(t);
+  }
+}
+
+TEST(Ladder, ExplicitStepsAllocateNothing) {
+  // Once a scene is built, a step of an explicit method allocates no heap memory. (The counter
+  // counts: building a world allocates.)
+  const std::size_t at_start = test::allocation_count();
+  World probe(model_from_yaml("bodies: [{name: r, type: rope, nodes: 3, node_mass: 1, stiffness: 1}]"));
+  EXPECT_GT(test::allocation_count(), at_start + 10);
+  for (IntegratorType t : {IntegratorType::kCentralDifference, IntegratorType::kSymplecticEuler,
+                           IntegratorType::kVelocityVerlet, IntegratorType::kRk4}) {
+    World w(model_from_yaml(R"(
+environment_damping: 0.3
+bodies:
+  - {name: c, type: cloth, rows: 16, cols: 16, mass: 0.1, stiffness: 300, damping: 0.02,
+     shear: {stiffness: 100}, pinned: [0, 15]})"));
+    w.set_integrator(t);
+    w.step_n(10);
+    const std::size_t before = test::allocation_count();
+    w.step_n(1000);  // includes the periodic blow-up checks and snapshots
+    EXPECT_EQ(test::allocation_count() - before, 0u) << integrator_name(t);
+  }
+}
+
+TEST(Ladder, EveryNameParses) {
+  for (IntegratorType t : kAll) {
+    IntegratorType back;
+    ASSERT_TRUE(parse_integrator(integrator_name(t), &back));
+    EXPECT_EQ(back, t);
+  }
+  World w(model_from_yaml("bodies: [{name: r, type: rope, nodes: 3, node_mass: 0.1, stiffness: 10}]"));
+  const Status s = w.set_integrator("leapfrog");
+  EXPECT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("unknown integrator 'leapfrog' (expected one of: central_difference, "
+                           "symplectic_euler, velocity_verlet, rk4, implicit_euler, "
+                           "projective_dynamics)"),
+            std::string::npos)
+      << s.message;
+  EXPECT_EQ(w.integrator(), IntegratorType::kCentralDifference);
+  EXPECT_FALSE(w.set_projective_iterations(0).ok);
+}
+
+}  // namespace
+}  // namespace mass_spring_sim
