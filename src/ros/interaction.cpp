@@ -16,6 +16,10 @@ using visualization_msgs::InteractiveMarkerControl;
 using visualization_msgs::InteractiveMarkerFeedback;
 using visualization_msgs::Marker;
 
+// Click spheres are this many node diameters across: larger than <body>/nodes (1) so they are
+// in front of them, smaller than <body>/pinned (1.8) and <body>/grabbed (2.2) so those show.
+constexpr double kClickSphereScale = 1.4;
+
 Eigen::Vector3d to_eigen_pos(const geometry_msgs::Pose& pose) {
   return {pose.position.x, pose.position.y, pose.position.z};
 }
@@ -66,52 +70,50 @@ void Interaction::set_world(const World& world, const MarkerBuilder& markers,
 }
 
 void Interaction::insert_body_marker(int b) {
-  const Model& model = world_->model();
   const State& s = world_->state();
-  const Body& body = model.bodies[static_cast<std::size_t>(b)];
-  const double d = markers_->node_diameter(b);
+  const Body& body = world_->model().bodies[static_cast<std::size_t>(b)];
+  const double d = markers_->node_diameter(b);  // a quarter of the mean rest length
 
   InteractiveMarker im;
   im.header.frame_id = frame_id_;
   im.name = body.name;
   im.description = body.name;
   im.scale = 1.0f;
-  // The marker sits at the frame origin and its shapes are given in frame coordinates, so a
-  // drag's displacement is simply the marker position.
-  im.pose.orientation.w = 1.0;
+  // Shapes are given relative to the marker pose. At rest the marker sits at the frame origin,
+  // so they are in frame coordinates and a drag's displacement is the marker position.
+  const bool dragged = drag_.active && drag_.body == b;
+  im.pose = pose_at(dragged ? drag_.pose_current : Eigen::Vector3d::Zero());
 
   InteractiveMarkerControl control;
-  control.name = "drag";
+  control.name = "drag";  // same name in every update: rviz keeps a drag in progress
   control.interaction_mode = InteractiveMarkerControl::MOVE_3D;
   control.always_visible = true;
   control.orientation.w = 1.0;
 
-  // Click targets: the surface if there is one, and the nodes; faint, the real look is ~markers.
+  // Click targets: an opaque sphere on every live node, drawn just over the <body>/nodes spheres
+  // of ~markers. They must be opaque: rviz's Interact tool picks what is drawn last at the
+  // pixel, and transparent shapes do not write depth, so ~markers drawn behind them would win
+  // the pick. While a body is dragged only the grabbed node's sphere is kept: rviz moves the
+  // whole marker with the mouse, and that one sphere is exactly where the grabbed node goes.
   Marker nodes;
   nodes.type = Marker::SPHERE_LIST;
   nodes.pose.orientation.w = 1.0;
-  nodes.scale.x = nodes.scale.y = nodes.scale.z = 1.5 * d;
-  nodes.color = rgba(0.6f, 0.8f, 1.0f, 0.15f);
-  Marker surface;
-  surface.type = Marker::TRIANGLE_LIST;
-  surface.pose.orientation.w = 1.0;
-  surface.scale.x = surface.scale.y = surface.scale.z = 1.0;
-  surface.color = rgba(0.6f, 0.8f, 1.0f, 0.1f);
-  for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
-    const Eigen::Vector3d x = s.x.col(n);
-    if (s.alive[static_cast<std::size_t>(n)] && x.allFinite()) nodes.points.push_back(to_point(x));
+  nodes.scale.x = nodes.scale.y = nodes.scale.z = kClickSphereScale * d;
+  nodes.color = rgba(0.85f, 0.85f, 0.85f, 1.0f);
+  if (dragged) {
+    nodes.points.push_back(to_point(drag_.node_start - drag_.pose_start));
+  } else {
+    for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
+      const Eigen::Vector3d x = s.x.col(n);
+      if (s.alive[static_cast<std::size_t>(n)] && x.allFinite())
+        nodes.points.push_back(to_point(x));
+    }
   }
-  for (int t : world_->live_triangles()) {
-    if (t < body.first_triangle || t >= body.first_triangle + body.triangle_count) continue;
-    const auto& tri = model.triangles[static_cast<std::size_t>(t)];
-    const Eigen::Vector3d a = s.x.col(tri[0]), bb = s.x.col(tri[1]), c = s.x.col(tri[2]);
-    if (!a.allFinite() || !bb.allFinite() || !c.allFinite()) continue;
-    surface.points.push_back(to_point(a));
-    surface.points.push_back(to_point(bb));
-    surface.points.push_back(to_point(c));
+  if (nodes.points.empty()) {  // rviz ignores a marker without shapes: keep an invisible one
+    nodes.points.push_back(to_point(Eigen::Vector3d::Zero()));
+    nodes.color.a = 0.0f;
   }
-  if (!surface.points.empty()) control.markers.push_back(surface);
-  if (!nodes.points.empty()) control.markers.push_back(nodes);
+  control.markers.push_back(nodes);
   im.controls.push_back(control);
 
   server_->insert(im, [this, b](const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
@@ -176,7 +178,7 @@ void Interaction::update_pin_handles() {
     handle.pose.orientation.w = 1.0;
     const double size = 2.5 * markers_->node_diameter(b);
     handle.scale.x = handle.scale.y = handle.scale.z = size;
-    handle.color = rgba(1.0f, 0.45f, 0.0f, 0.5f);
+    handle.color = rgba(1.0f, 0.45f, 0.0f, 1.0f);  // opaque, to win rviz's pick
     control.markers.push_back(handle);
     im.controls.push_back(control);
     server_->insert(im, [this, b, n](const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
@@ -188,10 +190,8 @@ void Interaction::update_pin_handles() {
 
 void Interaction::update() {
   if (world_ == nullptr) return;
-  if (!drag_.active) {
-    for (int b = 0; b < static_cast<int>(world_->model().bodies.size()); ++b)
-      insert_body_marker(b);
-  }
+  for (int b = 0; b < static_cast<int>(world_->model().bodies.size()); ++b)
+    if (!(drag_.active && drag_.body == b)) insert_body_marker(b);
   update_pin_handles();
   server_->applyChanges();
 }
@@ -236,14 +236,17 @@ void Interaction::on_body_feedback(int b, const visualization_msgs::InteractiveM
       drag_.body = b;
       drag_.node = n;
       drag_.node_start = world_->state().x.col(world_->model().bodies[static_cast<std::size_t>(b)].first_node + n);
-      drag_.pose_start = to_eigen_pos(f->pose);
+      drag_.pose_start = drag_.pose_current = to_eigen_pos(f->pose);
       pending_.push_back(Command{Command::Type::kGrab, name, {n}, {drag_.node_start}});
+      insert_body_marker(b);  // only the grabbed node's sphere follows the mouse
+      server_->applyChanges();
       break;
     }
     case InteractiveMarkerFeedback::POSE_UPDATE: {
       if (!drag_.active || drag_.body != b) return;
       const Eigen::Vector3d target = drag_.node_start + (to_eigen_pos(f->pose) - drag_.pose_start);
       if (!target.allFinite()) return;
+      drag_.pose_current = to_eigen_pos(f->pose);
       pending_.push_back(Command{Command::Type::kGrab, name, {drag_.node}, {target}});
       break;
     }
@@ -251,8 +254,7 @@ void Interaction::on_body_feedback(int b, const visualization_msgs::InteractiveM
       if (!drag_.active || drag_.body != b) return;
       pending_.push_back(Command{Command::Type::kRelease, name, {drag_.node}, {}});
       drag_ = Drag();
-      // Back to the origin: the body shapes are given in frame coordinates.
-      server_->setPose(name, pose_at(Eigen::Vector3d::Zero()));
+      insert_body_marker(b);  // back to the origin with every node
       server_->applyChanges();
       break;
     }

@@ -86,7 +86,7 @@ void MarkerBuilder::build(const World& world, const std::string& frame_id, const
     springs.push_back(make_marker(frame_id, stamp, name + "/springs", Marker::LINE_LIST, 0.2 * d,
                                   rgba(1.0f, 1.0f, 1.0f)));
     surface.push_back(make_marker(frame_id, stamp, name + "/surface", Marker::TRIANGLE_LIST, 1.0,
-                                  rgba(0.3f, 0.55f, 0.85f, 0.6f)));
+                                  rgba(0.35f, 0.65f, 1.0f, 0.85f)));
     nodes.push_back(make_marker(frame_id, stamp, name + "/nodes", Marker::SPHERE_LIST, d,
                                 rgba(0.85f, 0.85f, 0.85f)));
     pinned.push_back(make_marker(frame_id, stamp, name + "/pinned", Marker::SPHERE_LIST, 1.8 * d,

@@ -36,7 +36,7 @@ class Interaction {
   // A new world (scene load): everything is rebuilt. `world` and `markers` must outlive the
   // next set_world() call.
   void set_world(const World& world, const MarkerBuilder& markers, const std::string& frame_id);
-  // Refreshes the body shapes (not while a body is dragged) and the pin handles.
+  // Refreshes the body click targets and the pin handles.
   void update();
   // Commands produced by feedback since the last call, in arrival order.
   std::vector<Command> take_commands();
@@ -50,7 +50,8 @@ class Interaction {
     int body = -1;
     int node = -1;            // local index
     Eigen::Vector3d node_start{0.0, 0.0, 0.0};
-    Eigen::Vector3d pose_start{0.0, 0.0, 0.0};
+    Eigen::Vector3d pose_start{0.0, 0.0, 0.0};    // marker position at MOUSE_DOWN
+    Eigen::Vector3d pose_current{0.0, 0.0, 0.0};  // marker position now (rviz moves it)
   };
 
   void on_body_feedback(int body, const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f);

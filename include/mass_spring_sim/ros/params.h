@@ -23,7 +23,7 @@ struct NodeParams {
   // ~clock_start: the first /clock value [s]. Must be above 1 s: the interactive-marker server
   // drops feedback while ROS time is under 1 s.
   double clock_start_s = 2.0;
-  double interaction_rate_hz = 5.0;   // ~interaction_rate: body interactive marker refresh
+  double interaction_rate_hz = 20.0;  // ~interaction_rate: click-target refresh (wall clock)
   int max_pin_handles = 16;           // ~max_pin_handles: interactive markers for pins (few!)
   double strain_color_scale = 0.05;   // ~strain_color_scale: |strain| drawn fully red / blue
   bool start_paused = false;          // ~start_paused
