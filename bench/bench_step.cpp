@@ -1,0 +1,363 @@
+// Step benchmarks (STYLE.md principle 9: first-class, not tests). One program, one run:
+//   ours_cd/...            World::step (central difference) on cloths and cubes
+//   ours_<integrator>/...  the rest of the integrator ladder, each at its automatic step
+//   probe_f32/..., probe_f64/...   the limit probe (probe_kernel.h), 1 and 2 threads
+//   bullet_.../...         Bullet 3.24 on the same cloth (bullet_peer.h)
+// Single-thread runs are timed in thread CPU time (robust when other jobs share the cores);
+// the two-thread probe and its one-thread twin (*_1t_wall) in wall-clock time.
+// Before the benchmarks it checks that the contenders integrate the same system (the probe in
+// double against World, float against double, 2 threads against 1, Bullet's cloth moves), and
+// after them it prints the ratios from this run. Counters: ns_per_spring_step, steps_per_s,
+// springs; items processed = springs x steps.
+//
+//   mss_bench_step [--benchmark_filter=...] [--benchmark_out=f.json --benchmark_out_format=json]
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bench_scenes.h"
+#include "bullet_peer.h"
+#include "probe_kernel.h"
+
+namespace mss = mass_spring_sim;
+using mss::bench::BulletCloth;
+using mss::bench::BulletMode;
+using mss::bench::ClothSpec;
+using mss::bench::Probe;
+using mss::bench::ProbePrecision;
+
+namespace {
+
+const std::vector<int> kClothSizes = {32, 64, 128, 256, 512};
+const std::vector<int> kCubeSizes = {8, 16};
+const std::vector<int> kBulletSizes = {32, 64, 128};
+
+ClothSpec cloth_spec(int n) {
+  ClothSpec s;
+  s.rows = n;
+  s.cols = n;
+  return s;
+}
+
+// Worlds are built once per size and kept: benchmark calls a function several times while it
+// picks the iteration count, and a 512^2 build takes a while.
+// Each integrator of the ladder runs at its own automatic time step (World::set_integrator).
+mss::World& cloth_world(int n, mss::IntegratorType type = mss::IntegratorType::kCentralDifference) {
+  static std::map<std::pair<int, int>, std::unique_ptr<mss::World>> cache;
+  auto& w = cache[{n, static_cast<int>(type)}];
+  if (!w) {
+    w.reset(new mss::World(mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)))));
+    if (type != mss::IntegratorType::kCentralDifference) w->set_integrator(type);
+  }
+  return *w;
+}
+
+mss::World& cube_world(int n, mss::IntegratorType type = mss::IntegratorType::kCentralDifference) {
+  static std::map<std::pair<int, int>, std::unique_ptr<mss::World>> cache;
+  auto& w = cache[{n, static_cast<int>(type)}];
+  if (!w) {
+    w.reset(new mss::World(mss::bench::make_world(mss::bench::cube_yaml(n))));
+    if (type != mss::IntegratorType::kCentralDifference) w->set_integrator(type);
+  }
+  return *w;
+}
+
+// The rest of the ladder (central difference, the main subject, runs on every size).
+const std::vector<mss::IntegratorType> kLadder = {
+    mss::IntegratorType::kSymplecticEuler, mss::IntegratorType::kVelocityVerlet,
+    mss::IntegratorType::kRk4, mss::IntegratorType::kImplicitEuler,
+    mss::IntegratorType::kProjectiveDynamics};
+const std::vector<int> kLadderClothSizes = {32, 64, 128};
+
+std::unique_ptr<Probe> make_probe(ProbePrecision p, int n, const mss::World& w) {
+  const ClothSpec s = cloth_spec(n);
+  return mss::bench::make_grid_probe(p, n, n, s.mass_kg / (n * n), s.stiffness_n_per_m,
+                                     s.damping_n_s_per_m, s.gravity_m_per_s2, w.time_step_s(),
+                                     w.state().x.data(), w.state().x_prev.data());
+}
+
+Probe& probe(ProbePrecision p, int n) {
+  static std::map<std::pair<int, int>, std::unique_ptr<Probe>> cache;
+  auto& pr = cache[{n, static_cast<int>(p)}];
+  if (!pr) pr = make_probe(p, n, cloth_world(n));
+  return *pr;
+}
+
+BulletCloth& bullet(int n, BulletMode mode) {
+  static std::map<std::pair<int, int>, std::unique_ptr<BulletCloth>> cache;
+  auto& b = cache[{n, static_cast<int>(mode)}];
+  if (!b) b.reset(new BulletCloth(cloth_spec(n), cloth_world(n).time_step_s(), mode));
+  return *b;
+}
+
+void set_counters(benchmark::State& state, long springs) {
+  state.SetItemsProcessed(state.iterations() * springs);
+  state.counters["springs"] = static_cast<double>(springs);
+  // Rate of (springs x steps / 1e9), inverted: seconds / (springs x steps) x 1e9 = ns.
+  state.counters["ns_per_spring_step"] = benchmark::Counter(
+      static_cast<double>(springs) * static_cast<double>(state.iterations()) / 1e9,
+      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["steps_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+
+void bm_world(benchmark::State& state, mss::World* w) {
+  const int events_before = w->instability_events();
+  for (auto _ : state) {
+    w->step();
+    benchmark::ClobberMemory();
+  }
+  set_counters(state, w->active_springs().size());
+  state.counters["instability_events"] = w->instability_events() - events_before;
+  state.counters["dt_s"] = w->time_step_s();
+}
+
+void bm_probe(benchmark::State& state, ProbePrecision precision, int n, int threads) {
+  Probe& p = probe(precision, n);
+  for (auto _ : state) {
+    if (threads == 2) {
+      p.step_two_threads();
+    } else {
+      p.step();
+    }
+    benchmark::ClobberMemory();
+  }
+  set_counters(state, p.spring_count());
+}
+
+void bm_bullet(benchmark::State& state, int n, BulletMode mode) {
+  BulletCloth& b = bullet(n, mode);
+  for (auto _ : state) {
+    b.step();
+    benchmark::ClobberMemory();
+  }
+  set_counters(state, b.spring_count());
+  bool finite = true;
+  state.counters["max_displacement_m"] = b.max_displacement_m(&finite);
+  if (!finite) state.SkipWithError("Bullet cloth became non-finite");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Checks: the contenders integrate the same system, and Bullet's cloth really moves.
+
+double max_diff_to_world(const Probe& p, const mss::World& w) {
+  double d = 0.0;
+  for (int i = 0; i < p.node_count(); ++i) {
+    for (int c = 0; c < 3; ++c) {
+      d = std::max(d, std::abs(p.position(i, c) - w.state().x(c, i)));
+    }
+  }
+  return d;
+}
+
+double max_displacement(const mss::World& w) {
+  return (w.state().x - w.model().initial_positions).colwise().norm().maxCoeff();
+}
+
+void run_checks() {
+  std::printf("== checks (same physics; numbers are positions in m) ==\n");
+  {
+    // Probe in double against World: same cloth, same dt, same start, 500 steps.
+    const int n = 32;
+    mss::World w = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
+    auto p64 = make_probe(ProbePrecision::kDouble, n, w);
+    auto p32 = make_probe(ProbePrecision::kFloat, n, w);
+    const int steps = 2000;
+    for (int k = 0; k < steps; ++k) {
+      w.step();
+      p64->step();
+      p32->step();
+    }
+    std::printf(
+        "cloth %dx%d, dt %.3g s, %d steps (%.3g s): World max displacement %.6f; "
+        "|probe_f64 - World| max %.3g; |probe_f32 - World| max %.3g\n",
+        n, n, w.time_step_s(), steps, steps * w.time_step_s(), max_displacement(w),
+        max_diff_to_world(*p64, w), max_diff_to_world(*p32, w));
+  }
+  {
+    // Float against double on 128^2, and 2 threads against 1 (must be bitwise equal).
+    const int n = 128;
+    const mss::World& w = cloth_world(n);
+    auto a64 = make_probe(ProbePrecision::kDouble, n, w);
+    auto a32 = make_probe(ProbePrecision::kFloat, n, w);
+    auto b32 = make_probe(ProbePrecision::kFloat, n, w);
+    const int steps = 2000;
+    for (int k = 0; k < steps; ++k) {
+      a64->step();
+      a32->step();
+      b32->step_two_threads();
+    }
+    double d_float = 0.0, disp = 0.0;
+    bool same = true;
+    for (int i = 0; i < a64->node_count(); ++i) {
+      double dd = 0.0;
+      for (int c = 0; c < 3; ++c) {
+        d_float = std::max(d_float, std::abs(a32->position(i, c) - a64->position(i, c)));
+        const double u = a64->position(i, c) - w.model().initial_positions(c, i);
+        dd += u * u;
+        if (a32->position(i, c) != b32->position(i, c)) same = false;
+      }
+      disp = std::max(disp, std::sqrt(dd));
+    }
+    std::printf(
+        "cloth %dx%d, %d steps: probe_f64 max displacement %.6f; |probe_f32 - probe_f64| max "
+        "%.3g (%.2g of it); 2 threads == 1 thread bitwise: %s\n",
+        n, n, steps, disp, d_float, d_float / disp, same ? "yes" : "NO");
+  }
+  for (int n : {32, 64}) {
+    mss::World w = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
+    const int steps = 2000;
+    for (int k = 0; k < steps; ++k) w.step();
+    const int mid = (n - 1) * n + n / 2;
+    std::printf("cloth %dx%d, %d steps: ours free-edge dz %.6f, max displacement %.6f\n", n, n,
+                steps, w.state().x(2, mid) - w.model().initial_positions(2, mid),
+                max_displacement(w));
+    for (BulletMode mode : {BulletMode::kDeformableExplicit, BulletMode::kDeformableImplicit,
+                            BulletMode::kSoftBody}) {
+      BulletCloth b(cloth_spec(n), w.time_step_s(), mode);
+      int substeps = 0;
+      for (int k = 0; k < steps; ++k) substeps += b.step();
+      bool finite = true;
+      const double d = b.max_displacement_m(&finite);
+      std::printf("  %-28s substeps %d, free-edge dz %.6f, max displacement %.6f, finite %s%s\n",
+                  mss::bench::bullet_mode_name(mode).c_str(), substeps, b.free_edge_dz_m(), d,
+                  finite ? "yes" : "NO", d < 1e-4 ? "  <-- DOES NOT MOVE" : "");
+    }
+  }
+  std::fflush(stdout);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Ratios from this run.
+
+class RatioReporter : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& r : runs) {
+      auto it = r.counters.find("ns_per_spring_step");
+      std::string name = r.benchmark_name();
+      const std::string suffix = "/real_time";
+      if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
+        name.resize(name.size() - suffix.size());
+      }
+      if (it != r.counters.end() && !r.error_occurred) ns_[name] = it->second.value;
+    }
+    ConsoleReporter::ReportRuns(runs);
+  }
+  void print_ratios() const {
+    std::printf("\n== ratios from this run (ns per spring-step; >1 means the first is slower) ==\n");
+    std::printf("%-10s %10s %10s %10s %10s %10s %12s %12s\n", "cloth", "ours", "probe_f32",
+                "probe_f64", "ours/f32", "ours/f64", "f32 2t gain", "bullet_ex/ours");
+    for (int n : kClothSizes) {
+      const std::string s = "/cloth" + std::to_string(n);
+      const double ours = get("ours_cd" + s), f32 = get("probe_f32" + s),
+                   f64 = get("probe_f64" + s), f32t2 = get("probe_f32_2t" + s),
+                   f32t1 = get("probe_f32_1t_wall" + s),
+                   bex = get("bullet_deformable_explicit" + s);
+      std::printf("%-10s %10.3f %10.3f %10.3f %10.2f %10.2f %12.2f %12.1f\n",
+                  (std::to_string(n) + "^2").c_str(), ours, f32, f64, ours / f32, ours / f64,
+                  f32t1 / f32t2, bex / ours);
+    }
+    for (int n : kBulletSizes) {
+      const std::string s = "/cloth" + std::to_string(n);
+      const double ours = get("ours_cd" + s);
+      std::printf("cloth %d^2: bullet/ours  deformable explicit %.1f, implicit %.1f, softbody %.1f\n",
+                  n, get("bullet_deformable_explicit" + s) / ours,
+                  get("bullet_deformable_implicit" + s) / ours, get("bullet_softbody" + s) / ours);
+    }
+  }
+
+ private:
+  double get(const std::string& name) const {
+    auto it = ns_.find(name);
+    return it == ns_.end() ? std::nan("") : it->second;
+  }
+  std::map<std::string, double> ns_;
+};
+
+void register_all() {
+  for (int n : kClothSizes) {
+    const std::string s = "/cloth" + std::to_string(n);
+    benchmark::RegisterBenchmark(("ours_cd" + s).c_str(), [n](benchmark::State& st) {
+      bm_world(st, &cloth_world(n));
+    })->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("probe_f32" + s).c_str(), [n](benchmark::State& st) {
+      bm_probe(st, ProbePrecision::kFloat, n, 1);
+    })->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("probe_f32_2t" + s).c_str(), [n](benchmark::State& st) {
+      bm_probe(st, ProbePrecision::kFloat, n, 2);
+    })->UseRealTime()->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("probe_f32_1t_wall" + s).c_str(), [n](benchmark::State& st) {
+      bm_probe(st, ProbePrecision::kFloat, n, 1);
+    })->UseRealTime()->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("probe_f64" + s).c_str(), [n](benchmark::State& st) {
+      bm_probe(st, ProbePrecision::kDouble, n, 1);
+    })->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("probe_f64_2t" + s).c_str(), [n](benchmark::State& st) {
+      bm_probe(st, ProbePrecision::kDouble, n, 2);
+    })->UseRealTime()->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("probe_f64_1t_wall" + s).c_str(), [n](benchmark::State& st) {
+      bm_probe(st, ProbePrecision::kDouble, n, 1);
+    })->UseRealTime()->Unit(benchmark::kMicrosecond);
+  }
+  for (int n : kCubeSizes) {
+    benchmark::RegisterBenchmark(("ours_cd/cube" + std::to_string(n)).c_str(),
+                                 [n](benchmark::State& st) { bm_world(st, &cube_world(n)); })
+        ->Unit(benchmark::kMicrosecond);
+  }
+  for (mss::IntegratorType type : kLadder) {
+    const std::string name = "ours_" + mss::integrator_name(type);
+    for (int n : kLadderClothSizes) {
+      benchmark::RegisterBenchmark((name + "/cloth" + std::to_string(n)).c_str(),
+                                   [n, type](benchmark::State& st) {
+                                     bm_world(st, &cloth_world(n, type));
+                                   })
+          ->Unit(benchmark::kMicrosecond);
+    }
+    for (int n : kCubeSizes) {
+      benchmark::RegisterBenchmark((name + "/cube" + std::to_string(n)).c_str(),
+                                   [n, type](benchmark::State& st) {
+                                     bm_world(st, &cube_world(n, type));
+                                   })
+          ->Unit(benchmark::kMicrosecond);
+    }
+  }
+  for (int n : kBulletSizes) {
+    for (BulletMode mode : {BulletMode::kDeformableExplicit, BulletMode::kDeformableImplicit,
+                            BulletMode::kSoftBody}) {
+      const std::string name = mss::bench::bullet_mode_name(mode) + "/cloth" + std::to_string(n);
+      benchmark::RegisterBenchmark(name.c_str(), [n, mode](benchmark::State& st) {
+        bm_bullet(st, n, mode);
+      })->Unit(benchmark::kMicrosecond);
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  bool checks = true;
+  std::vector<char*> args;
+  for (int i = 0; i < argc; ++i) {
+    if (std::string(argv[i]) == "--no_checks") {
+      checks = false;
+    } else {
+      args.push_back(argv[i]);
+    }
+  }
+  int n_args = static_cast<int>(args.size());
+  benchmark::Initialize(&n_args, args.data());
+  if (benchmark::ReportUnrecognizedArguments(n_args, args.data())) return 1;
+  if (checks) run_checks();
+  register_all();
+  RatioReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  reporter.print_ratios();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,0 +1,30 @@
+# Benchmarks (STYLE.md principle 9): built in the normal build, never run by the tests.
+# Included from the top-level CMakeLists.txt after the core library:
+#   include(cmake/bench.cmake OPTIONAL)
+# Targets:
+#   mss_bench_step    World::step, the limit probe and Bullet on the same cloth (Google Benchmark)
+#   mss_bench_alloc   heap allocations per step (counting operator new)
+#   mss_bench_memory  peak RSS of a 10^6-spring cloth
+# Run them with scripts/bench.sh, which writes docs/benchmarks.md.
+find_package(benchmark REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MSS_BULLET REQUIRED IMPORTED_TARGET bullet)
+
+# Only the limit probe's kernel is compiled for this machine's vector units: it holds no Eigen
+# type, so no layout that depends on -march crosses into code built with the project's flags
+# (Eigen's alignment changes with AVX-512). -fno-math-errno lets GCC vectorise sqrt.
+add_library(mss_bench_probe STATIC bench/probe_kernel.cpp)
+target_compile_options(mss_bench_probe PRIVATE ${MSS_WARNINGS} -O3 -march=native -fno-math-errno)
+
+add_executable(mss_bench_step bench/bench_step.cpp bench/bullet_peer.cpp)
+target_link_libraries(mss_bench_step mss_bench_probe mass_spring_core benchmark::benchmark
+                      PkgConfig::MSS_BULLET)
+target_compile_options(mss_bench_step PRIVATE ${MSS_WARNINGS})
+
+add_executable(mss_bench_alloc bench/alloc_count.cpp)
+target_link_libraries(mss_bench_alloc mass_spring_core)
+target_compile_options(mss_bench_alloc PRIVATE ${MSS_WARNINGS})
+
+add_executable(mss_bench_memory bench/peak_memory.cpp)
+target_link_libraries(mss_bench_memory mass_spring_core)
+target_compile_options(mss_bench_memory PRIVATE ${MSS_WARNINGS})
