@@ -1,0 +1,202 @@
+#!/usr/bin/python3
+"""Writes docs/benchmarks.md and docs/bench_ns_per_spring.png from one run of the benchmarks.
+
+   bench/report.py --results DIR --docs DIR --commands FILE
+
+DIR holds what scripts/bench.sh wrote: step.json (Google Benchmark JSON of mss_bench_step),
+step.txt (its console output, with the checks and the ratios), alloc.txt, memory.txt,
+machine.txt. The ratios are recomputed here from step.json, i.e. from the same run.
+"""
+import argparse
+import json
+import math
+import os
+import re
+
+
+def load_runs(path):
+    with open(path) as f:
+        data = json.load(f)
+    runs = {}
+    for b in data["benchmarks"]:
+        if b.get("run_type", "iteration") != "iteration" or b.get("error_occurred"):
+            continue
+        name = b["name"].replace("/real_time", "")
+        runs[name] = b
+    return data.get("context", {}), runs
+
+
+def ns(runs, name):
+    b = runs.get(name)
+    return b["ns_per_spring_step"] if b else math.nan
+
+
+def fmt(x, digits=2):
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    if abs(x) >= 1000:
+        return f"{x:,.0f}"
+    return f"{x:.{digits}f}"
+
+
+def section(text, start, end=None):
+    """Lines of the console output between a line starting with `start` and one with `end`."""
+    out, inside = [], False
+    for line in text.splitlines():
+        if line.startswith(start):
+            inside = True
+            continue
+        if inside and end and line.startswith(end):
+            break
+        if inside:
+            out.append(line)
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--results", required=True)
+    ap.add_argument("--docs", required=True)
+    ap.add_argument("--commands", required=True)
+    a = ap.parse_args()
+
+    context, runs = load_runs(os.path.join(a.results, "step.json"))
+    read = lambda n: open(os.path.join(a.results, n)).read()
+    step_txt, alloc_txt, memory_txt = read("step.txt"), read("alloc.txt"), read("memory.txt")
+    machine = dict(l.split("=", 1) for l in read("machine.txt").splitlines() if "=" in l)
+    commands = open(a.commands).read().strip()
+
+    sizes = [32, 64, 128, 256, 512]
+    rows = []
+    for n in sizes:
+        c = f"/cloth{n}"
+        ours, f32, f64 = ns(runs, "ours_cd" + c), ns(runs, "probe_f32" + c), ns(runs, "probe_f64" + c)
+        f32w, f32t2 = ns(runs, "probe_f32_1t_wall" + c), ns(runs, "probe_f32_2t" + c)
+        f64w, f64t2 = ns(runs, "probe_f64_1t_wall" + c), ns(runs, "probe_f64_2t" + c)
+        bex = ns(runs, "bullet_deformable_explicit" + c)
+        b = runs.get("ours_cd" + c, {})
+        rows.append((n, int(b.get("springs", 0)), ours, b.get("steps_per_s", math.nan), f32, f64,
+                     ours / f32, ours / f64, f32w / f32t2, f64w / f64t2, bex / ours))
+
+    md = []
+    md.append("# Benchmarks\n")
+    md.append("Written by `scripts/bench.sh` (do not edit by hand). One run of `mss_bench_step`: our "
+              "`World::step`, the limit probe and Bullet, measured in the same process, so the "
+              "ratios below come from the same run. Benchmarks are not tests: nothing here is "
+              "run by `scripts/test.sh`.\n")
+    md.append("## Machine and run\n")
+    md.append(f"- CPU: {machine.get('cpu', '?')}, {machine.get('cores', '?')} cores "
+              f"({machine.get('threads_per_core', '?')} thread per core), "
+              f"{machine.get('flags', '')}")
+    md.append(f"- Commit: `{machine.get('commit', '?')}`, date {machine.get('date', '?')}")
+    md.append(f"- Compiler: {machine.get('compiler', '?')}; core built with the package's "
+              "Release flags (`-O3 -DNDEBUG`, no `-march`); the limit probe's kernel "
+              "(`bench/probe_kernel.cpp`) alone with `-O3 -march=native -fno-math-errno`")
+    md.append(f"- Load average before / after: {machine.get('load_before', '?')} / "
+              f"{machine.get('load_after', '?')} (other jobs on the machine inflate wall-clock "
+              "figures; single-thread benchmarks are timed in thread CPU time, the two-thread "
+              "ones and their one-thread twins `*_1t_wall` in wall-clock time)")
+    md.append(f"- Google Benchmark {context.get('library_version', '') or '1.7 (Debian)'} "
+              f"(library build: {context.get('library_build_type', '?')}), Bullet 3.24 (Debian, "
+              "float)\n")
+    md.append("Commands:\n\n```\n" + commands + "\n```\n")
+
+    md.append("## Scenes\n")
+    md.append("Cloth n x n nodes, 1 m x 1 m, 0.2 kg, edge and shear springs all 500 N/m and "
+              "0.05 N s/m (uniform, because Bullet's mass-spring force has one stiffness), two "
+              "corners pinned, gravity 9.81 m/s^2, no environmental damping, automatic time step "
+              "(0.9 of the critical step). Cube n^3 cells as `config/cube.yaml` (edges, face and "
+              "space diagonals). Bullet gets the same nodes, masses, links, stiffness, damping, "
+              "pins and time step (`bench/bullet_peer.cpp`).\n")
+
+    md.append("## Central difference against the limit probe and Bullet (one core)\n")
+    md.append("ns per spring-step (lower is better); ratios > 1 mean ours is slower than the probe, "
+              "or Bullet slower than ours.\n")
+    md.append("| cloth | springs | ours ns | ours steps/s | probe f32 ns | probe f64 ns | ours / probe f32 "
+              "| ours / probe f64 | probe f32 2-thread gain | probe f64 2-thread gain | Bullet explicit / ours |")
+    md.append("|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        md.append(f"| {r[0]}^2 | {r[1]:,} | {fmt(r[2])} | {fmt(r[3], 0)} | {fmt(r[4])} | {fmt(r[5])} | "
+                  f"{fmt(r[6])} | {fmt(r[7])} | {fmt(r[8])} | {fmt(r[9])} | {fmt(r[10], 1)} |")
+    md.append("")
+    md.append("Bullet on the same cloth (ns per spring-step, and Bullet / ours):\n")
+    md.append("| cloth | ours | deformable explicit | deformable implicit | classic btSoftBody |")
+    md.append("|---|---|---|---|---|")
+    for n in [32, 64, 128]:
+        c = f"/cloth{n}"
+        o = ns(runs, "ours_cd" + c)
+        cells = []
+        for m in ["bullet_deformable_explicit", "bullet_deformable_implicit", "bullet_softbody"]:
+            v = ns(runs, m + c)
+            cells.append(f"{fmt(v)} ({fmt(v / o, 1)}x)")
+        md.append(f"| {n}^2 | {fmt(o)} | " + " | ".join(cells) + " |")
+    md.append("")
+    md.append("The classic btSoftBody is not the same physics: its links are position constraints "
+              "with a stiffness coefficient in [0, 1] (kLST = 1, one iteration), not springs in N/m.\n")
+
+    md.append("## The integrator ladder (one core)\n")
+    md.append("| scene | " + " | ".join(["central_difference", "symplectic_euler", "velocity_verlet",
+                                           "rk4", "implicit_euler", "projective_dynamics"]) + " |")
+    md.append("|---|---|---|---|---|---|---|")
+    for scene in ["cloth32", "cloth64", "cloth128", "cube8", "cube16"]:
+        cells = []
+        for integ in ["cd", "symplectic_euler", "velocity_verlet", "rk4", "implicit_euler",
+                      "projective_dynamics"]:
+            b = runs.get(f"ours_{integ}/{scene}")
+            cells.append(f"{fmt(b['ns_per_spring_step'])} ns, dt {b['dt_s'] * 1e6:.3g} us"
+                         if b else "-")
+        md.append(f"| {scene} | " + " | ".join(cells) + " |")
+    md.append("")
+    md.append("ns per spring-step at each method's own automatic time step (dt); simulated time per "
+              "wall second is dt x steps/s.\n")
+
+    md.append("## Checks from the same run\n")
+    md.append("```\n" + "\n".join(section(step_txt, "== checks", "---")).strip() + "\n```\n")
+    md.append("## Heap allocations per step (`mss_bench_alloc`)\n")
+    md.append("```\n" + alloc_txt.strip() + "\n```\n")
+    md.append("## Peak memory of a 10^6-spring scene (`mss_bench_memory`)\n")
+    md.append("```\n" + memory_txt.strip() + "\n```\n")
+
+    # Plot: ns per spring-step against springs.
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(7.5, 4.8))
+        def series(prefix, names, label, style):
+            xs, ys = [], []
+            for nm in names:
+                b = runs.get(prefix + nm)
+                if b:
+                    xs.append(b["springs"])
+                    ys.append(b["ns_per_spring_step"])
+            if xs:
+                ax.plot(xs, ys, style, label=label)
+        cl = [f"/cloth{n}" for n in sizes]
+        series("ours_cd", cl, "ours, central difference (cloth)", "o-")
+        series("ours_cd", ["/cube8", "/cube16"], "ours, central difference (cube)", "s")
+        series("probe_f64", cl, "limit probe, double", "^--")
+        series("probe_f32", cl, "limit probe, float", "v--")
+        series("probe_f32_2t", cl, "limit probe, float, 2 threads (wall)", "v:")
+        series("bullet_deformable_explicit", cl, "Bullet deformable, explicit", "x-")
+        series("bullet_softbody", cl, "Bullet classic btSoftBody", "+-")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("springs")
+        ax.set_ylabel("ns per spring-step")
+        ax.set_title(f"Step cost per spring, {machine.get('cpu', '')}, commit {machine.get('commit', '')[:10]}")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(os.path.join(a.docs, "bench_ns_per_spring.png"), dpi=110)
+        md.append("## Plot\n")
+        md.append("![ns per spring-step against the number of springs](bench_ns_per_spring.png)\n")
+    except ImportError:
+        md.append("(No plot: python3-matplotlib is not installed.)\n")
+
+    with open(os.path.join(a.docs, "benchmarks.md"), "w") as f:
+        f.write("\n".join(md) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# Builds the package (scripts/setup.sh) and runs the benchmarks once: our World::step, the limit
+# probe and Bullet in one process (mss_bench_step), the allocation count (mss_bench_alloc) and
+# the peak memory of a 10^6-spring cloth (mss_bench_memory). Writes docs/benchmarks.md and
+# docs/bench_ns_per_spring.png; the raw results stay in .ws/bench/. Benchmarks are not tests:
+# scripts/test.sh never runs them.
+#
+#   scripts/bench.sh                       build + run everything (a few minutes)
+#   MSS_SKIP_BUILD=1 scripts/bench.sh      run what is built
+#   MSS_BENCH_BIN=dir scripts/bench.sh     take the executables from dir
+#   MSS_BENCH_MIN_TIME=0.2 ...             seconds per benchmark (default 0.5)
+#   scripts/bench.sh --benchmark_filter=cloth128    extra arguments go to mss_bench_step
+# Run it on a quiet machine: wall-clock figures (two-thread runs) suffer from other jobs.
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+export PATH="/usr/bin:/bin:/usr/sbin:/sbin:${PATH}"
+cd "${ROOT}"
+
+if [ -z "${MSS_SKIP_BUILD:-}" ]; then
+  scripts/setup.sh
+fi
+BIN="${MSS_BENCH_BIN:-${ROOT}/.ws/devel/lib/mass_spring_sim}"
+for exe in mss_bench_step mss_bench_alloc mss_bench_memory; do
+  if [ ! -x "${BIN}/${exe}" ]; then
+    echo "[bench] ${exe} not found in ${BIN} (is cmake/bench.cmake included?)" >&2
+    exit 1
+  fi
+done
+OUT="${ROOT}/.ws/bench"
+mkdir -p "${OUT}" docs
+MIN_TIME="${MSS_BENCH_MIN_TIME:-0.5}"
+
+load() { cut -d' ' -f1-3 /proc/loadavg; }
+commit="$(git rev-parse HEAD 2>/dev/null || echo unknown)"
+git diff --quiet HEAD -- bench src/core include/mass_spring_sim/core 2>/dev/null || commit="${commit} (with local changes)"
+{
+  echo "cpu=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')"
+  echo "cores=$(nproc)"
+  echo "threads_per_core=$(lscpu 2>/dev/null | awk -F: '/Thread\(s\) per core/ {gsub(/ /, "", $2); print $2}')"
+  echo "flags=$(grep -m1 '^flags' /proc/cpuinfo | tr ' ' '\n' | grep -E '^(avx2|avx512f|fma)$' | tr '\n' ' ')"
+  echo "compiler=$(c++ --version | head -n1)"
+  echo "commit=${commit}"
+  echo "date=$(date -u '+%Y-%m-%d %H:%M UTC')"
+  echo "load_before=$(load)"
+} > "${OUT}/machine.txt"
+
+STEP_CMD=(mss_bench_step --benchmark_min_time="${MIN_TIME}" --benchmark_out=step.json
+          --benchmark_out_format=json --benchmark_counters_tabular=true "$@")
+echo "[bench] ${STEP_CMD[*]}"
+(cd "${OUT}" && "${BIN}/${STEP_CMD[0]}" "${STEP_CMD[@]:1}") | tee "${OUT}/step.txt"
+echo "[bench] mss_bench_alloc 1000"
+"${BIN}/mss_bench_alloc" 1000 | tee "${OUT}/alloc.txt" || true
+echo "[bench] mss_bench_memory 500 100"
+"${BIN}/mss_bench_memory" 500 100 | tee "${OUT}/memory.txt"
+echo "load_after=$(load)" >> "${OUT}/machine.txt"
+
+cat > "${OUT}/commands.txt" <<CMDS
+scripts/bench.sh $*
+# which runs, from the build's executables:
+${STEP_CMD[*]}
+mss_bench_alloc 1000
+mss_bench_memory 500 100
+CMDS
+python3 bench/report.py --results "${OUT}" --docs docs --commands "${OUT}/commands.txt"
+echo "[bench] wrote docs/benchmarks.md and docs/bench_ns_per_spring.png"
