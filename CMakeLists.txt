@@ -61,6 +61,10 @@ target_include_directories(mass_spring_run PRIVATE src/tools)
 target_link_libraries(mass_spring_run mass_spring_core)
 target_compile_options(mass_spring_run PRIVATE ${MSS_WARNINGS})
 
+add_executable(mass_spring_trade src/tools/mass_spring_trade.cpp)
+target_link_libraries(mass_spring_trade mass_spring_core)
+target_compile_options(mass_spring_trade PRIVATE ${MSS_WARNINGS})
+
 # --- ROS layer: translation only (parameters and commands in, messages out) ------------------
 option(MSS_WITH_ROS "Build the ROS layer (node, interaction); OFF builds the core alone" ON)
 if(MSS_WITH_ROS)
@@ -92,7 +96,7 @@ if(CATKIN_ENABLE_TESTING)
   endif()
 endif()
 
-install(TARGETS mass_spring_core mass_spring_run
+install(TARGETS mass_spring_core mass_spring_run mass_spring_trade
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -118,6 +118,9 @@ void World::on_change() {
   stability_ = estimate_critical_time_step(active_, model_.mass, scratch_.fixed, state_.x);
   // The integrator's own limit (central difference: Eq. 9 with the damping correction).
   const double omega = stability_.omega_max_rad_per_s;
+  if (omega > 0.0 && integrator_->explicit_environment_damping()) {
+    stability_.damping_ratio += environment_damping_per_s_ / (2.0 * omega);
+  }
   stability_.critical_time_step_s =
       omega > 0.0 ? integrator_->stable_omega_dt(stability_.damping_ratio) / omega
                   : std::numeric_limits<double>::infinity();
@@ -287,6 +290,19 @@ bool World::step() {
     << " s, dt_cr = " << stability_.critical_time_step_s << " s); rolled back to step "
     << snapshot_.step;
   instability_.reason = m.str();
+  roll_back();
+  return false;
+}
+
+bool World::check_stability() {
+  const std::string reason = state_.x.allFinite() ? check_energy() : "non-finite position";
+  if (reason.empty()) return true;
+  ++instability_events_;
+  instability_.unstable = true;
+  instability_.step = state_.step;
+  instability_.time_s = state_.time_s;
+  instability_.reason = reason + " at step " + std::to_string(state_.step) +
+                        "; rolled back to step " + std::to_string(snapshot_.step);
   roll_back();
   return false;
 }

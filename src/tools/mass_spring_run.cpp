@@ -117,6 +117,7 @@ int main(int argc, char** argv) {
       }
     }
   }
+  if (!blew_up && !world.check_stability()) blew_up = true;
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 

@@ -39,6 +39,9 @@ class Integrator {
   // Largest stable omega * dt for the top mode with damping ratio xi (linear analysis);
   // +inf for an unconditionally stable method.
   virtual double stable_omega_dt(double damping_ratio) const = 0;
+  // True if C = cM enters explicitly (at v_t), so that it counts in the top mode's damping
+  // ratio (xi += c / (2 omega)); central difference centres it, the implicit methods solve it.
+  virtual bool explicit_environment_damping() const { return false; }
   // After any change of dt, topology, pins or parameters: (re)builds the method's caches
   // (buffers, sparse patterns, factorisations). Reads the state, does not change it. May
   // allocate.

@@ -69,6 +69,9 @@ class World {
   bool step();
   // `n` steps; stops early on instability. Returns the number of good steps taken.
   int step_n(int n);
+  // The blow-up check of step(), run now (step() runs it every 32 steps): a short run ends with
+  // it. Returns false, rolled back and counted like step(), when the state is unstable.
+  bool check_stability();
   const InstabilityReport& instability() const { return instability_; }
   int instability_events() const { return instability_events_; }
 

@@ -15,6 +15,7 @@ namespace {
 class Rk4 final : public Integrator {
  public:
   IntegratorType type() const override { return IntegratorType::kRk4; }
+  bool explicit_environment_damping() const override { return true; }
   double stable_omega_dt(double xi) const override {
     return 2.0 * std::sqrt(2.0) * (std::sqrt(1.0 + xi * xi) - xi);
   }

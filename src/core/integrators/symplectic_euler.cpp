@@ -16,6 +16,7 @@ namespace {
 class SymplecticEuler final : public Integrator {
  public:
   IntegratorType type() const override { return IntegratorType::kSymplecticEuler; }
+  bool explicit_environment_damping() const override { return true; }
   double stable_omega_dt(double xi) const override {
     return 2.0 * (std::sqrt(1.0 + xi * xi) - xi);
   }

@@ -18,6 +18,7 @@ namespace {
 class VelocityVerlet final : public Integrator {
  public:
   IntegratorType type() const override { return IntegratorType::kVelocityVerlet; }
+  bool explicit_environment_damping() const override { return true; }
   double stable_omega_dt(double xi) const override {
     return 2.0 * (std::sqrt(1.0 + xi * xi) - xi);
   }
