@@ -31,6 +31,7 @@ std::string dumbbell(double d) {
 }
 
 TEST(CriticalStep, ExactForOneSpring) {
+  // (Both bounds are exact here: one spring along x, two equal masses.)
   World w(model_from_yaml(dumbbell(0.0)));
   const double omega = std::sqrt(2.0 * 500.0 / 0.25);
   EXPECT_NEAR(w.stability().omega_max_rad_per_s, omega, 1e-9 * omega);
@@ -105,7 +106,7 @@ TEST(CriticalStep, NeverOptimisticOnRandomSpringGraphs) {
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   int checked = 0;
   double worst_ratio = 0.0;  // dense / estimate, must stay <= 1
-  for (int trial = 0; trial < 300; ++trial) {
+  for (int trial = 0; trial < 1200; ++trial) {
     const int n = 3 + trial % 7;
     Springs s;
     std::vector<double> mass(n);
@@ -133,19 +134,20 @@ TEST(CriticalStep, NeverOptimisticOnRandomSpringGraphs) {
     EXPECT_LE(dense, est.omega_max_rad_per_s * (1.0 + 1e-12)) << "trial " << trial;
     EXPECT_LE(est.critical_time_step_s, 2.0 / dense * (1.0 + 1e-12));
   }
-  EXPECT_GT(checked, 250);
+  EXPECT_GE(checked, 1000);
   EXPECT_LE(worst_ratio, 1.0 + 1e-12);
 }
 
 TEST(CriticalStep, ShippedScenesAreWithinABoundOfTheTruth) {
-  // On the shipped cloth the Gershgorin bound is pessimistic but not wildly so.
+  // On the shipped cloth and cube the bound is pessimistic by at most 1.5x (measured: 1.14x and
+  // 1.36x; block Gershgorin alone gives 1.42x and 1.89x).
   for (const char* scene : {"config/cloth.yaml", "config/cube.yaml"}) {
     World w(build_model(load_scene_file(test::source_path(scene))));
     std::vector<std::uint8_t> fixed(w.state().pinned);
     const double dense = dense_omega_max(w.active_springs(), w.model().mass, fixed, w.state().x);
     const double ratio = w.stability().omega_max_rad_per_s / dense;
     EXPECT_GE(ratio, 1.0) << scene;
-    EXPECT_LE(ratio, 2.0) << scene;
+    EXPECT_LE(ratio, 1.5) << scene;
   }
 }
 

@@ -17,11 +17,17 @@ struct StabilityEstimate {
   double critical_time_step_s = 0.0; // +inf when no spring limits the step
 };
 
-// Block Gershgorin bound on M^-1/2 K M^-1/2 over the free degrees of freedom:
+// Power-iteration refinements of the bound (stability.cpp); each costs one pass over the springs.
+constexpr int kStabilityRefinements = 24;
+
+// Upper bound on omega_max, the smaller of two rigorous bounds (stability.cpp has the details):
+// (1) block Gershgorin on M^-1/2 K M^-1/2 over the free degrees of freedom:
 //   omega_max^2 <= max_i sum_{s at i} k_eff,s (1/m_i + [j free] / sqrt(m_i m_j)),
 //   k_eff,s = k_s max(1, |1 - l0_s / l_s|)  (the tension, or geometric, stiffness term).
 // Fixed nodes (`fixed[i] != 0`: pinned, grabbed or cut) have no degrees of freedom: their rows
-// are skipped and their off-diagonal blocks vanish. Never optimistic.
+// are skipped and their off-diagonal blocks vanish;
+// (2) Collatz-Wielandt on the matrix of entry bounds |A|, refined by power iteration: within a
+// few per cent of rho(|A|), which sees the springs' directions. Never optimistic.
 // The damping ratio is bounded by xi = omega_max * max_s(d_s / k_s) / 2 (spring damping is
 // stiffness-proportional per spring); environmental damping C = cM is centred in the scheme and
 // does not lower the limit.
