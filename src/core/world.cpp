@@ -83,6 +83,9 @@ void World::reset() {
   }
   instability_ = InstabilityReport{};
   instability_events_ = 0;
+  recovery_scale_ = 1.0;
+  dt_auto_ = model_.settings.time_step_auto;
+  if (!dt_auto_) dt_s_ = model_.settings.time_step_s;
   rebuild_active_springs();
   rebuild_fixed_nodes();
   on_change();
@@ -110,8 +113,24 @@ StepParams World::step_params() const {
 }
 
 double World::auto_time_step_s() const {
-  return std::min(safety_factor_ * stability_.critical_time_step_s,
-                  model_.settings.max_time_step_s);
+  return recovery_scale_ * std::min(safety_factor_ * stability_.critical_time_step_s,
+                                    model_.settings.max_time_step_s);
+}
+
+std::string World::recover() {
+  const double old_dt = dt_s_;
+  recovery_scale_ = std::max(recovery_scale_ * 0.5, 1.0 / 64.0);
+  dt_auto_ = true;
+  on_change();
+  if (dt_s_ >= old_dt) {  // the re-estimate alone did not shrink the step: force it
+    dt_s_ = 0.5 * old_dt;
+    restart_scheme();
+    take_snapshot();
+  }
+  std::ostringstream m;
+  m << "recovered: time step " << old_dt << " s -> " << dt_s_ << " s (critical "
+    << stability_.critical_time_step_s << " s)";
+  return m.str();
 }
 
 void World::on_change() {

@@ -69,6 +69,13 @@ class World {
   bool step();
   // `n` steps; stops early on instability. Returns the number of good steps taken.
   int step_n(int n);
+  // After step() returned false (state rolled back): recovers with smaller steps. The critical
+  // step is re-estimated at the rolled-back state (a large stretch raises omega_max), the step
+  // becomes automatic and is halved (down to 1/64 of the automatic step) until reset().
+  // Returns what was done, for diagnostics and events.
+  std::string recover();
+  double recovery_scale() const { return recovery_scale_; }
+
   // The blow-up check of step(), run now (step() runs it every 32 steps): a short run ends with
   // it. Returns false, rolled back and counted like step(), when the state is unstable.
   bool check_stability();
@@ -122,6 +129,7 @@ class World {
   Model model_;
   std::unique_ptr<Integrator> integrator_;
   int projective_iterations_ = 10;
+  double recovery_scale_ = 1.0;  // factor on the automatic step after recover()
   State state_;
   State snapshot_;  // last state known good (instability roll-back)
   Springs active_;
