@@ -16,9 +16,9 @@ using visualization_msgs::InteractiveMarkerControl;
 using visualization_msgs::InteractiveMarkerFeedback;
 using visualization_msgs::Marker;
 
-// Click spheres are this many node diameters across: larger than <body>/nodes (1) so they are
-// in front of them, smaller than <body>/pinned (1.8) and <body>/grabbed (2.2) so those show.
-constexpr double kClickSphereScale = 1.4;
+// Click spheres are this many node diameters (a quarter of the mean rest length) across: about
+// one rest length, so that neighbours overlap and cover the whole body.
+constexpr double kClickSphereScale = 6.0;
 
 Eigen::Vector3d to_eigen_pos(const geometry_msgs::Pose& pose) {
   return {pose.position.x, pose.position.y, pose.position.z};
@@ -64,8 +64,8 @@ void Interaction::set_world(const World& world, const MarkerBuilder& markers,
   cut_entry_ = menu_.insert("Cut here", menu_cb);
   release_entry_ = menu_.insert("Release", menu_cb);
 
+  update_pin_handles();  // first: the body click targets leave out nodes with a handle
   for (int b = 0; b < static_cast<int>(world.model().bodies.size()); ++b) insert_body_marker(b);
-  update_pin_handles();
   server_->applyChanges();
 }
 
@@ -90,23 +90,26 @@ void Interaction::insert_body_marker(int b) {
   control.always_visible = true;
   control.orientation.w = 1.0;
 
-  // Click targets: an opaque sphere on every live node, drawn just over the <body>/nodes spheres
-  // of ~markers. They must be opaque: rviz's Interact tool picks what is drawn last at the
-  // pixel, and transparent shapes do not write depth, so ~markers drawn behind them would win
-  // the pick. While a body is dragged only the grabbed node's sphere is kept: rviz moves the
-  // whole marker with the mouse, and that one sphere is exactly where the grabbed node goes.
+  // Click targets: a faint sphere about one rest length across on every live node, so the
+  // spheres overlap and cover the body, and stand in front of everything ~markers draws there.
+  // What rviz's Interact tool picks (checked under Xvfb): a transparent shape in front of
+  // opaque ones wins, but not one in front of other transparent shapes; so ~markers are all
+  // opaque (markers.cpp). Pinned nodes with a handle are left out so the handle can be picked.
+  // While a body is dragged only the grabbed node's sphere is kept: rviz moves the whole
+  // marker with the mouse, and that one sphere is exactly where the grabbed node goes.
   Marker nodes;
   nodes.type = Marker::SPHERE_LIST;
   nodes.pose.orientation.w = 1.0;
   nodes.scale.x = nodes.scale.y = nodes.scale.z = kClickSphereScale * d;
-  nodes.color = rgba(0.85f, 0.85f, 0.85f, 1.0f);
+  nodes.color = rgba(0.7f, 0.85f, 1.0f, 0.08f);
   if (dragged) {
     nodes.points.push_back(to_point(drag_.node_start - drag_.pose_start));
   } else {
     for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
       const Eigen::Vector3d x = s.x.col(n);
-      if (s.alive[static_cast<std::size_t>(n)] && x.allFinite())
-        nodes.points.push_back(to_point(x));
+      if (!s.alive[static_cast<std::size_t>(n)] || !x.allFinite()) continue;
+      if (handles_.count(pin_marker_name(body.name, n - body.first_node)) != 0) continue;
+      nodes.points.push_back(to_point(x));
     }
   }
   if (nodes.points.empty()) {  // rviz ignores a marker without shapes: keep an invisible one
@@ -190,9 +193,9 @@ void Interaction::update_pin_handles() {
 
 void Interaction::update() {
   if (world_ == nullptr) return;
+  update_pin_handles();
   for (int b = 0; b < static_cast<int>(world_->model().bodies.size()); ++b)
     if (!(drag_.active && drag_.body == b)) insert_body_marker(b);
-  update_pin_handles();
   server_->applyChanges();
 }
 

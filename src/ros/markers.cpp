@@ -85,8 +85,10 @@ void MarkerBuilder::build(const World& world, const std::string& frame_id, const
     const double d = node_diameter_m_[b];
     springs.push_back(make_marker(frame_id, stamp, name + "/springs", Marker::LINE_LIST, 0.2 * d,
                                   rgba(1.0f, 1.0f, 1.0f)));
+    // Opaque on purpose: rviz's Interact tool cannot pick the interaction layer's faint click
+    // spheres in front of a transparent shape (interaction.cpp).
     surface.push_back(make_marker(frame_id, stamp, name + "/surface", Marker::TRIANGLE_LIST, 1.0,
-                                  rgba(0.35f, 0.65f, 1.0f, 0.85f)));
+                                  rgba(0.35f, 0.65f, 1.0f, 1.0f)));
     nodes.push_back(make_marker(frame_id, stamp, name + "/nodes", Marker::SPHERE_LIST, d,
                                 rgba(0.85f, 0.85f, 0.85f)));
     pinned.push_back(make_marker(frame_id, stamp, name + "/pinned", Marker::SPHERE_LIST, 1.8 * d,
@@ -121,6 +123,9 @@ void MarkerBuilder::build(const World& world, const std::string& frame_id, const
     m.points.push_back(to_point(a));
     m.points.push_back(to_point(b));
     m.points.push_back(to_point(c));
+    // Per-vertex colours switch rviz's lighting off for the list: without normals a lit
+    // triangle list is black from one side.
+    m.colors.insert(m.colors.end(), 3, m.color);
   }
 
   for (int n = 0; n < model.node_count(); ++n) {

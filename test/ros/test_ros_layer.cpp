@@ -62,6 +62,9 @@ TEST(Markers, CountsMatchLiveNodesAndSprings) {
   EXPECT_EQ(m["sheet/grabbed"].action, Marker::DELETE);
   EXPECT_EQ(m["sheet/springs"].points.size(), 2u * static_cast<unsigned>(sheet.spring_count));
   EXPECT_EQ(m["sheet/surface"].points.size(), 3u * static_cast<unsigned>(sheet.triangle_count));
+  // Per-vertex colours (rviz then draws the list unlit, the same from both sides), opaque.
+  EXPECT_EQ(m["sheet/surface"].colors.size(), m["sheet/surface"].points.size());
+  EXPECT_FLOAT_EQ(m["sheet/surface"].color.a, 1.0f);
   EXPECT_EQ(m["string/nodes"].points.size(), 4u);
   EXPECT_EQ(m["string/springs"].points.size(), 2u * static_cast<unsigned>(string.spring_count));
   EXPECT_EQ(m["string/surface"].action, Marker::DELETE);  // a rope has no surface
