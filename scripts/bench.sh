@@ -8,6 +8,7 @@
 #   scripts/bench.sh                       build + run everything (a few minutes)
 #   MSS_SKIP_BUILD=1 scripts/bench.sh      run what is built
 #   MSS_BENCH_BIN=dir scripts/bench.sh     take the executables from dir
+#   MSS_BENCH_COMMIT=hash ...              the commit those executables were built from
 #   MSS_BENCH_MIN_TIME=0.2 ...             seconds per benchmark (default 0.5)
 #   scripts/bench.sh --benchmark_filter=cloth128    extra arguments go to mss_bench_step
 # Run it on a quiet machine: wall-clock figures (two-thread runs) suffer from other jobs.
@@ -34,6 +35,8 @@ MIN_TIME="${MSS_BENCH_MIN_TIME:-0.5}"
 load() { cut -d' ' -f1-3 /proc/loadavg; }
 commit="$(git rev-parse HEAD 2>/dev/null || echo unknown)"
 git diff --quiet HEAD -- bench src/core include/mass_spring_sim/core 2>/dev/null || commit="${commit} (with local changes)"
+# Executables built elsewhere (MSS_BENCH_BIN) from a known commit: say which.
+commit="${MSS_BENCH_COMMIT:-${commit}}"
 {
   echo "cpu=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')"
   echo "cores=$(nproc)"
