@@ -13,7 +13,7 @@ from visualization_msgs.msg import Marker
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import mss_test_util as util  # noqa: E402
-from mass_spring_sim.srv import Cut, Grab, Pin  # noqa: E402
+from mass_spring_sim.srv import Cut, Grab, LoadScene, Pin  # noqa: E402
 from geometry_msgs.msg import Point  # noqa: E402
 
 N = util.NODE
@@ -33,6 +33,7 @@ class MarkersTest(unittest.TestCase):
         cls.grab = rospy.ServiceProxy(N + '/grab', Grab)
         cls.reset = rospy.ServiceProxy(N + '/reset', Trigger)
         cls.pause = rospy.ServiceProxy(N + '/pause', SetBool)
+        cls.load = rospy.ServiceProxy(N + '/load_scene', LoadScene)
         cls.state = util.state_listener()
         cls.markers = util.markers_listener()
         assert cls.state.wait_next(20.0) is not None
@@ -132,6 +133,23 @@ class MarkersTest(unittest.TestCase):
         self.assertEqual(s.instability_events, 0)
         m = util.markers_by_ns(self.markers.wait_next(5.0))
         self.assertTrue(all(util.finite_point(p) for p in m['cloth/springs'].points))
+
+    def test_cube_surface_and_scene_switch(self):
+        self.assertTrue(self.load('package://mass_spring_sim/config/cube.yaml').success)
+        try:
+            a = self.markers.wait_next(5.0, lambda a: 'cube/nodes' in util.markers_by_ns(a))
+            self.assertIsNotNone(a)
+            ns = util.markers_by_ns(a)
+            self.assertNotIn('cloth/nodes', ns, 'markers of the old scene must go')
+            s = self.state.wait_next(5.0, lambda m: list(m.body_names) == ['cube'])
+            self.assertEqual(len(ns['cube/nodes'].points), s.live_nodes)
+            self.assertEqual(len(ns['cube/springs'].points), 2 * s.live_springs)
+            # 4 x 4 cells per face, 2 triangles per cell, 6 faces.
+            self.assertEqual(len(ns['cube/surface'].points), 3 * 4 * 4 * 2 * 6)
+            self.assertEqual(ns['cube/pinned'].action, Marker.DELETE)
+        finally:
+            self.assertTrue(self.load('package://mass_spring_sim/config/cloth.yaml').success)
+        self.state.wait_next(5.0, lambda m: list(m.body_names) == ['cloth'])
 
 
 if __name__ == '__main__':
