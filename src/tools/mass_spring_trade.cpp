@@ -136,14 +136,17 @@ std::vector<Problem> problems(bool quick) {
     p.duration_s *= scale;
     out.push_back(p);
   }
-  // 5, 6: problems against a converged fine-step solution (central difference at dt_cr / 64).
+  // 5, 6: problems against a converged fine-step solution: RK4 (fourth order, damping at the
+  // current velocity) at 1/32 of its critical step. (Central difference would not do: its lagged
+  // spring damping is first order, so its fine solution carries an O(dt) error of its own.)
   auto against_reference = [scale](Problem p) {
     p.duration_s *= scale;
     auto ref = std::make_shared<Eigen::Matrix3Xd>();
     p.finish = [ref, p](const mss::World& w, double* e) {
       if (ref->size() == 0) {
         mss::World fine = make_world(p);
-        fine.set_time_step(fine.critical_time_step_s() / 64);
+        fine.set_integrator(mss::IntegratorType::kRk4);
+        fine.set_time_step(fine.critical_time_step_s() / 32);
         const int steps = static_cast<int>(std::ceil(p.duration_s / fine.time_step_s()));
         fine.step_n(steps);
         *ref = fine.state().x;
