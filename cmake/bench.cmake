@@ -7,8 +7,19 @@
 #   mss_bench_memory  peak RSS of a 10^6-spring cloth
 # Run them with scripts/bench.sh, which writes docs/benchmarks.md.
 find_package(benchmark REQUIRED)
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(MSS_BULLET REQUIRED IMPORTED_TARGET bullet)
+# Bullet (Debian libbullet-dev): pkg-config `bullet` when pkg-config is there, else CMake's
+# FindBullet module. Its headers are SYSTEM: our warnings-as-errors do not apply to them.
+find_package(PkgConfig QUIET)
+if(PKG_CONFIG_FOUND)
+  pkg_check_modules(MSS_BULLET REQUIRED IMPORTED_TARGET bullet)
+  set(MSS_BULLET_TARGET PkgConfig::MSS_BULLET)
+else()
+  find_package(Bullet REQUIRED)
+  add_library(mss_bullet INTERFACE)
+  target_include_directories(mss_bullet SYSTEM INTERFACE ${BULLET_INCLUDE_DIRS})
+  target_link_libraries(mss_bullet INTERFACE ${BULLET_LIBRARIES})
+  set(MSS_BULLET_TARGET mss_bullet)
+endif()
 
 # Only the limit probe's kernel is compiled for this machine's vector units: it holds no Eigen
 # type, so no layout that depends on -march crosses into code built with the project's flags
@@ -18,7 +29,7 @@ target_compile_options(mss_bench_probe PRIVATE ${MSS_WARNINGS} -O3 -march=native
 
 add_executable(mss_bench_step bench/bench_step.cpp bench/bullet_peer.cpp)
 target_link_libraries(mss_bench_step mss_bench_probe mass_spring_core benchmark::benchmark
-                      PkgConfig::MSS_BULLET)
+                      ${MSS_BULLET_TARGET})
 target_compile_options(mss_bench_step PRIVATE ${MSS_WARNINGS})
 
 add_executable(mss_bench_alloc bench/alloc_count.cpp)
