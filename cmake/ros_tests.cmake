@@ -15,3 +15,8 @@ add_rostest(test/ros/markers.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/interaction.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/state_hz.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/rosbag.test DEPENDENCIES mass_spring_node)
+
+# The shipped launch files resolve (packages, node types, args); rviz is not needed for that.
+find_package(roslaunch REQUIRED)
+roslaunch_add_file_check(launch/cloth.launch rviz:=false DEPENDENCIES mass_spring_node)
+roslaunch_add_file_check(launch/cube.launch rviz:=false DEPENDENCIES mass_spring_node)
