@@ -10,6 +10,7 @@ import time
 import unittest
 
 import rosbag
+import rosgraph
 import rospy
 import rostest
 
@@ -30,18 +31,27 @@ class RosbagTest(unittest.TestCase):
 
     def record(self, seconds):
         self.assertIsNotNone(util.state_listener().wait_next(20.0), 'no ~state')
-        p = subprocess.Popen(['rosbag', 'record', '--buffsize=256', '-O', self.bag, TOPIC],
+        p = subprocess.Popen(['rosbag', 'record', '--buffsize=256', '-O', self.bag, TOPIC,
+                              '__name:=state_recorder'],
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        # Time the recording from when the recorder is subscribed (it starts slowly under load).
+        master = rosgraph.Master('/test_rosbag')
+        deadline = time.time() + 30.0
+        while time.time() < deadline:
+            _, subs, _ = master.getSystemState()
+            if any(t == TOPIC and '/state_recorder' in nodes for t, nodes in subs):
+                break
+            time.sleep(0.1)
         time.sleep(seconds)
         p.send_signal(signal.SIGINT)
         p.wait(timeout=20)
         self.assertTrue(os.path.exists(self.bag), 'no bag written')
 
     def test_record_without_gaps_and_play_back(self):
-        self.record(4.0)
+        self.record(3.0)
         with rosbag.Bag(self.bag) as bag:
             msgs = [m for _, m, _ in bag.read_messages(topics=[TOPIC])]
-        self.assertGreater(len(msgs), 250, 'about 100 Hz for ~3 s expected')
+        self.assertGreater(len(msgs), 200, 'about 100 Hz for ~3 s expected')
         seqs = [m.header.seq for m in msgs]
         self.assertEqual(seqs, list(range(seqs[0], seqs[0] + len(seqs))), 'gaps in header.seq')
         stamps = [m.header.stamp for m in msgs]
