@@ -7,13 +7,25 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 # Our own code builds with warnings as errors (STYLE.md, principle 10).
-set(MSS_WARNINGS -Wall -Wextra -Wpedantic -Werror)
+# (-Wmaybe-uninitialized stays a warning: GCC 12 reports false positives inside its own AVX-512
+# intrinsics as Eigen uses them.)
+set(MSS_WARNINGS -Wall -Wextra -Wpedantic -Werror -Wno-error=maybe-uninitialized)
+# The package is built from source on the machine that runs it (scripts/setup.sh), so the
+# compiler may use that machine's vector units. Every target of the package gets the same flag
+# (Eigen's fixed-size types must agree on alignment across translation units).
+# -fno-math-errno lets sqrt vectorise.
+option(MSS_NATIVE "Compile for this machine's CPU (-march=native)" ON)
+if(MSS_NATIVE)
+  add_compile_options(-march=native)
+endif()
+add_compile_options(-fno-math-errno)
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers tf2_ros
   diagnostic_updater diagnostic_msgs message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
+find_package(OpenMP REQUIRED)
 
 file(GLOB MSS_MSG_FILES RELATIVE ${PROJECT_SOURCE_DIR}/msg ${PROJECT_SOURCE_DIR}/msg/*.msg)
 file(GLOB MSS_SRV_FILES RELATIVE ${PROJECT_SOURCE_DIR}/srv ${PROJECT_SOURCE_DIR}/srv/*.srv)
@@ -52,7 +64,7 @@ add_library(mass_spring_core
   src/core/world.cpp)
 target_include_directories(mass_spring_core PUBLIC include)
 target_include_directories(mass_spring_core SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
-target_link_libraries(mass_spring_core PUBLIC yaml-cpp)
+target_link_libraries(mass_spring_core PUBLIC yaml-cpp OpenMP::OpenMP_CXX)
 target_compile_options(mass_spring_core PRIVATE ${MSS_WARNINGS})
 
 # --- tools: batch runner ----------------------------------------------------------------------
@@ -64,6 +76,9 @@ target_compile_options(mass_spring_run PRIVATE ${MSS_WARNINGS})
 add_executable(mass_spring_trade src/tools/mass_spring_trade.cpp)
 target_link_libraries(mass_spring_trade mass_spring_core)
 target_compile_options(mass_spring_trade PRIVATE ${MSS_WARNINGS})
+
+# --- benchmarks (bench/, run by scripts/bench.sh, never by the tests) -------------------------
+include(cmake/bench.cmake OPTIONAL)
 
 # --- ROS layer: translation only (parameters and commands in, messages out) ------------------
 option(MSS_WITH_ROS "Build the ROS layer (node, interaction); OFF builds the core alone" ON)

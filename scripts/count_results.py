@@ -23,11 +23,17 @@ def main(folder, build_failed):
                 failed += 1
                 failures.append("%s: unreadable result file (%s)" % (name, exc))
                 continue
+            # rostest writes a wrapper file (rostest-*.xml) with one case for the whole launch
+            # beside the test's own results (rosunit-*.xml): the wrapper counts only if it failed
+            # (the launch itself broke), so that no test is counted twice.
+            wrapper = name.startswith("rostest-")
             for case in tree.iter("testcase"):
                 label = "%s.%s" % (case.get("classname", "?"), case.get("name", "?"))
                 if case.find("failure") is not None or case.find("error") is not None:
                     failed += 1
                     failures.append(label + " (" + name + ")")
+                elif wrapper:
+                    continue
                 elif case.find("skipped") is not None or case.get("status") == "notrun":
                     skipped += 1
                 else:

@@ -19,7 +19,7 @@ PACKAGES=(
   libdiagnostic-updater-dev libdiagnostic-msgs-dev
   librosbag-dev python3-rosbag librostest-dev python3-rostest rosbash
   python3-visualization-msgs python3-geometry-msgs python3-std-srvs python3-std-msgs
-  python3-diagnostic-msgs python3-numpy python3-matplotlib
+  python3-diagnostic-msgs python3-numpy python3-matplotlib libbullet-dev pkg-config
 )
 
 missing=()

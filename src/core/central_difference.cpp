@@ -1,5 +1,6 @@
 #include "mass_spring_sim/core/central_difference.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "mass_spring_sim/core/forces.h"
@@ -10,11 +11,11 @@ bool central_difference_step(const Model& model, const Springs& active_springs,
                              const StepParams& params, State& state, StepScratch& scratch) {
   const double dt = params.dt_s;
   const double inv_dt = 1.0 / dt;
-  scratch.force.setZero();
-  add_spring_forces(active_springs, state.x, state.x_prev, inv_dt, params.spring_damping,
-                    scratch.force);
+  // Pass 1: the force of every spring (Eqs. 1-2), independent of each other.
+  spring_forces_per_spring(active_springs, state.x, state.x_prev, inv_dt, params.spring_damping,
+                           params.threads, scratch.spring_force);
 
-  // Eq. 11 per degree of freedom:
+  // Pass 2, per node: gather its springs' forces, then Eq. 11 per degree of freedom:
   //   u_{t+dt} = [dt^2 a_t + 2 u_t - (1 - c dt/2) u_{t-dt}] / (1 + c dt/2),
   //   a_t = g + f_t / m   (f_t: sum of spring forces on the node, f_ext - f_int without C)
   // and the reported velocity v_{t+dt} = (3 u_{t+dt} - 4 u_t + u_{t-dt}) / (2 dt).
@@ -25,31 +26,54 @@ bool central_difference_step(const Model& model, const Springs& active_springs,
   const double half_inv_dt = 0.5 * inv_dt;
   const int n_nodes = model.node_count();
   const double* __restrict inv_m = model.inv_mass.data();
-  const double* __restrict f = scratch.force.data();
+  const double* __restrict F = scratch.spring_force.data();
+  const int* __restrict offsets = scratch.incidence.offsets.data();
+  const int* __restrict spring = scratch.incidence.spring.data();
+  const double* __restrict sign = scratch.incidence.sign.data();
   double* __restrict x = state.x.data();
   double* __restrict xp = state.x_prev.data();
   double* __restrict v = state.v.data();
-  const double g[3] = {params.gravity_m_per_s2.x(), params.gravity_m_per_s2.y(),
-                       params.gravity_m_per_s2.z()};
-  double checksum = 0.0;
-  // Flat loop over the 3N degrees of freedom: vectorised.
-  for (int n = 0; n < n_nodes; ++n) {
-    for (int c = 0; c < 3; ++c) {
-      const int k = 3 * n + c;
-      const double a = g[c] + f[k] * inv_m[n];
-      const double x_now = x[k];
-      const double x_old = xp[k];
-      const double x_new = (dt2 * a + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
-      v[k] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
-      xp[k] = x_now;
-      x[k] = x_new;
-      checksum += x_new;
+  const double gx = params.gravity_m_per_s2.x(), gy = params.gravity_m_per_s2.y(),
+               gz = params.gravity_m_per_s2.z();
+  // Each node reads only its own springs' forces and writes only itself: chunks of nodes run
+  // on separate threads with no conflict, and the sums are the same on any thread count.
+  auto update = [&](int begin, int end) {
+    double checksum = 0.0;
+    for (int n = begin; n < end; ++n) {
+      double fx = 0.0, fy = 0.0, fz = 0.0;
+      for (int e = offsets[n]; e < offsets[n + 1]; ++e) {
+        const double* __restrict fs = F + 3 * spring[e];
+        fx += sign[e] * fs[0];
+        fy += sign[e] * fs[1];
+        fz += sign[e] * fs[2];
+      }
+      const double a[3] = {gx + fx * inv_m[n], gy + fy * inv_m[n], gz + fz * inv_m[n]};
+      for (int c = 0; c < 3; ++c) {
+        const int k = 3 * n + c;
+        const double x_now = x[k];
+        const double x_old = xp[k];
+        const double x_new = (dt2 * a[c] + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
+        v[k] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
+        xp[k] = x_now;
+        x[k] = x_new;
+        checksum += x_new;
+      }
     }
+    return checksum;
+  };
+  bool finite = true;
+  if (params.threads <= 1) {
+    finite = std::isfinite(update(0, n_nodes));
+  } else {
+    double partial[kMaxThreads] = {0.0};
+    for_each_chunk(params.threads, n_nodes,
+                   [&](int chunk, int begin, int end) { partial[chunk] = update(begin, end); });
+    for (double p : partial) finite = finite && std::isfinite(p);
   }
   apply_prescribed(state, scratch, dt);
   state.time_s += dt;
   state.step += 1;
-  return std::isfinite(checksum);
+  return finite;
 }
 
 void central_difference_start(const Model& model, const Springs& active_springs,

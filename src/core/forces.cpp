@@ -81,6 +81,91 @@ void add_spring_forces_at_velocity(const Springs& springs, const Eigen::Matrix3X
               f);
 }
 
+void for_each_chunk_impl(int threads, int n, void (*call)(void*, int, int, int), void* context) {
+  threads = std::max(1, std::min(threads, kMaxThreads));
+  // One chunk per requested thread, whatever OpenMP grants: the split never depends on it.
+#pragma omp parallel for num_threads(threads) schedule(static, 1)
+  for (int t = 0; t < threads; ++t) {
+    const int begin = static_cast<int>(static_cast<long long>(n) * t / threads);
+    const int end = static_cast<int>(static_cast<long long>(n) * (t + 1) / threads);
+    call(context, t, begin, end);
+  }
+}
+
+void build_incidence(const Springs& springs, int node_count, SpringIncidence* out) {
+  out->offsets.assign(node_count + 1, 0);
+  for (int s = 0; s < springs.size(); ++s) {
+    ++out->offsets[springs.i[s] + 1];
+    ++out->offsets[springs.j[s] + 1];
+  }
+  for (int n = 0; n < node_count; ++n) out->offsets[n + 1] += out->offsets[n];
+  out->spring.resize(2 * springs.size());
+  out->sign.resize(2 * springs.size());
+  std::vector<int> fill(out->offsets.begin(), out->offsets.end() - 1);
+  for (int s = 0; s < springs.size(); ++s) {  // ascending s per node: a fixed summation order
+    const int a = fill[springs.i[s]]++;
+    out->spring[a] = s;
+    out->sign[a] = -1.0;
+    const int b = fill[springs.j[s]]++;
+    out->spring[b] = s;
+    out->sign[b] = 1.0;
+  }
+}
+
+namespace {
+
+// Pass 1 of the gather form over springs [begin, end).
+void spring_force_range(const Springs& springs, const double* __restrict px,
+                        const double* __restrict pp, double inv_dt, bool with_damping,
+                        double* __restrict F, int begin, int end) {
+  const int* __restrict si = springs.i.data();
+  const int* __restrict sj = springs.j.data();
+  const double* __restrict k = springs.stiffness.data();
+  const double* __restrict d = springs.damping.data();
+  const double* __restrict l0 = springs.rest_length.data();
+  for (int s = begin; s < end; ++s) {
+    const int a = 3 * si[s];
+    const int b = 3 * sj[s];
+    const double rx = px[a] - px[b];
+    const double ry = px[a + 1] - px[b + 1];
+    const double rz = px[a + 2] - px[b + 2];
+    const double l2 = rx * rx + ry * ry + rz * rz;
+    // No direction below kMinSpringLength: no force (a select, so the loop stays branch-free).
+    const bool has_direction = l2 >= kMinSpringLength * kMinSpringLength;
+    const double l = std::sqrt(has_direction ? l2 : 1.0);
+    const double inv_l = 1.0 / l;
+    double magnitude = k[s] * (l - l0[s]);  // Eq. 1
+    if (with_damping) {  // Eq. 2, lagged velocity (x - x_prev) / dt
+      const double vx = (px[a] - pp[a]) - (px[b] - pp[b]);
+      const double vy = (px[a + 1] - pp[a + 1]) - (px[b + 1] - pp[b + 1]);
+      const double vz = (px[a + 2] - pp[a + 2]) - (px[b + 2] - pp[b + 2]);
+      magnitude += d[s] * inv_dt * (vx * rx + vy * ry + vz * rz) * inv_l;
+    }
+    const double scale = has_direction ? magnitude * inv_l : 0.0;
+    F[3 * s] = scale * rx;
+    F[3 * s + 1] = scale * ry;
+    F[3 * s + 2] = scale * rz;
+  }
+}
+
+}  // namespace
+
+void spring_forces_per_spring(const Springs& springs, const Eigen::Matrix3Xd& x,
+                              const Eigen::Matrix3Xd& x_prev, double inv_dt, bool with_damping,
+                              int threads, Eigen::Matrix3Xd& spring_force) {
+  const int n = springs.size();
+  const double* px = x.data();
+  const double* pp = x_prev.data();
+  double* F = spring_force.data();
+  if (threads <= 1) {  // no OpenMP region at all: entering one costs about a microsecond
+    spring_force_range(springs, px, pp, inv_dt, with_damping, F, 0, n);
+    return;
+  }
+  for_each_chunk(threads, n, [&](int, int begin, int end) {
+    spring_force_range(springs, px, pp, inv_dt, with_damping, F, begin, end);
+  });
+}
+
 void spring_energy_and_strain(const Springs& springs, const Eigen::Matrix3Xd& x,
                               double* elastic_energy_j, double* max_strain) {
   double energy = 0.0;

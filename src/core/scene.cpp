@@ -292,7 +292,8 @@ class Reader {
   void top(const YAML::Node& root) {
     if (!root.IsMap()) fail("scene", root, "expected a map with 'bodies', got " + text(root));
     only_keys(root, "", {"frame_id", "gravity", "environment_damping", "integrator", "time_step",
-                         "safety_factor", "max_time_step", "projective_iterations", "bodies"});
+                         "safety_factor", "max_time_step", "projective_iterations", "threads",
+                         "bodies"});
     Settings& s = scene_.settings;
     if (root["frame_id"]) s.frame_id = string(root["frame_id"], "frame_id");
     if (root["gravity"]) s.gravity_m_per_s2 = vec3(root["gravity"], "gravity");
@@ -318,6 +319,7 @@ class Reader {
     }
     if (root["safety_factor"]) s.safety_factor = number(root["safety_factor"], "safety_factor");
     if (root["max_time_step"]) s.max_time_step_s = number(root["max_time_step"], "max_time_step");
+    if (root["threads"]) s.threads = integer(root["threads"], "threads");
     if (root["projective_iterations"]) {
       s.projective_iterations = integer(root["projective_iterations"], "projective_iterations");
     }

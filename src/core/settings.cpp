@@ -74,6 +74,10 @@ Status Settings::validate() const {
     msg << "projective_iterations: must be in 1..1000, got " << projective_iterations;
     return Status::error(msg.str());
   }
+  if (threads < 1 || threads > 64) {
+    msg << "threads: must be in 1..64, got " << threads;
+    return Status::error(msg.str());
+  }
   if (frame_id.empty()) return Status::error("frame_id: must not be empty");
   return Status::success();
 }

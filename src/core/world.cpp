@@ -47,6 +47,7 @@ double kinetic_energy(const Model& model, const State& state) {
 World::World(Model model)
     : model_(std::move(model)), integrator_(make_integrator(model_.settings.integrator)) {
   projective_iterations_ = model_.settings.projective_iterations;
+  threads_ = model_.settings.threads;
   stiffness_scale_.assign(model_.bodies.size(), 1.0);
   damping_scale_.assign(model_.bodies.size(), 1.0);
   environment_damping_per_s_ = model_.settings.environment_damping_per_s;
@@ -57,6 +58,7 @@ World::World(Model model)
   scratch_.force.setZero(3, n);
   scratch_.fixed_nodes.reserve(n);
   scratch_.fixed.assign(n, 0);
+  scratch_.spring_force.setZero(3, std::max(1, model_.spring_count()));
   active_.reserve(model_.springs.size());
   live_triangles_.reserve(model_.triangles.size());
   reset();
@@ -102,6 +104,7 @@ StepParams World::step_params() const {
   p.environment_damping_per_s = environment_damping_per_s_;
   p.gravity_m_per_s2 = model_.settings.gravity_m_per_s2;
   p.projective_iterations = projective_iterations_;
+  p.threads = threads_;
   p.spring_damping = false;
   for (double d : active_.damping) {
     if (d > 0.0) {
@@ -174,6 +177,14 @@ Status World::set_integrator(const std::string& name) {
                          integrator_names() + ")");
   }
   set_integrator(type);
+  return Status::success();
+}
+
+Status World::set_threads(int threads) {
+  if (threads < 1 || threads > 64) {
+    return Status::error("threads: must be in 1..64, got " + std::to_string(threads));
+  }
+  threads_ = threads;
   return Status::success();
 }
 
@@ -523,6 +534,8 @@ void World::rebuild_active_springs() {
                   model_.springs.family[k]);
     }
   }
+  // The gather pass of the step follows the active springs.
+  build_incidence(active_, model_.node_count(), &scratch_.incidence);
 }
 
 void World::rebuild_fixed_nodes() {

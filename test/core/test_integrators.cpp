@@ -196,6 +196,22 @@ bodies:
   }
 }
 
+TEST(Ladder, TwoThreadsGiveBitIdenticalResults) {
+  // Each node gathers its springs in a fixed order, so the thread count cannot change a sum.
+  const char* scene = R"(
+environment_damping: 0.3
+bodies:
+  - {name: c, type: cloth, rows: 24, cols: 24, mass: 0.1, stiffness: 300, damping: 0.02,
+     shear: {stiffness: 100}, pinned: [0, 23]})";
+  World one(model_from_yaml(scene)), two(model_from_yaml(scene));
+  ASSERT_TRUE(two.set_threads(2));
+  ASSERT_EQ(one.step_n(500), 500);
+  ASSERT_EQ(two.step_n(500), 500);
+  EXPECT_EQ(one.state().x, two.state().x);
+  EXPECT_EQ(one.state().v, two.state().v);
+  EXPECT_FALSE(one.set_threads(0).ok);
+}
+
 TEST(Ladder, EveryNameParses) {
   for (IntegratorType t : kAll) {
     IntegratorType back;

@@ -2,6 +2,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <type_traits>
+#include <vector>
 
 #include "mass_spring_sim/core/model.h"
 
@@ -25,6 +27,39 @@ void add_spring_forces(const Springs& springs, const Eigen::Matrix3Xd& x,
 void add_spring_forces_at_velocity(const Springs& springs, const Eigen::Matrix3Xd& x,
                                    const Eigen::Matrix3Xd& v, bool with_damping,
                                    Eigen::Matrix3Xd& f);
+
+// Which springs touch each node, for the gather form of the force pass: the springs of node n
+// are entries [offsets[n], offsets[n+1]) of `spring` (ascending), with `sign` -1 where n is the
+// spring's i end and +1 where it is its j end. Built when the springs change, never per step.
+struct SpringIncidence {
+  std::vector<int> offsets;  // shape N + 1
+  std::vector<int> spring;   // shape 2 S
+  std::vector<double> sign;  // shape 2 S
+};
+void build_incidence(const Springs& springs, int node_count, SpringIncidence* out);
+
+// Gather form of add_spring_forces, in two passes that need no atomics and give the same sums
+// on any number of threads (each node adds its springs in ascending order):
+//   1. per spring s: F_s = [k (l - l0) + d ((v_i - v_j) . e)] e, the force on j (Eqs. 1-2);
+//   2. per node n: f_n = sum over its springs of sign * F_s.
+// `spring_force` is 3 x (at least S); the node pass is left to the caller (the integrator fuses
+// it with its update). Lagged velocity as in add_spring_forces. Runs on `threads` threads.
+void spring_forces_per_spring(const Springs& springs, const Eigen::Matrix3Xd& x,
+                              const Eigen::Matrix3Xd& x_prev, double inv_dt, bool with_damping,
+                              int threads, Eigen::Matrix3Xd& spring_force);
+
+// Runs body(chunk, begin, end) over [0, n) split into `threads` contiguous chunks, one per
+// thread (OpenMP; a static split, so every run makes the same chunks). At most 64 chunks.
+constexpr int kMaxThreads = 64;
+void for_each_chunk_impl(int threads, int n, void (*call)(void*, int, int, int), void* context);
+template <typename Body>
+void for_each_chunk(int threads, int n, Body&& body) {
+  using B = std::remove_reference_t<Body>;
+  for_each_chunk_impl(
+      threads, n,
+      [](void* c, int chunk, int begin, int end) { (*static_cast<B*>(c))(chunk, begin, end); },
+      &body);
+}
 
 // Elastic energy sum 1/2 k (l - l0)^2 [J] and the largest strain |l - l0| / l0 (springs with
 // l0 = 0 are left out of the strain).

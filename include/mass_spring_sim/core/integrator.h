@@ -10,6 +10,7 @@
 #include <memory>
 #include <vector>
 
+#include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/model.h"
 #include "mass_spring_sim/core/settings.h"
 #include "mass_spring_sim/core/state.h"
@@ -22,6 +23,7 @@ struct StepParams {
   Eigen::Vector3d gravity_m_per_s2{0.0, 0.0, -9.81};
   bool spring_damping = false;  // false: no damping term in the force loop at all
   int projective_iterations = 10;
+  int threads = 1;  // of the central-difference force pass (results identical on any count)
 };
 
 // Buffers shared by the methods, sized once at scene build: a step allocates nothing (except the
@@ -30,6 +32,8 @@ struct StepScratch {
   Eigen::Matrix3Xd force;        // total spring force on each node [N], 3 x N
   std::vector<int> fixed_nodes;  // nodes whose motion is prescribed (pinned, grabbed, cut)
   std::vector<std::uint8_t> fixed;  // shape N: 1 for the nodes in fixed_nodes
+  Eigen::Matrix3Xd spring_force;    // force on each spring's j end [N], 3 x S (model's S)
+  SpringIncidence incidence;        // springs of each node, for the gather (forces.h)
 };
 
 class Integrator {

@@ -40,6 +40,8 @@ struct Settings {
   double max_time_step_s = 1e-3;
   // Local/global iterations per step of projective_dynamics (>= 1).
   int projective_iterations = 10;
+  // Threads of the central-difference step (results are identical on any count).
+  int threads = 1;
 
   // Checks every value; the message names the key and the value. Changes nothing.
   Status validate() const;

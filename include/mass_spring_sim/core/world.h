@@ -47,6 +47,9 @@ class World {
   void set_integrator(IntegratorType type);
   Status set_integrator(const std::string& name);
   Status set_projective_iterations(int iterations);
+  // Threads of the central-difference step (1..64); the result is bit-identical on any count.
+  Status set_threads(int threads);
+  int threads() const { return threads_; }
 
   // --- time step ----------------------------------------------------------------------------
   double time_step_s() const { return dt_s_; }
@@ -130,6 +133,7 @@ class World {
   std::unique_ptr<Integrator> integrator_;
   int projective_iterations_ = 10;
   double recovery_scale_ = 1.0;  // factor on the automatic step after recover()
+  int threads_ = 1;
   State state_;
   State snapshot_;  // last state known good (instability roll-back)
   Springs active_;
