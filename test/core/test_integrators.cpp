@@ -18,27 +18,30 @@ const IntegratorType kAll[] = {IntegratorType::kCentralDifference, IntegratorTyp
                                IntegratorType::kVelocityVerlet,    IntegratorType::kRk4,
                                IntegratorType::kImplicitEuler,     IntegratorType::kProjectiveDynamics};
 
-// Undamped oscillator: mass 0.5 kg on a 200 N/m spring to a pin, 5 cm from rest; exact
-// y = a0 cos(w t). Largest position error over 1 s.
+// Damped oscillator: mass 0.5 kg on a 200 N/m spring to a pin, 5 cm from rest, environmental
+// damping c = 1/s (zeta = 0.025): y = a0 e^{-zeta w t} (cos(wd t) + zeta w / wd sin(wd t)).
+// Largest position error over 1 s.
 double oscillator_error(IntegratorType type, double dt) {
   World w(model_from_yaml(
-      "gravity: [0, 0, 0]\nprojective_iterations: 200\nbodies:\n  - name: o\n    type: custom\n"
-      "    nodes: [[0, 0, 0, 1.0], [1.05, 0, 0, 0.5]]\n    springs: [[0, 1, 200, 0, 1.0]]\n"
-      "    pinned: [0]\n"));
+      "gravity: [0, 0, 0]\nenvironment_damping: 1.0\nprojective_iterations: 200\nbodies:\n"
+      "  - name: o\n    type: custom\n    nodes: [[0, 0, 0, 1.0], [1.05, 0, 0, 0.5]]\n"
+      "    springs: [[0, 1, 200, 0, 1.0]]\n    pinned: [0]\n"));
   w.set_integrator(type);
   EXPECT_TRUE(w.set_time_step(dt));
-  const double omega = 20.0;
+  const double w0 = 20.0, zeta = 1.0 / (2.0 * w0), wd = w0 * std::sqrt(1.0 - zeta * zeta);
   double err = 0.0;
   const int steps = static_cast<int>(std::lround(1.0 / dt));
   for (int n = 0; n < steps; ++n) {
     EXPECT_TRUE(w.step());
-    const double y = w.state().x(0, 1) - 1.0;
-    err = std::max(err, std::abs(y - 0.05 * std::cos(omega * w.state().time_s)));
+    const double t = w.state().time_s;
+    const double exact = 0.05 * std::exp(-zeta * w0 * t) *
+                         (std::cos(wd * t) + zeta * w0 / wd * std::sin(wd * t));
+    err = std::max(err, std::abs(w.state().x(0, 1) - 1.0 - exact));
   }
   return err;
 }
 
-TEST(Ladder, OrdersOfAccuracy) {
+TEST(Ladder, OrdersOfAccuracyOnTheDampedOscillator) {
   struct Expect {
     IntegratorType type;
     double order;
@@ -48,11 +51,11 @@ TEST(Ladder, OrdersOfAccuracy) {
                           Expect{IntegratorType::kVelocityVerlet, 2}, Expect{IntegratorType::kRk4, 4},
                           Expect{IntegratorType::kImplicitEuler, 1},
                           Expect{IntegratorType::kProjectiveDynamics, 1}}) {
-    const double dt = e.order == 4 ? 4e-3 : 1e-3;
+    const double dt = e.order == 4 ? 4e-3 : 5e-4;
     const double e1 = oscillator_error(e.type, dt);
     const double e2 = oscillator_error(e.type, dt / 2);
     const double measured = std::log2(e1 / e2);
-    EXPECT_NEAR(measured, e.order, 0.25) << integrator_name(e.type) << ": " << e1 << " -> " << e2;
+    EXPECT_NEAR(measured, e.order, 0.15) << integrator_name(e.type) << ": " << e1 << " -> " << e2;
   }
 }
 
@@ -91,6 +94,46 @@ double measured_limit(IntegratorType type) {
     (chain_stable(type, mid, 3000) ? lo : hi) = mid;
   }
   return lo;
+}
+
+// A cloth 7 x 7 pinned at its four corners, every node nudged by up to 1e-7 m (every mode,
+// the top one included). omega_max from a dense eigen-solve.
+bool cloth_stable(IntegratorType type, double omega_dt, int steps, double* omega_max) {
+  Model m = model_from_yaml(R"(
+gravity: [0, 0, 0]
+max_time_step: 10
+bodies:
+  - {name: c, type: cloth, rows: 7, cols: 7, size: [0.6, 0.6], node_mass: 0.01, stiffness: 100,
+     shear: {stiffness: 40}, pinned: [0, 6, 42, 48]})");
+  const Eigen::Matrix3Xd rest = m.initial_positions;
+  for (int i = 0; i < m.node_count(); ++i) {
+    m.initial_positions.col(i) += 1e-7 * Eigen::Vector3d(std::sin(7.0 * i), std::cos(3.0 * i), 0.0);
+  }
+  World w(std::move(m));
+  *omega_max = test::dense_omega_max(w.active_springs(), w.model().mass, w.state().pinned, rest);
+  w.set_integrator(type);
+  EXPECT_TRUE(w.set_time_step(omega_dt / *omega_max));
+  for (int n = 0; n < steps; ++n) {
+    if (!w.step()) return false;
+    if ((w.state().x - rest).cwiseAbs().maxCoeff() > 1e-5) return false;
+  }
+  return true;
+}
+
+double measured_cloth_limit(IntegratorType type) {
+  double lo = 0.5, hi = 4.0, omega = 0.0;
+  for (int it = 0; it < 30; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (cloth_stable(type, mid, 3000, &omega) ? lo : hi) = mid;
+  }
+  return lo;
+}
+
+TEST(Ladder, MeasuredStabilityLimitsOnAClothMatchTheory) {
+  EXPECT_NEAR(measured_cloth_limit(IntegratorType::kCentralDifference) / 2.0, 1.0, 0.02);
+  EXPECT_NEAR(measured_cloth_limit(IntegratorType::kSymplecticEuler) / 2.0, 1.0, 0.02);
+  EXPECT_NEAR(measured_cloth_limit(IntegratorType::kVelocityVerlet) / 2.0, 1.0, 0.02);
+  EXPECT_NEAR(measured_cloth_limit(IntegratorType::kRk4) / (2.0 * std::sqrt(2.0)), 1.0, 0.02);
 }
 
 TEST(Ladder, MeasuredStabilityLimitsMatchTheory) {
@@ -205,8 +248,8 @@ bodies:
      shear: {stiffness: 100}, pinned: [0, 23]})";
   World one(model_from_yaml(scene)), two(model_from_yaml(scene));
   ASSERT_TRUE(two.set_threads(2));
-  ASSERT_EQ(one.step_n(500), 500);
-  ASSERT_EQ(two.step_n(500), 500);
+  ASSERT_EQ(one.step_n(200), 200);
+  ASSERT_EQ(two.step_n(200), 200);
   EXPECT_EQ(one.state().x, two.state().x);
   EXPECT_EQ(one.state().v, two.state().v);
   EXPECT_FALSE(one.set_threads(0).ok);

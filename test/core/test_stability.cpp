@@ -69,38 +69,6 @@ TEST(CriticalStep, LaggedDampingLowersTheLimitAsPredicted) {
   EXPECT_FALSE(stable_at(dumbbell(2.0), 1.03, 4000));
 }
 
-// Dense stiffness matrix of the free degrees of freedom with the geometric (tension) term:
-// K_s = k e e^T + k (1 - l0 / l)(I - e e^T), and omega_max^2 = max eig of M^-1/2 K M^-1/2.
-double dense_omega_max(const Springs& s, const std::vector<double>& mass,
-                       const std::vector<std::uint8_t>& fixed, const Eigen::Matrix3Xd& x) {
-  const int n = static_cast<int>(mass.size());
-  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(3 * n, 3 * n);
-  for (int k = 0; k < s.size(); ++k) {
-    const int a = s.i[k], b = s.j[k];
-    const Eigen::Vector3d r = x.col(a) - x.col(b);
-    const double l = r.norm();
-    const Eigen::Vector3d e = r / l;
-    const Eigen::Matrix3d P = e * e.transpose();
-    const Eigen::Matrix3d Ks =
-        s.stiffness[k] * P + s.stiffness[k] * (1.0 - s.rest_length[k] / l) * (Eigen::Matrix3d::Identity() - P);
-    K.block<3, 3>(3 * a, 3 * a) += Ks;
-    K.block<3, 3>(3 * b, 3 * b) += Ks;
-    K.block<3, 3>(3 * a, 3 * b) -= Ks;
-    K.block<3, 3>(3 * b, 3 * a) -= Ks;
-  }
-  std::vector<int> dofs;
-  for (int i = 0; i < n; ++i)
-    if (!fixed[i])
-      for (int c = 0; c < 3; ++c) dofs.push_back(3 * i + c);
-  if (dofs.empty()) return 0.0;
-  Eigen::MatrixXd A(dofs.size(), dofs.size());
-  for (std::size_t p = 0; p < dofs.size(); ++p)
-    for (std::size_t q = 0; q < dofs.size(); ++q)
-      A(p, q) = K(dofs[p], dofs[q]) / std::sqrt(mass[dofs[p] / 3] * mass[dofs[q] / 3]);
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(A);
-  return std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
-}
-
 TEST(CriticalStep, NeverOptimisticOnRandomSpringGraphs) {
   std::mt19937 rng(12345);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
@@ -127,7 +95,7 @@ TEST(CriticalStep, NeverOptimisticOnRandomSpringGraphs) {
       }
     }
     const StabilityEstimate est = estimate_critical_time_step(s, mass, fixed, x);
-    const double dense = dense_omega_max(s, mass, fixed, x);
+    const double dense = test::dense_omega_max(s, mass, fixed, x);
     if (dense == 0.0) continue;
     ++checked;
     worst_ratio = std::max(worst_ratio, dense / est.omega_max_rad_per_s);
@@ -144,7 +112,7 @@ TEST(CriticalStep, ShippedScenesAreWithinABoundOfTheTruth) {
   for (const char* scene : {"config/cloth.yaml", "config/cube.yaml"}) {
     World w(build_model(load_scene_file(test::source_path(scene))));
     std::vector<std::uint8_t> fixed(w.state().pinned);
-    const double dense = dense_omega_max(w.active_springs(), w.model().mass, fixed, w.state().x);
+    const double dense = test::dense_omega_max(w.active_springs(), w.model().mass, fixed, w.state().x);
     const double ratio = w.stability().omega_max_rad_per_s / dense;
     EXPECT_GE(ratio, 1.0) << scene;
     EXPECT_LE(ratio, 1.5) << scene;

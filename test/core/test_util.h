@@ -1,7 +1,11 @@
 // Small helpers shared by the core tests: scenes written inline as YAML.
 #pragma once
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <vector>
 #include <string>
 
 #include "mass_spring_sim/core/scene.h"
@@ -22,6 +26,38 @@ inline std::string scene_error(const std::string& yaml) {
     return e.what();
   }
   return "";
+}
+
+// Dense stiffness matrix of the free degrees of freedom with the geometric (tension) term:
+// K_s = k e e^T + k (1 - l0 / l)(I - e e^T), and omega_max^2 = max eig of M^-1/2 K M^-1/2.
+inline double dense_omega_max(const Springs& s, const std::vector<double>& mass,
+                       const std::vector<std::uint8_t>& fixed, const Eigen::Matrix3Xd& x) {
+  const int n = static_cast<int>(mass.size());
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(3 * n, 3 * n);
+  for (int k = 0; k < s.size(); ++k) {
+    const int a = s.i[k], b = s.j[k];
+    const Eigen::Vector3d r = x.col(a) - x.col(b);
+    const double l = r.norm();
+    const Eigen::Vector3d e = r / l;
+    const Eigen::Matrix3d P = e * e.transpose();
+    const Eigen::Matrix3d Ks =
+        s.stiffness[k] * P + s.stiffness[k] * (1.0 - s.rest_length[k] / l) * (Eigen::Matrix3d::Identity() - P);
+    K.block<3, 3>(3 * a, 3 * a) += Ks;
+    K.block<3, 3>(3 * b, 3 * b) += Ks;
+    K.block<3, 3>(3 * a, 3 * b) -= Ks;
+    K.block<3, 3>(3 * b, 3 * a) -= Ks;
+  }
+  std::vector<int> dofs;
+  for (int i = 0; i < n; ++i)
+    if (!fixed[i])
+      for (int c = 0; c < 3; ++c) dofs.push_back(3 * i + c);
+  if (dofs.empty()) return 0.0;
+  Eigen::MatrixXd A(dofs.size(), dofs.size());
+  for (std::size_t p = 0; p < dofs.size(); ++p)
+    for (std::size_t q = 0; q < dofs.size(); ++q)
+      A(p, q) = K(dofs[p], dofs[q]) / std::sqrt(mass[dofs[p] / 3] * mass[dofs[q] / 3]);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(A);
+  return std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
 }
 
 inline std::string source_path(const std::string& relative) {
