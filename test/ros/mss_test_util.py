@@ -28,10 +28,16 @@ class Latest(object):
         with self._lock:
             return self._msg
 
-    def wait_next(self, timeout=10.0, pred=None):
-        """A message received after this call (and satisfying pred), or None on timeout."""
+    def mark(self):
+        """A position in the stream, for wait_next(since=...)."""
         with self._lock:
-            start = self.count
+            return self.count
+
+    def wait_next(self, timeout=10.0, pred=None, since=None):
+        """A message received after this call, or after mark() `since` (and satisfying pred),
+        or None on timeout. Only the latest message is kept: pred sees the newest one."""
+        with self._lock:
+            start = self.count if since is None else since
         deadline = time.time() + timeout
         while time.time() < deadline and not rospy.is_shutdown():
             with self._lock:

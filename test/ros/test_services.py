@@ -225,8 +225,10 @@ class ServicesTest(unittest.TestCase):
 
     # --- outputs beside the services --------------------------------------------------------
     def test_events_published(self):
+        mark = self.events.mark()  # the event may arrive before the service answer does
         self.assertTrue(self.pin('cloth', [33], True, []).success)
-        e = self.events.wait_next(5.0, lambda m: m.what == 'pin' and list(m.nodes) == [33])
+        e = self.events.wait_next(5.0, lambda m: m.what == 'pin' and list(m.nodes) == [33],
+                                  since=mark)
         self.assertIsNotNone(e, 'no ~events message for an applied pin')
         self.assertEqual(e.body, 'cloth')
         self.assertEqual(e.header.frame_id, 'world')
