@@ -1,6 +1,7 @@
 // Builders: cloth, cube, rope and custom bodies from their scene description (scene.h), and
 // build_model(), which validates every value and assembles the constant model.
 #include <cmath>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -25,7 +26,11 @@ struct BodyBuilder {
   // Spring between local nodes a and b with rest length = their initial distance.
   void add_spring(int a, int b, const SpringParams& p, SpringFamily f) {
     const double l0 = (positions[a] - positions[b]).norm();
-    model.springs.add(base + a, base + b, p.stiffness_n_per_m, p.damping_n_s_per_m, l0, f);
+    model.springs.add(base + a, base + b, p.stiffness_n_per_m, p.damping_n_s_per_m, l0, f,
+                      tear_length(l0, p.tear_strain));
+  }
+  static double tear_length(double l0, double tear_strain) {
+    return tear_strain > 0.0 ? l0 * (1.0 + tear_strain) : std::numeric_limits<double>::infinity();
   }
   void add_triangle(int a, int b, int c) {
     model.triangles.push_back({{base + a, base + b, base + c}});
@@ -66,6 +71,7 @@ class Checker {
     if (!p.enabled) return;
     non_negative(p.stiffness_n_per_m, written(key + ".stiffness", "stiffness"), "N/m");
     non_negative(p.damping_n_s_per_m, written(key + ".damping", "damping"), "N*s/m");
+    non_negative(p.tear_strain, written(key + ".tear_strain", "tear_strain"), "(strain)");
   }
   std::string written(const std::string& key, const std::string& fallback) const {
     return scene_.key_lines.count(prefix_ + "." + key) ? key : fallback;
@@ -274,9 +280,12 @@ void build_custom(const BodySpec& spec, BodyBuilder& bb, const Checker& check) {
     if (cs.rest_length_m >= 0.0 || std::isnan(cs.rest_length_m)) {
       check.non_negative(cs.rest_length_m, key + "[4]", "m (rest length)");
       bb.model.springs.add(bb.base + cs.i, bb.base + cs.j, cs.stiffness_n_per_m,
-                           cs.damping_n_s_per_m, cs.rest_length_m, SpringFamily::kEdge);
+                           cs.damping_n_s_per_m, cs.rest_length_m, SpringFamily::kEdge,
+                           BodyBuilder::tear_length(cs.rest_length_m, spec.body_tear_strain));
     } else {
-      bb.add_spring(cs.i, cs.j, SpringParams{true, cs.stiffness_n_per_m, cs.damping_n_s_per_m},
+      bb.add_spring(cs.i, cs.j,
+                    SpringParams{true, cs.stiffness_n_per_m, cs.damping_n_s_per_m,
+                                 spec.body_tear_strain},
                     SpringFamily::kEdge);
     }
   }
@@ -324,6 +333,7 @@ Model build_model(const Scene& scene) {
     if (!names.insert(spec.name).second) check.fail("name", "duplicate body name '" + spec.name + "'");
     check.finite(spec.origin_m, "origin");
     check.finite(spec.initial_velocity_m_per_s, "velocity");
+    check.non_negative(spec.body_tear_strain, "tear_strain", "(strain)");
     check.family(spec.edges, "edges");
     check.family(spec.shear, "shear");
     check.family(spec.bend, "bend");
@@ -361,6 +371,29 @@ Model build_model(const Scene& scene) {
     }
     model.bodies.push_back(body);
   }
+  std::set<std::string> obstacle_names;
+  for (std::size_t k = 0; k < scene.obstacles.size(); ++k) {
+    Obstacle o = scene.obstacles[k];
+    const std::string path = "obstacles[" + std::to_string(k) + "]";
+    auto fail = [&](const std::string& key, const std::string& what) {
+      throw SceneError(scene.where(path + "." + key) + path + "." + key + ": " + what);
+    };
+    if (o.name.empty()) fail("name", "missing: every obstacle needs a name");
+    if (!obstacle_names.insert(o.name).second) fail("name", "duplicate obstacle name '" + o.name + "'");
+    if (!o.point.allFinite() || !o.end.allFinite() || !o.normal.allFinite()) {
+      fail(o.type == ObstacleType::kPlane ? "point" : "radius", "must be finite");
+    }
+    if (o.type == ObstacleType::kPlane) {
+      if (o.normal.norm() < 1e-12) fail("normal", "must not be zero");
+      o.normal.normalize();
+    } else if (!(std::isfinite(o.radius_m) && o.radius_m > 0.0)) {
+      std::ostringstream m;
+      m << "must be > 0 m, got " << o.radius_m;
+      fail("radius", m.str());
+    }
+    model.obstacles.push_back(o);
+  }
+  for (double t : model.springs.tear_length) model.has_tearing = model.has_tearing || std::isfinite(t);
   const int n = model.node_count();
   model.initial_positions.resize(3, n);
   model.initial_velocities.resize(3, n);

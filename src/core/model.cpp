@@ -19,6 +19,7 @@ void Springs::reserve(std::size_t n) {
   damping.reserve(n);
   rest_length.reserve(n);
   family.reserve(n);
+  tear_length.reserve(n);
 }
 
 void Springs::clear() {
@@ -28,9 +29,11 @@ void Springs::clear() {
   damping.clear();
   rest_length.clear();
   family.clear();
+  tear_length.clear();
 }
 
-void Springs::add(int a, int b, double k, double d, double l0, SpringFamily f) {
+void Springs::add(int a, int b, double k, double d, double l0, SpringFamily f, double tear) {
+  tear_length.push_back(tear);
   i.push_back(a);
   j.push_back(b);
   stiffness.push_back(k);

@@ -126,8 +126,9 @@ class Reader {
       return p;
     }
     if (!node.IsMap()) fail(path, node, "expected true, false or {stiffness, damping}");
-    only_keys(node, path, {"stiffness", "damping"});
+    only_keys(node, path, {"stiffness", "damping", "tear_strain"});
     p.enabled = true;
+    if (node["tear_strain"]) p.tear_strain = number(node["tear_strain"], path + ".tear_strain");
     if (node["stiffness"]) {
       p.stiffness_n_per_m = number(node["stiffness"], path + ".stiffness");
     } else if (!base.enabled) {
@@ -146,20 +147,21 @@ class Reader {
     if (type == "cloth") {
       spec.type = BodyType::kCloth;
       only_keys(node, path, {"name", "type", "rows", "cols", "size", "origin", "mass", "node_mass",
-                             "stiffness", "damping", "shear", "bend", "pinned", "velocity"});
+                             "stiffness", "damping", "tear_strain", "shear", "bend", "pinned",
+                             "velocity"});
     } else if (type == "cube") {
       spec.type = BodyType::kCube;
       only_keys(node, path, {"name", "type", "cells", "size", "origin", "mass", "node_mass",
                              "stiffness", "damping", "edges", "face_diagonals",
-                             "space_diagonals", "pinned", "velocity"});
+                             "space_diagonals", "tear_strain", "pinned", "velocity"});
     } else if (type == "rope") {
       spec.type = BodyType::kRope;
       only_keys(node, path, {"name", "type", "nodes", "start", "end", "mass", "node_mass",
-                             "stiffness", "damping", "bend", "pinned", "velocity"});
+                             "stiffness", "damping", "tear_strain", "bend", "pinned", "velocity"});
     } else if (type == "custom") {
       spec.type = BodyType::kCustom;
       only_keys(node, path, {"name", "type", "nodes", "springs", "triangles", "velocities",
-                             "pinned", "velocity"});
+                             "tear_strain", "pinned", "velocity"});
     } else {
       fail(path + ".type", node["type"],
            "unknown body type '" + type + "' (expected cloth, cube, rope or custom)");
@@ -179,6 +181,10 @@ class Reader {
       base.stiffness_n_per_m = number(node["stiffness"], path + ".stiffness");
     }
     if (node["damping"]) base.damping_n_s_per_m = number(node["damping"], path + ".damping");
+    if (node["tear_strain"]) {
+      base.tear_strain = number(node["tear_strain"], path + ".tear_strain");
+      spec.body_tear_strain = base.tear_strain;
+    }
     mark(path + ".stiffness", node["stiffness"] ? node["stiffness"] : node);
 
     switch (spec.type) {
@@ -289,11 +295,47 @@ class Reader {
     return spec;
   }
 
+  Obstacle obstacle(const YAML::Node& node, const std::string& path) {
+    mark(path, node);
+    if (!node.IsMap()) fail(path, node, "expected a map describing an obstacle");
+    Obstacle o;
+    if (!node["type"]) fail(path + ".type", node, "missing (plane, sphere or capsule)");
+    const std::string type = string(node["type"], path + ".type");
+    if (type == "plane") {
+      o.type = ObstacleType::kPlane;
+      only_keys(node, path, {"name", "type", "point", "normal", "frame_id"});
+      if (node["point"]) o.point = vec3(node["point"], path + ".point");
+      if (node["normal"]) o.normal = vec3(node["normal"], path + ".normal");
+      mark(path + ".normal", node["normal"] ? node["normal"] : node);
+    } else if (type == "sphere" || type == "capsule") {
+      o.type = type == "sphere" ? ObstacleType::kSphere : ObstacleType::kCapsule;
+      if (o.type == ObstacleType::kSphere) {
+        only_keys(node, path, {"name", "type", "center", "radius", "frame_id"});
+        if (!node["center"]) fail(path + ".center", node, "missing ([x, y, z] m)");
+        o.point = vec3(node["center"], path + ".center");
+      } else {
+        only_keys(node, path, {"name", "type", "a", "b", "radius", "frame_id"});
+        if (!node["a"] || !node["b"]) fail(path + ".a", node, "missing: a capsule needs ends a and b");
+        o.point = vec3(node["a"], path + ".a");
+        o.end = vec3(node["b"], path + ".b");
+      }
+      if (!node["radius"]) fail(path + ".radius", node, "missing (m)");
+      o.radius_m = number(node["radius"], path + ".radius");
+    } else {
+      fail(path + ".type", node["type"],
+           "unknown obstacle type '" + type + "' (expected plane, sphere or capsule)");
+    }
+    if (node["name"]) o.name = string(node["name"], path + ".name");
+    mark(path + ".name", node);
+    if (node["frame_id"]) o.frame_id = string(node["frame_id"], path + ".frame_id");
+    return o;
+  }
+
   void top(const YAML::Node& root) {
     if (!root.IsMap()) fail("scene", root, "expected a map with 'bodies', got " + text(root));
     only_keys(root, "", {"frame_id", "gravity", "environment_damping", "integrator", "time_step",
                          "safety_factor", "max_time_step", "projective_iterations", "threads",
-                         "bodies"});
+                         "obstacles", "bodies"});
     Settings& s = scene_.settings;
     if (root["frame_id"]) s.frame_id = string(root["frame_id"], "frame_id");
     if (root["gravity"]) s.gravity_m_per_s2 = vec3(root["gravity"], "gravity");
@@ -322,6 +364,13 @@ class Reader {
     if (root["threads"]) s.threads = integer(root["threads"], "threads");
     if (root["projective_iterations"]) {
       s.projective_iterations = integer(root["projective_iterations"], "projective_iterations");
+    }
+    if (root["obstacles"]) {
+      const YAML::Node& obs = root["obstacles"];
+      if (!obs.IsSequence()) fail("obstacles", obs, "expected a list of obstacles");
+      for (std::size_t k = 0; k < obs.size(); ++k) {
+        scene_.obstacles.push_back(obstacle(obs[k], "obstacles[" + std::to_string(k) + "]"));
+      }
     }
     if (!root["bodies"]) fail("bodies", root, "missing (a list of bodies)");
     const YAML::Node& bodies = root["bodies"];

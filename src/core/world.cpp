@@ -60,6 +60,7 @@ World::World(Model model)
   scratch_.fixed.assign(n, 0);
   scratch_.spring_force.setZero(3, std::max(1, model_.spring_count()));
   active_.reserve(model_.springs.size());
+  active_index_.reserve(model_.springs.size());
   live_triangles_.reserve(model_.triangles.size());
   reset();
 }
@@ -86,6 +87,8 @@ void World::reset() {
   instability_ = InstabilityReport{};
   instability_events_ = 0;
   recovery_scale_ = 1.0;
+  torn_.clear();
+  obstacle_pose_.assign(model_.obstacles.size(), Eigen::Isometry3d::Identity());
   dt_auto_ = model_.settings.time_step_auto;
   if (!dt_auto_) dt_s_ = model_.settings.time_step_s;
   rebuild_active_springs();
@@ -300,6 +303,9 @@ std::string World::check_energy() {
 
 bool World::step() {
   const bool finite = integrator_->step(model_, active_, step_params(), state_, scratch_);
+  // Only what the scene declares: no pass at all without obstacles or tear strains.
+  if (finite && !model_.obstacles.empty()) apply_contact();
+  if (finite && model_.has_tearing) check_tearing();
   std::string reason;
   if (!finite) {
     reason = "non-finite position";
@@ -461,14 +467,7 @@ Status World::cut(const std::string& body, const std::vector<int>& nodes, int* s
       ++removed;
     }
   }
-  live_triangles_.erase(
-      std::remove_if(live_triangles_.begin(), live_triangles_.end(),
-                     [&](int t) {
-                       const auto& tri = model_.triangles[t];
-                       return !state_.alive[tri[0]] || !state_.alive[tri[1]] ||
-                              !state_.alive[tri[2]];
-                     }),
-      live_triangles_.end());
+  remove_dead_triangles();
   if (springs_removed) *springs_removed = removed;
   rebuild_active_springs();
   rebuild_fixed_nodes();
@@ -524,6 +523,7 @@ Status World::set_safety_factor(double factor) {
 
 void World::rebuild_active_springs() {
   active_.clear();
+  active_index_.clear();
   for (std::size_t b = 0; b < model_.bodies.size(); ++b) {
     const Body& body = model_.bodies[b];
     for (int k = body.first_spring; k < body.first_spring + body.spring_count; ++k) {
@@ -531,7 +531,8 @@ void World::rebuild_active_springs() {
       active_.add(model_.springs.i[k], model_.springs.j[k],
                   model_.springs.stiffness[k] * stiffness_scale_[b],
                   model_.springs.damping[k] * damping_scale_[b], model_.springs.rest_length[k],
-                  model_.springs.family[k]);
+                  model_.springs.family[k], model_.springs.tear_length[k]);
+      active_index_.push_back(k);
     }
   }
   // The gather pass of the step follows the active springs.
@@ -607,6 +608,172 @@ bool World::nearest_node(const Eigen::Vector3d& point, int* body, int* node,
     }
   }
   return false;
+}
+
+}  // namespace mass_spring_sim
+
+namespace mass_spring_sim {
+
+// ---------------------------------------------------------------------------------------------
+// Tearing, tool contact, reactions, hash
+
+void World::remove_dead_triangles() {
+  // A triangle lives while its three nodes do and no spring along one of its edges was torn.
+  std::vector<std::pair<int, int>> torn_edges;
+  for (std::size_t k = 0; k < state_.spring_alive.size(); ++k) {
+    const int a = model_.springs.i[k], b = model_.springs.j[k];
+    if (!state_.spring_alive[k] && state_.alive[a] && state_.alive[b]) {
+      torn_edges.emplace_back(std::min(a, b), std::max(a, b));
+    }
+  }
+  std::sort(torn_edges.begin(), torn_edges.end());
+  auto torn = [&](int a, int b) {
+    return std::binary_search(torn_edges.begin(), torn_edges.end(),
+                              std::make_pair(std::min(a, b), std::max(a, b)));
+  };
+  live_triangles_.erase(
+      std::remove_if(live_triangles_.begin(), live_triangles_.end(),
+                     [&](int t) {
+                       const auto& tri = model_.triangles[t];
+                       return !state_.alive[tri[0]] || !state_.alive[tri[1]] ||
+                              !state_.alive[tri[2]] || torn(tri[0], tri[1]) ||
+                              torn(tri[1], tri[2]) || torn(tri[2], tri[0]);
+                     }),
+      live_triangles_.end());
+}
+
+void World::check_tearing() {
+  bool any = false;
+  for (int s = 0; s < active_.size(); ++s) {
+    const double l = (state_.x.col(active_.i[s]) - state_.x.col(active_.j[s])).norm();
+    if (l > active_.tear_length[s]) {
+      state_.spring_alive[active_index_[s]] = 0;
+      torn_.push_back(active_index_[s]);
+      any = true;
+    }
+  }
+  if (!any) return;
+  rebuild_active_springs();
+  remove_dead_triangles();
+  on_change();  // fewer springs: the critical step is re-estimated
+}
+
+std::vector<int> World::take_torn_springs() {
+  std::vector<int> out;
+  out.swap(torn_);
+  return out;
+}
+
+Status World::set_obstacle_pose(const std::string& name, const Eigen::Isometry3d& pose) {
+  for (std::size_t k = 0; k < model_.obstacles.size(); ++k) {
+    if (model_.obstacles[k].name != name) continue;
+    if (!pose.matrix().allFinite()) return Status::error("pose of obstacle '" + name + "': not finite");
+    obstacle_pose_[k] = pose;
+    return Status::success();
+  }
+  return Status::error("unknown obstacle '" + name + "'");
+}
+
+void World::apply_contact() {
+  // Each free node found inside an obstacle is put back on its surface along the outward normal,
+  // and its velocity into the obstacle is removed (inelastic, frictionless contact). Positions
+  // are corrected every step, so the scheme's next step sees the node outside.
+  for (std::size_t k = 0; k < model_.obstacles.size(); ++k) {
+    const Obstacle& o = model_.obstacles[k];
+    const Eigen::Isometry3d& pose = obstacle_pose_[k];
+    const Eigen::Vector3d p0 = pose * o.point;
+    const Eigen::Vector3d p1 = pose * o.end;
+    const Eigen::Vector3d plane_n = pose.linear() * o.normal;
+    for (int n = 0; n < model_.node_count(); ++n) {
+      if (scratch_.fixed[n]) continue;
+      const Eigen::Vector3d x = state_.x.col(n);
+      Eigen::Vector3d normal;
+      double depth = 0.0;  // > 0 inside
+      if (o.type == ObstacleType::kPlane) {
+        depth = -(x - p0).dot(plane_n);
+        normal = plane_n;
+      } else {
+        Eigen::Vector3d c = p0;
+        if (o.type == ObstacleType::kCapsule) {
+          const Eigen::Vector3d ab = p1 - p0;
+          const double len2 = ab.squaredNorm();
+          const double t = len2 > 0.0 ? std::clamp((x - p0).dot(ab) / len2, 0.0, 1.0) : 0.0;
+          c = p0 + t * ab;
+        }
+        const Eigen::Vector3d r = x - c;
+        const double d = r.norm();
+        depth = o.radius_m - d;
+        normal = d > 1e-12 ? Eigen::Vector3d(r / d) : Eigen::Vector3d::UnitZ();
+      }
+      if (depth <= 0.0) continue;
+      // The correction moves u_t and u_{t-dt} together, so that it adds no velocity (a
+      // projection that did would inject energy through the lagged damping); then the
+      // velocity into the obstacle is removed.
+      state_.x.col(n) += depth * normal;
+      state_.x_prev.col(n) += depth * normal;
+      const double un = (state_.x.col(n) - state_.x_prev.col(n)).dot(normal);
+      if (un < 0.0) state_.x_prev.col(n) += un * normal;
+      const double vn = state_.v.col(n).dot(normal);
+      if (vn < 0.0) state_.v.col(n) -= vn * normal;
+    }
+  }
+}
+
+Status World::group_load(const std::string& body, const std::vector<int>& nodes,
+                         Eigen::Vector3d* force, Eigen::Vector3d* moment,
+                         Eigen::Vector3d* centroid) const {
+  int b = 0;
+  Status s = check_nodes(body, nodes, &b);
+  if (!s) return s;
+  std::vector<int> group;
+  for (int node : nodes) group.push_back(model_.bodies[b].first_node + node);
+  std::sort(group.begin(), group.end());
+  group.erase(std::unique(group.begin(), group.end()), group.end());
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (int g : group) c += state_.x.col(g);
+  c /= static_cast<double>(group.size());
+  Eigen::Vector3d f = Eigen::Vector3d::Zero(), m = Eigen::Vector3d::Zero();
+  const std::vector<int>& off = scratch_.incidence.offsets;
+  for (int g : group) {
+    // f_springs on node g (Eqs. 1-2 at the current positions and velocities) plus its weight.
+    Eigen::Vector3d fg = model_.mass[g] * model_.settings.gravity_m_per_s2;
+    for (int e = off[g]; e < off[g + 1]; ++e) {
+      const int sp = scratch_.incidence.spring[e];
+      const int i = active_.i[sp], j = active_.j[sp];
+      const Eigen::Vector3d r = state_.x.col(i) - state_.x.col(j);
+      const double l = r.norm();
+      if (l < kMinSpringLength) continue;
+      const Eigen::Vector3d dir = r / l;
+      const double mag = active_.stiffness[sp] * (l - active_.rest_length[sp]) +
+                         active_.damping[sp] * (state_.v.col(i) - state_.v.col(j)).dot(dir);
+      fg += scratch_.incidence.sign[e] * mag * dir;  // +e on j, -e on i
+    }
+    f += fg;
+    m += (state_.x.col(g) - c).cross(fg);
+  }
+  *force = f;
+  if (moment) *moment = m;
+  if (centroid) *centroid = c;
+  return Status::success();
+}
+
+std::uint64_t World::state_hash() const {
+  std::uint64_t h = 1469598103934665603ull;
+  auto bytes = [&h](const void* data, std::size_t n) {
+    const unsigned char* p = static_cast<const unsigned char*>(data);
+    for (std::size_t k = 0; k < n; ++k) {
+      h ^= p[k];
+      h *= 1099511628211ull;
+    }
+  };
+  bytes(state_.x.data(), sizeof(double) * state_.x.size());
+  bytes(state_.v.data(), sizeof(double) * state_.v.size());
+  bytes(state_.pinned.data(), state_.pinned.size());
+  bytes(state_.alive.data(), state_.alive.size());
+  bytes(state_.grabbed.data(), state_.grabbed.size());
+  bytes(state_.spring_alive.data(), state_.spring_alive.size());
+  bytes(&state_.step, sizeof state_.step);
+  return h;
 }
 
 }  // namespace mass_spring_sim

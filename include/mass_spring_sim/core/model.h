@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <limits>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -36,11 +37,27 @@ struct Springs {
   std::vector<double> damping;         // d [N*s/m], >= 0 (along the spring, Eq. 2)
   std::vector<double> rest_length;     // l0 [m], >= 0
   std::vector<SpringFamily> family;
+  // Length [m] beyond which the spring breaks (tearing); +inf where no tear_strain is declared.
+  std::vector<double> tear_length;
 
   int size() const { return static_cast<int>(i.size()); }
   void reserve(std::size_t n);
   void clear();
-  void add(int a, int b, double k, double d, double l0, SpringFamily f);
+  void add(int a, int b, double k, double d, double l0, SpringFamily f,
+           double tear = std::numeric_limits<double>::infinity());
+};
+
+// A rigid obstacle that nodes cannot enter (tool contact). Shapes in the scene frame at the
+// obstacle's initial pose; World::set_obstacle_pose() moves it (an instrument following tf).
+enum class ObstacleType { kPlane, kSphere, kCapsule };
+struct Obstacle {
+  std::string name;
+  ObstacleType type = ObstacleType::kPlane;
+  Eigen::Vector3d point{0.0, 0.0, 0.0};   // plane: a point on it; sphere: centre; capsule: end a
+  Eigen::Vector3d normal{0.0, 0.0, 1.0};  // plane: unit normal, pointing to the free side
+  Eigen::Vector3d end{0.0, 0.0, 0.0};     // capsule: end b
+  double radius_m = 0.0;                  // sphere, capsule
+  std::string frame_id;                   // tf frame to follow (ROS layer); empty: fixed
 };
 
 struct Body {
@@ -66,6 +83,8 @@ struct Model {
   Eigen::Matrix3Xd initial_positions;           // x_0 [m], 3 x N
   Eigen::Matrix3Xd initial_velocities;          // v_0 [m/s], 3 x N
   std::vector<std::uint8_t> initially_pinned;   // shape N, 1 = pinned at x_0
+  std::vector<Obstacle> obstacles;              // declared only when a scene needs them
+  bool has_tearing = false;                     // some spring has a finite tear_length
 
   int node_count() const { return static_cast<int>(mass.size()); }
   int spring_count() const { return springs.size(); }

@@ -28,6 +28,7 @@ struct SpringParams {
   bool enabled = false;
   double stiffness_n_per_m = 0.0;
   double damping_n_s_per_m = 0.0;
+  double tear_strain = 0.0;  // > 0: a spring stretched beyond (1 + tear_strain) l0 breaks
 };
 
 struct CustomSpring {
@@ -78,6 +79,7 @@ struct BodySpec {
   std::vector<std::array<int, 3>> custom_triangles;
   std::vector<Eigen::Vector3d> custom_velocities;  // empty, or one per node
 
+  double body_tear_strain = 0.0;  // custom bodies: tear_strain of all their springs
   Eigen::Vector3d initial_velocity_m_per_s{0.0, 0.0, 0.0};  // added to every node
   std::vector<int> pinned;  // local node indices
 };
@@ -85,6 +87,7 @@ struct BodySpec {
 struct Scene {
   Settings settings;
   std::vector<BodySpec> bodies;
+  std::vector<Obstacle> obstacles;
   std::string source = "<scene>";  // file name used in messages
   // Line (1-based) of each key the parser saw, by path: "time_step", "bodies[0].stiffness".
   // Lets build_model() name the line of a value it rejects.

@@ -10,6 +10,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
 #include <limits>
 #include <memory>
 #include <string>
@@ -105,10 +107,29 @@ class World {
   Status set_environment_damping(double c_per_s);
   Status set_safety_factor(double factor);
 
+  // --- tearing, tool contact, reactions -----------------------------------------------------
+  // Springs (model indices) that broke since the last call, in the order they broke; the step
+  // removes a spring stretched beyond its tear length (scene key tear_strain).
+  std::vector<int> take_torn_springs();
+  // Moves obstacle `name` rigidly: its shape at `pose` (rotation, then translation) applied to
+  // the scene's shape. Contact is enforced every step, so a fast tool does not tunnel.
+  Status set_obstacle_pose(const std::string& name, const Eigen::Isometry3d& pose);
+  const std::vector<Eigen::Isometry3d>& obstacle_poses() const { return obstacle_pose_; }
+  // The load the body puts on a group of its nodes (pinned or grabbed): the force
+  // sum (f_springs + m g) over the group [N] and its moment about the group's centroid [N m].
+  // A cloth hanging at rest loads its pins with exactly its weight.
+  Status group_load(const std::string& body, const std::vector<int>& nodes, Eigen::Vector3d* force,
+                    Eigen::Vector3d* moment, Eigen::Vector3d* centroid) const;
+  // FNV-1a hash of the state's bits (positions, velocities, flags, step): equal hashes mean
+  // bit-identical sessions (record and replay).
+  std::uint64_t state_hash() const;
+
   // --- read-only views ----------------------------------------------------------------------
   Diagnostics diagnostics() const;
   // Springs that are alive, with the current scales: what the step integrates. Shape S_live.
   const Springs& active_springs() const { return active_; }
+  // Model index of each active spring, shape S_live.
+  const std::vector<int>& active_spring_index() const { return active_index_; }
   // Indices into model().triangles that are still alive (no vertex cut).
   const std::vector<int>& live_triangles() const { return live_triangles_; }
   // Position of the centre of mass of the live nodes of body b [m].
@@ -137,6 +158,12 @@ class World {
   State state_;
   State snapshot_;  // last state known good (instability roll-back)
   Springs active_;
+  std::vector<int> active_index_;    // model index of each active spring
+  std::vector<int> torn_;            // springs torn since take_torn_springs()
+  std::vector<Eigen::Isometry3d> obstacle_pose_;  // per obstacle
+  void check_tearing();
+  void apply_contact();
+  void remove_dead_triangles();
   std::vector<int> live_triangles_;
   std::vector<double> stiffness_scale_;  // per body
   std::vector<double> damping_scale_;    // per body

@@ -1,0 +1,166 @@
+// Scene features for surgical and manipulation prototyping: tearing, tool contact, the load on
+// pins and grasps, and the state hash of record and replay.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "test_util.h"
+
+namespace mass_spring_sim {
+namespace {
+
+using test::model_from_yaml;
+
+TEST(Tearing, AStretchedSpringBreaksAndOnlyItDoes) {
+  // A rope of 5 nodes, top pinned, tear strain 0.5: pulling the bottom node 1 m down stretches
+  // the last springs beyond 1.5 l0 and they break, one by one from the most stretched.
+  World w(model_from_yaml(R"(
+environment_damping: 2
+bodies: [{name: r, type: rope, nodes: 5, start: [0, 0, 0], end: [0, 0, -0.4], node_mass: 0.01,
+          stiffness: 100, damping: 0.01, tear_strain: 0.5, pinned: [0]}])"));
+  EXPECT_TRUE(w.model().has_tearing);
+  EXPECT_DOUBLE_EQ(w.model().springs.tear_length[0], 0.15);
+  const double dt_before = w.critical_time_step_s();
+  ASSERT_TRUE(w.grab("r", 4, Eigen::Vector3d(0, 0, -1.4)));
+  w.step_n(200);
+  const std::vector<int> torn = w.take_torn_springs();
+  ASSERT_FALSE(torn.empty());
+  EXPECT_EQ(torn.front(), 3);  // the spring at the grabbed end went first
+  EXPECT_EQ(w.active_springs().size(), 4 - static_cast<int>(torn.size()));
+  EXPECT_TRUE(w.take_torn_springs().empty());  // taken once
+  EXPECT_NE(w.critical_time_step_s(), dt_before);  // re-estimated
+  EXPECT_TRUE(w.state().x.allFinite());
+}
+
+TEST(Tearing, NothingTearsWithoutATearStrainAndClothLosesItsSurface) {
+  World plain(model_from_yaml(R"(
+bodies: [{name: c, type: cloth, rows: 6, cols: 6, mass: 0.05, stiffness: 100, pinned: [0, 5]}])"));
+  EXPECT_FALSE(plain.model().has_tearing);
+  // A cloth whose edges tear at 30 %: dragging a corner far rips the cloth there.
+  World w(model_from_yaml(R"(
+environment_damping: 1
+bodies: [{name: c, type: cloth, rows: 6, cols: 6, size: [0.5, 0.5], mass: 0.05, stiffness: 100,
+          tear_strain: 0.3, shear: {stiffness: 40, tear_strain: 0.3}, pinned: [0, 5]}])"));
+  const int triangles = static_cast<int>(w.live_triangles().size());
+  ASSERT_TRUE(w.grab("c", 35, Eigen::Vector3d(3.0, 3.0, 0.0)));
+  w.step_n(300);
+  EXPECT_GT(w.take_torn_springs().size(), 0u);
+  EXPECT_LT(static_cast<int>(w.live_triangles().size()), triangles);
+  // The scene validates the key.
+  EXPECT_NE(test::scene_error("bodies: [{name: r, type: rope, nodes: 3, node_mass: 1, "
+                              "stiffness: 1, tear_strain: -0.1}]")
+                .find("bodies[0].tear_strain: must be >= 0"),
+            std::string::npos);
+}
+
+TEST(Reactions, PinsCarryTheWeightOfAClothAtRest) {
+  World w(model_from_yaml(R"(
+environment_damping: 3
+bodies: [{name: c, type: cloth, rows: 10, cols: 10, size: [0.5, 0.5], mass: 0.2,
+          stiffness: 200, damping: 0.02, shear: {stiffness: 80}, pinned: [0, 9]}])"));
+  w.step_n(static_cast<int>(15.0 / w.time_step_s()));
+  Eigen::Vector3d f, m, c;
+  ASSERT_TRUE(w.group_load("c", {0, 9}, &f, &m, &c));
+  EXPECT_NEAR(f.z() / (-0.2 * 9.81), 1.0, 1e-3);  // the whole weight, pins included
+  EXPECT_LT(std::abs(f.x()) + std::abs(f.y()), 1e-3 * 0.2 * 9.81);
+  // Each pin alone carries half (by symmetry).
+  Eigen::Vector3d f0;
+  ASSERT_TRUE(w.group_load("c", {0}, &f0, nullptr, nullptr));
+  EXPECT_NEAR(f0.z() / f.z(), 0.5, 1e-3);
+  EXPECT_FALSE(w.group_load("c", {100}, &f, &m, &c).ok);
+}
+
+TEST(Contact, ClothDropsOntoAPlaneAndStaysAbove) {
+  World w(model_from_yaml(R"(
+environment_damping: 1
+obstacles: [{name: table, type: plane, point: [0, 0, 0], normal: [0, 0, 1]}]
+bodies: [{name: c, type: cloth, rows: 8, cols: 8, size: [0.5, 0.5], origin: [0, 0, 0.3],
+          mass: 0.05, stiffness: 100, damping: 0.01}])"));
+  for (int n = 0; n < 3000; ++n) {
+    ASSERT_TRUE(w.step());
+    ASSERT_GE(w.state().x.row(2).minCoeff(), -1e-12) << "step " << n;
+  }
+  EXPECT_LT(w.state().x.row(2).maxCoeff(), 0.01);  // it lies on the table
+}
+
+TEST(Contact, AFastInstrumentPushesTissueAndDoesNotTunnel) {
+  // A capsule tool sweeps down through a pinned cloth at 2 m/s: every step no node is inside.
+  // (Contact is per node: a tool thinner than the node spacing slips between nodes.)
+  World w(model_from_yaml(R"(
+environment_damping: 1
+obstacles: [{name: tool, type: capsule, a: [0.25, -0.2, 0.3], b: [0.25, 0.7, 0.3], radius: 0.1}]
+bodies: [{name: c, type: cloth, rows: 10, cols: 10, size: [0.5, 0.5], origin: [0, 0, 0],
+          mass: 0.05, stiffness: 200, damping: 0.02, pinned: [0, 9, 90, 99]}])"));
+  const double dt = w.time_step_s();
+  int recoveries = 0;
+  for (int n = 0; n < static_cast<int>(0.3 / dt); ++n) {
+    const double z = -2.0 * n * dt;  // the tool moves down by up to 0.6 m
+    ASSERT_TRUE(w.set_obstacle_pose("tool", Eigen::Isometry3d(Eigen::Translation3d(0, 0, z))));
+    if (!w.step()) {  // recovered like the node does (see ClothDrapesOverASphere)
+      ++recoveries;
+      w.recover();
+      continue;  // rolled back to an earlier state: checked again after the next step
+    }
+    const double axis_z = 0.3 + z;
+    for (int i = 0; i < w.model().node_count(); ++i) {
+      const Eigen::Vector3d x = w.state().x.col(i);
+      const double d = std::hypot(x.x() - 0.25, x.z() - axis_z);  // distance to the tool's axis
+      if (x.y() > -0.2 && x.y() < 0.7) {
+        ASSERT_GE(d, 0.1 - 1e-9) << "node " << i;
+      }
+    }
+  }
+  EXPECT_LE(recoveries, 2);
+  EXPECT_LT(w.state().x(2, 45), -0.1);  // the middle was pushed down
+  EXPECT_FALSE(w.set_obstacle_pose("scalpel", Eigen::Isometry3d::Identity()).ok);
+  EXPECT_NE(test::scene_error("obstacles: [{name: s, type: sphere, center: [0, 0, 0], radius: -1}]\n"
+                              "bodies: [{name: r, type: rope, nodes: 3, node_mass: 1, stiffness: 1}]")
+                .find("obstacles[0].radius: must be > 0 m, got -1"),
+            std::string::npos);
+}
+
+TEST(Contact, ClothDrapesOverASphere) {
+  World w(model_from_yaml(R"(
+environment_damping: 1
+obstacles: [{name: ball, type: sphere, center: [0.25, 0.25, 0], radius: 0.15}]
+bodies: [{name: c, type: cloth, rows: 12, cols: 12, size: [0.5, 0.5], origin: [0, 0, 0.2],
+          mass: 0.05, stiffness: 200, damping: 0.02}])"));
+  // Known: draped over the sphere, this edge-only cloth needs a smaller step than the at-rest
+  // estimate (measured: central difference unstable at 0.81 dt_cr, stable at 0.6; RK4 and
+  // implicit Euler stable). The world detects it, rolls back and recovers with smaller steps.
+  int recoveries = 0;
+  for (int n = 0; n < 4000; ++n) {
+    if (!w.step()) {
+      ++recoveries;
+      w.recover();
+    }
+  }
+  EXPECT_LE(recoveries, 2);
+  EXPECT_TRUE(w.state().x.allFinite());
+  for (int i = 0; i < w.model().node_count(); ++i) {
+    EXPECT_GE((w.state().x.col(i) - Eigen::Vector3d(0.25, 0.25, 0)).norm(), 0.15 - 1e-9);
+  }
+  EXPECT_LT(w.state().x(2, 0), 0.0);  // the corners hang below the top of the ball
+}
+
+TEST(Replay, SameCommandsGiveTheSameHash) {
+  const char* scene = R"(
+environment_damping: 0.5
+bodies: [{name: c, type: cloth, rows: 8, cols: 8, mass: 0.05, stiffness: 100, damping: 0.01,
+          pinned: [0, 7]}])";
+  auto session = [&](bool variant) {
+    World w(model_from_yaml(scene));
+    w.step_n(100);
+    w.grab("c", 60, Eigen::Vector3d(0.5, 0.5, 0.2));
+    w.step_n(100);
+    w.release("c", 60);
+    w.cut("c", {variant ? 27 : 28}, nullptr);
+    w.step_n(100);
+    return w.state_hash();
+  };
+  EXPECT_EQ(session(false), session(false));
+  EXPECT_NE(session(false), session(true));
+}
+
+}  // namespace
+}  // namespace mass_spring_sim
