@@ -15,6 +15,7 @@
   <depend>eigen</depend>
   <depend>yaml-cpp</depend>
   <depend>roscpp</depend>
+  <depend>roslib</depend>
   <depend>std_msgs</depend>
   <depend>std_srvs</depend>
   <depend>geometry_msgs</depend>
@@ -27,6 +28,12 @@
   <exec_depend>message_runtime</exec_depend>
 
   <test_depend>rosunit</test_depend>
+  <test_depend>roslaunch</test_depend>
+  <test_depend>rosbag</test_depend>
+  <test_depend>rospy</test_depend>
+  <test_depend>tf2_msgs</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
+  <exec_depend>rviz</exec_depend>
   <test_depend>rostest</test_depend>
   <test_depend>gtest</test_depend>
 </package>
