@@ -97,6 +97,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_runner.cpp
     test/core/test_integrators.cpp
     test/core/test_extremes.cpp
+    test/core/test_fuzz_regressions.cpp
     test/core/test_surgical.cpp
     test/core/alloc_counter.cpp
     test/core/main.cpp)

@@ -1,6 +1,8 @@
 // Builders: cloth, cube, rope and custom bodies from their scene description (scene.h), and
 // build_model(), which validates every value and assembles the constant model.
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <set>
 #include <sstream>
@@ -82,6 +84,41 @@ class Checker {
   std::string prefix_;
 };
 
+// Refuses a body that would take the scene over `limits` (scene.h), before it allocates
+// anything. `nodes` and `springs` are this body's counts, computed in floating point from the
+// declared sizes: in int, rows * cols of two values up to 1e9 overflows (undefined behaviour,
+// found by fuzz/fuzz_scene.cpp) and the loops would then ask for terabytes. `key` is the key
+// that sets the size, `sizes` says how the count came about ("rows x cols 100000 x 100000").
+void check_size(const Model& model, const SceneLimits& limits, const Checker& check,
+                const std::string& key, const std::string& sizes, double nodes, double springs) {
+  // Node and spring indices are int: no limit may go past that, whatever the caller asks.
+  constexpr double kIntMax = static_cast<double>(std::numeric_limits<int>::max());
+  const double max_nodes = std::min(static_cast<double>(limits.max_nodes), kIntMax);
+  const double max_springs = std::min(static_cast<double>(limits.max_springs), kIntMax);
+  auto count = [](double v) {
+    std::ostringstream s;
+    if (v < 9e18) {
+      s << static_cast<long long>(v);
+    } else {
+      s << v;
+    }
+    return s.str();
+  };
+  auto before = [&count](int n) {
+    return n > 0 ? " (+ " + count(n) + " in the bodies before)" : std::string();
+  };
+  if (model.node_count() + nodes > max_nodes) {
+    check.fail(key, "scene too large: " + sizes + " = " + count(nodes) + " nodes" +
+                        before(model.node_count()) + ", limit " + count(max_nodes) +
+                        " nodes in a scene");
+  }
+  if (model.spring_count() + springs > max_springs) {
+    check.fail(key, "scene too large: " + sizes + " gives " + count(springs) + " springs" +
+                        before(model.spring_count()) + ", limit " + count(max_springs) +
+                        " springs in a scene");
+  }
+}
+
 // Node mass from `mass` (total) or `node_mass` for a body of `count` nodes.
 double node_mass(const BodySpec& spec, int count, const Checker& check) {
   if (spec.mass_kg && spec.node_mass_kg) {
@@ -98,12 +135,22 @@ double node_mass(const BodySpec& spec, int count, const Checker& check) {
   check.fail("mass", "missing: give mass (kg, total) or node_mass (kg)");
 }
 
-void build_cloth(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker& check) {
+void build_cloth(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker& check,
+                 const SceneLimits& limits) {
   check.require(spec.rows >= 2, "rows", "must be >= 2", spec.rows);
   check.require(spec.cols >= 2, "cols", "must be >= 2", spec.cols);
   check.positive(spec.cloth_size_m.x(), "size[0]", "m");
   check.positive(spec.cloth_size_m.y(), "size[1]", "m");
   check.require(spec.edges.enabled, "stiffness", "missing: edge springs need a stiffness", "none");
+  {
+    const double r = spec.rows, c = spec.cols;
+    const double springs = r * (c - 1) + c * (r - 1) +
+                           (spec.shear.enabled ? 2 * (r - 1) * (c - 1) : 0.0) +
+                           (spec.bend.enabled ? r * (c - 2) + c * (r - 2) : 0.0);
+    check_size(bb.model, limits, check, "rows",
+               "rows x cols " + std::to_string(spec.rows) + " x " + std::to_string(spec.cols),
+               r * c, springs);
+  }
   const int rows = spec.rows;
   const int cols = spec.cols;
   const double m = node_mass(spec, rows * cols, check);
@@ -147,7 +194,8 @@ void build_cloth(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checke
   body.grid = {{rows, cols, 0}};
 }
 
-void build_cube(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker& check) {
+void build_cube(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker& check,
+                const SceneLimits& limits) {
   const int nx = spec.cells[0], ny = spec.cells[1], nz = spec.cells[2];
   check.require(nx >= 1, "cells[0]", "must be >= 1", nx);
   check.require(ny >= 1, "cells[1]", "must be >= 1", ny);
@@ -158,6 +206,18 @@ void build_cube(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker
   if (!spec.edges.enabled && !spec.face_diagonals.enabled && !spec.space_diagonals.enabled) {
     check.fail("edges", "a cube needs at least one spring family (edges, face_diagonals, "
                         "space_diagonals) and a stiffness");
+  }
+  {
+    const double x = nx, y = ny, z = nz;
+    const double edges = x * (y + 1) * (z + 1) + (x + 1) * y * (z + 1) + (x + 1) * (y + 1) * z;
+    const double faces = 2 * ((x + 1) * y * z + x * (y + 1) * z + x * y * (z + 1));
+    const double springs = (spec.edges.enabled ? edges : 0.0) +
+                           (spec.face_diagonals.enabled ? faces : 0.0) +
+                           (spec.space_diagonals.enabled ? 4 * x * y * z : 0.0);
+    check_size(bb.model, limits, check, "cells",
+               "cells " + std::to_string(nx) + " x " + std::to_string(ny) + " x " +
+                   std::to_string(nz),
+               (x + 1) * (y + 1) * (z + 1), springs);
   }
   const int count = (nx + 1) * (ny + 1) * (nz + 1);
   const double m = node_mass(spec, count, check);
@@ -238,12 +298,16 @@ void build_cube(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker
   body.grid = {{nx + 1, ny + 1, nz + 1}};
 }
 
-void build_rope(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker& check) {
+void build_rope(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker& check,
+                const SceneLimits& limits) {
   check.require(spec.rope_nodes >= 2, "nodes", "must be >= 2", spec.rope_nodes);
   check.finite(spec.start_m, "start");
   check.finite(spec.end_m, "end");
   if ((spec.end_m - spec.start_m).norm() <= 0.0) check.fail("end", "must differ from start");
   check.require(spec.edges.enabled, "stiffness", "missing: rope springs need a stiffness", "none");
+  const double nodes = spec.rope_nodes;
+  check_size(bb.model, limits, check, "nodes", "nodes " + std::to_string(spec.rope_nodes), nodes,
+             (nodes - 1) + (spec.bend.enabled ? nodes - 2 : 0.0));
   const int n = spec.rope_nodes;
   const double m = node_mass(spec, n, check);
   for (int k = 0; k < n; ++k) {
@@ -257,7 +321,14 @@ void build_rope(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker
   body.grid = {{n, 0, 0}};
 }
 
-void build_custom(const BodySpec& spec, BodyBuilder& bb, const Checker& check) {
+void build_custom(const BodySpec& spec, BodyBuilder& bb, const Checker& check,
+                  const SceneLimits& limits) {
+  // The lists are already in memory (bounded by the file), but the world built from them is not.
+  check_size(bb.model, limits, check, "nodes", std::to_string(spec.custom_nodes.size()) + " listed",
+             static_cast<double>(spec.custom_nodes.size()), 0.0);
+  check_size(bb.model, limits, check, "springs",
+             std::to_string(spec.custom_springs.size()) + " listed", 0.0,
+             static_cast<double>(spec.custom_springs.size()));
   const int n = static_cast<int>(spec.custom_nodes.size());
   check.require(n >= 1, "nodes", "must list at least one node", n);
   for (int k = 0; k < n; ++k) {
@@ -314,7 +385,7 @@ std::string Scene::where(const std::string& key) const {
   return source + ":" + std::to_string(it->second) + ": ";
 }
 
-Model build_model(const Scene& scene) {
+Model build_model(const Scene& scene, const SceneLimits& limits) {
   Status s = scene.settings.validate();
   if (!s) {
     const std::string key = s.message.substr(0, s.message.find(':'));
@@ -348,12 +419,28 @@ Model build_model(const Scene& scene) {
     body.first_triangle = static_cast<int>(model.triangles.size());
     BodyBuilder bb{model, body.first_node, {}};
     switch (spec.type) {
-      case BodyType::kCloth: build_cloth(spec, bb, body, check); break;
-      case BodyType::kCube: build_cube(spec, bb, body, check); break;
-      case BodyType::kRope: build_rope(spec, bb, body, check); break;
-      case BodyType::kCustom: build_custom(spec, bb, check); break;
+      case BodyType::kCloth: build_cloth(spec, bb, body, check, limits); break;
+      case BodyType::kCube: build_cube(spec, bb, body, check, limits); break;
+      case BodyType::kRope: build_rope(spec, bb, body, check, limits); break;
+      case BodyType::kCustom: build_custom(spec, bb, check, limits); break;
     }
     body.node_count = model.node_count() - body.first_node;
+    // Finite values can still give non-finite geometry: origin + size, or a squared distance in
+    // a rest length, overflows for sizes near 1e308 (found by fuzz/fuzz_scene.cpp: cube size
+    // [0.21e308, 0.1, 0.2] gave infinite face-diagonal rest lengths, then NaN forces).
+    {
+      const char* extent = spec.type == BodyType::kRope     ? "end"
+                           : spec.type == BodyType::kCustom ? "nodes"
+                                                            : "size";
+      for (const Eigen::Vector3d& x : bb.positions) {
+        if (!x.allFinite()) check.fail(extent, "node positions overflow (not finite)");
+      }
+      for (int k = body.first_spring; k < model.spring_count(); ++k) {
+        if (!std::isfinite(model.springs.rest_length[k])) {
+          check.fail(extent, "spring rest lengths overflow (not finite)");
+        }
+      }
+    }
     positions.insert(positions.end(), bb.positions.begin(), bb.positions.end());
     body.spring_count = model.spring_count() - body.first_spring;
     body.triangle_count = static_cast<int>(model.triangles.size()) - body.first_triangle;

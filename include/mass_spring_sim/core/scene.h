@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cstdint>
 #include <map>
 #include <optional>
 #include <stdexcept>
@@ -102,8 +103,21 @@ Scene parse_scene(const std::string& yaml_text, const std::string& source_name =
 // Reads and parses a file. Throws SceneError (also for a missing or unreadable file).
 Scene load_scene_file(const std::string& path);
 
+// Size limits of a scene, checked by build_model() before a body allocates anything, so that a
+// scene file (or a ~load_scene request) cannot exhaust memory: `rows: 1000000000` is refused
+// with a message naming the key instead of asking for 10^18 nodes. Counts are over the whole
+// scene (all bodies); values above INT_MAX act as INT_MAX (indices are int). At the defaults a
+// model and its world take a few hundred MB at most. The ROS node may pass tighter limits.
+struct SceneLimits {
+  static constexpr std::int64_t kDefaultMaxNodes = 1000000;
+  static constexpr std::int64_t kDefaultMaxSprings = 5000000;
+  std::int64_t max_nodes = kDefaultMaxNodes;
+  std::int64_t max_springs = kDefaultMaxSprings;
+};
+
 // Builds the constant model from a scene (builders.cpp). Throws SceneError for a body that
-// cannot be built (too few nodes, zero size, index out of range, duplicate name...).
-Model build_model(const Scene& scene);
+// cannot be built (too few nodes, zero size, index out of range, duplicate name...) and for a
+// scene over `limits` (the message names the key that sets the size, and the limit).
+Model build_model(const Scene& scene, const SceneLimits& limits = SceneLimits{});
 
 }  // namespace mass_spring_sim
