@@ -12,6 +12,7 @@ add_library(mass_spring_ros
   src/ros/interaction.cpp
   src/ros/markers.cpp
   src/ros/node.cpp
+  src/ros/obstacle_markers.cpp
   src/ros/params.cpp
   src/ros/state_message.cpp)
 target_include_directories(mass_spring_ros PUBLIC include)

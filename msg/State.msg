@@ -30,3 +30,4 @@ float64 outer_step          # simulated time per loop iteration [s]
 float64 real_time_factor    # measured simulated / wall time over the last second
 bool paused
 uint32 instability_events
+uint64 state_hash          # FNV-1a hash of the world state bits: equal hashes, identical sessions

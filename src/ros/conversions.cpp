@@ -41,6 +41,7 @@ bool fill_snapshot(const World& world, const LoopInfo& loop, const std::string& 
   out.alive = s.alive;
   out.diag = world.diagnostics();
   out.instability_events = world.instability_events();
+  out.state_hash = world.state_hash();
   out.time_step_s = world.time_step_s();
   out.critical_time_step_s = world.critical_time_step_s();
   out.loop = loop;

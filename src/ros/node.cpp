@@ -1,6 +1,7 @@
 #include "mass_spring_sim/ros/node.h"
 
 #include <geometry_msgs/TransformStamped.h>
+#include <geometry_msgs/WrenchStamped.h>
 #include <rosgraph_msgs/Clock.h>
 
 #include <algorithm>
@@ -9,6 +10,7 @@
 
 #include "mass_spring_sim/core/scene.h"
 #include "mass_spring_sim/ros/conversions.h"
+#include "mass_spring_sim/ros/obstacle_markers.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {
@@ -37,6 +39,12 @@ Status check_finite(const std::vector<geometry_msgs::Point>& points, const char*
   return Status::success();
 }
 
+std::string join(const std::vector<int>& values) {
+  std::string out;
+  for (std::size_t k = 0; k < values.size(); ++k) out += (k ? "," : "") + std::to_string(values[k]);
+  return out;
+}
+
 }  // namespace
 
 SimulationNode::SimulationNode(const ros::NodeHandle& nh, const ros::NodeHandle& pnh)
@@ -56,6 +64,7 @@ Status SimulationNode::init() {
   events_pub_ = pnh_.advertise<Event>("events", 100);
   if (params_.publish_clock) clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
   interaction_ = std::make_unique<Interaction>(pnh_, params_.max_pin_handles);
+  tf_listener_ = std::make_unique<tf2_ros::TransformListener>(tf_buffer_, nh_);
   swap_in(std::move(world), scene_path_);
 
   services_.push_back(pnh_.advertiseService("pin", &SimulationNode::on_pin, this));
@@ -67,6 +76,10 @@ Status SimulationNode::init() {
   services_.push_back(pnh_.advertiseService("load_scene", &SimulationNode::on_load_scene, this));
   services_.push_back(pnh_.advertiseService("reset", &SimulationNode::on_reset, this));
   services_.push_back(pnh_.advertiseService("pause", &SimulationNode::on_pause, this));
+  services_.push_back(
+      pnh_.advertiseService("set_integrator", &SimulationNode::on_set_integrator, this));
+  services_.push_back(pnh_.advertiseService("attach", &SimulationNode::on_attach, this));
+  services_.push_back(pnh_.advertiseService("detach", &SimulationNode::on_detach, this));
 
   diagnostics_ = std::make_unique<diagnostic_updater::Updater>(nh_, pnh_);
   diagnostics_->setHardwareID("mass_spring_sim");
@@ -113,6 +126,8 @@ void SimulationNode::swap_in(std::unique_ptr<World> world, const std::string& pa
   interaction_->set_world(*world_, *markers_, frame_id_);
   scene_changed_ = true;
   last_substeps_ = substeps();
+  attachments_.clear();  // the new world has nothing grabbed
+  advertise_reactions();
 }
 
 int SimulationNode::substeps() const {
@@ -143,13 +158,143 @@ bool SimulationNode::outer_step() {
   if (advanced > 0.0 && std::isfinite(advanced)) clock_s_ += advanced;
   ++outer_steps_;
   window_steps_ += good;
+  report_tears();
   if (good < n) {
     ROS_WARN_THROTTLE(2.0, "unstable step at t = %.4f s (%s); rolled back, %d events so far",
                       world_->instability().time_s, world_->instability().reason.c_str(),
                       world_->instability_events());
+    recover();
     return false;
   }
   return true;
+}
+
+void SimulationNode::recover() {
+  const std::string reason = world_->instability().reason;
+  last_recovery_ = world_->recover();
+  ++recoveries_;
+  // recover() made the world's step automatic (and smaller): the loop follows it from now on,
+  // n substeps of outer_step / n each, below the recovered automatic step.
+  scene_fixed_dt_ = false;
+  ROS_WARN("%s: %s", reason.c_str(), last_recovery_.c_str());
+  publish_event(make_event(*world_, "instability", reason + "; " + last_recovery_));
+}
+
+void SimulationNode::report_tears() {
+  const std::vector<int> torn = world_->take_torn_springs();
+  if (torn.empty()) return;
+  // Model spring indices; the markers drop them at the next build (active springs only).
+  publish_event(make_event(*world_, "tear", "springs=" + join(torn)));
+}
+
+bool SimulationNode::lookup(const std::string& frame, Eigen::Isometry3d* pose,
+                            std::string* error) const {
+  geometry_msgs::TransformStamped t;
+  try {
+    t = tf_buffer_.lookupTransform(frame_id_, frame, ros::Time(0));  // latest available
+  } catch (const tf2::TransformException& e) {
+    if (error) *error = "frame '" + frame + "' not available in '" + frame_id_ + "': " + e.what();
+    return false;
+  }
+  const auto& r = t.transform.rotation;
+  const auto& p = t.transform.translation;
+  Eigen::Quaterniond q(r.w, r.x, r.y, r.z);
+  if (!(q.norm() > 0.0)) {
+    if (error) *error = "frame '" + frame + "': zero quaternion";
+    return false;
+  }
+  pose->setIdentity();
+  pose->linear() = q.normalized().toRotationMatrix();
+  pose->translation() = Eigen::Vector3d(p.x, p.y, p.z);
+  if (!pose->matrix().allFinite()) {
+    if (error) *error = "frame '" + frame + "': not finite";
+    return false;
+  }
+  return true;
+}
+
+void SimulationNode::follow_tf() {
+  Eigen::Isometry3d pose;
+  std::string error;
+  for (const Obstacle& o : world_->model().obstacles) {
+    if (o.frame_id.empty()) continue;
+    if (lookup(o.frame_id, &pose, &error)) {
+      world_->set_obstacle_pose(o.name, pose);
+    } else {
+      ROS_WARN_THROTTLE(5.0, "obstacle '%s' stays where it is: %s", o.name.c_str(), error.c_str());
+    }
+  }
+  for (std::size_t a = 0; a < attachments_.size();) {
+    Attachment& at = attachments_[a];
+    if (lookup(at.frame_id, &pose, &error)) {
+      for (std::size_t k = 0; k < at.nodes.size(); ++k)
+        world_->grab(at.body, at.nodes[k], pose * at.offsets[k]);
+    } else {
+      ROS_WARN_THROTTLE(5.0, "attached nodes of '%s' hold still: %s", at.body.c_str(),
+                        error.c_str());
+    }
+    Eigen::Vector3d force;
+    if (at.detach_force_n > 0.0 &&
+        world_->group_load(at.body, at.nodes, &force, nullptr, nullptr) &&
+        force.norm() > at.detach_force_n) {
+      for (int node : at.nodes) world_->release(at.body, node);
+      Event e = make_event(*world_, "detach", "detach_force exceeded: |f| = " +
+                                                  std::to_string(force.norm()) + " N > " +
+                                                  std::to_string(at.detach_force_n) + " N");
+      e.body = at.body;
+      e.nodes = at.nodes;
+      publish_event(e);
+      attachments_.erase(attachments_.begin() + static_cast<std::ptrdiff_t>(a));
+      continue;
+    }
+    ++a;
+  }
+}
+
+void SimulationNode::advertise_reactions() {
+  reaction_pubs_.clear();
+  for (const Body& body : world_->model().bodies) {
+    std::vector<ros::Publisher> pubs;
+    try {
+      pubs.push_back(pnh_.advertise<geometry_msgs::WrenchStamped>("reaction/" + body.name + "/pins", 10));
+      pubs.push_back(pnh_.advertise<geometry_msgs::WrenchStamped>("reaction/" + body.name + "/grab", 10));
+    } catch (const ros::InvalidNameException& e) {
+      ROS_WARN("no reaction topics for body '%s': %s", body.name.c_str(), e.what());
+      pubs.clear();
+    }
+    reaction_pubs_.push_back(pubs);
+  }
+}
+
+void SimulationNode::publish_reactions(const ros::Time& stamp) {
+  // The load of each group on its supports (World::group_load): force [N] and the moment about
+  // the group's centroid [N m], in the node frame. Only computed while someone subscribes.
+  const Model& model = world_->model();
+  const State& s = world_->state();
+  for (std::size_t b = 0; b < reaction_pubs_.size() && b < model.bodies.size(); ++b) {
+    const Body& body = model.bodies[b];
+    for (std::size_t kind = 0; kind < reaction_pubs_[b].size(); ++kind) {
+      ros::Publisher& pub = reaction_pubs_[b][kind];
+      if (pub.getNumSubscribers() == 0) continue;
+      std::vector<int> group;
+      for (int n = 0; n < body.node_count; ++n) {
+        const auto g = static_cast<std::size_t>(body.first_node + n);
+        if (!s.alive[g]) continue;
+        const bool grabbed = s.grabbed[g] != 0;
+        if (kind == 0 ? (s.pinned[g] && !grabbed) : grabbed) group.push_back(n);
+      }
+      if (group.empty()) continue;
+      Eigen::Vector3d force, moment, centroid;
+      if (!world_->group_load(body.name, group, &force, &moment, &centroid)) continue;
+      if (!force.allFinite() || !moment.allFinite()) continue;
+      geometry_msgs::WrenchStamped w;
+      w.header.stamp = stamp;
+      w.header.frame_id = frame_id_;
+      w.wrench.force = to_vector3(force);
+      w.wrench.torque = to_vector3(moment);
+      pub.publish(w);
+    }
+  }
 }
 
 CommandResult SimulationNode::execute(const Command& command) {
@@ -193,6 +338,7 @@ void SimulationNode::publish_markers(const ros::Time& stamp) {
   // Markers are only built while someone subscribes.
   if (markers_pub_.getNumSubscribers() == 0) return;
   markers_->build(*world_, frame_id_, stamp, scene_changed_, marker_array_);
+  append_obstacle_markers(*world_, frame_id_, stamp, marker_array_);
   scene_changed_ = false;
   markers_pub_.publish(marker_array_);
 }
@@ -223,6 +369,7 @@ void SimulationNode::publish_outputs(const ros::WallTime& now) {
   const ros::Time stamp = stamp_now();
   if (params_.state_rate_hz > 0.0 && now >= next_state_) {
     publish_state(stamp);
+    publish_reactions(stamp);
     publish_tf(stamp);
     next_state_ = next_due(next_state_, now, params_.state_rate_hz);
   }
@@ -287,6 +434,7 @@ void SimulationNode::run() {
       if (!r.status)
         ROS_DEBUG("interaction %s ignored: %s", command_name(c.type), r.status.message.c_str());
     }
+    follow_tf();
     if (!paused_) {
       outer_step();
       publish_clock();
@@ -333,6 +481,8 @@ void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat)
   stat.add("time step / critical", ratio);
   stat.add("substeps", last_substeps_);
   stat.add("instability events", world_->instability_events());
+  stat.add("recoveries", recoveries_);
+  stat.add("last recovery", last_recovery_);
   stat.add("fell behind real time", lag_events_);
   stat.add("live nodes", d.live_nodes);
   stat.add("live springs", d.live_springs);
@@ -442,6 +592,8 @@ bool SimulationNode::on_load_scene(LoadScene::Request& req, LoadScene::Response&
 
 bool SimulationNode::on_reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
   world_->reset();
+  attachments_.clear();  // reset released every grab
+  scene_fixed_dt_ = !world_->time_step_auto();  // reset undoes a recovery (scene's own step)
   interaction_->set_world(*world_, *markers_, frame_id_);  // drops a drag in progress
   publish_event(make_event(*world_, "reset", ""));
   res.success = true;
@@ -454,6 +606,107 @@ bool SimulationNode::on_pause(std_srvs::SetBool::Request& req, std_srvs::SetBool
   publish_event(make_event(*world_, paused_ ? "pause" : "resume", ""));
   res.success = true;
   res.message = paused_ ? "paused" : "running";
+  return true;
+}
+
+bool SimulationNode::on_set_integrator(SetIntegrator::Request& req,
+                                       SetIntegrator::Response& res) {
+  const Status st = world_->set_integrator(req.integrator);
+  if (st) publish_event(make_event(*world_, "set_integrator", req.integrator));
+  res.success = st.ok;
+  res.message = st ? "integrator: " + req.integrator : st.message;
+  return true;
+}
+
+bool SimulationNode::on_attach(Attach::Request& req, Attach::Response& res) {
+  res.success = false;
+  Attachment at;
+  at.body = req.body;
+  at.nodes.assign(req.nodes.begin(), req.nodes.end());
+  at.frame_id = req.frame_id;
+  at.detach_force_n = req.detach_force;
+  Eigen::Isometry3d pose;
+  std::string error;
+  if (at.nodes.empty()) {
+    res.message = "nodes: empty";
+  } else if (!std::isfinite(req.detach_force) || req.detach_force < 0.0) {
+    res.message = "detach_force: must be >= 0 N and finite (0: never), got " +
+                  std::to_string(req.detach_force);
+  } else if (req.frame_id.empty()) {
+    res.message = "frame_id: empty";
+  } else if (!lookup(req.frame_id, &pose, &error)) {
+    res.message = error;
+  } else {
+    // Validate every node first, so that nothing changes on error.
+    for (int node : at.nodes) {
+      int g = 0;
+      if (Status st = world_->resolve(at.body, node, &g); !st) {
+        res.message = st.message;
+        return true;
+      }
+      const auto gi = static_cast<std::size_t>(g);
+      if (!world_->state().alive[gi] || world_->state().grabbed[gi]) {
+        res.message = "node " + std::to_string(node) + " of '" + at.body + "' is " +
+                      (world_->state().alive[gi] ? "already grabbed" : "cut");
+        return true;
+      }
+      if (std::count(at.nodes.begin(), at.nodes.end(), node) > 1) {
+        res.message = "node " + std::to_string(node) + " given twice";
+        return true;
+      }
+      at.offsets.push_back(pose.inverse() * world_->state().x.col(g));
+    }
+    for (std::size_t k = 0; k < at.nodes.size(); ++k)
+      world_->grab(at.body, at.nodes[k], pose * at.offsets[k]);
+    Event e = make_event(*world_, "attach", req.frame_id);
+    e.body = at.body;
+    e.nodes = at.nodes;
+    publish_event(e);
+    attachments_.push_back(std::move(at));
+    res.success = true;
+    res.message = "attached " + std::to_string(req.nodes.size()) + " nodes to '" + req.frame_id + "'";
+  }
+  return true;
+}
+
+int SimulationNode::detach(const std::string& body, const std::vector<int>& nodes) {
+  int released = 0;
+  for (std::size_t a = 0; a < attachments_.size();) {
+    Attachment& at = attachments_[a];
+    if (at.body == body) {
+      for (std::size_t k = 0; k < at.nodes.size();) {
+        if (nodes.empty() || std::count(nodes.begin(), nodes.end(), at.nodes[k]) > 0) {
+          world_->release(body, at.nodes[k]);
+          ++released;
+          at.nodes.erase(at.nodes.begin() + static_cast<std::ptrdiff_t>(k));
+          at.offsets.erase(at.offsets.begin() + static_cast<std::ptrdiff_t>(k));
+        } else {
+          ++k;
+        }
+      }
+    }
+    if (at.nodes.empty()) {
+      attachments_.erase(attachments_.begin() + static_cast<std::ptrdiff_t>(a));
+    } else {
+      ++a;
+    }
+  }
+  return released;
+}
+
+bool SimulationNode::on_detach(Detach::Request& req, Detach::Response& res) {
+  const std::vector<int> nodes(req.nodes.begin(), req.nodes.end());
+  const int released = detach(req.body, nodes);
+  res.success = released > 0;
+  if (res.success) {
+    Event e = make_event(*world_, "detach", "");
+    e.body = req.body;
+    e.nodes = nodes;
+    publish_event(e);
+    res.message = "detached " + std::to_string(released) + " nodes";
+  } else {
+    res.message = "no attached node of '" + req.body + "' matches";
+  }
   return true;
 }
 

@@ -52,6 +52,7 @@ void StatePublisher::publish(const StateSnapshot& s, const ros::Time& stamp) {
   msg.real_time_factor = s.loop.real_time_factor;
   msg.paused = s.loop.paused;
   msg.instability_events = static_cast<std::uint32_t>(s.instability_events);
+  msg.state_hash = s.state_hash;
   pub_.publish(msg);
 }
 

@@ -7,25 +7,34 @@
 // node uses the global callback queue, no AsyncSpinner, and the interactive-marker server has no
 // spin thread), so every callback falls between two steps and the World needs no lock. This is
 // only safe because the node is single-threaded: adding a spinner thread would break it.
+// The one other thread is the tf2_ros::TransformListener's: it only fills tf_buffer_ (which is
+// thread-safe) and never touches the World; the loop reads the buffer between steps.
 #pragma once
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>
 #include <std_srvs/SetBool.h>
 #include <std_srvs/Trigger.h>
+#include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_broadcaster.h>
+#include <tf2_ros/transform_listener.h>
 #include <visualization_msgs/MarkerArray.h>
 
+#include <Eigen/Geometry>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "mass_spring_sim/Attach.h"
 #include "mass_spring_sim/Cut.h"
+#include "mass_spring_sim/Detach.h"
 #include "mass_spring_sim/Grab.h"
 #include "mass_spring_sim/LoadScene.h"
 #include "mass_spring_sim/NearestNode.h"
 #include "mass_spring_sim/Pin.h"
 #include "mass_spring_sim/Release.h"
+#include "mass_spring_sim/SetIntegrator.h"
 #include "mass_spring_sim/Step.h"
 #include "mass_spring_sim/core/world.h"
 #include "mass_spring_sim/ros/commands.h"
@@ -56,6 +65,16 @@ class SimulationNode {
   // One outer step of ~outer_step simulated seconds, split in substeps. Returns false if the
   // world reported an instability (it rolled back itself).
   bool outer_step();
+  // After a step that failed: World::recover(), an "instability" event, counted in diagnostics.
+  void recover();
+  // Torn springs of the last step as a "tear" event.
+  void report_tears();
+  // Obstacles with a frame_id and attached nodes follow their tf frames (looked up now).
+  void follow_tf();
+  bool lookup(const std::string& frame, Eigen::Isometry3d* pose, std::string* error) const;
+  // Advertises ~reaction/<body>/pins and ~reaction/<body>/grab for the current scene.
+  void advertise_reactions();
+  void publish_reactions(const ros::Time& stamp);
   int substeps() const;
   CommandResult execute(const Command& command);
   void publish_event(Event event);
@@ -79,6 +98,22 @@ class SimulationNode {
   bool on_load_scene(LoadScene::Request& req, LoadScene::Response& res);
   bool on_reset(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
   bool on_pause(std_srvs::SetBool::Request& req, std_srvs::SetBool::Response& res);
+  bool on_set_integrator(SetIntegrator::Request& req, SetIntegrator::Response& res);
+  bool on_attach(Attach::Request& req, Attach::Response& res);
+  bool on_detach(Detach::Request& req, Detach::Response& res);
+
+  // Nodes grasped by a tf frame (~attach): node k of `nodes` is grabbed at
+  // T_frame * offsets[k], offsets in the frame's coordinates [m], every loop iteration.
+  struct Attachment {
+    std::string body;
+    std::vector<int> nodes;  // local node indices
+    std::vector<Eigen::Vector3d> offsets;
+    std::string frame_id;
+    double detach_force_n = 0.0;  // > 0: released when |group_load force| exceeds it
+  };
+  // Releases the attached nodes (of every attachment) that are in `nodes` of `body`, or all
+  // of the body's when `nodes` is empty; returns how many were released.
+  int detach(const std::string& body, const std::vector<int>& nodes);
 
   ros::NodeHandle nh_;
   ros::NodeHandle pnh_;
@@ -102,6 +137,14 @@ class SimulationNode {
   tf2_ros::TransformBroadcaster tf_;
   std::unique_ptr<diagnostic_updater::Updater> diagnostics_;
   std::uint32_t event_seq_ = 0;
+
+  tf2_ros::Buffer tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  std::vector<Attachment> attachments_;
+  // Reaction publishers, per body: [0] pins, [1] grab.
+  std::vector<std::vector<ros::Publisher>> reaction_pubs_;
+  std::int64_t recoveries_ = 0;
+  std::string last_recovery_;
 
   // Simulated clock [s] of this node: clock_start + every simulated second so far. Monotone
   // (reset and load_scene do not turn it back), it drives /clock and the stamps.

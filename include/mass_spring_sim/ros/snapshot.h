@@ -31,6 +31,7 @@ struct StateSnapshot {
   std::vector<std::uint8_t> pinned, grabbed, alive;  // shape N
   Diagnostics diag;
   int instability_events = 0;
+  std::uint64_t state_hash = 0;  // World::state_hash()
   double time_step_s = 0.0;
   double critical_time_step_s = 0.0;
   LoopInfo loop;
