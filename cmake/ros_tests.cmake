@@ -15,6 +15,11 @@ add_rostest(test/ros/markers.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/interaction.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/state_hz.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/rosbag.test DEPENDENCIES mass_spring_node)
+# Instability recovery, live integrator switch, reaction wrenches, tf-driven grasps/obstacles.
+add_rostest(test/ros/recovery.test DEPENDENCIES mass_spring_node)
+add_rostest(test/ros/integrator.test DEPENDENCIES mass_spring_node)
+add_rostest(test/ros/reaction.test DEPENDENCIES mass_spring_node)
+add_rostest(test/ros/tf_tools.test DEPENDENCIES mass_spring_node)
 
 # The shipped launch files resolve (packages, node types, args); rviz is not needed for that.
 find_package(roslaunch REQUIRED)
