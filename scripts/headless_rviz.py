@@ -237,20 +237,28 @@ def surface_mask(img):
     return (b >= 150) & (b - r >= 60) & (g - r >= 25) & (b >= g)
 
 
-def interior_point(mask, margin=6):
-    """A pixel (x, y) deep inside the mask, near its centroid: the mask pixel nearest the
-    centroid whose (2*margin+1)^2 neighbourhood is all mask. None if there is none."""
-    ys, xs = np.nonzero(mask)
+def dense_mask(mask, half=10, fraction=0.6):
+    """Pixels whose (2*half+1)^2 neighbourhood is at least `fraction` mask: the cloth's area
+    (its spring lines and node dots break the surface colour up; text in the panels is sparse)."""
+    c = np.pad(mask.astype(np.int32), ((1, 0), (1, 0))).cumsum(0).cumsum(1)
+    h, w = mask.shape
+    y0 = np.clip(np.arange(h) - half, 0, h)
+    y1 = np.clip(np.arange(h) + half + 1, 0, h)
+    x0 = np.clip(np.arange(w) - half, 0, w)
+    x1 = np.clip(np.arange(w) + half + 1, 0, w)
+    s = c[y1][:, x1] - c[y0][:, x1] - c[y1][:, x0] + c[y0][:, x0]
+    return mask & (s >= fraction * (2 * half + 1) ** 2)
+
+
+def interior_point(mask, half=10):
+    """A pixel (x, y) well inside the mask's dense area, nearest that area's centroid; None if
+    the mask has no dense area."""
+    dense = dense_mask(mask, half)
+    ys, xs = np.nonzero(dense)
     if len(xs) == 0:
         return None
-    cx, cy = xs.mean(), ys.mean()
-    order = np.argsort((xs - cx) ** 2 + (ys - cy) ** 2)
-    for k in order[:20000:7]:
-        x, y = int(xs[k]), int(ys[k])
-        if (margin <= y < mask.shape[0] - margin and margin <= x < mask.shape[1] - margin
-                and mask[y - margin:y + margin + 1, x - margin:x + margin + 1].all()):
-            return x, y
-    return None
+    k = ((xs - xs.mean()) ** 2 + (ys - ys.mean()) ** 2).argmin()
+    return int(xs[k]), int(ys[k])
 
 
 def write_junit(path, suite, cases):

@@ -161,18 +161,19 @@ def run_checks(s, check, ctx, art, log):
             img = s.screenshot(os.path.join(art, 'shot1_initial.png'))
             mask = hr.surface_mask(img)
             n = int(mask.sum())
-            p = hr.interior_point(mask, margin=8)
+            p = hr.interior_point(mask)
             if n >= 3000 and p is not None:
                 break
             if time.time() > deadline:
                 raise AssertionError('only %d pixels of the surface colour on screen (want >= 3000)'
                                      ' - see shot1_initial.png' % n)
             time.sleep(1.0)
-        ys, xs = mask.nonzero()
+        ys, xs = hr.dense_mask(mask).nonzero()
         ctx['img1'] = img
         ctx['mask1'] = mask
         ctx['box'] = (xs.min(), ys.min(), xs.max(), ys.max())
-        log('surface: %d pixels in x %d..%d, y %d..%d' % ((n,) + ctx['box']))
+        b = ctx['box']
+        log('surface: %d pixels, cloth in x %d..%d, y %d..%d' % (n, b[0], b[2], b[1], b[3]))
 
     if not check('cloth_drawn', cloth_drawn):
         return
@@ -180,7 +181,7 @@ def run_checks(s, check, ctx, art, log):
     def drag_nearest():
         fb, state, rospy = ctx['fb'], ctx['state'], ctx['rospy']
         mask = ctx['mask1']
-        start_px = hr.interior_point(mask, margin=8)
+        start_px = hr.interior_point(mask)
         before = state.next()
         last_error = None
         for attempt in (1, 2):
@@ -192,7 +193,12 @@ def run_checks(s, check, ctx, art, log):
                 # The grab is applied between steps: step while the button is still down so the
                 # node follows the prescribed target (then MOUSE_UP releases it).
                 time.sleep(0.3)  # the last POSE_UPDATE reaches the node
-                r = ctx['step'](steps=300)
+                # Paused, nothing has moved yet: the node nearest the click point now is the
+                # node nearest it at MOUSE_DOWN.
+                down = fb.wait(since, 4, 2.0)
+                if down is not None and down.mouse_point_valid:
+                    stepped['near'] = ctx['nearest'](point=down.mouse_point)
+                r = ctx['step'](steps=50)  # 0.05 s: the cloth barely falls
                 stepped['r'] = r
                 stepped['grabbed'] = state.next()
 
@@ -205,9 +211,9 @@ def run_checks(s, check, ctx, art, log):
                                          '(attempt %d)' % attempt)
                 if not down.mouse_point_valid:
                     raise AssertionError('MOUSE_DOWN without a 3-D point')
-                near = ctx['nearest'](point=down.mouse_point)
-                if not near.success or near.body != BODY:
-                    raise AssertionError('~nearest_node failed: %s' % near.message)
+                near = stepped.get('near')
+                if near is None or not near.success or near.body != BODY:
+                    raise AssertionError('~nearest_node failed: %s' % (near and near.message))
                 st = stepped['grabbed']
                 first = st.body_first_node[list(st.body_names).index(BODY)]
                 grabbed = [i - first for i, g in enumerate(st.grabbed) if g]
@@ -264,7 +270,7 @@ def run_checks(s, check, ctx, art, log):
         fb, state = ctx['fb'], ctx['state']
         time.sleep(1.0)
         img = s.screenshot(os.path.join(art, 'shot3_before_menu.png'))
-        mask = hr.surface_mask(img)
+        mask = hr.dense_mask(hr.surface_mask(img))
         # A point of the cloth away from the dragged one: the surface pixel nearest a quarter
         # of the way from the box's left edge, at mid height.
         ys, xs = mask.nonzero()
