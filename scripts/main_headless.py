@@ -9,7 +9,7 @@ The interaction, on the default 20 x 20 cloth hanging from nodes 0 and 19:
   1. it hangs for a moment;
   2. ~grab takes the free corner 380 (row 19, column 0) and drags it along a path for 3 s;
   3. ~pin pins it where it was dragged to, ~release lets the grab go;
-  4. ~cut removes a few nodes in the middle, and the cloth settles.
+  4. ~cut removes a row of ten nodes in the middle (a slit), and the cloth settles.
 OUTDIR gets session.bag (~state and ~events), rviz_1_hanging.png .. rviz_4_cut.png,
 cloth_animation.gif (rviz frames through the run) and the logs in OUTDIR/logs/.
 """
@@ -29,7 +29,7 @@ import headless_rviz as hr  # noqa: E402
 NODE = '/mass_spring_node'
 BODY = 'cloth'
 CORNER = 380                     # row 19, column 0 of the default cloth: a free corner
-CUT = [189, 190, 209, 210]       # four nodes in the middle
+CUT = list(range(205, 215))      # row 10, columns 5..14: a slit across the middle
 
 
 def main():
@@ -53,6 +53,10 @@ def main():
     try:
         s.start_xvfb()
         s.start_roscore()
+        import rospy
+        # ~state at 25 Hz (default 100) keeps the bag small; private parameters set before the
+        # launch survive it.
+        rospy.set_param(NODE + '/state_rate', 25.0)
         args = ['scene:=' + scene] if scene else []
         s.roslaunch('cloth.launch', *args)
         if not s.wait_nodes([NODE, '/rviz'], timeout_s=60.0):
@@ -60,7 +64,6 @@ def main():
         bag = os.path.join(out, 'session.bag')
         s.spawn('rosbag', ['rosbag', 'record', '-O', bag, NODE + '/state', NODE + '/events'])
 
-        import rospy
         from mass_spring_sim import srv
         from mass_spring_sim.msg import State
         rospy.init_node('mss_headless_main', anonymous=True, disable_signals=True)
@@ -140,7 +143,7 @@ def main():
         if frame_files:
             # The 3-D view only (the left dock and the status bar cropped off), half size.
             subprocess.run([hr.CONVERT, '-delay', '25', '-loop', '0'] + frame_files +
-                           ['-crop', '900x820+330+40', '+repage', '-resize', '50%',
+                           ['-crop', '900x800+362+62', '+repage', '-resize', '50%',
                             '-layers', 'Optimize', gif], check=True, timeout=60)
         log('%d frames in the animation' % len(frame_files))
     except Exception as exc:
