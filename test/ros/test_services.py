@@ -57,7 +57,12 @@ class ServicesTest(unittest.TestCase):
         self.assertTrue(self.reset().success)
 
     def fresh_state(self, pred=None):
-        msg = self.state.wait_next(5.0, pred)
+        # Published after this call (the node stamps ~state with ROS time when it publishes, and
+        # serves services before publishing in the same loop iteration): a state already in
+        # flight when a service returned is never taken for its result.
+        since = rospy.Time.now()
+        msg = self.state.wait_next(
+            5.0, lambda m: m.header.stamp >= since and (pred is None or pred(m)))
         self.assertIsNotNone(msg, 'no new ~state')
         return msg
 
