@@ -37,5 +37,8 @@ if [ ${build_rc} -ne 0 ]; then
   tail -n 40 "${WS}/test.log"
   echo "[test] building or running the tests failed (log: .ws/test.log)"
 fi
+# Core tests under ASan + UBSan and a 60 s fuzz burst of the scene loader (clang, plain CMake in
+# .ws/sanitize): their JUnit XML goes beside the catkin results and is counted with them.
+scripts/sanitize.sh "${RESULTS}" || echo "[test] sanitizer tests or fuzz burst failed (see above)"
 # The closing line 'N passed, N failed' comes last.
 python3 scripts/count_results.py "${RESULTS}" --build-failed ${build_rc}
