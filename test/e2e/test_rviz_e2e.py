@@ -110,6 +110,9 @@ def main():
             cases.append((name, time.time() - t0, detail))
             log('FAIL %s: %s' % (name, exc))
             return False
+        except BaseException as exc:  # interrupted (SIGTERM, Ctrl-C): counted, then passed on
+            cases.append((name, time.time() - t0, 'interrupted: %r' % exc))
+            raise
 
     s = hr.Session(workdir=art, log=log)
     try:
