@@ -1,15 +1,17 @@
 #!/usr/bin/python3
-"""~set_integrator: every known method switches live, an unknown name changes nothing."""
+"""~set_integrator: every known method switches live, an unknown name changes nothing; the
+state hash in ~state stays put while paused and changes with a step."""
 import os
 import sys
 import unittest
 
 import rospy
 import rostest
+from std_srvs.srv import SetBool
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import mss_test_util as util  # noqa: E402
-from mass_spring_sim.srv import SetIntegrator  # noqa: E402
+from mass_spring_sim.srv import SetIntegrator, Step  # noqa: E402
 
 N = util.NODE
 METHODS = ('symplectic_euler', 'velocity_verlet', 'rk4', 'implicit_euler', 'projective_dynamics',
@@ -45,6 +47,23 @@ class IntegratorTest(unittest.TestCase):
             self.assertIn('integrator', res.message)
             self.assertIn('central_difference', res.message)  # lists the known ones
         self.assert_running()
+
+    def test_state_hash(self):
+        pause = rospy.ServiceProxy(N + '/pause', SetBool)
+        self.assertTrue(pause(True).success)
+        try:
+            a = self.state.wait_next(5.0, lambda m: m.paused)
+            b = self.state.wait_next(5.0, lambda m: m.header.seq > a.header.seq + 2)
+            self.assertNotEqual(a.state_hash, 0)
+            self.assertEqual(a.state_hash, b.state_hash)
+            self.assertEqual(a.step, b.step)
+            res = rospy.ServiceProxy(N + '/step', Step)(1)
+            self.assertTrue(res.success, res.message)
+            c = self.state.wait_next(5.0, lambda m: m.step > b.step)
+            self.assertIsNotNone(c)
+            self.assertNotEqual(c.state_hash, b.state_hash)
+        finally:
+            pause(False)
 
 
 if __name__ == '__main__':
