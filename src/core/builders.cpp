@@ -135,12 +135,62 @@ double node_mass(const BodySpec& spec, int count, const Checker& check) {
   check.fail("mass", "missing: give mass (kg, total) or node_mass (kg)");
 }
 
-void build_cloth(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker& check,
+// A cloth given by its material: spring constants that make the lattice behave, for small
+// uniform strains, as an isotropic membrane of Young's modulus E and thickness t.
+//
+// Derivation (Cauchy-Born, square cells of side h): the strain energy per area of edge springs k
+// and both cell diagonals k_d is
+//   W = 1/2 (k + k_d)(e_xx^2 + e_yy^2) + k_d e_xx e_yy + 2 k_d e_xy^2,
+// an isotropic membrane (C11 = E t/(1 - nu^2), C12 = nu C11, C66 = (C11 - C12)/2) only for
+// k_d = k/2, and then nu = C12/C11 = 1/3 whatever k: a spring lattice cannot represent any other
+// Poisson's ratio (the Cauchy relation; Lloyd, Szekely and Harders, IEEE TVCG 13(5), 2007, make
+// the same point for triangle meshes). Matching C11: k = 3/4 E t, k_d = 3/8 E t. As in Van
+// Gelder's area-weighted rule (J. Graphics Tools 3(2), 1998), an edge spring takes this share per
+// adjacent cell: a border edge, with one cell, gets half. Mass: density * t * area, lumped
+// evenly on the nodes.
+void material_cloth(const BodySpec& spec, BodySpec* out, const Checker& check) {
+  const double E = *spec.youngs_modulus_pa;
+  check.positive(E, "youngs_modulus", "Pa");
+  if (!spec.thickness_m) check.fail("thickness", "missing: a material cloth needs a thickness (m)");
+  check.positive(*spec.thickness_m, "thickness", "m");
+  if (spec.poisson_ratio && std::abs(*spec.poisson_ratio - 1.0 / 3.0) > 0.01) {
+    std::ostringstream m;
+    m << "a spring lattice (edges and both diagonals) can only represent a Poisson's ratio of "
+         "1/3 (Cauchy relation), got "
+      << *spec.poisson_ratio;
+    check.fail("poisson_ratio", m.str());
+  }
+  if (spec.edges.enabled || spec.shear.enabled) {
+    check.fail("stiffness", "give either a material (youngs_modulus) or stiffness/shear, not both");
+  }
+  const double dx = spec.cloth_size_m.x() / (spec.cols - 1);
+  const double dy = spec.cloth_size_m.y() / (spec.rows - 1);
+  if (std::abs(dx - dy) > 1e-3 * std::max(dx, dy)) {
+    std::ostringstream m;
+    m << "a material cloth needs square cells: size/(cols-1) = " << dx << " m but size/(rows-1) = "
+      << dy << " m";
+    check.fail("size", m.str());
+  }
+  const double et = E * *spec.thickness_m;
+  out->edges = SpringParams{true, 0.75 * et, spec.edges.damping_n_s_per_m, spec.edges.tear_strain};
+  out->shear = SpringParams{true, 0.375 * et, spec.edges.damping_n_s_per_m, spec.edges.tear_strain};
+  if (spec.density_kg_per_m3) {
+    check.positive(*spec.density_kg_per_m3, "density", "kg/m^3");
+    if (spec.mass_kg || spec.node_mass_kg) check.fail("density", "give either density or mass");
+    out->mass_kg = *spec.density_kg_per_m3 * *spec.thickness_m * spec.cloth_size_m.x() *
+                   spec.cloth_size_m.y();
+  }
+}
+
+void build_cloth(const BodySpec& input, BodyBuilder& bb, Body& body, const Checker& check,
                  const SceneLimits& limits) {
+  BodySpec spec = input;
   check.require(spec.rows >= 2, "rows", "must be >= 2", spec.rows);
   check.require(spec.cols >= 2, "cols", "must be >= 2", spec.cols);
   check.positive(spec.cloth_size_m.x(), "size[0]", "m");
   check.positive(spec.cloth_size_m.y(), "size[1]", "m");
+  const bool material = spec.youngs_modulus_pa.has_value();
+  if (material) material_cloth(input, &spec, check);
   check.require(spec.edges.enabled, "stiffness", "missing: edge springs need a stiffness", "none");
   {
     const double r = spec.rows, c = spec.cols;
@@ -162,11 +212,20 @@ void build_cloth(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checke
     }
   }
   auto id = [cols](int r, int c) { return r * cols + c; };
-  // Edge springs along the cell edges (paper Fig. 1).
+  // Edge springs along the cell edges (paper Fig. 1). With a material, a border edge has one
+  // adjacent cell instead of two and half the stiffness (material_cloth).
+  SpringParams border = spec.edges;
+  if (material) border.stiffness_n_per_m *= 0.5;
   for (int r = 0; r < rows; ++r) {
     for (int c = 0; c < cols; ++c) {
-      if (c + 1 < cols) bb.add_spring(id(r, c), id(r, c + 1), spec.edges, SpringFamily::kEdge);
-      if (r + 1 < rows) bb.add_spring(id(r, c), id(r + 1, c), spec.edges, SpringFamily::kEdge);
+      const bool row_border = r == 0 || r == rows - 1;
+      const bool col_border = c == 0 || c == cols - 1;
+      if (c + 1 < cols) {
+        bb.add_spring(id(r, c), id(r, c + 1), row_border ? border : spec.edges, SpringFamily::kEdge);
+      }
+      if (r + 1 < rows) {
+        bb.add_spring(id(r, c), id(r + 1, c), col_border ? border : spec.edges, SpringFamily::kEdge);
+      }
     }
   }
   if (spec.shear.enabled) {  // both diagonals of every cell

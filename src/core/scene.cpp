@@ -148,7 +148,16 @@ class Reader {
       spec.type = BodyType::kCloth;
       only_keys(node, path, {"name", "type", "rows", "cols", "size", "origin", "mass", "node_mass",
                              "stiffness", "damping", "tear_strain", "shear", "bend", "pinned",
-                             "velocity"});
+                             "velocity", "youngs_modulus", "poisson_ratio", "thickness",
+                             "density"});
+      if (node["youngs_modulus"]) {
+        spec.youngs_modulus_pa = number(node["youngs_modulus"], path + ".youngs_modulus");
+      }
+      if (node["poisson_ratio"]) {
+        spec.poisson_ratio = number(node["poisson_ratio"], path + ".poisson_ratio");
+      }
+      if (node["thickness"]) spec.thickness_m = number(node["thickness"], path + ".thickness");
+      if (node["density"]) spec.density_kg_per_m3 = number(node["density"], path + ".density");
     } else if (type == "cube") {
       spec.type = BodyType::kCube;
       only_keys(node, path, {"name", "type", "cells", "size", "origin", "mass", "node_mass",

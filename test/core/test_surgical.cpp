@@ -143,6 +143,43 @@ bodies: [{name: c, type: cloth, rows: 12, cols: 12, size: [0.5, 0.5], origin: [0
   EXPECT_LT(w.state().x(2, 0), 0.0);  // the corners hang below the top of the ball
 }
 
+TEST(Materials, ClothStripTensileStiffnessIsEAOverL) {
+  // A strip 3 m x 0.5 m of E = 1e5 Pa, t = 1 mm (E t = 100 N/m), clamped at both ends; the right
+  // end is pulled 3 cm (1 % strain). Its stiffness F / delta must be E t W / L = 16.67 N/m.
+  World w(model_from_yaml(R"(
+gravity: [0, 0, 0]
+environment_damping: 8
+bodies:
+  - {name: strip, type: cloth, rows: 6, cols: 31, size: [3.0, 0.5], youngs_modulus: 1.0e5,
+     thickness: 0.001, density: 1000, damping: 0.01})"));
+  EXPECT_NEAR(w.model().mass[0] * 186, 1000 * 0.001 * 1.5, 1e-12);  // density * t * area
+  std::vector<int> left, right;
+  std::vector<Eigen::Vector3d> pulled;
+  for (int r = 0; r < 6; ++r) {
+    left.push_back(r * 31);
+    right.push_back(r * 31 + 30);
+    pulled.push_back(w.state().x.col(r * 31 + 30) + Eigen::Vector3d(0.03, 0, 0));
+  }
+  ASSERT_TRUE(w.pin("strip", left, true));
+  ASSERT_TRUE(w.pin("strip", right, true, pulled));
+  w.step_n(static_cast<int>(20.0 / w.time_step_s()));
+  EXPECT_LT(w.state().v.cwiseAbs().maxCoeff(), 1e-6);  // at rest
+  Eigen::Vector3d f, m, c;
+  ASSERT_TRUE(w.group_load("strip", right, &f, &m, &c));
+  const double stiffness = -f.x() / 0.03;
+  EXPECT_NEAR(stiffness / (100.0 * 0.5 / 3.0), 1.0, 0.05) << stiffness;
+  // Only Poisson's ratio 1/3 can be represented: anything else is refused, naming why.
+  EXPECT_NE(test::scene_error("bodies: [{name: c, type: cloth, rows: 3, cols: 3, youngs_modulus: 1e5,"
+                              " thickness: 0.001, density: 1000, poisson_ratio: 0.45}]")
+                .find("bodies[0].poisson_ratio: a spring lattice (edges and both diagonals) can "
+                      "only represent a Poisson's ratio of 1/3"),
+            std::string::npos);
+  EXPECT_NE(test::scene_error("bodies: [{name: c, type: cloth, rows: 3, cols: 3, youngs_modulus: 1e5,"
+                              " density: 1000}]")
+                .find("bodies[0].thickness: missing"),
+            std::string::npos);
+}
+
 TEST(Replay, SameCommandsGiveTheSameHash) {
   const char* scene = R"(
 environment_damping: 0.5

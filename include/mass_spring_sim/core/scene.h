@@ -81,6 +81,13 @@ struct BodySpec {
   std::vector<Eigen::Vector3d> custom_velocities;  // empty, or one per node
 
   double body_tear_strain = 0.0;  // custom bodies: tear_strain of all their springs
+
+  // cloth from a material instead of raw stiffness and mass (builders.cpp, material_cloth):
+  // youngs_modulus [Pa], thickness [m], poisson_ratio (must be 1/3, see there), density [kg/m^3].
+  std::optional<double> youngs_modulus_pa;
+  std::optional<double> poisson_ratio;
+  std::optional<double> thickness_m;
+  std::optional<double> density_kg_per_m3;
   Eigen::Vector3d initial_velocity_m_per_s{0.0, 0.0, 0.0};  // added to every node
   std::vector<int> pinned;  // local node indices
 };
