@@ -21,6 +21,7 @@
   <depend>geometry_msgs</depend>
   <depend>visualization_msgs</depend>
   <depend>interactive_markers</depend>
+  <depend>tf2</depend>
   <depend>tf2_ros</depend>
   <depend>diagnostic_updater</depend>
   <depend>diagnostic_msgs</depend>
