@@ -132,7 +132,6 @@ def run_checks(s, check, ctx, art, log):
         s.start_xvfb()
         s.start_roscore()
         # Private parameters set before the launch survive it (the launch file sets others).
-        import rosparam  # noqa: F401  (ROS is importable: the workspace is sourced)
         import rospy
         rospy.set_param(NODE + '/start_paused', True)
         s.roslaunch('cloth.launch')
@@ -182,7 +181,7 @@ def run_checks(s, check, ctx, art, log):
         return
 
     def drag_nearest():
-        fb, state, rospy = ctx['fb'], ctx['state'], ctx['rospy']
+        fb, state = ctx['fb'], ctx['state']
         mask = ctx['mask1']
         start_px = hr.interior_point(mask)
         before = state.next()
@@ -247,9 +246,11 @@ def run_checks(s, check, ctx, art, log):
             if p1.z - p0.z < 0.03:
                 raise AssertionError('node %d did not rise with an upward drag (dz %.4f m)'
                                      % (node, p1.z - p0.z))
-            after = ctx['state'].next()
-            if any(after.grabbed):
-                raise AssertionError('a node is still grabbed after MOUSE_UP')
+            # MOUSE_UP queues a release; it is applied at the node's next loop iteration.
+            deadline = time.time() + 5.0
+            while any(ctx['state'].next().grabbed):
+                if time.time() > deadline:
+                    raise AssertionError('a node is still grabbed 5 s after MOUSE_UP')
 
         check('drag_moves_nearest_node', moved)
 
