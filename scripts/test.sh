@@ -40,5 +40,15 @@ fi
 # Core tests under ASan + UBSan and a 60 s fuzz burst of the scene loader (clang, plain CMake in
 # .ws/sanitize): their JUnit XML goes beside the catkin results and is counted with them.
 scripts/sanitize.sh "${RESULTS}" || echo "[test] sanitizer tests or fuzz burst failed (see above)"
+# End to end: the node and the real rviz under Xvfb, driven with the mouse (test/e2e/), and the
+# README's commands. A run killed by its time limit writes no result: counted as a failure.
+e2e_rc=0
+echo "[test] end-to-end: rviz under Xvfb"
+test/e2e/run_e2e.sh "${RESULTS}/e2e" "${WS}/devel/setup.bash" || e2e_rc=$?
+if [ ${e2e_rc} -ne 0 ] && [ ! -s "${RESULTS}/e2e/e2e-rviz.xml" ]; then
+  echo "[test] the end-to-end test ended without a result (exit ${e2e_rc})"
+  build_rc=1
+fi
+/usr/bin/python3 test/e2e/test_readme_commands.py "${RESULTS}/e2e" || true
 # The closing line 'N passed, N failed' comes last.
 python3 scripts/count_results.py "${RESULTS}" --build-failed ${build_rc}
