@@ -141,13 +141,22 @@ def main(argv):
             ranked = sorted(wins[t].items(), key=lambda kv: -kv[1])
             lines.append("- error <= %g: %s" % (t, ", ".join("%s (%d of %d problems)" % (m, n, len(problems))
                                                            for m, n in ranked)))
-    lines += ["",
-              "Read with the diagrams: the implicit methods (implicit_euler, projective_dynamics) "
-              "are the only ones that run at steps far above the explicit limit, at the price of "
-              "numerical damping (they lose the undamped cloth's energy); where a scene's springs "
-              "are stiff and the step is set by the outer loop rather than by accuracy they are "
-              "the choice. For accuracy per CPU second on ordinary scenes the explicit methods at "
-              "their automatic step are cheapest."]
+    # What the measurements say about the implicit methods, stated only as far as they say it.
+    implicit = ("implicit_euler", "projective_dynamics")
+    implicit_wins = sum(n for t in TARGETS for m, n in wins[t].items() if m in implicit)
+    largest = max((r["dt_over_dt_cr"] for r in rows if r["integrator"] in implicit and r["stable"]),
+                  default=None)
+    energy = [r for r in problems.get("cloth_energy", []) if r["integrator"] in implicit]
+    lines.append("")
+    if largest is not None:
+        lines.append("- The implicit methods ran stable up to %s times the central-difference "
+                     "critical step." % fmt(largest))
+    if energy:
+        lines.append("- Their smallest energy error on the undamped cloth was %s: they are "
+                     "numerically dissipative." % fmt(min(r["error"] for r in energy)))
+    lines.append("- They were the cheapest way to an accuracy target %d times in this run; the "
+                 "explicit methods at their own automatic step were the cheapest %d times." %
+                 (implicit_wins, sum(n for t in TARGETS for m, n in wins[t].items()) - implicit_wins))
     with open(summary, "w") as f:
         f.write("\n".join(lines) + "\n")
     print("wrote %s and %d diagrams in %s" % (summary, len(problems), out_dir))
