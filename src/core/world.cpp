@@ -108,13 +108,7 @@ StepParams World::step_params() const {
   p.gravity_m_per_s2 = model_.settings.gravity_m_per_s2;
   p.projective_iterations = projective_iterations_;
   p.threads = threads_;
-  p.spring_damping = false;
-  for (double d : active_.damping) {
-    if (d > 0.0) {
-      p.spring_damping = true;
-      break;
-    }
-  }
+  p.spring_damping = spring_damping_;  // cached with the active springs
   return p;
 }
 
@@ -535,6 +529,8 @@ void World::rebuild_active_springs() {
       active_index_.push_back(k);
     }
   }
+  spring_damping_ = false;  // no damping term in the force pass unless some spring has one
+  for (double d : active_.damping) spring_damping_ = spring_damping_ || d > 0.0;
   // The gather pass of the step follows the active springs.
   build_incidence(active_, model_.node_count(), &scratch_.incidence);
 }

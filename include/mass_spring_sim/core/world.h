@@ -159,6 +159,7 @@ class World {
   State snapshot_;  // last state known good (instability roll-back)
   Springs active_;
   std::vector<int> active_index_;    // model index of each active spring
+  bool spring_damping_ = false;      // some active spring has damping
   std::vector<int> torn_;            // springs torn since take_torn_springs()
   std::vector<Eigen::Isometry3d> obstacle_pose_;  // per obstacle
   void check_tearing();
