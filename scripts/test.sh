@@ -25,10 +25,11 @@ set +u
 source "${WS}/devel/setup.bash"
 set -u
 
-echo "[test] building and running the tests (catkin_make run_tests)"
-(cd "${WS}" && catkin_make run_tests -j"$(nproc)" \
-  -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3) \
-  > "${WS}/test.log" 2>&1
+echo "[test] building the tests, then running them one at a time (catkin_make run_tests -j1)"
+# Built in parallel, run one at a time: rostests measure rates and would compete for the cores.
+(cd "${WS}" && catkin_make tests -j"$(nproc)" \
+  -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 &&
+  catkin_make run_tests -j1) > "${WS}/test.log" 2>&1
 build_rc=$?
 grep -E "^\[ +(RUN|OK|FAILED) +\]|^\[ROSTEST\]|^\[ROSUNIT\]|FAILURE|Ran [0-9]+ test|tests? (passed|failed)" \
   "${WS}/test.log" | grep -vE "^\[ +(RUN|OK) +\]" | tail -n 60 || true

@@ -37,15 +37,17 @@ class RosbagTest(unittest.TestCase):
         # Time the recording from when the recorder is subscribed (it starts slowly under load).
         master = rosgraph.Master('/test_rosbag')
         deadline = time.time() + 30.0
-        while time.time() < deadline:
+        subscribed = False
+        while time.time() < deadline and not subscribed:
             _, subs, _ = master.getSystemState()
-            if any(t == TOPIC and '/state_recorder' in nodes for t, nodes in subs):
-                break
+            subscribed = any(t == TOPIC and '/state_recorder' in nodes for t, nodes in subs)
             time.sleep(0.1)
+        self.assertTrue(subscribed, 'rosbag record did not subscribe within 30 s')
         time.sleep(seconds)
         p.send_signal(signal.SIGINT)
         p.wait(timeout=20)
-        self.assertTrue(os.path.exists(self.bag), 'no bag written')
+        self.assertTrue(os.path.exists(self.bag),
+                        'no bag written (rosbag record exit code %s)' % p.returncode)
 
     def test_record_without_gaps_and_play_back(self):
         self.record(3.0)
