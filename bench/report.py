@@ -90,8 +90,9 @@ def main():
               f"{machine.get('flags', '')}")
     md.append(f"- Commit: `{machine.get('commit', '?')}`, date {machine.get('date', '?')}")
     md.append(f"- Compiler: {machine.get('compiler', '?')}; core built with the package's "
-              "Release flags (`-O3 -DNDEBUG`, no `-march`); the limit probe's kernel "
-              "(`bench/probe_kernel.cpp`) alone with `-O3 -march=native -fno-math-errno`")
+              "Release flags with the package's `-march=native -fno-math-errno` (`-O3 "
+              "-DNDEBUG`); the limit probe's kernel (`bench/probe_kernel.cpp`) with `-O3 "
+              "-march=native -fno-math-errno` too")
     md.append(f"- Load average before / after: {machine.get('load_before', '?')} / "
               f"{machine.get('load_after', '?')} (other jobs on the machine inflate wall-clock "
               "figures; single-thread benchmarks are timed in thread CPU time, the two-thread "
