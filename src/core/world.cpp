@@ -311,6 +311,18 @@ bool World::step() {
     }
   }
   if (reason.empty()) return true;
+  report_instability(reason);
+  return false;
+}
+
+bool World::check_stability() {
+  const std::string reason = state_.x.allFinite() ? check_energy() : "non-finite position";
+  if (reason.empty()) return true;
+  report_instability(reason);
+  return false;
+}
+
+void World::report_instability(const std::string& reason) {
   ++instability_events_;
   instability_.unstable = true;
   instability_.step = state_.step;
@@ -321,20 +333,6 @@ bool World::step() {
     << snapshot_.step;
   instability_.reason = m.str();
   roll_back();
-  return false;
-}
-
-bool World::check_stability() {
-  const std::string reason = state_.x.allFinite() ? check_energy() : "non-finite position";
-  if (reason.empty()) return true;
-  ++instability_events_;
-  instability_.unstable = true;
-  instability_.step = state_.step;
-  instability_.time_s = state_.time_s;
-  instability_.reason = reason + " at step " + std::to_string(state_.step) +
-                        "; rolled back to step " + std::to_string(snapshot_.step);
-  roll_back();
-  return false;
 }
 
 int World::step_n(int n) {

@@ -145,6 +145,8 @@ class World {
   void restart_scheme();
   void take_snapshot();
   void roll_back();
+  // Counts and describes a detected blow-up, then rolls back.
+  void report_instability(const std::string& reason);
   StepParams step_params() const;
   Status check_nodes(const std::string& body, const std::vector<int>& nodes, int* b) const;
 
