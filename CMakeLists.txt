@@ -21,7 +21,7 @@ endif()
 add_compile_options(-fno-math-errno)
 
 find_package(catkin REQUIRED COMPONENTS
-  roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers tf2_ros
+  roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers tf2 tf2_ros
   diagnostic_updater diagnostic_msgs message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
@@ -43,7 +43,7 @@ catkin_package(
   INCLUDE_DIRS include
   LIBRARIES mass_spring_core
   CATKIN_DEPENDS roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers
-                 tf2_ros diagnostic_updater diagnostic_msgs message_runtime
+                 tf2 tf2_ros diagnostic_updater diagnostic_msgs message_runtime
   DEPENDS EIGEN3)
 
 # --- core: the physics, Eigen and yaml-cpp only, no ROS header -------------------------------
