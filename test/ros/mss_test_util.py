@@ -4,7 +4,7 @@ import threading
 import time
 
 import rospy
-from mass_spring_sim.msg import State
+from mass_spring_sim.msg import Event, State
 from visualization_msgs.msg import MarkerArray
 
 NODE = '/mass_spring_node'
@@ -72,3 +72,26 @@ def markers_by_ns(array):
 
 def wait_for_service(name, timeout=20.0):
     rospy.wait_for_service(name, timeout=timeout)
+
+
+class EventListener(object):
+    """Every ~events message since the subscription; wait_for() returns the first that matches."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self.all = []
+        self.sub = rospy.Subscriber(NODE + '/events', Event, self._cb, queue_size=100)
+
+    def _cb(self, msg):
+        with self._lock:
+            self.all.append(msg)
+
+    def wait_for(self, pred, timeout):
+        deadline = time.time() + timeout
+        while time.time() < deadline and not rospy.is_shutdown():
+            with self._lock:
+                found = [e for e in self.all if pred(e)]
+            if found:
+                return found[0]
+            time.sleep(0.02)
+        return None

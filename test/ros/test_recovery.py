@@ -4,7 +4,6 @@ steps, reports it on ~events and /diagnostics, and keeps publishing finite state
 import math
 import os
 import sys
-import threading
 import time
 import unittest
 
@@ -15,39 +14,15 @@ from std_srvs.srv import SetBool
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import mss_test_util as util  # noqa: E402
-from mass_spring_sim.msg import Event  # noqa: E402
 
 N = util.NODE
 SCENE_TIME_STEP_S = 0.03  # test/ros/scenes/unstable_rope.yaml
 
 
-class Events(object):
-    """Every ~events message since the subscription."""
-
-    def __init__(self):
-        self._lock = threading.Lock()
-        self.all = []
-        self.sub = rospy.Subscriber(N + '/events', Event, self._cb, queue_size=100)
-
-    def _cb(self, msg):
-        with self._lock:
-            self.all.append(msg)
-
-    def wait_for(self, what, timeout):
-        deadline = time.time() + timeout
-        while time.time() < deadline and not rospy.is_shutdown():
-            with self._lock:
-                found = [e for e in self.all if e.what == what]
-            if found:
-                return found[0]
-            time.sleep(0.02)
-        return None
-
-
 class RecoveryTest(unittest.TestCase):
     def test_recovers_and_keeps_running(self):
         util.wait_for_service(N + '/pause')
-        events = Events()
+        events = util.EventListener()
         diag = util.Latest('/diagnostics', DiagnosticArray)
         state = util.state_listener()
         self.assertIsNotNone(state.wait_next(20.0), 'no ~state')
@@ -57,7 +32,7 @@ class RecoveryTest(unittest.TestCase):
             time.sleep(0.05)
         self.assertTrue(rospy.ServiceProxy(N + '/pause', SetBool)(False).success)
 
-        event = events.wait_for('instability', 30.0)
+        event = events.wait_for(lambda e: e.what == 'instability', 30.0)
         self.assertIsNotNone(event, 'no instability event')
         self.assertIn('recovered', event.detail)
         self.assertIn('time step', event.detail)

@@ -15,7 +15,6 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import mss_test_util as util  # noqa: E402
-from mass_spring_sim.msg import Event  # noqa: E402
 from mass_spring_sim.srv import Attach, Detach  # noqa: E402
 
 N = util.NODE
@@ -40,27 +39,6 @@ class Frames(object):
             return self.x.get(name)
 
 
-class Events(object):
-    def __init__(self):
-        self._lock = threading.Lock()
-        self.all = []
-        self.sub = rospy.Subscriber(N + '/events', Event, self._cb, queue_size=100)
-
-    def _cb(self, msg):
-        with self._lock:
-            self.all.append(msg)
-
-    def wait_for(self, pred, timeout):
-        deadline = time.time() + timeout
-        while time.time() < deadline and not rospy.is_shutdown():
-            with self._lock:
-                found = [e for e in self.all if pred(e)]
-            if found:
-                return found[0]
-            time.sleep(0.02)
-        return None
-
-
 class TfToolsTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
@@ -72,7 +50,7 @@ class TfToolsTest(unittest.TestCase):
         cls.state = util.state_listener()
         cls.markers = util.markers_listener()
         cls.frames = Frames()
-        cls.events = Events()
+        cls.events = util.EventListener()
         assert cls.state.wait_next(20.0) is not None, 'no ~state'
         deadline = time.time() + 20.0
         while cls.frames.get('tool') is None and time.time() < deadline:
