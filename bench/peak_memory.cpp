@@ -41,12 +41,16 @@ int main(int argc, char** argv) {
   report("after build");
   for (int k = 0; k < steps; ++k) w.step();
   report("after steps");
-  // Lower bound from the arrays alone: per spring i, j (int), k, d, l0 (double), family (byte),
-  // twice (model and active springs); per node 3 x N doubles for x, x_prev, v, target in the
-  // state and the snapshot, initial x and v, force, plus mass, inverse mass and flags.
+  // Lower bound from the arrays alone. Per spring: the model's i, j (int), k, d, l0, tear
+  // length (double) and family (byte); the active copy's i, j, k, d, l0 and model index; the
+  // per-spring force of the gather (3 doubles); two incidence entries (int); alive flags in the
+  // state and the snapshot. Per node: x, x_prev, v, target (3 doubles each) in the state and the
+  // snapshot, initial x and v, force, mass, inverse mass, incidence offset, flags.
   const double s = w.model().spring_count(), n = w.model().node_count();
-  const double bytes = 2 * s * (2 * 4 + 3 * 8 + 1) + n * (2 * 4 * 24 + 2 * 24 + 24 + 16 + 8);
-  std::printf("arrays alone: about %.1f MB (springs %.1f MB)\n", bytes / 1048576.0,
-              2 * s * 33 / 1048576.0);
+  const double per_spring = (2 * 4 + 4 * 8 + 1) + (2 * 4 + 3 * 8 + 4) + 3 * 8 + 2 * 4 + 2;
+  const double per_node = 2 * 4 * 24 + 2 * 24 + 24 + 2 * 8 + 4 + 4 + 8;
+  std::printf("arrays alone: about %.1f MB (springs %.1f MB at %.0f B each, nodes %.1f MB at %.0f B each)\n",
+              (s * per_spring + n * per_node) / 1048576.0, s * per_spring / 1048576.0, per_spring,
+              n * per_node / 1048576.0, per_node);
   return 0;
 }

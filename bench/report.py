@@ -53,6 +53,49 @@ def section(text, start, end=None):
     return out
 
 
+def memory_curve(path):
+    """Runs of mss_bench_memory, one per size: rows, springs, nodes, start and final peak MB."""
+    if not os.path.exists(path):
+        return []
+    out, cur = [], None
+    for line in open(path):
+        m = re.match(r"start\s+peak RSS \(VmHWM\)\s+([\d.]+) MB", line)
+        if m:
+            cur = {"start": float(m.group(1))}
+        m = re.match(r"cloth (\d+)x\d+: (\d+) nodes, (\d+) springs", line)
+        if m and cur is not None:
+            cur.update(rows=int(m.group(1)), nodes=int(m.group(2)), springs=int(m.group(3)))
+        m = re.match(r"after steps\s+peak RSS \(VmHWM\)\s+([\d.]+) MB", line)
+        if m and cur is not None and "springs" in cur:
+            cur["peak"] = float(m.group(1))
+            out.append(cur)
+            cur = None
+    return out
+
+
+def plot_memory(curve, path, title):
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    xs = [c["springs"] for c in curve]
+    ax.plot(xs, [c["peak"] for c in curve], "o-", label="peak RSS (VmHWM)")
+    # The straight line through the largest run and the process's starting size.
+    big = curve[-1]
+    slope = (big["peak"] - big["start"]) / big["springs"]
+    ax.plot(xs, [big["start"] + slope * x for x in xs], "k:",
+            label=f"linear: {big['start']:.1f} MB + {slope * 1048576:.0f} B per spring")
+    ax.axhline(200.0, color="r", alpha=0.4, label="200 MB target at 10^6 springs")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("springs")
+    ax.set_ylabel("MB")
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--results", required=True)
@@ -157,6 +200,16 @@ def main():
     md.append("```\n" + alloc_txt.strip() + "\n```\n")
     md.append("## Peak memory of a 10^6-spring scene (`mss_bench_memory`)\n")
     md.append("```\n" + memory_txt.strip() + "\n```\n")
+    curve = memory_curve(os.path.join(a.results, "memory_curve.txt"))
+    if curve:
+        md.append("Peak memory against size (`mss_bench_memory ROWS 10`, one process per size; "
+                  "the process starts at about 4 MB, which the last column leaves out):\n")
+        md.append("| cloth | springs | nodes | peak RSS MB | (peak - start) bytes per spring |")
+        md.append("|---|---|---|---|---|")
+        for c in curve:
+            md.append(f"| {c['rows']}^2 | {c['springs']:,} | {c['nodes']:,} | {c['peak']:.1f} | "
+                      f"{(c['peak'] - c['start']) * 1048576 / c['springs']:.0f} |")
+        md.append("")
 
     # Plot: ns per spring-step against springs.
     try:
@@ -192,6 +245,10 @@ def main():
         fig.savefig(os.path.join(a.docs, "bench_ns_per_spring.png"), dpi=110)
         md.append("## Plot\n")
         md.append("![ns per spring-step against the number of springs](bench_ns_per_spring.png)\n")
+        if curve:
+            plot_memory(curve, os.path.join(a.docs, "bench_memory.png"),
+                        f"Peak memory of the cloth, commit {machine.get('commit', '')[:10]}")
+            md.append("![peak memory against the number of springs](bench_memory.png)\n")
     except ImportError:
         md.append("(No plot: python3-matplotlib is not installed.)\n")
 

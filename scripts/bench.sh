@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Builds the package (scripts/setup.sh) and runs the benchmarks once: our World::step, the limit
 # probe and Bullet in one process (mss_bench_step), the allocation count (mss_bench_alloc) and
-# the peak memory of a 10^6-spring cloth (mss_bench_memory). Writes docs/benchmarks.md and
-# docs/bench_ns_per_spring.png; the raw results stay in .ws/bench/. Benchmarks are not tests:
+# the peak memory of a 10^6-spring cloth and its growth from 10^3 springs (mss_bench_memory).
+# Writes docs/benchmarks.md, docs/bench_ns_per_spring.png and docs/bench_memory.png; the raw results stay in .ws/bench/. Benchmarks are not tests:
 # scripts/test.sh never runs them.
 #
 #   scripts/bench.sh                       build + run everything (a few minutes)
@@ -56,6 +56,10 @@ echo "[bench] mss_bench_alloc 1000"
 "${BIN}/mss_bench_alloc" 1000 | tee "${OUT}/alloc.txt" || true
 echo "[bench] mss_bench_memory 500 100"
 "${BIN}/mss_bench_memory" 500 100 | tee "${OUT}/memory.txt"
+# Memory against size, 10^3 to 10^6 springs: one process per size (the peak RSS is per process).
+MEMORY_ROWS="17 23 32 45 64 90 128 181 256 362 500"
+echo "[bench] mss_bench_memory ROWS 10, ROWS in ${MEMORY_ROWS}"
+for rows in ${MEMORY_ROWS}; do "${BIN}/mss_bench_memory" "${rows}" 10; done > "${OUT}/memory_curve.txt"
 echo "load_after=$(load)" >> "${OUT}/machine.txt"
 
 cat > "${OUT}/commands.txt" <<CMDS
@@ -64,6 +68,7 @@ scripts/bench.sh $*
 ${STEP_CMD[*]}
 mss_bench_alloc 1000
 mss_bench_memory 500 100
+for rows in ${MEMORY_ROWS}; do mss_bench_memory \$rows 10; done
 CMDS
 python3 bench/report.py --results "${OUT}" --docs docs --commands "${OUT}/commands.txt"
 echo "[bench] wrote docs/benchmarks.md and docs/bench_ns_per_spring.png"

@@ -28,8 +28,7 @@ bool central_difference_step(const Model& model, const Springs& active_springs,
   const double* __restrict inv_m = model.inv_mass.data();
   const double* __restrict F = scratch.spring_force.data();
   const int* __restrict offsets = scratch.incidence.offsets.data();
-  const int* __restrict spring = scratch.incidence.spring.data();
-  const double* __restrict sign = scratch.incidence.sign.data();
+  const int* __restrict ends = scratch.incidence.end.data();
   double* __restrict x = state.x.data();
   double* __restrict xp = state.x_prev.data();
   double* __restrict v = state.v.data();
@@ -42,10 +41,11 @@ bool central_difference_step(const Model& model, const Springs& active_springs,
     for (int n = begin; n < end; ++n) {
       double fx = 0.0, fy = 0.0, fz = 0.0;
       for (int e = offsets[n]; e < offsets[n + 1]; ++e) {
-        const double* __restrict fs = F + 3 * spring[e];
-        fx += sign[e] * fs[0];
-        fy += sign[e] * fs[1];
-        fz += sign[e] * fs[2];
+        const double* __restrict fs = F + 3 * SpringIncidence::spring(ends[e]);
+        const double sg = SpringIncidence::sign(ends[e]);
+        fx += sg * fs[0];
+        fy += sg * fs[1];
+        fz += sg * fs[2];
       }
       const double a[3] = {gx + fx * inv_m[n], gy + fy * inv_m[n], gz + fz * inv_m[n]};
       for (int c = 0; c < 3; ++c) {

@@ -99,16 +99,11 @@ void build_incidence(const Springs& springs, int node_count, SpringIncidence* ou
     ++out->offsets[springs.j[s] + 1];
   }
   for (int n = 0; n < node_count; ++n) out->offsets[n + 1] += out->offsets[n];
-  out->spring.resize(2 * springs.size());
-  out->sign.resize(2 * springs.size());
+  out->end.resize(2 * springs.size());
   std::vector<int> fill(out->offsets.begin(), out->offsets.end() - 1);
   for (int s = 0; s < springs.size(); ++s) {  // ascending s per node: a fixed summation order
-    const int a = fill[springs.i[s]]++;
-    out->spring[a] = s;
-    out->sign[a] = -1.0;
-    const int b = fill[springs.j[s]]++;
-    out->spring[b] = s;
-    out->sign[b] = 1.0;
+    out->end[fill[springs.i[s]]++] = 2 * s;
+    out->end[fill[springs.j[s]]++] = 2 * s + 1;
   }
 }
 

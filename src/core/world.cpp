@@ -59,7 +59,11 @@ World::World(Model model)
   scratch_.fixed_nodes.reserve(n);
   scratch_.fixed.assign(n, 0);
   scratch_.spring_force.setZero(3, std::max(1, model_.spring_count()));
-  active_.reserve(model_.springs.size());
+  active_.i.reserve(model_.springs.size());
+  active_.j.reserve(model_.springs.size());
+  active_.stiffness.reserve(model_.springs.size());
+  active_.damping.reserve(model_.springs.size());
+  active_.rest_length.reserve(model_.springs.size());
   active_index_.reserve(model_.springs.size());
   live_triangles_.reserve(model_.triangles.size());
   reset();
@@ -520,10 +524,12 @@ void World::rebuild_active_springs() {
     const Body& body = model_.bodies[b];
     for (int k = body.first_spring; k < body.first_spring + body.spring_count; ++k) {
       if (!state_.spring_alive[k]) continue;
-      active_.add(model_.springs.i[k], model_.springs.j[k],
-                  model_.springs.stiffness[k] * stiffness_scale_[b],
-                  model_.springs.damping[k] * damping_scale_[b], model_.springs.rest_length[k],
-                  model_.springs.family[k], model_.springs.tear_length[k]);
+      // Only what the step reads; family and tear length stay in the model (active_index_).
+      active_.i.push_back(model_.springs.i[k]);
+      active_.j.push_back(model_.springs.j[k]);
+      active_.stiffness.push_back(model_.springs.stiffness[k] * stiffness_scale_[b]);
+      active_.damping.push_back(model_.springs.damping[k] * damping_scale_[b]);
+      active_.rest_length.push_back(model_.springs.rest_length[k]);
       active_index_.push_back(k);
     }
   }
@@ -640,7 +646,7 @@ void World::check_tearing() {
   bool any = false;
   for (int s = 0; s < active_.size(); ++s) {
     const double l = (state_.x.col(active_.i[s]) - state_.x.col(active_.j[s])).norm();
-    if (l > active_.tear_length[s]) {
+    if (l > model_.springs.tear_length[active_index_[s]]) {
       state_.spring_alive[active_index_[s]] = 0;
       torn_.push_back(active_index_[s]);
       any = true;
@@ -732,7 +738,8 @@ Status World::group_load(const std::string& body, const std::vector<int>& nodes,
     // f_springs on node g (Eqs. 1-2 at the current positions and velocities) plus its weight.
     Eigen::Vector3d fg = model_.mass[g] * model_.settings.gravity_m_per_s2;
     for (int e = off[g]; e < off[g + 1]; ++e) {
-      const int sp = scratch_.incidence.spring[e];
+      const int entry = scratch_.incidence.end[e];
+      const int sp = SpringIncidence::spring(entry);
       const int i = active_.i[sp], j = active_.j[sp];
       const Eigen::Vector3d r = state_.x.col(i) - state_.x.col(j);
       const double l = r.norm();
@@ -740,7 +747,7 @@ Status World::group_load(const std::string& body, const std::vector<int>& nodes,
       const Eigen::Vector3d dir = r / l;
       const double mag = active_.stiffness[sp] * (l - active_.rest_length[sp]) +
                          active_.damping[sp] * (state_.v.col(i) - state_.v.col(j)).dot(dir);
-      fg += scratch_.incidence.sign[e] * mag * dir;  // +e on j, -e on i
+      fg += SpringIncidence::sign(entry) * mag * dir;  // +e on j, -e on i
     }
     f += fg;
     m += (state_.x.col(g) - c).cross(fg);

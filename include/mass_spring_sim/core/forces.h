@@ -29,12 +29,16 @@ void add_spring_forces_at_velocity(const Springs& springs, const Eigen::Matrix3X
                                    Eigen::Matrix3Xd& f);
 
 // Which springs touch each node, for the gather form of the force pass: the springs of node n
-// are entries [offsets[n], offsets[n+1]) of `spring` (ascending), with `sign` -1 where n is the
-// spring's i end and +1 where it is its j end. Built when the springs change, never per step.
+// are entries [offsets[n], offsets[n+1]) of `end` (ascending spring index), each entry 2 s + 1
+// where n is spring s's j end (its force counts +F_s) and 2 s where n is its i end (-F_s). The
+// sign lives in the index's low bit: 4 bytes per entry instead of an int and a double.
+// Built when the springs change, never per step.
 struct SpringIncidence {
   std::vector<int> offsets;  // shape N + 1
-  std::vector<int> spring;   // shape 2 S
-  std::vector<double> sign;  // shape 2 S
+  std::vector<int> end;      // shape 2 S
+  static int spring(int entry) { return entry >> 1; }
+  // +1.0 at the j end, -1.0 at the i end.
+  static double sign(int entry) { return static_cast<double>(2 * (entry & 1) - 1); }
 };
 void build_incidence(const Springs& springs, int node_count, SpringIncidence* out);
 

@@ -127,6 +127,8 @@ class World {
   // --- read-only views ----------------------------------------------------------------------
   Diagnostics diagnostics() const;
   // Springs that are alive, with the current scales: what the step integrates. Shape S_live.
+  // Only i, j, stiffness, damping and rest_length are filled (family and tear_length are empty:
+  // read them from model().springs at active_spring_index()).
   const Springs& active_springs() const { return active_; }
   // Model index of each active spring, shape S_live.
   const std::vector<int>& active_spring_index() const { return active_index_; }

@@ -1,0 +1,98 @@
+// The fast path of the central-difference step (Eqs. 1-2 and 11) for cloth bodies whose springs
+// all lie on the builder's regular grid: edges along rows (H) and columns (V) and the two cell
+// diagonals (D, A). Chosen automatically when the integrator is prepared (CentralDifference::
+// prepare) if every active spring is such a spring; anything else (bend springs, ropes, cubes,
+// custom springs, springs between bodies) takes the general gather path of central_difference.cpp.
+//
+// What makes it fast (the layout of the limit probe, bench/probe_kernel.h):
+// - No index arrays: the grid gives both ends of every spring by offset. Per-spring k, d and l0
+//   are stored per family at the index of the spring's first node, shape rows x cols (slots of
+//   missing springs, e.g. cut or torn ones, hold k = d = l0 = 0 and give no force).
+// - Row sweep: the nodes of row r+1 are copied once into per-component row buffers (structure
+//   of arrays), the spring forces of row r and of the rows r/r+1 go to small row buffers (in L1),
+//   and each node of row r gathers its eight springs with fixed signs and is updated by Eq. 11
+//   at once: every loop is unit-stride, branch-free and vectorised, with no scatter conflict.
+// - Float where it holds: the spring vector r = x_i - x_j and the lagged displacement
+//   (x - x_prev) are formed in double (no cancellation on absolute positions), then the force
+//   F = [k (l - l0) + d ((v_i - v_j) . e)] e is computed and summed in float; the update of
+//   Eq. 11 and the positions stay double. The error this costs (a relative ~1e-7 of l, i.e. a
+//   strain error ~1e-7) is measured against the double path in test_fast_path.cpp and in
+//   docs/benchmarks.md.
+// - Threads: rows are split into contiguous blocks; each block first takes what it needs from
+//   its neighbours' rows (copies of the boundary rows, the springs across the boundary), then,
+//   after one barrier, updates its rows in place. Every spring force is computed by the same
+//   code from the same inputs and every node sums its springs in the same order, so the result
+//   is bit-identical on any thread count.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "mass_spring_sim/core/model.h"
+
+namespace mass_spring_sim {
+
+struct StepParams;
+
+class GridKernel {
+ public:
+  // Takes the active springs (model node indices) if every one of them joins two nodes of one
+  // cloth body on the grid offsets (0,1), (1,0), (1,1) or (1,-1), at most one spring per slot.
+  // Returns false (and holds nothing) otherwise. Allocates; never called per step.
+  bool build(const Model& model, const Springs& active);
+  bool active() const { return !bodies_.empty(); }
+  void clear();
+
+  // One step of Eq. 11 for every node of the grid bodies: x_prev <- x, x <- u_{t+dt},
+  // v <- (3 u_{t+dt} - 4 u_t + u_{t-dt}) / (2 dt). Prescribed nodes are left to the caller
+  // (apply_prescribed). Returns false if a position became non-finite. Allocates nothing.
+  bool step(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
+            Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v);
+
+  // Bytes held (parameters and row buffers), for the memory report.
+  std::size_t bytes() const;
+
+ private:
+  // Spring families by grid offset of their ends (i at (r, c), j at (r + dr, c + dc)):
+  // kH (0, 1), kV (1, 0), kD (1, 1), kA (1, -1); A is stored at (r, c - 1), the cell's corner.
+  enum Family { kH = 0, kV = 1, kD = 2, kA = 3, kFamilies = 4 };
+  struct Params {
+    std::vector<float> k, d, l0;  // N/m, N s/m, m; shape rows x cols
+  };
+  // Row buffers of one block of rows (one per thread): node rows as structure of arrays, the
+  // spring forces of the current row and of the row above, each padded by one slot at each end.
+  struct RowBuffers {
+    std::vector<double> x[3][3];  // [slot][component]: x, y, z of a node row [m], shape cols
+    std::vector<float> w[3][3];   // [slot][component]: x - x_prev of that row [m], shape cols
+    std::vector<float> cur[4][3];   // [family][component] springs of row r [N], cols + 2
+    std::vector<float> prev[3][3];  // V, D, A of row r-1 [N], cols + 2
+  };
+  struct GridBody {
+    int first_node = 0, rows = 0, cols = 0;
+    Params family[kFamilies];
+  };
+  struct Block {
+    int body = 0, row_begin = 0, row_end = 0;
+    int first_slot = 0;  // row buffer slot holding row_begin after prepare_block
+    int tail_slot = -1;  // slot holding row_end (read before the barrier), -1 at the last row
+  };
+
+  void prepare_block(const Block& b, RowBuffers& buf, const double* x, const double* xp) const;
+  double sweep_block(const Model& model, const StepParams& params, const Block& b,
+                     RowBuffers& buf, double* x, double* xp, double* v) const;
+  void load_row(const GridBody& g, int r, const double* x, const double* xp, RowBuffers& buf,
+                int slot) const;
+  void lower_springs(const GridBody& g, int r, const RowBuffers& buf, int slot_r, int slot_next,
+                     float inv_dt, bool damping, std::vector<float> (*out)[3]) const;
+  void make_blocks(int threads);
+
+  std::vector<GridBody> bodies_;
+  std::vector<Block> blocks_;
+  std::vector<RowBuffers> buffers_;  // one per block
+  std::vector<double> partial_;      // per block: sum of the new positions (finite check)
+  int blocks_threads_ = 0;           // thread count the blocks were made for
+  float inv_dt_ = 0.0f;              // of the current step (set in step())
+  bool damping_ = false;
+};
+
+}  // namespace mass_spring_sim
