@@ -11,6 +11,8 @@ endif()
 
 # With a master and the node (rostest): every service, markers, interaction, rate, rosbag.
 add_rostest(test/ros/services.test DEPENDENCIES mass_spring_node)
+# ~load_scene: allowed directories (no escape by .. or symlinks) and size limits.
+add_rostest(test/ros/scene_access.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/markers.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/interaction.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/state_hz.test DEPENDENCIES mass_spring_node)

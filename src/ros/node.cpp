@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 
 #include "mass_spring_sim/core/scene.h"
@@ -56,8 +57,13 @@ Status SimulationNode::init() {
   paused_ = params_.start_paused;
 
   scene_path_ = params_.scene_path.empty() ? default_scene_path() : params_.scene_path;
+  // The start scene is configuration (whoever set ~scene chose it): not checked against
+  // ~scene_dirs, but within the size limits like every scene.
+  const std::string start_file = resolve_path(scene_path_);
+  if (start_file.empty()) return Status::error("~scene: '" + scene_path_ + "': unknown package");
   std::unique_ptr<World> world;
-  if (Status st = load_world(scene_path_, &world); !st) return st;
+  if (Status st = load_world(scene_path_, start_file, &world); !st) return st;
+  if (Status st = init_scene_access(start_file); !st) return st;
 
   state_pub_.advertise(pnh_, "state", 100);
   markers_pub_ = pnh_.advertise<visualization_msgs::MarkerArray>("markers", 2);
@@ -95,11 +101,31 @@ Status SimulationNode::init() {
   return Status::success();
 }
 
-Status SimulationNode::load_world(const std::string& path, std::unique_ptr<World>* world) const {
-  const std::string resolved = resolve_path(path);
-  if (resolved.empty()) return Status::error("scene '" + path + "': unknown package");
+Status SimulationNode::init_scene_access(const std::string& start_scene) {
+  if (params_.scene_dirs_set) {
+    for (std::size_t k = 0; k < params_.scene_dirs.size(); ++k) {
+      const std::string key = "~scene_dirs[" + std::to_string(k) + "]";
+      const std::string dir = resolve_path(params_.scene_dirs[k]);
+      if (dir.empty() && !params_.scene_dirs[k].empty())
+        return Status::error(key + ": '" + params_.scene_dirs[k] + "': unknown package");
+      if (Status st = scene_access_.add(dir, key); !st) return st;
+    }
+  } else if (Status st = scene_access_.add(default_scene_dir(), "~scene_dirs (default)"); !st) {
+    ROS_WARN("%s; ~load_scene reads only from the start scene's directory", st.message.c_str());
+  }
+  std::error_code ec;
+  const std::filesystem::path start = std::filesystem::absolute(start_scene, ec);
+  if (ec) return Status::error("~scene: '" + start_scene + "': " + ec.message());
+  return scene_access_.add(start.parent_path().string(), "~scene (its directory)");
+}
+
+Status SimulationNode::load_world(const std::string& path, const std::string& file,
+                                  std::unique_ptr<World>* world) const {
+  SceneLimits limits;
+  limits.max_nodes = params_.max_nodes;
+  limits.max_springs = params_.max_springs;
   try {
-    Model model = build_model(load_scene_file(resolved));
+    Model model = build_model(load_scene_file(file), limits);
     *world = std::make_unique<World>(std::move(model));
   } catch (const SceneError& e) {
     return Status::error(e.what());
@@ -574,8 +600,18 @@ bool SimulationNode::on_step(Step::Request& req, Step::Response& res) {
 }
 
 bool SimulationNode::on_load_scene(LoadScene::Request& req, LoadScene::Response& res) {
+  // Untrusted path: resolved (package://), checked against ~scene_dirs and ~max_scene_bytes,
+  // then only the canonical file is opened; the scene is built within ~max_nodes/~max_springs.
   std::unique_ptr<World> world;
-  Status st = req.path.empty() ? Status::error("path is empty") : load_world(req.path, &world);
+  std::string file;
+  Status st = req.path.empty() ? Status::error("path: empty") : Status::success();
+  if (st && (file = resolve_path(req.path)).empty())
+    st = Status::error("path: '" + req.path + "': unknown package");
+  if (st) {
+    st = scene_access_.check_read(file, static_cast<std::uintmax_t>(params_.max_scene_bytes),
+                                  "~max_scene_bytes", &file);
+  }
+  if (st) st = load_world(req.path, file, &world);
   if (st) {
     swap_in(std::move(world), req.path);
     publish_event(make_event(*world_, "load_scene", req.path));

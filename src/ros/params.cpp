@@ -36,6 +36,12 @@ Status NodeParams::validate() const {
     return Status::error(describe("max_pin_handles", max_pin_handles, ">= 0"));
   if (!std::isfinite(strain_color_scale) || strain_color_scale <= 0.0)
     return Status::error(describe("strain_color_scale", strain_color_scale, "> 0"));
+  if (scene_dirs_malformed)
+    return Status::error("~scene_dirs: must be a directory name or a list of them (strings)");
+  if (max_nodes < 1) return Status::error(describe("max_nodes", max_nodes, ">= 1"));
+  if (max_springs < 0) return Status::error(describe("max_springs", max_springs, ">= 0"));
+  if (max_scene_bytes < 1)
+    return Status::error(describe("max_scene_bytes", max_scene_bytes, ">= 1 byte"));
   return Status::success();
 }
 
@@ -53,6 +59,20 @@ NodeParams read_params(const ros::NodeHandle& pnh) {
   pnh.param("max_pin_handles", p.max_pin_handles, p.max_pin_handles);
   pnh.param("strain_color_scale", p.strain_color_scale, p.strain_color_scale);
   pnh.param("start_paused", p.start_paused, p.start_paused);
+  if (pnh.hasParam("scene_dirs")) {
+    // A list of directories, or one directory as a plain string (what `_scene_dirs:=DIR` on
+    // the command line and <param> in a launch file give: roscpp does not parse lists there).
+    p.scene_dirs_set = true;
+    std::string one;
+    if (pnh.getParam("scene_dirs", one)) {
+      p.scene_dirs = {one};
+    } else {
+      p.scene_dirs_malformed = !pnh.getParam("scene_dirs", p.scene_dirs);
+    }
+  }
+  pnh.param("max_nodes", p.max_nodes, p.max_nodes);
+  pnh.param("max_springs", p.max_springs, p.max_springs);
+  pnh.param("max_scene_bytes", p.max_scene_bytes, p.max_scene_bytes);
   return p;
 }
 
@@ -67,10 +87,12 @@ std::string resolve_path(const std::string& path) {
   return slash == std::string::npos ? dir : dir + rest.substr(slash);
 }
 
-std::string default_scene_path() {
+std::string default_scene_dir() {
   const std::string dir = ros::package::getPath("mass_spring_sim");
-  return dir.empty() ? std::string("config/cloth.yaml") : dir + "/config/cloth.yaml";
+  return dir.empty() ? std::string("config") : dir + "/config";
 }
+
+std::string default_scene_path() { return default_scene_dir() + "/cloth.yaml"; }
 
 }  // namespace ros_layer
 }  // namespace mass_spring_sim

@@ -1,12 +1,19 @@
 // ROS layer without a master: markers built from a small inline scene, parameter validation.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <string>
 
 #include "mass_spring_sim/core/scene.h"
 #include "mass_spring_sim/core/world.h"
+#include "mass_spring_sim/ros/file_access.h"
 #include "mass_spring_sim/ros/markers.h"
 #include "mass_spring_sim/ros/params.h"
 
@@ -146,6 +153,152 @@ TEST(Params, ResolvePath) {
   EXPECT_EQ(rl::resolve_path("/a/b.yaml"), "/a/b.yaml");
   EXPECT_EQ(rl::resolve_path("rel/b.yaml"), "rel/b.yaml");
   EXPECT_EQ(rl::resolve_path("package://surely_no_such_package_xyz/b.yaml"), "");
+}
+
+TEST(Params, SceneLimitsAreValidated) {
+  rl::NodeParams p;
+  p.max_nodes = 0;
+  EXPECT_EQ(p.validate().message, "~max_nodes: must be >= 1, got 0");
+  p = rl::NodeParams();
+  p.max_springs = -1;
+  EXPECT_EQ(p.validate().message, "~max_springs: must be >= 0, got -1");
+  p = rl::NodeParams();
+  p.max_scene_bytes = 0;
+  EXPECT_EQ(p.validate().message, "~max_scene_bytes: must be >= 1 byte, got 0");
+  p = rl::NodeParams();
+  p.scene_dirs_malformed = true;
+  EXPECT_EQ(p.validate().message, "~scene_dirs: must be a directory name or a list of them (strings)");
+}
+
+// --- AllowedDirectories (file_access.h): a scratch tree of real files, links and a FIFO ----------
+
+namespace fs = std::filesystem;
+
+class FileAccess : public testing::Test {
+ protected:
+  // root/allowed/{scene.yaml, big.yaml, sub/, link_out.yaml -> ../outside/secret.yaml,
+  //               link_in.yaml -> scene.yaml, fifo}, root/allowed2/x.yaml, root/outside/secret.yaml
+  void SetUp() override {
+    std::string tmpl = (fs::temp_directory_path() / "mss_file_access_XXXXXX").string();
+    ASSERT_NE(mkdtemp(tmpl.data()), nullptr);
+    root_ = fs::canonical(tmpl);
+    allowed_ = root_ / "allowed";
+    fs::create_directories(allowed_ / "sub");
+    fs::create_directories(root_ / "allowed2");
+    fs::create_directories(root_ / "outside");
+    write(allowed_ / "scene.yaml", "bodies: []\n");
+    write(allowed_ / "big.yaml", std::string(1000, '#'));
+    write(root_ / "allowed2" / "x.yaml", "x\n");
+    write(root_ / "outside" / "secret.yaml", "secret\n");
+    fs::create_symlink("../outside/secret.yaml", allowed_ / "link_out.yaml");
+    fs::create_symlink("scene.yaml", allowed_ / "link_in.yaml");
+    ASSERT_EQ(mkfifo((allowed_ / "fifo").c_str(), 0600), 0);
+    ASSERT_TRUE(dirs_.add(allowed_.string(), "~scene_dirs[0]").ok);
+  }
+  void TearDown() override { fs::remove_all(root_); }
+
+  static void write(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
+  mss::Status read(const std::string& path, std::string* canonical = nullptr) const {
+    std::string c;
+    mss::Status st = dirs_.check_read(path, 500, "~max_scene_bytes", &c);
+    if (canonical) *canonical = c;
+    return st;
+  }
+  std::string outside_message(const std::string& path, const fs::path& resolved) const {
+    return "path: '" + path + "' resolves to '" + resolved.string() +
+           "', outside the allowed directories [" + allowed_.string() + "] (~scene_dirs)";
+  }
+
+  fs::path root_, allowed_;
+  rl::AllowedDirectories dirs_{"~scene_dirs"};
+};
+
+TEST_F(FileAccess, ReadsAFileInsideAndGivesItsCanonicalPath) {
+  std::string c;
+  const std::string path = (allowed_ / "sub" / ".." / "scene.yaml").string();
+  ASSERT_TRUE(read(path, &c).ok) << read(path).message;
+  EXPECT_EQ(c, (allowed_ / "scene.yaml").string());
+  // A link to a file inside stays inside; the canonical path is the link's target.
+  ASSERT_TRUE(read((allowed_ / "link_in.yaml").string(), &c).ok);
+  EXPECT_EQ(c, (allowed_ / "scene.yaml").string());
+  EXPECT_EQ(dirs_.describe(), "[" + allowed_.string() + "]");
+}
+
+TEST_F(FileAccess, DotDotCannotEscape) {
+  const std::string path = (allowed_ / "sub" / ".." / ".." / "outside" / "secret.yaml").string();
+  EXPECT_EQ(read(path).message, outside_message(path, root_ / "outside" / "secret.yaml"));
+}
+
+TEST_F(FileAccess, SymlinkCannotEscape) {
+  const std::string path = (allowed_ / "link_out.yaml").string();
+  EXPECT_EQ(read(path).message, outside_message(path, root_ / "outside" / "secret.yaml"));
+}
+
+TEST_F(FileAccess, ASiblingWithTheSamePrefixIsOutside) {
+  const std::string path = (root_ / "allowed2" / "x.yaml").string();
+  EXPECT_EQ(read(path).message, outside_message(path, root_ / "allowed2" / "x.yaml"));
+}
+
+TEST_F(FileAccess, RelativePathsAreTakenFromTheWorkingDirectory) {
+  const fs::path cwd = fs::current_path();
+  fs::current_path(allowed_ / "sub");
+  std::string c;
+  const mss::Status inside = read("../scene.yaml", &c);
+  const mss::Status outside = read("../../outside/secret.yaml");
+  fs::current_path(cwd);
+  EXPECT_TRUE(inside.ok) << inside.message;
+  EXPECT_EQ(c, (allowed_ / "scene.yaml").string());
+  EXPECT_EQ(outside.message,
+            outside_message("../../outside/secret.yaml", root_ / "outside" / "secret.yaml"));
+}
+
+TEST_F(FileAccess, MissingSpecialTooLargeAndMalformedAreRefused) {
+  const std::string missing = (allowed_ / "none.yaml").string();
+  EXPECT_EQ(read(missing).message, "path: '" + missing + "': no such file");
+  // Outside, a missing file is refused as outside: nothing is said about what exists there.
+  const std::string missing_out = (root_ / "outside" / "none.yaml").string();
+  EXPECT_EQ(read(missing_out).message, outside_message(missing_out, root_ / "outside" / "none.yaml"));
+  const std::string fifo = (allowed_ / "fifo").string();
+  EXPECT_EQ(read(fifo).message, "path: '" + fifo + "': not a regular file");
+  const std::string dir = (allowed_ / "sub").string();
+  EXPECT_EQ(read(dir).message, "path: '" + dir + "': not a regular file");
+  const std::string big = (allowed_ / "big.yaml").string();
+  EXPECT_EQ(read(big).message,
+            "path: '" + big + "': 1000 bytes, limit 500 bytes (~max_scene_bytes)");
+  EXPECT_EQ(read("").message, "path: empty");
+  EXPECT_EQ(read(allowed_.string() + "/scene.yaml" + '\0' + "/../../x").message,
+            "path: contains a NUL character");
+}
+
+TEST_F(FileAccess, AddRefusesWhatIsNotADirectory) {
+  rl::AllowedDirectories d;
+  const std::string missing = (root_ / "nope").string();
+  EXPECT_EQ(d.add(missing, "~scene_dirs[1]").message,
+            "~scene_dirs[1]: '" + missing + "': No such file or directory");
+  const std::string file = (allowed_ / "scene.yaml").string();
+  EXPECT_EQ(d.add(file, "~scene_dirs[2]").message,
+            "~scene_dirs[2]: '" + file + "' is not a directory");
+  EXPECT_EQ(d.add("", "~scene_dirs[3]").message, "~scene_dirs[3]: empty directory name");
+  // With no directory at all, everything is outside.
+  std::string c;
+  EXPECT_FALSE(d.check_read(file, 1000, "~max_scene_bytes", &c).ok);
+  EXPECT_EQ(d.describe(), "[]");
+}
+
+TEST_F(FileAccess, WriteChecks) {
+  std::string c;
+  const std::string fresh = (allowed_ / "sub" / "state.bin").string();
+  ASSERT_TRUE(dirs_.check_write(fresh, &c).ok);
+  EXPECT_EQ(c, fresh);
+  const std::string nodir = (allowed_ / "nodir" / "state.bin").string();
+  EXPECT_EQ(dirs_.check_write(nodir, &c).message,
+            "path: '" + nodir + "': no such directory '" + (allowed_ / "nodir").string() + "'");
+  const std::string link = (allowed_ / "link_out.yaml").string();
+  EXPECT_EQ(dirs_.check_write(link, &c).message,
+            outside_message(link, root_ / "outside" / "secret.yaml"));
+  const std::string fifo = (allowed_ / "fifo").string();
+  EXPECT_EQ(dirs_.check_write(fifo, &c).message,
+            "path: '" + fifo + "': exists and is not a regular file");
 }
 
 int main(int argc, char** argv) {

@@ -4,7 +4,6 @@ import math
 import os
 import subprocess
 import sys
-import tempfile
 import time
 import unittest
 
@@ -209,20 +208,14 @@ class ServicesTest(unittest.TestCase):
         self.assert_fails(self.load(''), 'empty')
         self.assert_fails(self.load('/nonexistent/scene.yaml'), 'nonexistent')
         self.assert_fails(self.load('package://no_such_package/x.yaml'), 'package')
-        with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
-            f.write(open(CLOTH).read().replace('stiffness: 500', 'stiffness: -5'))
-            broken = f.name
-        try:
-            self.assert_fails(self.load(broken), 'stiffness')
-        finally:
-            os.unlink(broken)
-        with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
-            f.write('bodies: [ {name: x\n')
-            garbage = f.name
-        try:
-            self.assert_fails(self.load(garbage))
-        finally:
-            os.unlink(garbage)
+        # By default only the package's config/ (also the start scene's directory) is allowed:
+        # a valid scene elsewhere is refused, naming the path and the directories. Broken files
+        # inside an allowed directory: scene_access.test.
+        other = os.path.join(PKG, 'test', 'ros', 'scenes', 'hanging_cloth.yaml')
+        self.assertEqual(
+            self.load(other).message,
+            "path: '%s' resolves to '%s', outside the allowed directories [%s] (~scene_dirs)"
+            % (other, os.path.realpath(other), os.path.realpath(os.path.join(PKG, 'config'))))
         # The running scene is untouched: same body, the cut node still cut, time goes on.
         after = self.fresh_state(lambda m: m.sim_time > before.sim_time)
         self.assertEqual(list(after.body_names), ['cloth'])
@@ -269,7 +262,11 @@ class ServicesTest(unittest.TestCase):
         for k, (args, word) in enumerate(((['_outer_step:=-1'], 'outer_step'),
                                           (['_scene:=/nonexistent.yaml'], 'nonexistent'),
                                           (['_clock_start:=0.5'], 'clock_start'),
-                                          (['_real_time_factor:=-2'], 'real_time_factor'))):
+                                          (['_real_time_factor:=-2'], 'real_time_factor'),
+                                          (['_scene_dirs:=/no_such_dir_mss'],
+                                           "~scene_dirs[0]: '/no_such_dir_mss': No such file"),
+                                          (['_scene_dirs:=3'], '~scene_dirs: must be a directory'),
+                                          (['_max_nodes:=100'], 'limit 100 nodes'))):
             p = subprocess.run(['rosrun', 'mass_spring_sim', 'mass_spring_node',
                                 '__name:=bad_params_node_%d' % k] + args,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=30)

@@ -38,6 +38,7 @@
 #include "mass_spring_sim/Step.h"
 #include "mass_spring_sim/core/world.h"
 #include "mass_spring_sim/ros/commands.h"
+#include "mass_spring_sim/ros/file_access.h"
 #include "mass_spring_sim/ros/interaction.h"
 #include "mass_spring_sim/ros/markers.h"
 #include "mass_spring_sim/ros/params.h"
@@ -58,8 +59,14 @@ class SimulationNode {
   void run();
 
  private:
-  // Loads and builds a scene; `world` is only set on success.
-  Status load_world(const std::string& path, std::unique_ptr<World>* world) const;
+  // Loads and builds the scene in `file` (a resolved file name, no package://), within the
+  // ~max_nodes / ~max_springs limits; `world` is only set on success. `path` is the name given
+  // by the user, for messages.
+  Status load_world(const std::string& path, const std::string& file,
+                    std::unique_ptr<World>* world) const;
+  // The allowed directories of ~load_scene: ~scene_dirs (or its default) and the directory of
+  // `start_scene`, the file the node started with.
+  Status init_scene_access(const std::string& start_scene);
   void swap_in(std::unique_ptr<World> world, const std::string& path);
 
   // One outer step of ~outer_step simulated seconds, split in substeps. Returns false if the
@@ -118,6 +125,7 @@ class SimulationNode {
   ros::NodeHandle nh_;
   ros::NodeHandle pnh_;
   NodeParams params_;
+  AllowedDirectories scene_access_{"~scene_dirs"};  // what ~load_scene may read
   std::string frame_id_;
   std::string scene_path_;
 

@@ -6,6 +6,7 @@
 #include <ros/node_handle.h>
 
 #include <string>
+#include <vector>
 
 #include "mass_spring_sim/core/status.h"
 
@@ -28,6 +29,18 @@ struct NodeParams {
   double strain_color_scale = 0.05;   // ~strain_color_scale: |strain| drawn fully red / blue
   bool start_paused = false;          // ~start_paused
 
+  // What ~load_scene may read (file_access.h). ~scene_dirs: the directories it may read from
+  // (default: the package's config/); the directory of the ~scene the node started with is
+  // always allowed too. Read once at start: setting them later widens nothing.
+  std::vector<std::string> scene_dirs;
+  bool scene_dirs_set = false;        // ~scene_dirs was given (else the default)
+  bool scene_dirs_malformed = false;  // ~scene_dirs is neither a string nor a list of strings
+  // Size limits of any scene the node builds (core SceneLimits, checked before allocating) and
+  // of a scene file ~load_scene reads, so that a request cannot exhaust memory.
+  int max_nodes = 1000000;            // ~max_nodes, whole scene
+  int max_springs = 5000000;          // ~max_springs, whole scene
+  int max_scene_bytes = 64 << 20;     // ~max_scene_bytes [bytes] of a ~load_scene file
+
   Status validate() const;
 };
 
@@ -37,7 +50,8 @@ NodeParams read_params(const ros::NodeHandle& private_nh);
 // "package://pkg/rest" -> <path of pkg>/rest; other paths unchanged. Empty on an unknown package.
 std::string resolve_path(const std::string& path);
 
-// The package's config/cloth.yaml.
+// The package's config/ directory and its cloth.yaml.
+std::string default_scene_dir();
 std::string default_scene_path();
 
 }  // namespace ros_layer

@@ -1,0 +1,1 @@
+../../fuzz_corpus/cloth_small.yaml
