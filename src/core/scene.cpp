@@ -343,8 +343,8 @@ class Reader {
   void top(const YAML::Node& root) {
     if (!root.IsMap()) fail("scene", root, "expected a map with 'bodies', got " + text(root));
     only_keys(root, "", {"frame_id", "gravity", "environment_damping", "integrator", "time_step",
-                         "safety_factor", "max_time_step", "projective_iterations", "threads",
-                         "obstacles", "bodies"});
+                         "safety_factor", "time_step_bound", "max_time_step",
+                         "projective_iterations", "threads", "obstacles", "bodies"});
     Settings& s = scene_.settings;
     if (root["frame_id"]) s.frame_id = string(root["frame_id"], "frame_id");
     if (root["gravity"]) s.gravity_m_per_s2 = vec3(root["gravity"], "gravity");
@@ -369,6 +369,14 @@ class Reader {
       }
     }
     if (root["safety_factor"]) s.safety_factor = number(root["safety_factor"], "safety_factor");
+    if (root["time_step_bound"]) {
+      const std::string name = string(root["time_step_bound"], "time_step_bound");
+      if (!parse_time_step_bound(name, &s.time_step_bound)) {
+        fail("time_step_bound", root["time_step_bound"],
+             "unknown bound '" + name +
+                 "' (expected one of: current_configuration, any_configuration)");
+      }
+    }
     if (root["max_time_step"]) s.max_time_step_s = number(root["max_time_step"], "max_time_step");
     if (root["threads"]) s.threads = integer(root["threads"], "threads");
     if (root["projective_iterations"]) {

@@ -21,7 +21,23 @@ constexpr IntegratorName kIntegratorNames[] = {
     {IntegratorType::kProjectiveDynamics, "projective_dynamics"},
 };
 
+constexpr const char* kBoundNames[] = {"current_configuration", "any_configuration"};
+
 }  // namespace
+
+bool parse_time_step_bound(const std::string& name, TimeStepBound* out) {
+  for (int b = 0; b < 2; ++b) {
+    if (name == kBoundNames[b]) {
+      *out = static_cast<TimeStepBound>(b);
+      return true;
+    }
+  }
+  return false;
+}
+
+std::string time_step_bound_name(TimeStepBound bound) {
+  return kBoundNames[static_cast<int>(bound)];
+}
 
 bool parse_integrator(const std::string& name, IntegratorType* out) {
   for (const IntegratorName& n : kIntegratorNames) {

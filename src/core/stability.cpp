@@ -43,7 +43,7 @@ bool spring_bound(const Springs& springs, int s, const Eigen::Matrix3Xd& x, Spri
 StabilityEstimate estimate_critical_time_step(const Springs& springs,
                                               const std::vector<double>& mass,
                                               const std::vector<std::uint8_t>& fixed,
-                                              const Eigen::Matrix3Xd& x) {
+                                              const Eigen::Matrix3Xd& x, TimeStepBound bound) {
   const int n = static_cast<int>(mass.size());
   // (1) Block Gershgorin: row_sum[i] = sum_{s at i} k_eff,s (1/m_i + [j free]/sqrt(m_i m_j)),
   // a bound on the row's block norms of A = M^-1/2 K M^-1/2 (each spring block has spectral
@@ -74,7 +74,7 @@ StabilityEstimate estimate_critical_time_step(const Springs& springs,
   // v = 1 is the scalar Gershgorin bound, which sees the springs' directions (an x-spring does
   // not load the y rows); power iteration on |A| moves v toward its Perron vector and the bound
   // toward rho(|A|). Every iterate gives a valid bound: we keep the smallest. Never optimistic.
-  if (omega2 > 0.0) {
+  if (omega2 > 0.0 && bound == TimeStepBound::kCurrentConfiguration) {
     std::vector<double> v(3 * n, 1.0), w(3 * n);
     for (int it = 0; it < kStabilityRefinements; ++it) {
       std::fill(w.begin(), w.end(), 0.0);

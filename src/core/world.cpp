@@ -138,7 +138,8 @@ std::string World::recover() {
 }
 
 void World::on_change() {
-  stability_ = estimate_critical_time_step(active_, model_.mass, scratch_.fixed, state_.x);
+  stability_ = estimate_critical_time_step(active_, model_.mass, scratch_.fixed, state_.x,
+                                           model_.settings.time_step_bound);
   // The integrator's own limit (central difference: Eq. 9 with the damping correction).
   const double omega = stability_.omega_max_rad_per_s;
   if (omega > 0.0 && integrator_->explicit_environment_damping()) {

@@ -119,5 +119,50 @@ TEST(CriticalStep, ShippedScenesAreWithinABoundOfTheTruth) {
   }
 }
 
+TEST(CriticalStep, AFoldedClothOutgrowsTheFlatBoundButNotTheAnyConfigurationOne) {
+  // An edge-only 8 x 8 cloth, flat at rest, then folded like an accordion onto one line: node
+  // (r, c) at ((r + c) l0, 0, 0), every spring at its rest length and along x. Flat, a node's
+  // springs pull in two directions (omega^2 near 4k/m); folded, all four pull along x (near
+  // 8k/m): the flat, direction-aware bound is optimistic there, the direction-free one is not.
+  const char* yaml = R"(
+bodies: [{name: c, type: cloth, rows: 8, cols: 8, size: [0.7, 0.7], mass: 0.064,
+          stiffness: 100}])";
+  Model flat_model = model_from_yaml(yaml);
+  const std::vector<std::uint8_t> fixed(64, 0);
+  const Springs& s = flat_model.springs;
+  const Eigen::Matrix3Xd flat = flat_model.initial_positions;
+  Eigen::Matrix3Xd folded = Eigen::Matrix3Xd::Zero(3, 64);
+  for (int r = 0; r < 8; ++r)
+    for (int c = 0; c < 8; ++c) folded(0, 8 * r + c) = 0.1 * (r + c);
+  for (int k = 0; k < s.size(); ++k) {
+    ASSERT_NEAR((folded.col(s.i[k]) - folded.col(s.j[k])).norm(), s.rest_length[k], 1e-12);
+  }
+  const double dense_flat = test::dense_omega_max(s, flat_model.mass, fixed, flat);
+  const double dense_folded = test::dense_omega_max(s, flat_model.mass, fixed, folded);
+  const StabilityEstimate current = estimate_critical_time_step(s, flat_model.mass, fixed, flat);
+  const StabilityEstimate any = estimate_critical_time_step(
+      s, flat_model.mass, fixed, flat, TimeStepBound::kAnyConfiguration);
+  // k = 100 N/m, m = 1 g: flat omega_max < sqrt(4k/m) = 632.5 rad/s, folded near sqrt(8k/m).
+  EXPECT_LT(dense_flat, std::sqrt(4.0 * 100 / 0.001));
+  EXPECT_GT(dense_folded, 1.35 * dense_flat);
+  EXPECT_LT(current.omega_max_rad_per_s, dense_folded);  // the flat bound fails when folded
+  EXPECT_GE(any.omega_max_rad_per_s, dense_folded);      // the direction-free one holds
+  EXPECT_LE(any.omega_max_rad_per_s, std::sqrt(8.0 * 100 / 0.001) * (1.0 + 1e-12));
+}
+
+TEST(CriticalStep, TimeStepBoundIsASceneKey) {
+  const char* base = "bodies: [{name: c, type: cloth, rows: 8, cols: 8, size: [0.7, 0.7], "
+                     "mass: 0.064, stiffness: 100}]\n";
+  World current(model_from_yaml(base));
+  World any(model_from_yaml(std::string("time_step_bound: any_configuration\n") + base));
+  EXPECT_EQ(any.model().settings.time_step_bound, TimeStepBound::kAnyConfiguration);
+  // Block Gershgorin against the refined bound: a smaller, safer critical step.
+  EXPECT_GT(current.critical_time_step_s() / any.critical_time_step_s(), 1.1);
+  EXPECT_NE(test::scene_error(std::string("time_step_bound: folded\n") + base)
+                .find("time_step_bound: unknown bound 'folded' (expected one of: "
+                      "current_configuration, any_configuration)"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace mass_spring_sim

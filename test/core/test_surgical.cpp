@@ -125,9 +125,9 @@ environment_damping: 1
 obstacles: [{name: ball, type: sphere, center: [0.25, 0.25, 0], radius: 0.15}]
 bodies: [{name: c, type: cloth, rows: 12, cols: 12, size: [0.5, 0.5], origin: [0, 0, 0.2],
           mass: 0.05, stiffness: 200, damping: 0.02}])"));
-  // Known: draped over the sphere, this edge-only cloth needs a smaller step than the at-rest
-  // estimate (measured: central difference unstable at 0.81 dt_cr, stable at 0.6; RK4 and
-  // implicit Euler stable). The world detects it, rolls back and recovers with smaller steps.
+  // Draped over the sphere, this edge-only cloth needs a smaller step than the flat estimate
+  // (measured: central difference unstable at 0.81 dt_cr, stable at 0.6; cause in the next
+  // test). The world detects it, rolls back and recovers with smaller steps.
   int recoveries = 0;
   for (int n = 0; n < 4000; ++n) {
     if (!w.step()) {
@@ -141,6 +141,22 @@ bodies: [{name: c, type: cloth, rows: 12, cols: 12, size: [0.5, 0.5], origin: [0
     EXPECT_GE((w.state().x.col(i) - Eigen::Vector3d(0.25, 0.25, 0)).norm(), 0.15 - 1e-9);
   }
   EXPECT_LT(w.state().x(2, 0), 0.0);  // the corners hang below the top of the ball
+}
+
+TEST(Contact, ClothDrapesOverASphereWithNoBlowUpAtTheAnyConfigurationStep) {
+  // The cause of the recoveries above: the corners fold along the diagonals, a node's edge
+  // springs line up and omega_max grows past the flat estimate (test_stability.cpp). The
+  // direction-free bound holds for the folded shapes too: not one blow-up.
+  World w(model_from_yaml(R"(
+environment_damping: 1
+time_step_bound: any_configuration
+obstacles: [{name: ball, type: sphere, center: [0.25, 0.25, 0], radius: 0.15}]
+bodies: [{name: c, type: cloth, rows: 12, cols: 12, size: [0.5, 0.5], origin: [0, 0, 0.2],
+          mass: 0.05, stiffness: 200, damping: 0.02}])"));
+  for (int n = 0; n < 4000; ++n) ASSERT_TRUE(w.step()) << "step " << n;
+  EXPECT_TRUE(w.check_stability());
+  EXPECT_EQ(w.instability_events(), 0);
+  EXPECT_LT(w.state().x(2, 0), 0.0);
 }
 
 TEST(Materials, ClothStripTensileStiffnessIsEAOverL) {

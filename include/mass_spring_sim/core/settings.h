@@ -19,6 +19,20 @@ enum class IntegratorType {
   kProjectiveDynamics,  // "projective_dynamics": Liu, Bargteil, O'Brien and Kavan (2013)
 };
 
+// Which configuration the automatic time step must be stable for (stability.h).
+enum class TimeStepBound {
+  // "current_configuration": the tight bound for the springs' directions now, re-estimated on
+  // every operation and after a detected blow-up (fast; a body that folds far from its rest
+  // shape can outgrow it, and then is detected and recovered).
+  kCurrentConfiguration,
+  // "any_configuration": the direction-free block Gershgorin bound, stable whatever directions
+  // the springs take (folds, crumples), as long as no spring is compressed below half its rest
+  // length; smaller steps (1.2x to 1.7x on the shipped scenes).
+  kAnyConfiguration,
+};
+bool parse_time_step_bound(const std::string& name, TimeStepBound* out);
+std::string time_step_bound_name(TimeStepBound bound);
+
 // Name -> type. Returns false for an unknown name.
 bool parse_integrator(const std::string& name, IntegratorType* out);
 std::string integrator_name(IntegratorType type);
@@ -35,6 +49,7 @@ struct Settings {
   bool time_step_auto = true;
   double time_step_s = 0.0;
   double safety_factor = 0.9;
+  TimeStepBound time_step_bound = TimeStepBound::kCurrentConfiguration;
   // Upper bound for an automatic step when the scene has no spring that limits it, and the
   // automatic step of the unconditionally stable integrators (s).
   double max_time_step_s = 1e-3;

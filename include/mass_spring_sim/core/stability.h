@@ -31,10 +31,16 @@ constexpr int kStabilityRefinements = 24;
 // The damping ratio is bounded by xi = omega_max * max_s(d_s / k_s) / 2 (spring damping is
 // stiffness-proportional per spring); environmental damping C = cM is centred in the scheme and
 // does not lower the limit.
-StabilityEstimate estimate_critical_time_step(const Springs& springs,
-                                              const std::vector<double>& mass,
-                                              const std::vector<std::uint8_t>& fixed,
-                                              const Eigen::Matrix3Xd& x);
+//
+// With bound = kAnyConfiguration only (1) is used: it ignores the directions, so it holds for
+// every configuration the body can fold or crumple into, while no spring's |1 - l0/l| exceeds
+// max(1, its value now), i.e. no spring compressed below half its rest length. (2) is tight for
+// the directions now; a cloth of edge springs only, folded so that a node's four springs line
+// up, reaches omega^2 = 8k/m against 4k/m flat: its step shrinks by up to 1/sqrt(2).
+StabilityEstimate estimate_critical_time_step(
+    const Springs& springs, const std::vector<double>& mass,
+    const std::vector<std::uint8_t>& fixed, const Eigen::Matrix3Xd& x,
+    TimeStepBound bound = TimeStepBound::kCurrentConfiguration);
 
 // dt_cr = (2 / omega) (sqrt(1 + xi^2) - xi); +inf for omega <= 0.
 double critical_time_step(double omega_max_rad_per_s, double damping_ratio);
