@@ -44,7 +44,8 @@ catkin_package(
   LIBRARIES mass_spring_core
   CATKIN_DEPENDS roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers
                  tf2 tf2_ros diagnostic_updater diagnostic_msgs message_runtime
-  DEPENDS EIGEN3)
+  DEPENDS EIGEN3
+  CFG_EXTRAS mass_spring_sim-extras.cmake)  # the -march flag, for packages that use the core
 
 # --- core: the physics, Eigen and yaml-cpp only, no ROS header -------------------------------
 add_library(mass_spring_core
