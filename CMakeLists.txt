@@ -22,7 +22,7 @@ add_compile_options(-fno-math-errno)
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers tf2 tf2_ros
-  diagnostic_updater diagnostic_msgs message_generation)
+  diagnostic_updater diagnostic_msgs message_generation dynamic_reconfigure)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(OpenMP REQUIRED)
@@ -39,11 +39,15 @@ if(MSS_MSG_FILES OR MSS_SRV_FILES)
   generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 endif()
 
+# Live tuning (dynamic_reconfigure): ~tuning and ~tuning/<body>. Must come before catkin_package.
+generate_dynamic_reconfigure_options(cfg/Tuning.cfg cfg/BodyTuning.cfg)
+
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES mass_spring_core
   CATKIN_DEPENDS roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers
                  tf2 tf2_ros diagnostic_updater diagnostic_msgs message_runtime
+                 dynamic_reconfigure
   DEPENDS EIGEN3
   CFG_EXTRAS mass_spring_sim-extras.cmake)  # the -march flag, for packages that use the core
 

@@ -15,7 +15,8 @@ add_library(mass_spring_ros
   src/ros/node.cpp
   src/ros/obstacle_markers.cpp
   src/ros/params.cpp
-  src/ros/state_message.cpp)
+  src/ros/state_message.cpp
+  src/ros/tuning.cpp)
 target_include_directories(mass_spring_ros PUBLIC include)
 target_include_directories(mass_spring_ros SYSTEM PRIVATE ${MSS_ROS_INCLUDE_DIRS})
 target_link_libraries(mass_spring_ros PUBLIC mass_spring_core ${MSS_ROS_LIBRARIES})

@@ -1,6 +1,8 @@
 # One command applied to the simulation (published on ~events): enough to replay a session.
 std_msgs/Header header
-# pin, unpin, grab, release, cut, reset, pause, resume, step, load_scene
+# pin, unpin, grab, release, cut, reset, pause, resume, step, load_scene, set_integrator, tune
+# (detail: the new values, e.g. "stiffness_scale=4 damping_scale=1"), attach, detach, tear,
+# instability
 string what
 string body
 int32[] nodes                    # local node indices in `body`

@@ -17,6 +17,7 @@ PACKAGES=(
   libvisualization-msgs-dev libgeometry-msgs-dev libstd-msgs-dev libstd-srvs-dev
   libinteractive-markers-dev libtf2-ros-dev libtf2-geometry-msgs-dev libtf2-eigen-dev tf2-tools
   libdiagnostic-updater-dev libdiagnostic-msgs-dev
+  libdynamic-reconfigure-config-init-mutex-dev python3-dynamic-reconfigure
   librosbag-dev python3-rosbag librostest-dev python3-rostest rosbash
   python3-visualization-msgs python3-geometry-msgs python3-std-srvs python3-std-msgs
   python3-diagnostic-msgs python3-numpy python3-matplotlib libbullet-dev pkg-config

@@ -172,12 +172,19 @@ void World::set_integrator(IntegratorType type) {
   take_snapshot();
 }
 
-Status World::set_integrator(const std::string& name) {
-  IntegratorType type;
-  if (!parse_integrator(name, &type)) {
+Status World::check_integrator(const std::string& name, IntegratorType* type) {
+  IntegratorType parsed;
+  if (!parse_integrator(name, &parsed)) {
     return Status::error("integrator: unknown integrator '" + name + "' (expected one of: " +
                          integrator_names() + ")");
   }
+  if (type) *type = parsed;
+  return Status::success();
+}
+
+Status World::set_integrator(const std::string& name) {
+  IntegratorType type;
+  if (Status st = check_integrator(name, &type); !st) return st;
   set_integrator(type);
   return Status::success();
 }
@@ -472,10 +479,9 @@ Status World::cut(const std::string& body, const std::vector<int>& nodes, int* s
   return Status::success();
 }
 
-Status World::set_spring_scale(const std::string& body, double stiffness_scale,
-                               double damping_scale) {
-  const int b = model_.find_body(body);
-  if (b < 0) return Status::error("unknown body '" + body + "'");
+Status World::check_spring_scale(const std::string& body, double stiffness_scale,
+                                 double damping_scale) const {
+  if (model_.find_body(body) < 0) return Status::error("unknown body '" + body + "'");
   if (!std::isfinite(stiffness_scale) || stiffness_scale <= 0.0) {
     std::ostringstream m;
     m << "stiffness_scale: must be > 0, got " << stiffness_scale;
@@ -486,6 +492,13 @@ Status World::set_spring_scale(const std::string& body, double stiffness_scale,
     m << "damping_scale: must be >= 0, got " << damping_scale;
     return Status::error(m.str());
   }
+  return Status::success();
+}
+
+Status World::set_spring_scale(const std::string& body, double stiffness_scale,
+                               double damping_scale) {
+  if (Status st = check_spring_scale(body, stiffness_scale, damping_scale); !st) return st;
+  const auto b = static_cast<std::size_t>(model_.find_body(body));
   stiffness_scale_[b] = stiffness_scale;
   damping_scale_[b] = damping_scale;
   rebuild_active_springs();
@@ -493,23 +506,33 @@ Status World::set_spring_scale(const std::string& body, double stiffness_scale,
   return Status::success();
 }
 
-Status World::set_environment_damping(double c_per_s) {
+Status World::check_environment_damping(double c_per_s) {
   if (!std::isfinite(c_per_s) || c_per_s < 0.0) {
     std::ostringstream m;
     m << "environment_damping: must be >= 0 1/s, got " << c_per_s;
     return Status::error(m.str());
   }
+  return Status::success();
+}
+
+Status World::set_environment_damping(double c_per_s) {
+  if (Status st = check_environment_damping(c_per_s); !st) return st;
   environment_damping_per_s_ = c_per_s;
   on_change();  // projective dynamics factorises with c
   return Status::success();
 }
 
-Status World::set_safety_factor(double factor) {
+Status World::check_safety_factor(double factor) {
   if (!std::isfinite(factor) || factor <= 0.0 || factor > 1.0) {
     std::ostringstream m;
     m << "safety_factor: must be in (0, 1], got " << factor;
     return Status::error(m.str());
   }
+  return Status::success();
+}
+
+Status World::set_safety_factor(double factor) {
+  if (Status st = check_safety_factor(factor); !st) return st;
   safety_factor_ = factor;
   on_change();
   return Status::success();

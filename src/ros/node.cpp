@@ -71,6 +71,12 @@ Status SimulationNode::init() {
   if (params_.publish_clock) clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
   interaction_ = std::make_unique<Interaction>(pnh_, params_.max_pin_handles);
   tf_listener_ = std::make_unique<tf2_ros::TransformListener>(tf_buffer_, nh_);
+  Tuning::Hooks hooks;
+  hooks.publish_event = [this](Event e) { publish_event(std::move(e)); };
+  hooks.paused = [this] { return paused_; };
+  hooks.set_paused = [this](bool paused) { set_paused(paused); };
+  hooks.set_integrator = [this](const std::string& name) { return switch_integrator(name); };
+  tuning_ = std::make_unique<Tuning>(pnh_, std::move(hooks));
   swap_in(std::move(world), scene_path_);
 
   services_.push_back(pnh_.advertiseService("pin", &SimulationNode::on_pin, this));
@@ -150,6 +156,7 @@ void SimulationNode::swap_in(std::unique_ptr<World> world, const std::string& pa
   style.strain_color_scale = params_.strain_color_scale;
   markers_ = std::make_unique<MarkerBuilder>(world_->model(), style);
   interaction_->set_world(*world_, *markers_, frame_id_);
+  tuning_->set_world(*world_);  // one ~tuning/<body> per body; the new scene's values shown
   scene_changed_ = true;
   last_substeps_ = substeps();
   attachments_.clear();  // the new world has nothing grabbed
@@ -497,6 +504,10 @@ void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat)
   }
   stat.add("scene", scene_path_);
   stat.add("paused", paused_);
+  stat.add("integrator", integrator_name(world_->integrator()));
+  stat.add("environment damping [1/s]", world_->environment_damping_per_s());
+  stat.add("safety factor", world_->safety_factor());
+  stat.add("last rejected tuning", tuning_->last_rejection());
   stat.add("simulated time [s]", d.time_s);
   stat.add("outer step rate [Hz]", outer_step_rate_hz_);
   stat.add("step rate [Hz]", step_rate_hz_);
@@ -637,9 +648,23 @@ bool SimulationNode::on_reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Re
   return true;
 }
 
-bool SimulationNode::on_pause(std_srvs::SetBool::Request& req, std_srvs::SetBool::Response& res) {
-  paused_ = req.data;
+void SimulationNode::set_paused(bool paused) {
+  paused_ = paused;
   publish_event(make_event(*world_, paused_ ? "pause" : "resume", ""));
+  tuning_->refresh();
+}
+
+Status SimulationNode::switch_integrator(const std::string& name) {
+  const Status st = world_->set_integrator(name);
+  if (st) {
+    publish_event(make_event(*world_, "set_integrator", name));
+    tuning_->refresh();
+  }
+  return st;
+}
+
+bool SimulationNode::on_pause(std_srvs::SetBool::Request& req, std_srvs::SetBool::Response& res) {
+  set_paused(req.data);
   res.success = true;
   res.message = paused_ ? "paused" : "running";
   return true;
@@ -647,8 +672,7 @@ bool SimulationNode::on_pause(std_srvs::SetBool::Request& req, std_srvs::SetBool
 
 bool SimulationNode::on_set_integrator(SetIntegrator::Request& req,
                                        SetIntegrator::Response& res) {
-  const Status st = world_->set_integrator(req.integrator);
-  if (st) publish_event(make_event(*world_, "set_integrator", req.integrator));
+  const Status st = switch_integrator(req.integrator);
   res.success = st.ok;
   res.message = st ? "integrator: " + req.integrator : st.message;
   return true;

@@ -210,6 +210,38 @@ TEST(CriticalStep, ReestimatedWhenPinsCutsAndParametersChange) {
   expect_rejected(w, w.set_time_step(0.0), "time_step: must be > 0", before);
 }
 
+TEST(Tuning, ChecksAgreeWithTheSettersAndTheGettersShowWhatIsInForce) {
+  World w(model_from_yaml(kCloth));
+  EXPECT_EQ(w.environment_damping_per_s(), 0.5);  // the scene's
+  EXPECT_EQ(w.safety_factor(), 0.9);              // the default
+  EXPECT_EQ(w.stiffness_scale(0), 1.0);
+  EXPECT_EQ(w.damping_scale(1), 1.0);
+  // The checks answer exactly what the setters answer, and change nothing.
+  const Snapshot before(w);
+  const Status bad_scale = w.check_spring_scale("rope", 0.0, 1.0);
+  EXPECT_EQ(bad_scale.message, w.set_spring_scale("rope", 0.0, 1.0).message);
+  EXPECT_NE(bad_scale.message.find("stiffness_scale: must be > 0, got 0"), std::string::npos);
+  EXPECT_EQ(w.check_spring_scale("sail", 1.0, 1.0).message, "unknown body 'sail'");
+  EXPECT_EQ(World::check_safety_factor(0.0).message, w.set_safety_factor(0.0).message);
+  EXPECT_EQ(World::check_environment_damping(std::numeric_limits<double>::infinity()).message,
+            w.set_environment_damping(std::numeric_limits<double>::infinity()).message);
+  EXPECT_TRUE(w.check_spring_scale("rope", 2.0, 0.0));
+  EXPECT_TRUE(World::check_safety_factor(1.0));
+  EXPECT_TRUE(World::check_environment_damping(0.0));
+  EXPECT_TRUE(Snapshot(w) == before);
+  // Accepted values are what the getters report; reset() keeps them (tuning outlives a reset).
+  ASSERT_TRUE(w.set_spring_scale("rope", 2.0, 0.5));
+  ASSERT_TRUE(w.set_environment_damping(1.5));
+  ASSERT_TRUE(w.set_safety_factor(0.5));
+  w.reset();
+  EXPECT_EQ(w.stiffness_scale(1), 2.0);
+  EXPECT_EQ(w.damping_scale(1), 0.5);
+  EXPECT_EQ(w.stiffness_scale(0), 1.0);
+  EXPECT_EQ(w.environment_damping_per_s(), 1.5);
+  EXPECT_EQ(w.safety_factor(), 0.5);
+  EXPECT_NEAR(w.time_step_s(), 0.5 * w.critical_time_step_s(), 1e-15);
+}
+
 TEST(Instability, DetectedReportedAndRolledBack) {
   World w(model_from_yaml(kCloth));
   std::string warning;

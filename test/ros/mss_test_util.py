@@ -74,15 +74,19 @@ def wait_for_service(name, timeout=20.0):
     rospy.wait_for_service(name, timeout=timeout)
 
 
-class EventListener(object):
-    """Every ~events message since the subscription; wait_for() returns the first that matches."""
+class Collector(object):
+    """Every message of a topic since the subscription (those `keep` accepts, if given);
+    wait_for() returns the first that matches."""
 
-    def __init__(self):
+    def __init__(self, topic, msg_type, keep=None):
         self._lock = threading.Lock()
+        self._keep = keep
         self.all = []
-        self.sub = rospy.Subscriber(NODE + '/events', Event, self._cb, queue_size=100)
+        self.sub = rospy.Subscriber(topic, msg_type, self._cb, queue_size=100)
 
     def _cb(self, msg):
+        if self._keep is not None and not self._keep(msg):
+            return
         with self._lock:
             self.all.append(msg)
 
@@ -95,3 +99,10 @@ class EventListener(object):
                 return found[0]
             time.sleep(0.02)
         return None
+
+
+class EventListener(Collector):
+    """Every ~events message since the subscription."""
+
+    def __init__(self):
+        super(EventListener, self).__init__(NODE + '/events', Event)

@@ -48,6 +48,8 @@ class World {
   // Switches the method between steps; the critical step and an automatic dt follow it.
   void set_integrator(IntegratorType type);
   Status set_integrator(const std::string& name);
+  // What set_integrator(name) checks, alone; `type` (may be null) gets the method.
+  static Status check_integrator(const std::string& name, IntegratorType* type = nullptr);
   Status set_projective_iterations(int iterations);
   // Threads of the central-difference step (1..64); the result is bit-identical on any count.
   Status set_threads(int threads);
@@ -106,6 +108,17 @@ class World {
   Status set_spring_scale(const std::string& body, double stiffness_scale, double damping_scale);
   Status set_environment_damping(double c_per_s);
   Status set_safety_factor(double factor);
+  // What the three setters check, alone: a caller that applies several changes at once checks
+  // them all first, so that nothing changes when one is wrong.
+  Status check_spring_scale(const std::string& body, double stiffness_scale,
+                            double damping_scale) const;
+  static Status check_environment_damping(double c_per_s);
+  static Status check_safety_factor(double factor);
+  // The values in force (scene values until set; reset() keeps them).
+  double stiffness_scale(int body) const { return stiffness_scale_[static_cast<std::size_t>(body)]; }
+  double damping_scale(int body) const { return damping_scale_[static_cast<std::size_t>(body)]; }
+  double environment_damping_per_s() const { return environment_damping_per_s_; }
+  double safety_factor() const { return safety_factor_; }
 
   // --- tearing, tool contact, reactions -----------------------------------------------------
   // Springs (model indices) that broke since the last call, in the order they broke; the step

@@ -44,6 +44,7 @@
 #include "mass_spring_sim/ros/params.h"
 #include "mass_spring_sim/ros/snapshot.h"
 #include "mass_spring_sim/ros/state_message.h"
+#include "mass_spring_sim/ros/tuning.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {
@@ -83,6 +84,10 @@ class SimulationNode {
   void advertise_reactions();
   void publish_reactions(const ros::Time& stamp);
   int substeps() const;
+  // Pause and integrator switch, shared by ~pause, ~set_integrator and ~tuning: each publishes
+  // its event and shows the new value on ~tuning.
+  void set_paused(bool paused);
+  Status switch_integrator(const std::string& name);
   CommandResult execute(const Command& command);
   void publish_event(Event event);
   void publish_outputs(const ros::WallTime& now);
@@ -132,6 +137,7 @@ class SimulationNode {
   std::unique_ptr<World> world_;
   std::unique_ptr<MarkerBuilder> markers_;
   std::unique_ptr<Interaction> interaction_;
+  std::unique_ptr<Tuning> tuning_;  // ~tuning and ~tuning/<body> (dynamic_reconfigure)
   bool scene_fixed_dt_ = false;  // the scene fixed dt: keep it, substeps = outer / dt
   bool scene_changed_ = true;    // next marker array starts with DELETEALL
   bool paused_ = false;

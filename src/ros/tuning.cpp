@@ -1,0 +1,146 @@
+#include "mass_spring_sim/ros/tuning.h"
+
+#include <ros/console.h>
+
+#include <iomanip>
+#include <sstream>
+
+#include "mass_spring_sim/ros/commands.h"
+
+namespace mass_spring_sim {
+namespace ros_layer {
+
+namespace {
+
+// "key=value" with every digit of a double (17 significant): the event replays exactly.
+std::string field(const std::string& key, double value) {
+  std::ostringstream out;
+  out << key << '=' << std::setprecision(17) << value;
+  return out.str();
+}
+
+std::string join_fields(const std::vector<std::string>& fields) {
+  std::string out;
+  for (const std::string& f : fields) out += (out.empty() ? "" : " ") + f;
+  return out;
+}
+
+}  // namespace
+
+Tuning::Tuning(const ros::NodeHandle& pnh, Hooks hooks) : pnh_(pnh), hooks_(std::move(hooks)) {}
+
+void Tuning::set_world(World& world) {
+  world_ = &world;
+  // The bodies of the old scene go; a server per body of the new one. The old servers are gone
+  // (services unadvertised) before the new ones advertise the same names.
+  bodies_.clear();
+  const std::vector<Body>& bodies = world.model().bodies;
+  for (std::size_t b = 0; b < bodies.size(); ++b) {
+    auto entry = std::make_unique<BodyEntry>();
+    try {
+      entry->server = std::make_unique<BodyServer>(
+          entry->mutex, ros::NodeHandle(pnh_, "tuning/" + bodies[b].name));
+    } catch (const ros::InvalidNameException& e) {
+      ROS_WARN("no ~tuning server for body '%s': %s", bodies[b].name.c_str(), e.what());
+      entry.reset();
+    }
+    if (entry) {
+      // The server starts from its defaults or from leftover parameters of an earlier run:
+      // show the values in force before the callback is attached (it is called at once).
+      entry->server->updateConfig(body_in_force(b));
+      entry->server->setCallback([this, b](BodyTuningConfig& config, std::uint32_t level) {
+        on_body(b, config, level);
+      });
+    }
+    bodies_.push_back(std::move(entry));
+  }
+  if (!global_) {
+    global_ = std::make_unique<GlobalServer>(global_mutex_, ros::NodeHandle(pnh_, "tuning"));
+    global_->updateConfig(global_in_force());
+    global_->setCallback(
+        [this](TuningConfig& config, std::uint32_t level) { on_global(config, level); });
+  } else {
+    global_->updateConfig(global_in_force());
+  }
+}
+
+void Tuning::refresh() {
+  if (in_callback_ || !world_) return;  // the running callback returns the values in force
+  if (global_) global_->updateConfig(global_in_force());
+  for (std::size_t b = 0; b < bodies_.size(); ++b)
+    if (bodies_[b]) bodies_[b]->server->updateConfig(body_in_force(b));
+}
+
+TuningConfig Tuning::global_in_force() const {
+  TuningConfig c = TuningConfig::__getDefault__();
+  c.environment_damping = world_->environment_damping_per_s();
+  c.safety_factor = world_->safety_factor();
+  c.integrator = integrator_name(world_->integrator());
+  c.paused = hooks_.paused();
+  return c;
+}
+
+BodyTuningConfig Tuning::body_in_force(std::size_t b) const {
+  BodyTuningConfig c = BodyTuningConfig::__getDefault__();
+  c.stiffness_scale = world_->stiffness_scale(static_cast<int>(b));
+  c.damping_scale = world_->damping_scale(static_cast<int>(b));
+  return c;
+}
+
+void Tuning::reject(const std::string& server, const std::string& why) {
+  last_rejection_ = server + ": " + why;
+  ROS_WARN("%s rejected: %s; the values in force are kept", server.c_str(), why.c_str());
+}
+
+void Tuning::on_global(TuningConfig& config, std::uint32_t /*level*/) {
+  if (!world_) return;
+  in_callback_ = true;
+  const TuningConfig was = global_in_force();
+  // Check every field first: a request with one bad field applies nothing.
+  Status st = World::check_environment_damping(config.environment_damping);
+  if (st) st = World::check_safety_factor(config.safety_factor);
+  if (st) st = World::check_integrator(config.integrator);
+  if (!st) {
+    reject("~tuning", st.message);
+  } else {
+    std::vector<std::string> changed;
+    if (config.environment_damping != was.environment_damping &&
+        world_->set_environment_damping(config.environment_damping))
+      changed.push_back(field("environment_damping", config.environment_damping));
+    if (config.safety_factor != was.safety_factor && world_->set_safety_factor(config.safety_factor))
+      changed.push_back(field("safety_factor", config.safety_factor));
+    if (!changed.empty()) hooks_.publish_event(make_event(*world_, "tune", join_fields(changed)));
+    if (config.integrator != was.integrator) {
+      if (Status s = hooks_.set_integrator(config.integrator); !s) reject("~tuning", s.message);
+    }
+    if (config.paused != was.paused) hooks_.set_paused(config.paused);
+  }
+  config = global_in_force();  // what the server keeps and answers: the truth
+  in_callback_ = false;
+}
+
+void Tuning::on_body(std::size_t b, BodyTuningConfig& config, std::uint32_t /*level*/) {
+  if (!world_ || b >= world_->model().bodies.size()) return;
+  in_callback_ = true;
+  const std::string& name = world_->model().bodies[b].name;
+  const BodyTuningConfig was = body_in_force(b);
+  if (config.stiffness_scale != was.stiffness_scale || config.damping_scale != was.damping_scale) {
+    // k = stiffness_scale * k_scene [N/m], d = damping_scale * d_scene [N s/m]; the World
+    // re-estimates the critical step (omega_max ~ sqrt(k / m)) and the automatic step with it.
+    if (Status st = world_->set_spring_scale(name, config.stiffness_scale, config.damping_scale);
+        !st) {
+      reject("~tuning/" + name, st.message);
+    } else {
+      Event e = make_event(*world_, "tune",
+                           join_fields({field("stiffness_scale", config.stiffness_scale),
+                                        field("damping_scale", config.damping_scale)}));
+      e.body = name;
+      hooks_.publish_event(e);
+    }
+  }
+  config = body_in_force(b);
+  in_callback_ = false;
+}
+
+}  // namespace ros_layer
+}  // namespace mass_spring_sim
