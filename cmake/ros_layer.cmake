@@ -15,6 +15,7 @@ add_library(mass_spring_ros
   src/ros/node.cpp
   src/ros/obstacle_markers.cpp
   src/ros/params.cpp
+  src/ros/shutdown.cpp
   src/ros/state_message.cpp
   src/ros/tuning.cpp)
 target_include_directories(mass_spring_ros PUBLIC include)

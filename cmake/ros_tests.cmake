@@ -24,6 +24,8 @@ add_rostest(test/ros/reaction.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/tf_tools.test DEPENDENCIES mass_spring_node)
 # Live tuning with dynamic_reconfigure (~tuning, ~tuning/<body>).
 add_rostest(test/ros/tuning.test DEPENDENCIES mass_spring_node)
+# SIGINT / SIGTERM in the middle of long outer steps: prompt clean exit, restart works.
+add_rostest(test/ros/sigint.test DEPENDENCIES mass_spring_node)
 
 # The shipped launch files resolve (packages, node types, args); rviz is not needed for that.
 find_package(roslaunch REQUIRED)

@@ -3,14 +3,24 @@
 #include <ros/ros.h>
 
 #include "mass_spring_sim/ros/node.h"
+#include "mass_spring_sim/ros/shutdown.h"
 
 int main(int argc, char** argv) {
-  ros::init(argc, argv, "mass_spring_node");
-  mass_spring_sim::ros_layer::SimulationNode node{ros::NodeHandle(), ros::NodeHandle("~")};
-  if (const mass_spring_sim::Status st = node.init(); !st) {
-    ROS_FATAL("mass_spring_node: %s", st.message.c_str());
-    return 1;
+  namespace rl = mass_spring_sim::ros_layer;
+  // Our own SIGINT / SIGTERM handlers (shutdown.h): the loop stops between two substeps and the
+  // node is torn down here, on this thread, before ROS shuts down.
+  ros::init(argc, argv, "mass_spring_node", ros::init_options::NoSigintHandler);
+  rl::install_shutdown_handlers();
+  int rc = 0;
+  {
+    rl::SimulationNode node{ros::NodeHandle(), ros::NodeHandle("~")};
+    if (const mass_spring_sim::Status st = node.init(); !st) {
+      ROS_FATAL("mass_spring_node: %s", st.message.c_str());
+      rc = 1;
+    } else {
+      node.run();
+    }
   }
-  node.run();
-  return 0;
+  ros::shutdown();
+  return rc;
 }

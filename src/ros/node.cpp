@@ -12,6 +12,7 @@
 #include "mass_spring_sim/core/scene.h"
 #include "mass_spring_sim/ros/conversions.h"
 #include "mass_spring_sim/ros/obstacle_markers.h"
+#include "mass_spring_sim/ros/shutdown.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {
@@ -24,6 +25,9 @@ constexpr double kMaxLagS = 0.1;
 // Paused, the loop still serves callbacks and publishes at this period [s].
 constexpr double kPausedSleepS = 0.002;
 constexpr int kMaxStepService = 100000;
+// Longest single sleep of the pacing [s]: a shutdown request is seen within it even at a tiny
+// real-time factor.
+constexpr double kMaxSleepS = 0.05;
 
 ros::WallDuration period(double rate_hz) { return ros::WallDuration(1.0 / rate_hz); }
 
@@ -186,13 +190,23 @@ bool SimulationNode::outer_step() {
   }
   last_substeps_ = n;
   const double t0 = world_->state().time_s;
-  const int good = world_->step_n(n);
+  // One substep at a time, so that a shutdown request (SIGINT) ends even an outer step of many
+  // thousands of substeps within one substep; the outer step is then left unfinished.
+  int good = 0;
+  bool unstable = false;
+  while (good < n && !shutdown_requested()) {
+    if (!world_->step()) {
+      unstable = true;
+      break;
+    }
+    ++good;
+  }
   const double advanced = world_->state().time_s - t0;
   if (advanced > 0.0 && std::isfinite(advanced)) clock_s_ += advanced;
   ++outer_steps_;
   window_steps_ += good;
   report_tears();
-  if (good < n) {
+  if (unstable) {
     ROS_WARN_THROTTLE(2.0, "unstable step at t = %.4f s (%s); rolled back, %d events so far",
                       world_->instability().time_s, world_->instability().reason.c_str(),
                       world_->instability_events());
@@ -441,9 +455,13 @@ void SimulationNode::pace() {
   }
   const ros::WallTime due =
       wall_anchor_ + ros::WallDuration((clock_s_ - clock_anchor_s_) / params_.real_time_factor);
-  const ros::WallTime now = ros::WallTime::now();
+  ros::WallTime now = ros::WallTime::now();
   if (due > now) {
-    (due - now).sleep();
+    // In slices, so that a shutdown request is noticed while waiting too.
+    while (due > now && !shutdown_requested()) {
+      std::min(due - now, ros::WallDuration(kMaxSleepS)).sleep();
+      now = ros::WallTime::now();
+    }
   } else if ((now - due).toSec() > kMaxLagS) {
     ++lag_events_;
     ROS_WARN_THROTTLE(5.0, "cannot keep up with real_time_factor %.2f (measured %.2f, %d substeps "
@@ -459,7 +477,7 @@ void SimulationNode::run() {
   wall_anchor_ = window_start_ = start;
   clock_anchor_s_ = window_clock_s_ = clock_s_;
   next_state_ = next_markers_ = next_interaction_ = next_diagnostics_ = next_clock_ = start;
-  while (ros::ok()) {
+  while (!shutdown_requested()) {
     // Every callback (services, marker feedback, /clock) runs here, between two steps.
     ros::spinOnce();
     for (const Command& c : interaction_->take_commands()) {
@@ -595,7 +613,7 @@ bool SimulationNode::on_step(Step::Request& req, Step::Response& res) {
                   std::to_string(req.steps);
   } else {
     res.success = true;
-    for (int k = 0; k < req.steps; ++k) {
+    for (int k = 0; k < req.steps && !shutdown_requested(); ++k) {
       ++res.steps_taken;
       if (!outer_step()) {
         res.success = false;
