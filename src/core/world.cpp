@@ -22,6 +22,11 @@ namespace {
 //   the limit is up to 4x off, so the margin is wide) (kinetic + elastic + m |g| L, L the size of
 //   the body) is blow-up, even when the geometric nonlinearity saturates the growth.
 constexpr int kCheckEvery = 32;
+// Largest factor set_spring_scale() takes on a body's stiffness or damping. omega_max grows as
+// sqrt(k) and the damped limit (Eq. 9 with the correction) shrinks as 1/xi for large xi, so a
+// factor of 1e6 already divides the critical step by 1e3 (stiffness) or more (damping): beyond
+// it the substeps of one outer step explode and the loop stops answering.
+constexpr double kMaxSpringScale = 1e6;
 constexpr int kGrowthChecks = 3;
 constexpr double kGrowthFactor = 4.0;
 constexpr double kEnergyGainFactor = 10.0;
@@ -490,6 +495,14 @@ Status World::check_spring_scale(const std::string& body, double stiffness_scale
   if (!std::isfinite(damping_scale) || damping_scale < 0.0) {
     std::ostringstream m;
     m << "damping_scale: must be >= 0, got " << damping_scale;
+    return Status::error(m.str());
+  }
+  if (stiffness_scale > kMaxSpringScale || damping_scale > kMaxSpringScale) {
+    const bool k = stiffness_scale > kMaxSpringScale;
+    std::ostringstream m;
+    m << (k ? "stiffness_scale" : "damping_scale") << ": must be at most " << kMaxSpringScale
+      << " (the critical step would shrink more than 1000 times), got "
+      << (k ? stiffness_scale : damping_scale);
     return Status::error(m.str());
   }
   return Status::success();

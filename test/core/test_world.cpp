@@ -222,6 +222,13 @@ TEST(Tuning, ChecksAgreeWithTheSettersAndTheGettersShowWhatIsInForce) {
   EXPECT_EQ(bad_scale.message, w.set_spring_scale("rope", 0.0, 1.0).message);
   EXPECT_NE(bad_scale.message.find("stiffness_scale: must be > 0, got 0"), std::string::npos);
   EXPECT_EQ(w.check_spring_scale("sail", 1.0, 1.0).message, "unknown body 'sail'");
+  // Bounded above: a huge factor would make the substeps of one outer step explode.
+  EXPECT_EQ(w.set_spring_scale("rope", 2e6, 1.0).message,
+            "stiffness_scale: must be at most 1e+06 (the critical step would shrink more than "
+            "1000 times), got 2e+06");
+  EXPECT_NE(w.check_spring_scale("rope", 1.0, 1e7).message.find("damping_scale: must be at most"),
+            std::string::npos);
+  EXPECT_TRUE(w.check_spring_scale("rope", 1e6, 1e6));
   EXPECT_EQ(World::check_safety_factor(0.0).message, w.set_safety_factor(0.0).message);
   EXPECT_EQ(World::check_environment_damping(std::numeric_limits<double>::infinity()).message,
             w.set_environment_damping(std::numeric_limits<double>::infinity()).message);

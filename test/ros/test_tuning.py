@@ -212,6 +212,7 @@ class TuningTest(unittest.TestCase):
             ({'stiffness_scale': -1.0}, 'stiffness_scale: must be > 0, got -1'),
             ({'stiffness_scale': float('nan')}, 'stiffness_scale: must be > 0, got nan'),
             ({'damping_scale': -0.5, 'stiffness_scale': 2.0}, 'damping_scale: must be >= 0'),
+            ({'stiffness_scale': 2e6}, 'stiffness_scale: must be at most 1e+06'),
         ]
         n_events = len(self.events.all)
         for change, needle in global_cases:
@@ -225,7 +226,7 @@ class TuningTest(unittest.TestCase):
             self.assertEqual((res['stiffness_scale'], res['damping_scale']), (1.0, 1.0), change)
             self.assertIsNotNone(self.rosout.wait_for(
                 lambda m, n=needle: '~tuning/cloth rejected: ' + n in m.msg, 5.0), needle)
-        self.assertIsNotNone(self.diag.wait_next(5.0, lambda a: 'damping_scale' in (
+        self.assertIsNotNone(self.diag.wait_next(5.0, lambda a: 'at most 1e+06' in (
             diagnostic_value(a, 'last rejected tuning') or '')))
         s1 = self.state.wait_next(5.0, lambda m: m.header.seq > s0.header.seq + 2)
         self.assertEqual(s1.state_hash, s0.state_hash)
