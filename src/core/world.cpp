@@ -243,7 +243,12 @@ void World::set_time_step_auto() {
 int World::substeps_for(double outer_step_s) const {
   const double dt = auto_time_step_s();
   if (!(outer_step_s > 0.0) || !(dt > 0.0)) return 1;
-  return std::max(1, static_cast<int>(std::ceil(outer_step_s / dt - 1e-9)));
+  // Saturates instead of overflowing int (a scene of enormous stiffness has a tiny step).
+  const double n = std::ceil(outer_step_s / dt - 1e-9);
+  if (!(n < static_cast<double>(std::numeric_limits<int>::max()))) {
+    return std::numeric_limits<int>::max();
+  }
+  return std::max(1, static_cast<int>(n));
 }
 
 // ---------------------------------------------------------------------------------------------

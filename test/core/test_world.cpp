@@ -297,5 +297,16 @@ TEST(Substeps, OuterStepSplitsIntoStableSubsteps) {
   EXPECT_EQ(w.substeps_for(auto_dt / 10), 1);
 }
 
+TEST(Substeps, SaturateInsteadOfOverflowing) {
+  // k = 1e30 N/m on 1 kg: dt_cr = 2 / sqrt(4k/m) = 1e-15 s, so a 10 s outer step would need
+  // about 1e16 substeps, far past INT_MAX.
+  World w(model_from_yaml(R"(
+bodies: [{name: r, type: rope, nodes: 2, start: [0, 0, 1], end: [0, 0, 0], mass: 2,
+          stiffness: 1.0e30}])"));
+  EXPECT_LT(w.time_step_s(), 1e-14);
+  EXPECT_EQ(w.substeps_for(10.0), std::numeric_limits<int>::max());
+  EXPECT_EQ(w.substeps_for(w.time_step_s()), 1);
+}
+
 }  // namespace
 }  // namespace mass_spring_sim

@@ -67,7 +67,8 @@ class World {
   bool time_step_auto() const { return dt_auto_; }
   // The integrator's own critical step: stable_omega_dt(xi) / omega_max (+inf for the
   // unconditionally stable methods); the stability() estimate holds omega_max and xi.
-  // Number of substeps of at most the automatic step that fit `outer_step_s` (>= 1).
+  // Number of substeps of at most the automatic step that fit `outer_step_s` (>= 1; saturates
+  // at INT_MAX).
   int substeps_for(double outer_step_s) const;
 
   // --- stepping -----------------------------------------------------------------------------
