@@ -22,7 +22,7 @@ add_compile_options(-fno-math-errno)
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers tf2 tf2_ros
-  diagnostic_updater diagnostic_msgs message_generation)
+  diagnostic_updater diagnostic_msgs rosbag message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(OpenMP REQUIRED)
@@ -43,7 +43,7 @@ catkin_package(
   INCLUDE_DIRS include
   LIBRARIES mass_spring_core
   CATKIN_DEPENDS roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers
-                 tf2 tf2_ros diagnostic_updater diagnostic_msgs message_runtime
+                 tf2 tf2_ros diagnostic_updater diagnostic_msgs rosbag message_runtime
   DEPENDS EIGEN3
   CFG_EXTRAS mass_spring_sim-extras.cmake)  # the -march flag, for packages that use the core
 
@@ -62,7 +62,9 @@ add_library(mass_spring_core
   src/core/integrators/implicit_euler.cpp
   src/core/integrators/projective_dynamics.cpp
   src/core/stability.cpp
-  src/core/world.cpp)
+  src/core/world.cpp
+  src/core/command.cpp
+  src/core/state_file.cpp)
 target_include_directories(mass_spring_core PUBLIC include)
 target_include_directories(mass_spring_core SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 target_link_libraries(mass_spring_core PUBLIC yaml-cpp OpenMP::OpenMP_CXX)
@@ -100,6 +102,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_extremes.cpp
     test/core/test_fuzz_regressions.cpp
     test/core/test_surgical.cpp
+    test/core/test_replay.cpp
     test/core/alloc_counter.cpp
     test/core/main.cpp)
   if(TARGET test_core)

@@ -25,12 +25,12 @@
   <depend>tf2_ros</depend>
   <depend>diagnostic_updater</depend>
   <depend>diagnostic_msgs</depend>
+  <depend>rosbag</depend>
   <build_depend>message_generation</build_depend>
   <exec_depend>message_runtime</exec_depend>
 
   <test_depend>rosunit</test_depend>
   <test_depend>roslaunch</test_depend>
-  <test_depend>rosbag</test_depend>
   <test_depend>rospy</test_depend>
   <test_depend>tf2_msgs</test_depend>
   <test_depend>rosgraph_msgs</test_depend>

@@ -22,6 +22,8 @@ add_rostest(test/ros/recovery.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/integrator.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/reaction.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/tf_tools.test DEPENDENCIES mass_spring_node)
+# Exact record and replay (rosbag of ~events, ~replay), ~save_state / ~load_state.
+add_rostest(test/ros/replay.test DEPENDENCIES mass_spring_node)
 
 # The shipped launch files resolve (packages, node types, args); rviz is not needed for that.
 find_package(roslaunch REQUIRED)

@@ -1,5 +1,7 @@
 #include "mass_spring_sim/core/model.h"
 
+#include "mass_spring_sim/core/hash.h"
+
 namespace mass_spring_sim {
 
 std::string body_type_name(BodyType type) {
@@ -54,6 +56,44 @@ bool Model::has_spring_damping() const {
     if (d > 0.0) return true;
   }
   return false;
+}
+
+std::uint64_t model_fingerprint(const Model& m) {
+  Fnv1a h;
+  h.value(m.node_count());
+  h.array(m.mass);
+  h.matrix(m.initial_positions);
+  h.matrix(m.initial_velocities);
+  h.array(m.initially_pinned);
+  h.value(m.spring_count());
+  h.array(m.springs.i);
+  h.array(m.springs.j);
+  h.array(m.springs.stiffness);
+  h.array(m.springs.damping);
+  h.array(m.springs.rest_length);
+  h.array(m.springs.family);
+  h.array(m.springs.tear_length);
+  h.array(m.triangles);
+  for (const Body& b : m.bodies) {
+    h.text(b.name);
+    h.value(b.first_node);
+    h.value(b.node_count);
+    h.value(b.first_spring);
+    h.value(b.spring_count);
+  }
+  for (const Obstacle& o : m.obstacles) {
+    h.text(o.name);
+    h.value(o.type);
+    h.bytes(o.point.data(), 3 * sizeof(double));
+    h.bytes(o.normal.data(), 3 * sizeof(double));
+    h.bytes(o.end.data(), 3 * sizeof(double));
+    h.value(o.radius_m);
+  }
+  h.bytes(m.settings.gravity_m_per_s2.data(), 3 * sizeof(double));
+  h.value(m.settings.time_step_auto);
+  h.value(m.settings.time_step_s);
+  h.value(m.settings.max_time_step_s);
+  return h.get();
 }
 
 }  // namespace mass_spring_sim

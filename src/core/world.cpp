@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "mass_spring_sim/core/forces.h"
+#include "mass_spring_sim/core/hash.h"
 
 namespace mass_spring_sim {
 
@@ -415,31 +416,62 @@ Status World::pin(const std::string& body, const std::vector<int>& nodes, bool p
 }
 
 Status World::grab(const std::string& body, int node, const Eigen::Vector3d& target) {
+  return grab(body, std::vector<int>{node}, std::vector<Eigen::Vector3d>{target});
+}
+
+Status World::grab(const std::string& body, const std::vector<int>& nodes,
+                   const std::vector<Eigen::Vector3d>& targets) {
   int b = 0;
-  Status s = check_nodes(body, {node}, &b);
+  Status s = check_nodes(body, nodes, &b);
   if (!s) return s;
-  if (!target.allFinite()) return Status::error("target: not finite");
-  const int g = model_.bodies[b].first_node + node;
-  state_.target.col(g) = target;
-  if (state_.grabbed[g]) {  // moving the target changes no topology: no re-estimate
-    snapshot_.target.col(g) = target;
-    return Status::success();
+  if (targets.size() != nodes.size()) {
+    std::ostringstream m;
+    m << "targets: " << targets.size() << " given for " << nodes.size() << " nodes";
+    return Status::error(m.str());
   }
-  state_.grabbed[g] = 1;
-  rebuild_fixed_nodes();
-  on_change();
+  for (std::size_t k = 0; k < targets.size(); ++k) {
+    if (!targets[k].allFinite()) {
+      return Status::error((nodes.size() == 1 ? std::string("target")
+                                              : "targets[" + std::to_string(k) + "]") +
+                           ": not finite");
+    }
+  }
+  bool newly_grabbed = false;
+  for (std::size_t k = 0; k < nodes.size(); ++k) {
+    const int g = model_.bodies[b].first_node + nodes[k];
+    state_.target.col(g) = targets[k];
+    if (state_.grabbed[g]) {  // moving the target changes no topology: no re-estimate
+      snapshot_.target.col(g) = targets[k];
+    } else {
+      state_.grabbed[g] = 1;
+      newly_grabbed = true;
+    }
+  }
+  if (newly_grabbed) {
+    rebuild_fixed_nodes();
+    on_change();
+  }
   return Status::success();
 }
 
 Status World::release(const std::string& body, int node) {
+  return release(body, std::vector<int>{node});
+}
+
+Status World::release(const std::string& body, const std::vector<int>& nodes) {
   int b = 0;
-  Status s = check_nodes(body, {node}, &b);
+  Status s = check_nodes(body, nodes, &b);
   if (!s) return s;
-  const int g = model_.bodies[b].first_node + node;
-  if (!state_.grabbed[g]) return Status::error(node_name(model_, b, node) + " is not grabbed");
-  state_.grabbed[g] = 0;
-  // A pinned node released stays pinned where it was let go.
-  if (state_.pinned[g]) state_.target.col(g) = state_.x.col(g);
+  for (int node : nodes) {
+    if (!state_.grabbed[model_.bodies[b].first_node + node])
+      return Status::error(node_name(model_, b, node) + " is not grabbed");
+  }
+  for (int node : nodes) {
+    const int g = model_.bodies[b].first_node + node;
+    state_.grabbed[g] = 0;
+    // A pinned node released stays pinned where it was let go.
+    if (state_.pinned[g]) state_.target.col(g) = state_.x.col(g);
+  }
   rebuild_fixed_nodes();
   on_change();
   return Status::success();
@@ -760,22 +792,229 @@ Status World::group_load(const std::string& body, const std::vector<int>& nodes,
 }
 
 std::uint64_t World::state_hash() const {
-  std::uint64_t h = 1469598103934665603ull;
-  auto bytes = [&h](const void* data, std::size_t n) {
-    const unsigned char* p = static_cast<const unsigned char*>(data);
-    for (std::size_t k = 0; k < n; ++k) {
-      h ^= p[k];
-      h *= 1099511628211ull;
+  Fnv1a h;
+  h.matrix(state_.x);
+  h.matrix(state_.x_prev);
+  h.matrix(state_.v);
+  h.matrix(state_.target);
+  h.array(state_.pinned);
+  h.array(state_.alive);
+  h.array(state_.grabbed);
+  h.array(state_.spring_alive);
+  h.value(state_.time_s);
+  h.value(state_.step);
+  for (const Eigen::Isometry3d& pose : obstacle_pose_) h.bytes(pose.data(), 16 * sizeof(double));
+  return h.get();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Save and load
+
+WorldState World::world_state() const {
+  WorldState w;
+  w.state = state_;
+  w.integrator = integrator_->type();
+  w.carried = integrator_->carried();
+  w.time_step_s = dt_s_;
+  w.time_step_auto = dt_auto_;
+  w.recovery_scale = recovery_scale_;
+  w.stiffness_scale = stiffness_scale_;
+  w.damping_scale = damping_scale_;
+  w.environment_damping_per_s = environment_damping_per_s_;
+  w.safety_factor = safety_factor_;
+  w.projective_iterations = projective_iterations_;
+  w.stability = stability_;
+  w.obstacle_poses = obstacle_pose_;
+  w.last_check_energy_j = last_check_energy_j_;
+  w.growth_checks = growth_checks_;
+  w.energy_reference_pending = energy_reference_pending_;
+  w.reference_energy_j = reference_energy_j_;
+  w.reference_scale_j = reference_scale_j_;
+  w.instability_events = instability_events_;
+  return w;
+}
+
+namespace {
+
+std::string shape(const Eigen::Matrix3Xd& m) {
+  return std::to_string(m.rows()) + " x " + std::to_string(m.cols());
+}
+
+// A 3 x n matrix of finite values, or an error naming `field` and the first bad entry.
+Status check_field(const char* field, const Eigen::Matrix3Xd& m, int n) {
+  if (m.rows() != 3 || m.cols() != n) {
+    return Status::error(std::string(field) + ": " + shape(m) + " given, the scene has 3 x " +
+                         std::to_string(n));
+  }
+  for (Eigen::Index c = 0; c < m.cols(); ++c) {
+    for (int r = 0; r < 3; ++r) {
+      if (!std::isfinite(m(r, c))) {
+        return Status::error(std::string(field) + "(" + std::to_string(r) + ", " +
+                             std::to_string(c) + "): not finite");
+      }
     }
-  };
-  bytes(state_.x.data(), sizeof(double) * state_.x.size());
-  bytes(state_.v.data(), sizeof(double) * state_.v.size());
-  bytes(state_.pinned.data(), state_.pinned.size());
-  bytes(state_.alive.data(), state_.alive.size());
-  bytes(state_.grabbed.data(), state_.grabbed.size());
-  bytes(state_.spring_alive.data(), state_.spring_alive.size());
-  bytes(&state_.step, sizeof state_.step);
-  return h;
+  }
+  return Status::success();
+}
+
+Status check_flags(const char* field, const std::vector<std::uint8_t>& f, std::size_t n,
+                   const char* what) {
+  if (f.size() != n) {
+    return Status::error(std::string(field) + ": " + std::to_string(f.size()) +
+                         " given, the scene has " + std::to_string(n) + " " + what);
+  }
+  for (std::size_t k = 0; k < f.size(); ++k) {
+    if (f[k] > 1) {
+      return Status::error(std::string(field) + "[" + std::to_string(k) + "]: must be 0 or 1, got " +
+                           std::to_string(f[k]));
+    }
+  }
+  return Status::success();
+}
+
+Status check_scalar(const char* field, double value, bool ok, const char* rule) {
+  if (std::isfinite(value) && ok) return Status::success();
+  std::ostringstream m;
+  m << field << ": must be " << rule << ", got " << value;
+  return Status::error(m.str());
+}
+
+}  // namespace
+
+Status World::set_state(const WorldState& w) {
+  const int n = model_.node_count();
+  const std::size_t nb = model_.bodies.size();
+  const State& s = w.state;
+  // --- validate everything; nothing changes until it all passed ---
+  for (const auto& [field, m] : {std::pair<const char*, const Eigen::Matrix3Xd*>{"x", &s.x},
+                                 {"x_prev", &s.x_prev}, {"v", &s.v}, {"target", &s.target}}) {
+    if (Status st = check_field(field, *m, n); !st) return st;
+  }
+  if (Status st = check_flags("pinned", s.pinned, n, "nodes"); !st) return st;
+  if (Status st = check_flags("alive", s.alive, n, "nodes"); !st) return st;
+  if (Status st = check_flags("grabbed", s.grabbed, n, "nodes"); !st) return st;
+  if (Status st = check_flags("spring_alive", s.spring_alive, model_.springs.size(), "springs"); !st)
+    return st;
+  for (int k = 0; k < n; ++k) {
+    if (!s.alive[k] && (s.pinned[k] || s.grabbed[k])) {
+      return Status::error(std::string(s.pinned[k] ? "pinned" : "grabbed") + "[" +
+                           std::to_string(k) + "]: node " + std::to_string(k) +
+                           " is cut (alive = 0)");
+    }
+  }
+  for (int k = 0; k < model_.spring_count(); ++k) {
+    const int i = model_.springs.i[k], j = model_.springs.j[k];
+    if (s.spring_alive[k] && (!s.alive[i] || !s.alive[j])) {
+      return Status::error("spring_alive[" + std::to_string(k) + "]: spring " +
+                           std::to_string(k) + " joins node " + std::to_string(s.alive[i] ? j : i) +
+                           ", which is cut");
+    }
+  }
+  if (Status st = check_scalar("time", s.time_s, s.time_s >= 0.0, ">= 0 s and finite"); !st)
+    return st;
+  if (s.step < 0) return Status::error("step: must be >= 0, got " + std::to_string(s.step));
+  if (Status st = check_scalar("time_step", w.time_step_s, w.time_step_s > 0.0, "> 0 s and finite");
+      !st)
+    return st;
+  if (Status st = check_scalar("recovery_scale", w.recovery_scale,
+                               w.recovery_scale >= 1.0 / 64.0 && w.recovery_scale <= 1.0,
+                               "in [1/64, 1]");
+      !st)
+    return st;
+  if (w.stiffness_scale.size() != nb || w.damping_scale.size() != nb) {
+    return Status::error("stiffness_scale, damping_scale: one per body expected (" +
+                         std::to_string(nb) + "), got " + std::to_string(w.stiffness_scale.size()) +
+                         " and " + std::to_string(w.damping_scale.size()));
+  }
+  for (std::size_t b = 0; b < nb; ++b) {
+    if (Status st = check_scalar("stiffness_scale", w.stiffness_scale[b], w.stiffness_scale[b] > 0.0,
+                                 "> 0");
+        !st)
+      return st;
+    if (Status st = check_scalar("damping_scale", w.damping_scale[b], w.damping_scale[b] >= 0.0,
+                                 ">= 0");
+        !st)
+      return st;
+  }
+  if (Status st = check_scalar("environment_damping", w.environment_damping_per_s,
+                               w.environment_damping_per_s >= 0.0, ">= 0 1/s");
+      !st)
+    return st;
+  if (Status st = check_scalar("safety_factor", w.safety_factor,
+                               w.safety_factor > 0.0 && w.safety_factor <= 1.0, "in (0, 1]");
+      !st)
+    return st;
+  if (w.projective_iterations < 1 || w.projective_iterations > 1000) {
+    return Status::error("projective_iterations: must be in 1..1000, got " +
+                         std::to_string(w.projective_iterations));
+  }
+  // The estimate may be +inf (no spring limits the step), never NaN or negative.
+  if (!(w.stability.omega_max_rad_per_s >= 0.0) || !std::isfinite(w.stability.omega_max_rad_per_s) ||
+      !(w.stability.damping_ratio >= 0.0) || !(w.stability.critical_time_step_s > 0.0)) {
+    return Status::error("stability: omega_max, damping_ratio must be >= 0 and finite, "
+                         "critical_time_step > 0");
+  }
+  if (w.obstacle_poses.size() != model_.obstacles.size()) {
+    return Status::error("obstacle_poses: " + std::to_string(w.obstacle_poses.size()) +
+                         " given, the scene has " + std::to_string(model_.obstacles.size()) +
+                         " obstacles");
+  }
+  for (std::size_t k = 0; k < w.obstacle_poses.size(); ++k) {
+    const Eigen::Matrix3d r = w.obstacle_poses[k].linear();
+    if (!w.obstacle_poses[k].matrix().allFinite() ||
+        !(r.transpose() * r).isIdentity(1e-9) || !w.obstacle_poses[k].matrix().row(3).isApprox(
+                                                      Eigen::RowVector4d(0, 0, 0, 1))) {
+      return Status::error("obstacle_poses[" + std::to_string(k) +
+                           "]: not a finite rigid transform");
+    }
+  }
+  if (integrator_name(w.integrator) == "unknown") return Status::error("integrator: unknown");
+  const std::size_t carried = make_integrator(w.integrator)->carried().size();
+  if (w.carried.size() != carried) {
+    return Status::error("carried: " + std::to_string(w.carried.size()) + " fields given, " +
+                         integrator_name(w.integrator) + " carries " + std::to_string(carried));
+  }
+  for (const Eigen::Matrix3Xd& f : w.carried) {
+    if (Status st = check_field("carried", f, n); !st) return st;
+  }
+  for (double e : {w.last_check_energy_j, w.reference_energy_j, w.reference_scale_j}) {
+    if (!std::isfinite(e)) return Status::error("energy reference: not finite");
+  }
+  if (w.growth_checks < 0 || w.instability_events < 0)
+    return Status::error("growth_checks, instability_events: must be >= 0");
+
+  // --- apply: the restored estimate and dt, no restart (x_prev is part of the state) ---
+  state_ = s;
+  if (integrator_->type() != w.integrator) integrator_ = make_integrator(w.integrator);
+  dt_s_ = w.time_step_s;
+  dt_auto_ = w.time_step_auto;
+  recovery_scale_ = w.recovery_scale;
+  stiffness_scale_ = w.stiffness_scale;
+  damping_scale_ = w.damping_scale;
+  environment_damping_per_s_ = w.environment_damping_per_s;
+  safety_factor_ = w.safety_factor;
+  projective_iterations_ = w.projective_iterations;
+  stability_ = w.stability;
+  obstacle_pose_ = w.obstacle_poses;
+  torn_.clear();
+  instability_ = InstabilityReport{};
+  instability_events_ = w.instability_events;
+  live_triangles_.clear();
+  for (std::size_t t = 0; t < model_.triangles.size(); ++t) {
+    live_triangles_.push_back(static_cast<int>(t));
+  }
+  rebuild_active_springs();
+  remove_dead_triangles();
+  rebuild_fixed_nodes();
+  integrator_->prepare(model_, active_, step_params(), state_, scratch_);
+  integrator_->set_carried(w.carried);
+  last_check_energy_j_ = w.last_check_energy_j;
+  growth_checks_ = w.growth_checks;
+  energy_reference_pending_ = w.energy_reference_pending;
+  reference_energy_j_ = w.reference_energy_j;
+  reference_scale_j_ = w.reference_scale_j;
+  take_snapshot();
+  return Status::success();
 }
 
 }  // namespace mass_spring_sim

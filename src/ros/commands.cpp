@@ -5,50 +5,6 @@
 namespace mass_spring_sim {
 namespace ros_layer {
 
-const char* command_name(Command::Type type) {
-  switch (type) {
-    case Command::Type::kPin:
-      return "pin";
-    case Command::Type::kUnpin:
-      return "unpin";
-    case Command::Type::kGrab:
-      return "grab";
-    case Command::Type::kRelease:
-      return "release";
-    case Command::Type::kCut:
-      return "cut";
-  }
-  return "unknown";
-}
-
-CommandResult apply(World& world, const Command& c) {
-  CommandResult r;
-  switch (c.type) {
-    case Command::Type::kPin:
-      r.status = world.pin(c.body, c.nodes, true, c.positions);
-      break;
-    case Command::Type::kUnpin:
-      r.status = world.pin(c.body, c.nodes, false, c.positions);
-      break;
-    case Command::Type::kGrab:
-      if (c.nodes.size() != 1 || c.positions.size() != 1)
-        r.status = Status::error("grab: needs exactly one node and one target");
-      else
-        r.status = world.grab(c.body, c.nodes[0], c.positions[0]);
-      break;
-    case Command::Type::kRelease:
-      if (c.nodes.size() != 1)
-        r.status = Status::error("release: needs exactly one node");
-      else
-        r.status = world.release(c.body, c.nodes[0]);
-      break;
-    case Command::Type::kCut:
-      r.status = world.cut(c.body, c.nodes, &r.springs_removed);
-      break;
-  }
-  return r;
-}
-
 Event make_event(const World& world, const std::string& what, const std::string& detail) {
   Event e;
   e.what = what;
@@ -59,14 +15,49 @@ Event make_event(const World& world, const std::string& what, const std::string&
 }
 
 Event make_event(const World& world, const Command& c, const CommandResult& result) {
-  Event e = make_event(world, command_name(c.type),
-                       c.type == Command::Type::kCut
-                           ? "springs_removed=" + std::to_string(result.springs_removed)
-                           : std::string());
-  e.body = c.body;
+  std::string detail;
+  if (c.type == Command::Type::kCut) detail = "springs_removed=" + std::to_string(result.springs_removed);
+  if (c.type == Command::Type::kSetIntegrator) detail = c.name;
+  Event e = make_event(world, command_name(c.type), detail);
+  e.body = c.type == Command::Type::kObstaclePose ? c.name : c.body;
   e.nodes = c.nodes;
   for (const Eigen::Vector3d& p : c.positions) e.targets.push_back(to_point(p));
+  e.values = c.values;
+  if (c.type == Command::Type::kObstaclePose) {
+    // [R | t] row by row: the exact doubles the world was given (a quaternion would round).
+    e.values.clear();
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 4; ++k) e.values.push_back(c.pose.matrix()(r, k));
+  }
   return e;
+}
+
+EventKind classify(const Event& e, Command* c, std::string* error) {
+  if (e.what == "instability" || e.what == "tear") return EventKind::kOutcome;
+  if (e.what == "load_scene" || e.what == "load_state") return EventKind::kNodeLevel;
+  Command::Type type;
+  std::string what = e.what;
+  if (what == "attach") what = "grab";  // attach grabs the nodes at their recorded targets
+  if (what == "detach") what = "release";
+  if (!parse_command(what, &type)) return EventKind::kNone;
+  *c = Command();
+  c->type = type;
+  c->body = e.body;
+  c->nodes.assign(e.nodes.begin(), e.nodes.end());
+  for (const auto& p : e.targets) c->positions.push_back(to_eigen(p));
+  c->values = e.values;
+  if (type == Command::Type::kSetIntegrator) c->name = e.detail;
+  if (type == Command::Type::kObstaclePose) {
+    if (e.values.size() != 12) {
+      *error = "obstacle_pose event without its 12 values [R | t]";
+      return EventKind::kNone;
+    }
+    c->name = e.body;
+    c->values.clear();
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 4; ++k) c->pose.matrix()(r, k) = e.values[static_cast<std::size_t>(4 * r + k)];
+  }
+  return EventKind::kCommand;
 }
 
 }  // namespace ros_layer

@@ -2,14 +2,18 @@
 
 #include <geometry_msgs/TransformStamped.h>
 #include <geometry_msgs/WrenchStamped.h>
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
 #include <rosgraph_msgs/Clock.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <sstream>
 
 #include "mass_spring_sim/core/scene.h"
+#include "mass_spring_sim/core/state_file.h"
 #include "mass_spring_sim/ros/conversions.h"
 #include "mass_spring_sim/ros/obstacle_markers.h"
 
@@ -24,6 +28,17 @@ constexpr double kMaxLagS = 0.1;
 // Paused, the loop still serves callbacks and publishes at this period [s].
 constexpr double kPausedSleepS = 0.002;
 constexpr int kMaxStepService = 100000;
+constexpr std::uint32_t kEventQueue = 10000;
+// A replay waits for a recorded instability until the world is this many steps past the step it
+// was recorded at (the step it was rolled back to): a roll-back goes back a few blow-up checks
+// (32 steps each) and one outer step, far fewer.
+constexpr std::int64_t kInstabilityWindowSteps = 4096;
+
+std::string hex(std::uint64_t v) {
+  std::ostringstream s;
+  s << std::hex << v;
+  return s.str();
+}
 
 ros::WallDuration period(double rate_hz) { return ros::WallDuration(1.0 / rate_hz); }
 
@@ -64,10 +79,13 @@ Status SimulationNode::init() {
   std::unique_ptr<World> world;
   if (Status st = load_world(scene_path_, start_file, &world); !st) return st;
   if (Status st = init_scene_access(start_file); !st) return st;
+  if (Status st = init_state_access(); !st) return st;
 
   state_pub_.advertise(pnh_, "state", 100);
   markers_pub_ = pnh_.advertise<visualization_msgs::MarkerArray>("markers", 2);
-  events_pub_ = pnh_.advertise<Event>("events", 100);
+  // A replay at real_time_factor 0 (or a fast tf) publishes bursts of events: a deep queue, so
+  // that a recorder keeps every one (a few hundred bytes each).
+  events_pub_ = pnh_.advertise<Event>("events", kEventQueue);
   if (params_.publish_clock) clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
   interaction_ = std::make_unique<Interaction>(pnh_, params_.max_pin_handles);
   tf_listener_ = std::make_unique<tf2_ros::TransformListener>(tf_buffer_, nh_);
@@ -86,6 +104,11 @@ Status SimulationNode::init() {
       pnh_.advertiseService("set_integrator", &SimulationNode::on_set_integrator, this));
   services_.push_back(pnh_.advertiseService("attach", &SimulationNode::on_attach, this));
   services_.push_back(pnh_.advertiseService("detach", &SimulationNode::on_detach, this));
+  services_.push_back(pnh_.advertiseService("save_state", &SimulationNode::on_save_state, this));
+  services_.push_back(pnh_.advertiseService("load_state", &SimulationNode::on_load_state, this));
+  if (!params_.replay_bag.empty()) {
+    if (Status st = open_replay(params_.replay_bag); !st) return st;
+  }
 
   diagnostics_ = std::make_unique<diagnostic_updater::Updater>(nh_, pnh_);
   diagnostics_->setHardwareID("mass_spring_sim");
@@ -240,21 +263,52 @@ bool SimulationNode::lookup(const std::string& frame, Eigen::Isometry3d* pose,
 }
 
 void SimulationNode::follow_tf() {
+  // Every change tf makes goes through execute(), so it is on ~events like any other command;
+  // only when the pose really changed (tf runs at its own rate): a still frame costs no event.
   Eigen::Isometry3d pose;
   std::string error;
-  for (const Obstacle& o : world_->model().obstacles) {
+  const std::vector<Obstacle>& obstacles = world_->model().obstacles;
+  for (std::size_t k = 0; k < obstacles.size(); ++k) {
+    const Obstacle& o = obstacles[k];
     if (o.frame_id.empty()) continue;
-    if (lookup(o.frame_id, &pose, &error)) {
-      world_->set_obstacle_pose(o.name, pose);
-    } else {
+    if (!lookup(o.frame_id, &pose, &error)) {
       ROS_WARN_THROTTLE(5.0, "obstacle '%s' stays where it is: %s", o.name.c_str(), error.c_str());
+      continue;
     }
+    if (pose.matrix() == world_->obstacle_poses()[k].matrix()) continue;
+    Command c;
+    c.type = Command::Type::kObstaclePose;
+    c.name = o.name;
+    c.pose = pose;
+    execute(c, "follows '" + o.frame_id + "'");
   }
   for (std::size_t a = 0; a < attachments_.size();) {
     Attachment& at = attachments_[a];
+    // A node cut since it was attached leaves the attachment.
+    for (std::size_t k = 0; k < at.nodes.size();) {
+      int g = 0;
+      if (world_->resolve(at.body, at.nodes[k], &g) && world_->state().alive[static_cast<std::size_t>(g)]) {
+        ++k;
+      } else {
+        at.nodes.erase(at.nodes.begin() + static_cast<std::ptrdiff_t>(k));
+        at.offsets.erase(at.offsets.begin() + static_cast<std::ptrdiff_t>(k));
+      }
+    }
+    if (at.nodes.empty()) {
+      attachments_.erase(attachments_.begin() + static_cast<std::ptrdiff_t>(a));
+      continue;
+    }
     if (lookup(at.frame_id, &pose, &error)) {
-      for (std::size_t k = 0; k < at.nodes.size(); ++k)
-        world_->grab(at.body, at.nodes[k], pose * at.offsets[k]);
+      Command c{Command::Type::kGrab, at.body, at.nodes, {}};
+      bool moved = false;
+      for (std::size_t k = 0; k < at.nodes.size(); ++k) {
+        int g = 0;
+        world_->resolve(at.body, at.nodes[k], &g);
+        c.positions.push_back(pose * at.offsets[k]);
+        moved = moved || c.positions.back() != world_->state().target.col(g) ||
+                !world_->state().grabbed[static_cast<std::size_t>(g)];
+      }
+      if (moved) execute(c, "follows '" + at.frame_id + "'");
     } else {
       ROS_WARN_THROTTLE(5.0, "attached nodes of '%s' hold still: %s", at.body.c_str(),
                         error.c_str());
@@ -263,13 +317,14 @@ void SimulationNode::follow_tf() {
     if (at.detach_force_n > 0.0 &&
         world_->group_load(at.body, at.nodes, &force, nullptr, nullptr) &&
         force.norm() > at.detach_force_n) {
-      for (int node : at.nodes) world_->release(at.body, node);
-      Event e = make_event(*world_, "detach", "detach_force exceeded: |f| = " +
-                                                  std::to_string(force.norm()) + " N > " +
-                                                  std::to_string(at.detach_force_n) + " N");
-      e.body = at.body;
-      e.nodes = at.nodes;
-      publish_event(e);
+      // On ~events as "detach" (a replay releases the nodes at this step).
+      const Command release{Command::Type::kRelease, at.body, at.nodes, {}};
+      const CommandResult r = apply(*world_, release);
+      Event e = make_event(*world_, release, r);
+      e.what = "detach";
+      e.detail = "detach_force exceeded: |f| = " + std::to_string(force.norm()) + " N > " +
+                 std::to_string(at.detach_force_n) + " N";
+      if (r.status) publish_event(e);
       attachments_.erase(attachments_.begin() + static_cast<std::ptrdiff_t>(a));
       continue;
     }
@@ -323,9 +378,13 @@ void SimulationNode::publish_reactions(const ros::Time& stamp) {
   }
 }
 
-CommandResult SimulationNode::execute(const Command& command) {
+CommandResult SimulationNode::execute(const Command& command, const std::string& detail) {
   const CommandResult result = apply(*world_, command);
-  if (result.status) publish_event(make_event(*world_, command, result));
+  if (result.status) {
+    Event e = make_event(*world_, command, result);
+    if (!detail.empty()) e.detail = e.detail.empty() ? detail : e.detail + "; " + detail;
+    publish_event(e);
+  }
   return result;
 }
 
@@ -333,7 +392,134 @@ void SimulationNode::publish_event(Event event) {
   event.header.seq = event_seq_++;
   event.header.stamp = stamp_now();
   event.header.frame_id = frame_id_;
+  event.state_hash = world_->state_hash();
   events_pub_.publish(event);
+  if (replay_active_ && (event.what == "instability" || event.what == "tear")) replay_outcome(event);
+}
+
+// --- replay -----------------------------------------------------------------------------------
+
+Status SimulationNode::open_replay(const std::string& path) {
+  try {
+    rosbag::Bag bag(path, rosbag::bagmode::Read);
+    rosbag::View view(bag, rosbag::TypeQuery("mass_spring_sim/Event"));
+    for (const rosbag::MessageInstance& m : view) {
+      const Event::ConstPtr e = m.instantiate<Event>();
+      if (e) replay_events_.push_back(*e);
+    }
+  } catch (const rosbag::BagException& e) {
+    return Status::error("~replay: '" + path + "': " + e.what());
+  }
+  if (replay_events_.empty())
+    return Status::error("~replay: '" + path + "': no mass_spring_sim/Event messages in the bag");
+  // A gap in header.seq is a lost event: the replay could not be exact.
+  for (std::size_t k = 1; k < replay_events_.size(); ++k) {
+    if (replay_events_[k].header.seq != replay_events_[k - 1].header.seq + 1) {
+      return Status::error("~replay: '" + path + "': events missing in the bag (seq " +
+                           std::to_string(replay_events_[k - 1].header.seq) + " is followed by " +
+                           std::to_string(replay_events_[k].header.seq) + ")");
+    }
+  }
+  replay_active_ = true;
+  ROS_INFO("mass_spring_node: replaying %zu events of '%s' (steps %ld to %ld)",
+           replay_events_.size(), path.c_str(), static_cast<long>(replay_events_.front().step),
+           static_cast<long>(replay_events_.back().step));
+  return Status::success();
+}
+
+bool SimulationNode::refuse_during_replay(std::string* message) const {
+  if (!replay_active_ || applying_recorded_) return false;
+  *message = "replaying a recorded session (~replay): commands are refused until it ends";
+  return true;
+}
+
+void SimulationNode::replay_due() {
+  while (replay_active_ && replay_next_ < replay_events_.size()) {
+    const Event& e = replay_events_[replay_next_];
+    const std::string which = "event " + std::to_string(replay_next_) + " '" + e.what + "'";
+    const std::int64_t step = world_->state().step;
+    Command c;
+    std::string error;
+    const EventKind kind = classify(e, &c, &error);
+    if (!error.empty()) return end_replay("diverged: " + which + ": " + error);
+    if (kind == EventKind::kOutcome) {
+      // Waits for the replay's own (replay_outcome); a tear is reported at the step it happened.
+      const std::int64_t window = e.what == "tear" ? 0 : kInstabilityWindowSteps;
+      if (step > e.step + window) {
+        return end_replay("diverged: " + which + " at step " + std::to_string(e.step) +
+                          " did not happen in the replay (now at step " + std::to_string(step) + ")");
+      }
+      return;
+    }
+    if (step < e.step) return;  // not yet: the loop steps on
+    if (step > e.step) {
+      return end_replay("diverged: " + which + " was recorded at step " + std::to_string(e.step) +
+                        ", the replay is already at step " + std::to_string(step) +
+                        " (the same ~outer_step as the recording?)");
+    }
+    ++replay_next_;
+    Status st;
+    applying_recorded_ = true;
+    if (kind == EventKind::kCommand && c.type == Command::Type::kReset) {
+      std_srvs::Trigger::Request req;
+      std_srvs::Trigger::Response res;
+      on_reset(req, res);
+    } else if (kind == EventKind::kCommand) {
+      st = execute(c, e.detail).status;
+    } else if (kind == EventKind::kNodeLevel && e.what == "load_scene") {
+      LoadScene::Request req;
+      LoadScene::Response res;
+      req.path = e.detail;
+      on_load_scene(req, res);
+      if (!res.success) st = Status::error(res.message);
+    } else if (kind == EventKind::kNodeLevel) {
+      LoadState::Request req;
+      LoadState::Response res;
+      req.path = e.detail;
+      on_load_state(req, res);
+      if (!res.success) st = Status::error(res.message);
+    }
+    applying_recorded_ = false;
+    if (!st) return end_replay("diverged: " + which + " at step " + std::to_string(e.step) +
+                               " was refused: " + st.message);
+    if (world_->state_hash() != e.state_hash) {
+      return end_replay("diverged: after " + which + " at step " + std::to_string(e.step) +
+                        " the state hash is " + hex(world_->state_hash()) + ", recorded " +
+                        hex(e.state_hash));
+    }
+    ++replay_applied_;
+  }
+  if (replay_active_) end_replay("done");
+}
+
+void SimulationNode::replay_outcome(const Event& produced) {
+  const std::string which = "'" + produced.what + "' at step " + std::to_string(produced.step);
+  if (replay_next_ >= replay_events_.size())
+    return end_replay("diverged: the replay produced " + which + ", the recording has no more events");
+  const Event& e = replay_events_[replay_next_];
+  if (e.what != produced.what || e.step != produced.step || e.detail != produced.detail ||
+      e.state_hash != produced.state_hash) {
+    return end_replay("diverged: the replay produced " + which + " (" + produced.detail +
+                      "), the recording's next event is '" + e.what + "' at step " +
+                      std::to_string(e.step) + " (" + e.detail + ")");
+  }
+  ++replay_next_;
+  ++replay_applied_;
+}
+
+void SimulationNode::end_replay(const std::string& how) {
+  replay_active_ = false;
+  paused_ = true;
+  std::ostringstream m;
+  m << "replay " << how << ": " << replay_applied_ << " of " << replay_events_.size()
+    << " events, step " << world_->state().step << ", state hash " << hex(world_->state_hash())
+    << "; paused, commands are taken again";
+  if (how == "done") {
+    ROS_INFO("%s", m.str().c_str());
+  } else {
+    ROS_ERROR("%s", m.str().c_str());
+  }
+  publish_event(make_event(*world_, "replay", m.str()));
 }
 
 ros::Time SimulationNode::stamp_now() const {
@@ -455,12 +641,20 @@ void SimulationNode::run() {
   while (ros::ok()) {
     // Every callback (services, marker feedback, /clock) runs here, between two steps.
     ros::spinOnce();
-    for (const Command& c : interaction_->take_commands()) {
-      const CommandResult r = execute(c);
-      if (!r.status)
-        ROS_DEBUG("interaction %s ignored: %s", command_name(c.type), r.status.message.c_str());
+    const std::vector<Command> commands = interaction_->take_commands();
+    if (replay_active_) {
+      // A replay takes its commands from the recording only (tf included). Paused, it waits
+      // (~start_paused: subscribers and recorders connect first, ~pause false starts it).
+      if (!commands.empty()) ROS_DEBUG("replaying: %zu interactions ignored", commands.size());
+      if (!paused_) replay_due();
+    } else {
+      for (const Command& c : commands) {
+        const CommandResult r = execute(c);
+        if (!r.status)
+          ROS_DEBUG("interaction %s ignored: %s", command_name(c.type), r.status.message.c_str());
+      }
+      follow_tf();
     }
-    follow_tf();
     if (!paused_) {
       outer_step();
       publish_clock();
@@ -519,6 +713,10 @@ void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat)
 // --- services: validate (the World's Status), apply, answer; nothing changes on error --------
 
 bool SimulationNode::on_pin(Pin::Request& req, Pin::Response& res) {
+  if (refuse_during_replay(&res.message)) {
+    res.success = false;
+    return true;
+  }
   Status st = check_finite(req.positions, "positions");
   if (st) {
     Command c{req.pinned ? Command::Type::kPin : Command::Type::kUnpin, req.body,
@@ -532,6 +730,10 @@ bool SimulationNode::on_pin(Pin::Request& req, Pin::Response& res) {
 }
 
 bool SimulationNode::on_grab(Grab::Request& req, Grab::Response& res) {
+  if (refuse_during_replay(&res.message)) {
+    res.success = false;
+    return true;
+  }
   Status st = is_finite(req.target) ? Status::success() : Status::error("target is not finite");
   if (st) st = execute(Command{Command::Type::kGrab, req.body, {req.node}, {to_eigen(req.target)}}).status;
   res.success = st.ok;
@@ -540,6 +742,10 @@ bool SimulationNode::on_grab(Grab::Request& req, Grab::Response& res) {
 }
 
 bool SimulationNode::on_release(Release::Request& req, Release::Response& res) {
+  if (refuse_during_replay(&res.message)) {
+    res.success = false;
+    return true;
+  }
   const Status st = execute(Command{Command::Type::kRelease, req.body, {req.node}, {}}).status;
   res.success = st.ok;
   res.message = st.message;
@@ -547,6 +753,10 @@ bool SimulationNode::on_release(Release::Request& req, Release::Response& res) {
 }
 
 bool SimulationNode::on_cut(Cut::Request& req, Cut::Response& res) {
+  if (refuse_during_replay(&res.message)) {
+    res.success = false;
+    return true;
+  }
   const CommandResult r = execute(
       Command{Command::Type::kCut, req.body, std::vector<int>(req.nodes.begin(), req.nodes.end()), {}});
   res.success = r.status.ok;
@@ -575,6 +785,10 @@ bool SimulationNode::on_nearest_node(NearestNode::Request& req, NearestNode::Res
 }
 
 bool SimulationNode::on_step(Step::Request& req, Step::Response& res) {
+  if (refuse_during_replay(&res.message)) {
+    res.success = false;
+    return true;
+  }
   res.success = false;
   res.steps_taken = 0;
   if (!paused_) {
@@ -602,6 +816,10 @@ bool SimulationNode::on_step(Step::Request& req, Step::Response& res) {
 bool SimulationNode::on_load_scene(LoadScene::Request& req, LoadScene::Response& res) {
   // Untrusted path: resolved (package://), checked against ~scene_dirs and ~max_scene_bytes,
   // then only the canonical file is opened; the scene is built within ~max_nodes/~max_springs.
+  if (refuse_during_replay(&res.message)) {
+    res.success = false;
+    return true;
+  }
   std::unique_ptr<World> world;
   std::string file;
   Status st = req.path.empty() ? Status::error("path: empty") : Status::success();
@@ -627,6 +845,10 @@ bool SimulationNode::on_load_scene(LoadScene::Request& req, LoadScene::Response&
 }
 
 bool SimulationNode::on_reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  if (refuse_during_replay(&res.message)) {
+    res.success = false;
+    return true;
+  }
   world_->reset();
   attachments_.clear();  // reset released every grab
   scene_fixed_dt_ = !world_->time_step_auto();  // reset undoes a recovery (scene's own step)
@@ -647,14 +869,24 @@ bool SimulationNode::on_pause(std_srvs::SetBool::Request& req, std_srvs::SetBool
 
 bool SimulationNode::on_set_integrator(SetIntegrator::Request& req,
                                        SetIntegrator::Response& res) {
-  const Status st = world_->set_integrator(req.integrator);
-  if (st) publish_event(make_event(*world_, "set_integrator", req.integrator));
+  if (refuse_during_replay(&res.message)) {
+    res.success = false;
+    return true;
+  }
+  Command c;
+  c.type = Command::Type::kSetIntegrator;
+  c.name = req.integrator;
+  const Status st = execute(c).status;
   res.success = st.ok;
   res.message = st ? "integrator: " + req.integrator : st.message;
   return true;
 }
 
 bool SimulationNode::on_attach(Attach::Request& req, Attach::Response& res) {
+  if (refuse_during_replay(&res.message)) {
+    res.success = false;
+    return true;
+  }
   res.success = false;
   Attachment at;
   at.body = req.body;
@@ -692,11 +924,17 @@ bool SimulationNode::on_attach(Attach::Request& req, Attach::Response& res) {
       }
       at.offsets.push_back(pose.inverse() * world_->state().x.col(g));
     }
-    for (std::size_t k = 0; k < at.nodes.size(); ++k)
-      world_->grab(at.body, at.nodes[k], pose * at.offsets[k]);
-    Event e = make_event(*world_, "attach", req.frame_id);
-    e.body = at.body;
-    e.nodes = at.nodes;
+    // On ~events as "attach" with the grab targets (a replay grabs the nodes there).
+    Command c{Command::Type::kGrab, at.body, at.nodes, {}};
+    for (std::size_t k = 0; k < at.nodes.size(); ++k) c.positions.push_back(pose * at.offsets[k]);
+    const CommandResult r = apply(*world_, c);
+    if (!r.status) {
+      res.message = r.status.message;
+      return true;
+    }
+    Event e = make_event(*world_, c, r);
+    e.what = "attach";
+    e.detail = req.frame_id;
     publish_event(e);
     attachments_.push_back(std::move(at));
     res.success = true;
@@ -705,15 +943,15 @@ bool SimulationNode::on_attach(Attach::Request& req, Attach::Response& res) {
   return true;
 }
 
-int SimulationNode::detach(const std::string& body, const std::vector<int>& nodes) {
-  int released = 0;
+std::vector<int> SimulationNode::detach(const std::string& body, const std::vector<int>& nodes) {
+  std::vector<int> released;
   for (std::size_t a = 0; a < attachments_.size();) {
     Attachment& at = attachments_[a];
     if (at.body == body) {
       for (std::size_t k = 0; k < at.nodes.size();) {
         if (nodes.empty() || std::count(nodes.begin(), nodes.end(), at.nodes[k]) > 0) {
           world_->release(body, at.nodes[k]);
-          ++released;
+          released.push_back(at.nodes[k]);
           at.nodes.erase(at.nodes.begin() + static_cast<std::ptrdiff_t>(k));
           at.offsets.erase(at.offsets.begin() + static_cast<std::ptrdiff_t>(k));
         } else {
@@ -731,18 +969,84 @@ int SimulationNode::detach(const std::string& body, const std::vector<int>& node
 }
 
 bool SimulationNode::on_detach(Detach::Request& req, Detach::Response& res) {
+  if (refuse_during_replay(&res.message)) {
+    res.success = false;
+    return true;
+  }
   const std::vector<int> nodes(req.nodes.begin(), req.nodes.end());
-  const int released = detach(req.body, nodes);
-  res.success = released > 0;
+  const std::vector<int> released = detach(req.body, nodes);
+  res.success = !released.empty();
   if (res.success) {
+    // The nodes actually released (a replay releases them at this step).
     Event e = make_event(*world_, "detach", "");
     e.body = req.body;
-    e.nodes = nodes;
+    e.nodes = released;
     publish_event(e);
-    res.message = "detached " + std::to_string(released) + " nodes";
+    res.message = "detached " + std::to_string(released.size()) + " nodes";
   } else {
     res.message = "no attached node of '" + req.body + "' matches";
   }
+  return true;
+}
+
+Status SimulationNode::init_state_access() {
+  // ~state_dir, or the ROS home: the one directory state files are read from and written to.
+  if (!params_.state_dir.empty()) {
+    state_dir_ = resolve_path(params_.state_dir);
+    return state_access_.add(state_dir_, "~state_dir");
+  }
+  const char* ros_home = std::getenv("ROS_HOME");
+  const char* home = std::getenv("HOME");
+  state_dir_ = ros_home && *ros_home ? ros_home : home && *home ? std::string(home) + "/.ros" : "";
+  if (Status st = state_access_.add(state_dir_, "~state_dir (default)"); !st)
+    ROS_WARN("%s; ~save_state and ~load_state refuse every path", st.message.c_str());
+  return Status::success();
+}
+
+Status SimulationNode::state_path(const std::string& request, bool write, std::string* file) const {
+  // A relative name is taken inside ~state_dir; the result is checked like any path from a
+  // request (file_access.h: canonical, inside the directory, a regular file).
+  std::string path = request;
+  if (!request.empty() && request.front() != '/' && !state_dir_.empty())
+    path = state_dir_ + "/" + request;
+  if (write) return state_access_.check_write(path, file);
+  return state_access_.check_read(path, max_state_file_bytes(world_->model()),
+                                  "this scene's state file size", file);
+}
+
+bool SimulationNode::on_save_state(SaveState::Request& req, SaveState::Response& res) {
+  std::string file;
+  Status st = state_path(req.path, true, &file);
+  if (st) st = save_state_file(*world_, file);
+  if (st) publish_event(make_event(*world_, "save_state", req.path));
+  res.success = st.ok;
+  res.message = st.message;
+  res.step = world_->state().step;
+  res.state_hash = world_->state_hash();
+  return true;
+}
+
+bool SimulationNode::on_load_state(LoadState::Request& req, LoadState::Response& res) {
+  if (refuse_during_replay(&res.message)) {
+    res.success = false;
+    return true;
+  }
+  std::string file;
+  Status st = state_path(req.path, false, &file);
+  if (st) st = load_state_file(*world_, file);
+  if (st) {
+    // Like a reset: tf grasps and a drag in progress end (saved grabs stay, at their targets).
+    // The loop drives dt itself unless the scene fixed it and no recovery shrank it.
+    attachments_.clear();
+    scene_fixed_dt_ = !world_->model().settings.time_step_auto && world_->recovery_scale() == 1.0;
+    interaction_->set_world(*world_, *markers_, frame_id_);
+    scene_changed_ = true;
+    publish_event(make_event(*world_, "load_state", req.path));
+  }
+  res.success = st.ok;
+  res.message = st.message;
+  res.step = world_->state().step;
+  res.state_hash = world_->state_hash();
   return true;
 }
 

@@ -49,6 +49,8 @@ NodeParams read_params(const ros::NodeHandle& pnh) {
   NodeParams p;
   pnh.param("scene", p.scene_path, p.scene_path);
   pnh.param("frame_id", p.frame_id, p.frame_id);
+  pnh.param("replay", p.replay_bag, p.replay_bag);
+  pnh.param("state_dir", p.state_dir, p.state_dir);
   pnh.param("markers_rate", p.markers_rate_hz, p.markers_rate_hz);
   pnh.param("state_rate", p.state_rate_hz, p.state_rate_hz);
   pnh.param("outer_step", p.outer_step_s, p.outer_step_s);

@@ -48,8 +48,8 @@ class Latest(object):
         return None
 
 
-def state_listener():
-    return Latest(NODE + '/state', State)
+def state_listener(node=NODE):
+    return Latest(node + '/state', State)
 
 
 def markers_listener():
@@ -77,10 +77,10 @@ def wait_for_service(name, timeout=20.0):
 class EventListener(object):
     """Every ~events message since the subscription; wait_for() returns the first that matches."""
 
-    def __init__(self):
+    def __init__(self, node=NODE):
         self._lock = threading.Lock()
         self.all = []
-        self.sub = rospy.Subscriber(NODE + '/events', Event, self._cb, queue_size=100)
+        self.sub = rospy.Subscriber(node + '/events', Event, self._cb, queue_size=1000)
 
     def _cb(self, msg):
         with self._lock:

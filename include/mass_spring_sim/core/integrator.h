@@ -56,6 +56,12 @@ class Integrator {
   virtual void restart(const Model& /*model*/, const Springs& /*springs*/,
                        const StepParams& /*params*/, State& /*state*/,
                        StepScratch& /*scratch*/) {}
+  // Fields the method carries from one step to the next besides the State, each 3 x N
+  // (velocity Verlet: a_t; implicit Euler: the warm start dv of conjugate gradients), so that a
+  // saved state resumes on exactly the same next step. Valid after prepare(); set_carried()
+  // takes what carried() gave for the same model (sizes checked by the World). Default: none.
+  virtual std::vector<Eigen::Matrix3Xd> carried() const { return {}; }
+  virtual void set_carried(const std::vector<Eigen::Matrix3Xd>& /*fields*/) {}
   // One step of dt. Returns false if a position became non-finite.
   virtual bool step(const Model& model, const Springs& springs, const StepParams& params,
                     State& state, StepScratch& scratch) = 0;

@@ -34,6 +34,35 @@ struct InstabilityReport {
   std::string reason;          // "non-finite position" or "energy growth ..."
 };
 
+// Everything that decides the next steps besides the constant model: what save_state writes and
+// set_state restores, so that a loaded state continues bit for bit like the saved one. Besides
+// the State: the settings that operations change, the critical-step estimate (taken at the state
+// of the last operation, so it cannot be recomputed from this one), the integrator's carried
+// fields and the blow-up detector's reference. Not included: the thread count (results do not
+// depend on it) and the roll-back point (after loading, it is the loaded state).
+struct WorldState {
+  State state;
+  IntegratorType integrator = IntegratorType::kCentralDifference;
+  std::vector<Eigen::Matrix3Xd> carried;  // Integrator::carried(), each 3 x N
+  double time_step_s = 0.0;               // dt [s], > 0
+  bool time_step_auto = true;
+  double recovery_scale = 1.0;            // in [1/64, 1]
+  std::vector<double> stiffness_scale;    // per body, > 0
+  std::vector<double> damping_scale;      // per body, >= 0
+  double environment_damping_per_s = 0.0;
+  double safety_factor = 0.9;
+  int projective_iterations = 10;
+  StabilityEstimate stability;
+  std::vector<Eigen::Isometry3d> obstacle_poses;  // per obstacle
+  // Blow-up detector (World::check_energy).
+  double last_check_energy_j = 0.0;
+  int growth_checks = 0;
+  bool energy_reference_pending = false;
+  double reference_energy_j = 0.0;
+  double reference_scale_j = 0.0;
+  int instability_events = 0;
+};
+
 class World {
  public:
   // Builds the state from the model (initial positions, velocities, pins) and picks the time
@@ -96,7 +125,11 @@ class World {
              const std::vector<Eigen::Vector3d>& positions = {});
   // The node follows `target` (prescribed displacement) until released.
   Status grab(const std::string& body, int node, const Eigen::Vector3d& target);
+  // Several nodes at once (a tf-driven grasp), one target each; all validated first.
+  Status grab(const std::string& body, const std::vector<int>& nodes,
+              const std::vector<Eigen::Vector3d>& targets);
   Status release(const std::string& body, int node);
+  Status release(const std::string& body, const std::vector<int>& nodes);
   // Removes the nodes and every spring and triangle that touches them. Other indices keep
   // their meaning. `springs_removed` may be null.
   Status cut(const std::string& body, const std::vector<int>& nodes, int* springs_removed);
@@ -120,9 +153,19 @@ class World {
   // A cloth hanging at rest loads its pins with exactly its weight.
   Status group_load(const std::string& body, const std::vector<int>& nodes, Eigen::Vector3d* force,
                     Eigen::Vector3d* moment, Eigen::Vector3d* centroid) const;
-  // FNV-1a hash of the state's bits (positions, velocities, flags, step): equal hashes mean
-  // bit-identical sessions (record and replay).
+  // FNV-1a hash of the state's bits (positions now and one step back, velocities, targets,
+  // flags, time, step, obstacle poses): equal hashes mean bit-identical sessions (record and
+  // replay).
   std::uint64_t state_hash() const;
+
+  // --- save and load (state_file.h writes it to a file) -------------------------------------
+  WorldState world_state() const;
+  // Restores a WorldState of this model. Validated first, and nothing changes on error: sizes
+  // (3 x N, N, S, one per body and per obstacle), finiteness, flags 0 or 1, a cut node neither
+  // pinned nor grabbed, no live spring on a cut node, settings in their ranges. The message
+  // names the field, e.g. "x: 3 x 12 given, the scene has 3 x 400". Afterwards the world steps
+  // on exactly like the one the state was taken from.
+  Status set_state(const WorldState& saved);
 
   // --- read-only views ----------------------------------------------------------------------
   Diagnostics diagnostics() const;

@@ -31,9 +31,11 @@
 #include "mass_spring_sim/Detach.h"
 #include "mass_spring_sim/Grab.h"
 #include "mass_spring_sim/LoadScene.h"
+#include "mass_spring_sim/LoadState.h"
 #include "mass_spring_sim/NearestNode.h"
 #include "mass_spring_sim/Pin.h"
 #include "mass_spring_sim/Release.h"
+#include "mass_spring_sim/SaveState.h"
 #include "mass_spring_sim/SetIntegrator.h"
 #include "mass_spring_sim/Step.h"
 #include "mass_spring_sim/core/world.h"
@@ -83,8 +85,29 @@ class SimulationNode {
   void advertise_reactions();
   void publish_reactions(const ros::Time& stamp);
   int substeps() const;
-  CommandResult execute(const Command& command);
+  // Applies a command and, when it was applied, publishes its event (`detail` for people).
+  CommandResult execute(const Command& command, const std::string& detail = {});
+  // Every event goes out here, with the state hash after it. During a replay, an outcome
+  // (instability, tear) is checked against the recording.
   void publish_event(Event event);
+
+  // --- replay (~replay): the recorded ~events of a bag, applied at their step indices ---------
+  // Reads the bag's mass_spring_sim/Event messages. Error: no such bag, or no events in it.
+  Status open_replay(const std::string& bag);
+  // Before each outer step: applies the recorded commands due at the world's step, in recorded
+  // order, and checks the state hash after each against the recorded one. An outcome waits
+  // until the replay produces it. At the end (or on divergence) the node pauses and says so.
+  void replay_due();
+  void replay_outcome(const Event& produced);
+  void end_replay(const std::string& how);
+  bool replaying() const { return replay_active_; }
+  // Services that change the world refuse during a replay (it would no longer be one).
+  bool refuse_during_replay(std::string* message) const;
+  // ~state_dir (or its default) into state_access_.
+  Status init_state_access();
+  // The file of a ~save_state / ~load_state request: a name inside ~state_dir, or a path that
+  // resolves inside it (state_access_); for reading, at most this scene's state file size.
+  Status state_path(const std::string& request, bool write, std::string* file) const;
   void publish_outputs(const ros::WallTime& now);
   void publish_state(const ros::Time& stamp);
   void publish_markers(const ros::Time& stamp);
@@ -108,6 +131,8 @@ class SimulationNode {
   bool on_set_integrator(SetIntegrator::Request& req, SetIntegrator::Response& res);
   bool on_attach(Attach::Request& req, Attach::Response& res);
   bool on_detach(Detach::Request& req, Detach::Response& res);
+  bool on_save_state(SaveState::Request& req, SaveState::Response& res);
+  bool on_load_state(LoadState::Request& req, LoadState::Response& res);
 
   // Nodes grasped by a tf frame (~attach): node k of `nodes` is grabbed at
   // T_frame * offsets[k], offsets in the frame's coordinates [m], every loop iteration.
@@ -119,13 +144,15 @@ class SimulationNode {
     double detach_force_n = 0.0;  // > 0: released when |group_load force| exceeds it
   };
   // Releases the attached nodes (of every attachment) that are in `nodes` of `body`, or all
-  // of the body's when `nodes` is empty; returns how many were released.
-  int detach(const std::string& body, const std::vector<int>& nodes);
+  // of the body's when `nodes` is empty; returns the nodes released.
+  std::vector<int> detach(const std::string& body, const std::vector<int>& nodes);
 
   ros::NodeHandle nh_;
   ros::NodeHandle pnh_;
   NodeParams params_;
   AllowedDirectories scene_access_{"~scene_dirs"};  // what ~load_scene may read
+  AllowedDirectories state_access_{"~state_dir"};   // what ~save_state / ~load_state may use
+  std::string state_dir_;
   std::string frame_id_;
   std::string scene_path_;
 
@@ -151,6 +178,13 @@ class SimulationNode {
   std::vector<Attachment> attachments_;
   // Reaction publishers, per body: [0] pins, [1] grab.
   std::vector<std::vector<ros::Publisher>> reaction_pubs_;
+  // Replay: the recorded events, the next one to consider, and whether one is being applied
+  // now (the services called for it must not refuse).
+  std::vector<Event> replay_events_;
+  std::size_t replay_next_ = 0;
+  std::size_t replay_applied_ = 0;
+  bool replay_active_ = false;
+  bool applying_recorded_ = false;
   std::int64_t recoveries_ = 0;
   std::string last_recovery_;
 

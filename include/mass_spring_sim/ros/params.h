@@ -16,6 +16,11 @@ namespace ros_layer {
 struct NodeParams {
   std::string scene_path;             // ~scene; empty: the package's config/cloth.yaml
   std::string frame_id;               // ~frame_id; empty: the scene's frame
+  // ~replay: a bag with a recorded ~events stream; the node applies its commands at their step
+  // indices instead of taking commands (SimulationNode::replay_due). Empty: a live session.
+  std::string replay_bag;
+  // ~state_dir: where ~save_state and ~load_state files live. Empty: $ROS_HOME, else ~/.ros.
+  std::string state_dir;
   double markers_rate_hz = 30.0;      // ~markers_rate (wall clock); 0 disables markers
   double state_rate_hz = 100.0;       // ~state_rate (wall clock); 0 disables ~state and tf
   double outer_step_s = 0.001;        // ~outer_step: simulated time per loop iteration

@@ -70,6 +70,13 @@ class ImplicitEuler final : public Integrator {
     kv_.setZero(3, n);
   }
 
+  // The conjugate-gradient warm start (the last dv, 3N): it changes the iterates' rounding.
+  std::vector<Eigen::Matrix3Xd> carried() const override {
+    return {Eigen::Map<const Eigen::Matrix3Xd>(dv_.data(), 3, dv_.size() / 3)};
+  }
+  void set_carried(const std::vector<Eigen::Matrix3Xd>& fields) override {
+    dv_ = Eigen::Map<const Eigen::VectorXd>(fields.at(0).data(), fields.at(0).size());
+  }
   bool step(const Model& model, const Springs& springs, const StepParams& p, State& s,
             StepScratch& scratch) override {
     const double h = p.dt_s;

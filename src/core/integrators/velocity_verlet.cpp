@@ -29,6 +29,10 @@ class VelocityVerlet final : public Integrator {
     v_pred_.setZero(3, model.node_count());
     accelerations(model, springs, p, s.x, s.v, scratch, a_);
   }
+  // a_t is the acceleration at the predictor velocity of the last step, not at v_t: it cannot be
+  // recomputed from the State, so a saved state carries it.
+  std::vector<Eigen::Matrix3Xd> carried() const override { return {a_}; }
+  void set_carried(const std::vector<Eigen::Matrix3Xd>& fields) override { a_ = fields.at(0); }
   bool step(const Model& model, const Springs& springs, const StepParams& p, State& s,
             StepScratch& scratch) override {
     const double dt = p.dt_s;
