@@ -93,6 +93,7 @@ std::uint64_t model_fingerprint(const Model& m) {
   h.value(m.settings.time_step_auto);
   h.value(m.settings.time_step_s);
   h.value(m.settings.max_time_step_s);
+  h.value(m.settings.time_step_bound);
   return h.get();
 }
 

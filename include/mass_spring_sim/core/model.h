@@ -94,8 +94,8 @@ struct Model {
 };
 
 // FNV-1a hash of everything constant that the physics reads (masses, springs, triangles, bodies,
-// obstacles, gravity, the scene's time-step settings): a saved state is only loaded into the
-// scene it was saved from. Equal scenes built from equal files give equal fingerprints.
+// obstacles, gravity, the scene's time-step settings and bound): a saved state is only loaded
+// into the scene it was saved from. Equal scenes built from equal files give equal fingerprints.
 std::uint64_t model_fingerprint(const Model& model);
 
 }  // namespace mass_spring_sim
