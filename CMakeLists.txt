@@ -22,7 +22,7 @@ add_compile_options(-fno-math-errno)
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers tf2 tf2_ros
-  diagnostic_updater diagnostic_msgs message_generation dynamic_reconfigure)
+  diagnostic_updater diagnostic_msgs rosbag message_generation dynamic_reconfigure)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(OpenMP REQUIRED)
@@ -46,7 +46,7 @@ catkin_package(
   INCLUDE_DIRS include
   LIBRARIES mass_spring_core
   CATKIN_DEPENDS roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers
-                 tf2 tf2_ros diagnostic_updater diagnostic_msgs message_runtime
+                 tf2 tf2_ros diagnostic_updater diagnostic_msgs rosbag message_runtime
                  dynamic_reconfigure
   DEPENDS EIGEN3
   CFG_EXTRAS mass_spring_sim-extras.cmake)  # the -march flag, for packages that use the core
@@ -66,7 +66,9 @@ add_library(mass_spring_core
   src/core/integrators/implicit_euler.cpp
   src/core/integrators/projective_dynamics.cpp
   src/core/stability.cpp
-  src/core/world.cpp)
+  src/core/world.cpp
+  src/core/command.cpp
+  src/core/state_file.cpp)
 target_include_directories(mass_spring_core PUBLIC include)
 target_include_directories(mass_spring_core SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 target_link_libraries(mass_spring_core PUBLIC yaml-cpp OpenMP::OpenMP_CXX)
@@ -104,6 +106,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_extremes.cpp
     test/core/test_fuzz_regressions.cpp
     test/core/test_surgical.cpp
+    test/core/test_replay.cpp
     test/core/alloc_counter.cpp
     test/core/main.cpp)
   if(TARGET test_core)

@@ -2,30 +2,10 @@
 
 #include <ros/console.h>
 
-#include <iomanip>
-#include <sstream>
-
 #include "mass_spring_sim/ros/commands.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {
-
-namespace {
-
-// "key=value" with every digit of a double (17 significant): the event replays exactly.
-std::string field(const std::string& key, double value) {
-  std::ostringstream out;
-  out << key << '=' << std::setprecision(17) << value;
-  return out.str();
-}
-
-std::string join_fields(const std::vector<std::string>& fields) {
-  std::string out;
-  for (const std::string& f : fields) out += (out.empty() ? "" : " ") + f;
-  return out;
-}
-
-}  // namespace
 
 Tuning::Tuning(const ros::NodeHandle& pnh, Hooks hooks) : pnh_(pnh), hooks_(std::move(hooks)) {}
 
@@ -103,13 +83,19 @@ void Tuning::on_global(TuningConfig& config, std::uint32_t /*level*/) {
   if (!st) {
     reject("~tuning", st.message);
   } else {
-    std::vector<std::string> changed;
-    if (config.environment_damping != was.environment_damping &&
-        world_->set_environment_damping(config.environment_damping))
-      changed.push_back(field("environment_damping", config.environment_damping));
-    if (config.safety_factor != was.safety_factor && world_->set_safety_factor(config.safety_factor))
-      changed.push_back(field("safety_factor", config.safety_factor));
-    if (!changed.empty()) hooks_.publish_event(make_event(*world_, "tune", join_fields(changed)));
+    // Each change is a command of its own, on ~events like every other (and so replayed).
+    if (config.environment_damping != was.environment_damping) {
+      Command c;
+      c.type = Command::Type::kEnvironmentDamping;
+      c.values = {config.environment_damping};
+      if (Status s = hooks_.execute(c); !s) reject("~tuning", s.message);
+    }
+    if (config.safety_factor != was.safety_factor) {
+      Command c;
+      c.type = Command::Type::kSafetyFactor;
+      c.values = {config.safety_factor};
+      if (Status s = hooks_.execute(c); !s) reject("~tuning", s.message);
+    }
     if (config.integrator != was.integrator) {
       if (Status s = hooks_.set_integrator(config.integrator); !s) reject("~tuning", s.message);
     }
@@ -127,16 +113,11 @@ void Tuning::on_body(std::size_t b, BodyTuningConfig& config, std::uint32_t /*le
   if (config.stiffness_scale != was.stiffness_scale || config.damping_scale != was.damping_scale) {
     // k = stiffness_scale * k_scene [N/m], d = damping_scale * d_scene [N s/m]; the World
     // re-estimates the critical step (omega_max ~ sqrt(k / m)) and the automatic step with it.
-    if (Status st = world_->set_spring_scale(name, config.stiffness_scale, config.damping_scale);
-        !st) {
-      reject("~tuning/" + name, st.message);
-    } else {
-      Event e = make_event(*world_, "tune",
-                           join_fields({field("stiffness_scale", config.stiffness_scale),
-                                        field("damping_scale", config.damping_scale)}));
-      e.body = name;
-      hooks_.publish_event(e);
-    }
+    Command c;
+    c.type = Command::Type::kSpringScale;
+    c.body = name;
+    c.values = {config.stiffness_scale, config.damping_scale};
+    if (Status st = hooks_.execute(c); !st) reject("~tuning/" + name, st.message);
   }
   config = body_in_force(b);
   in_callback_ = false;

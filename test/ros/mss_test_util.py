@@ -48,8 +48,8 @@ class Latest(object):
         return None
 
 
-def state_listener():
-    return Latest(NODE + '/state', State)
+def state_listener(node=NODE):
+    return Latest(node + '/state', State)
 
 
 def markers_listener():
@@ -78,11 +78,11 @@ class Collector(object):
     """Every message of a topic since the subscription (those `keep` accepts, if given);
     wait_for() returns the first that matches."""
 
-    def __init__(self, topic, msg_type, keep=None):
+    def __init__(self, topic, msg_type, keep=None, queue_size=100):
         self._lock = threading.Lock()
         self._keep = keep
         self.all = []
-        self.sub = rospy.Subscriber(topic, msg_type, self._cb, queue_size=100)
+        self.sub = rospy.Subscriber(topic, msg_type, self._cb, queue_size=queue_size)
 
     def _cb(self, msg):
         if self._keep is not None and not self._keep(msg):
@@ -104,5 +104,5 @@ class Collector(object):
 class EventListener(Collector):
     """Every ~events message since the subscription."""
 
-    def __init__(self):
-        super(EventListener, self).__init__(NODE + '/events', Event)
+    def __init__(self, node=NODE):
+        super(EventListener, self).__init__(node + '/events', Event, queue_size=1000)

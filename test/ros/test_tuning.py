@@ -121,10 +121,10 @@ class TuningTest(unittest.TestCase):
         self.assertIsNotNone(s1, 'the critical step did not change')
         # No damping anywhere (xi = 0): dt_cr = 2 / omega_max and omega_max ~ sqrt(k).
         self.assertAlmostEqual(s1.critical_time_step / dt0, 1.0 / math.sqrt(4.0), delta=1e-9)
-        e = self.events.wait_for(lambda e: e.what == 'tune' and e.body == 'cloth' and
-                                 e.detail == 'stiffness_scale=4 damping_scale=1' and
+        e = self.events.wait_for(lambda e: e.what == 'spring_scale' and e.body == 'cloth' and
+                                 list(e.values) == [4.0, 1.0] and
                                  e.header.stamp.to_sec() >= since - 1.0, 5.0)
-        self.assertIsNotNone(e, 'no tune event')
+        self.assertIsNotNone(e, 'no spring_scale event')
         # The rope is 80 000 times softer: scaling it leaves the cloth's limit alone.
         self.rope.update_configuration({'stiffness_scale': 9.0})
         s2 = self.state.wait_next(5.0)
@@ -232,7 +232,8 @@ class TuningTest(unittest.TestCase):
         self.assertEqual(s1.state_hash, s0.state_hash)
         self.assertEqual(s1.critical_time_step, s0.critical_time_step)
         self.assertEqual(s1.time_step, s0.time_step)
-        applied = [e for e in self.events.all[n_events:] if e.what in ('tune', 'set_integrator')]
+        applied = [e for e in self.events.all[n_events:] if e.what in (
+            'spring_scale', 'environment_damping', 'safety_factor', 'set_integrator')]
         self.assertEqual(applied, [])  # nothing applied
 
     def test_z_load_scene_rebuilds_the_servers(self):

@@ -27,6 +27,7 @@
 #include "mass_spring_sim/BodyTuningConfig.h"
 #include "mass_spring_sim/Event.h"
 #include "mass_spring_sim/TuningConfig.h"
+#include "mass_spring_sim/core/command.h"
 #include "mass_spring_sim/core/status.h"
 #include "mass_spring_sim/core/world.h"
 
@@ -42,6 +43,8 @@ class Tuning {
     std::function<bool()> paused;
     std::function<void(bool)> set_paused;
     std::function<Status(const std::string&)> set_integrator;
+    // Applies a world command and publishes its event (replayable); an error changes nothing.
+    std::function<Status(const Command&)> execute;
   };
 
   Tuning(const ros::NodeHandle& private_nh, Hooks hooks);
