@@ -148,21 +148,32 @@ double node_mass(const BodySpec& spec, int count, const Checker& check) {
 // Gelder's area-weighted rule (J. Graphics Tools 3(2), 1998), an edge spring takes this share per
 // adjacent cell: a border edge, with one cell, gets half. Mass: density * t * area, lumped
 // evenly on the nodes.
-void material_cloth(const BodySpec& spec, BodySpec* out, const Checker& check) {
-  const double E = *spec.youngs_modulus_pa;
-  check.positive(E, "youngs_modulus", "Pa");
-  if (!spec.thickness_m) check.fail("thickness", "missing: a material cloth needs a thickness (m)");
-  check.positive(*spec.thickness_m, "thickness", "m");
-  if (spec.poisson_ratio && std::abs(*spec.poisson_ratio - 1.0 / 3.0) > 0.01) {
+// What every material body checks: E > 0, a Poisson's ratio the lattice can represent
+// (`lattice_nu`, with `why` saying which lattice), and no raw stiffness beside the material.
+void check_material(const BodySpec& spec, const Checker& check, double lattice_nu,
+                    const char* lattice_nu_text, const char* why, bool raw_stiffness) {
+  check.positive(*spec.youngs_modulus_pa, "youngs_modulus", "Pa");
+  if (spec.poisson_ratio && !(std::abs(*spec.poisson_ratio - lattice_nu) <= 0.01)) {
     std::ostringstream m;
-    m << "a spring lattice (edges and both diagonals) can only represent a Poisson's ratio of "
-         "1/3 (Cauchy relation), got "
-      << *spec.poisson_ratio;
+    m << why << " can only represent a Poisson's ratio of " << lattice_nu_text
+      << " (Cauchy relation), got " << *spec.poisson_ratio;
     check.fail("poisson_ratio", m.str());
   }
-  if (spec.edges.enabled || spec.shear.enabled) {
-    check.fail("stiffness", "give either a material (youngs_modulus) or stiffness/shear, not both");
+  if (raw_stiffness) {
+    check.fail("stiffness", "give either a material (youngs_modulus) or a stiffness, not both");
   }
+  if (spec.density_kg_per_m3) {
+    check.positive(*spec.density_kg_per_m3, "density", "kg/m^3");
+    if (spec.mass_kg || spec.node_mass_kg) check.fail("density", "give either density or mass");
+  }
+}
+
+void material_cloth(const BodySpec& spec, BodySpec* out, const Checker& check) {
+  const double E = *spec.youngs_modulus_pa;
+  check_material(spec, check, 1.0 / 3.0, "1/3", "a spring lattice (edges and both diagonals)",
+                 spec.edges.enabled || spec.shear.enabled);
+  if (!spec.thickness_m) check.fail("thickness", "missing: a material cloth needs a thickness (m)");
+  check.positive(*spec.thickness_m, "thickness", "m");
   const double dx = spec.cloth_size_m.x() / (spec.cols - 1);
   const double dy = spec.cloth_size_m.y() / (spec.rows - 1);
   if (std::abs(dx - dy) > 1e-3 * std::max(dx, dy)) {
@@ -175,10 +186,55 @@ void material_cloth(const BodySpec& spec, BodySpec* out, const Checker& check) {
   out->edges = SpringParams{true, 0.75 * et, spec.edges.damping_n_s_per_m, spec.edges.tear_strain};
   out->shear = SpringParams{true, 0.375 * et, spec.edges.damping_n_s_per_m, spec.edges.tear_strain};
   if (spec.density_kg_per_m3) {
-    check.positive(*spec.density_kg_per_m3, "density", "kg/m^3");
-    if (spec.mass_kg || spec.node_mass_kg) check.fail("density", "give either density or mass");
     out->mass_kg = *spec.density_kg_per_m3 * *spec.thickness_m * spec.cloth_size_m.x() *
                    spec.cloth_size_m.y();
+  }
+}
+
+// A cube given by its material: spring constants that make the lattice behave, for small uniform
+// strains, as an isotropic solid of Young's modulus E. Our own derivation (Cauchy-Born, as for
+// the cloth above), for cubic cells of side h and V = h^3:
+//
+// A spring of stiffness k, rest length l and direction n stores 1/2 k l^2 (n.eps.n)^2 under a
+// uniform small strain eps, so the lattice's elasticity tensor is C_ijkl = 1/V sum k l^2 n_i n_j
+// n_k n_l over the springs of one cell. Per cell there are 3 edges (k_e, l = h, along x, y, z),
+// 6 face diagonals (k_f, l = h sqrt 2, two per plane) and 4 space diagonals (k_s, l = h sqrt 3):
+//   C11 = (k_e + 2 k_f + 4/3 k_s) / h,   C12 = C44 = (k_f + 4/3 k_s) / h.
+// C12 = C44 holds for any k (the Cauchy relation of central forces): the lattice has Lame
+// constants lambda = mu and so Poisson's ratio nu = lambda / (2 (lambda + mu)) = 1/4 only, any
+// other value is refused. Isotropy (C11 - C12 = 2 C44) needs k_e = k_f + 8/3 k_s; then
+// E = mu (3 lambda + 2 mu)/(lambda + mu) = 5/2 mu, i.e. k_f + 4/3 k_s = 2/5 E h. One degree of
+// freedom is left; we give the face and space diagonals equal shares of mu (k_f = 4/3 k_s):
+//   k_e = 3/5 E h,   k_f = 1/5 E h,   k_s = 3/20 E h.
+// (Lloyd, Szekely and Harders, IEEE TVCG 13(5), 2007, reach the same limit, nu = 1/4, for
+// tetrahedral spring meshes.) Each cell adds its share to the springs it touches, a quarter of
+// k_e to each of its 12 edges and half of k_f to each of its 12 face diagonals (build_cube), so
+// springs on the surface of the block get the share of the cells they border: a uniform strain
+// then stores exactly V_block W, with no stiff or soft skin. Mass: density * volume, lumped
+// evenly on the nodes. Compression test: test_surgical.cpp, Materials.CubeCompression.
+void material_cube(const BodySpec& spec, BodySpec* out, const Checker& check) {
+  const double E = *spec.youngs_modulus_pa;
+  check_material(spec, check, 0.25, "1/4",
+                 "a cube lattice (edges, face and space diagonals)",
+                 spec.edges.enabled || spec.face_diagonals.enabled ||
+                     spec.space_diagonals.enabled);
+  const Eigen::Vector3d h(spec.cube_size_m.x() / spec.cells[0],
+                          spec.cube_size_m.y() / spec.cells[1],
+                          spec.cube_size_m.z() / spec.cells[2]);
+  if (h.maxCoeff() - h.minCoeff() > 1e-3 * h.maxCoeff()) {
+    std::ostringstream m;
+    m << "a material cube needs cubic cells: size/cells = [" << h.x() << ", " << h.y() << ", "
+      << h.z() << "] m";
+    check.fail("size", m.str());
+  }
+  const double eh = E * h.x();
+  const double d = spec.edges.damping_n_s_per_m;
+  const double tear = spec.body_tear_strain;
+  out->edges = SpringParams{true, 0.6 * eh, d, tear};
+  out->face_diagonals = SpringParams{true, 0.2 * eh, d, tear};
+  out->space_diagonals = SpringParams{true, 0.15 * eh, d, tear};
+  if (spec.density_kg_per_m3) {
+    out->mass_kg = *spec.density_kg_per_m3 * spec.cube_size_m.prod();
   }
 }
 
@@ -253,8 +309,9 @@ void build_cloth(const BodySpec& input, BodyBuilder& bb, Body& body, const Check
   body.grid = {{rows, cols, 0}};
 }
 
-void build_cube(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker& check,
+void build_cube(const BodySpec& input, BodyBuilder& bb, Body& body, const Checker& check,
                 const SceneLimits& limits) {
+  BodySpec spec = input;
   const int nx = spec.cells[0], ny = spec.cells[1], nz = spec.cells[2];
   check.require(nx >= 1, "cells[0]", "must be >= 1", nx);
   check.require(ny >= 1, "cells[1]", "must be >= 1", ny);
@@ -262,6 +319,8 @@ void build_cube(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker
   check.positive(spec.cube_size_m.x(), "size[0]", "m");
   check.positive(spec.cube_size_m.y(), "size[1]", "m");
   check.positive(spec.cube_size_m.z(), "size[2]", "m");
+  const bool material = spec.youngs_modulus_pa.has_value();
+  if (material) material_cube(input, &spec, check);
   if (!spec.edges.enabled && !spec.face_diagonals.enabled && !spec.space_diagonals.enabled) {
     check.fail("edges", "a cube needs at least one spring family (edges, face_diagonals, "
                         "space_diagonals) and a stiffness");
@@ -291,32 +350,46 @@ void build_cube(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker
     }
   }
   // Each family is generated over the lattice, not per cell, so that a spring shared by two
-  // cells is created once (paper Fig. 2).
+  // cells is created once (paper Fig. 2). With a material, a spring gets the share of the cells
+  // it borders (material_cube): `cells` of them out of `full` inside the block.
+  // cells_x(i): cells along x that touch lattice plane i (1 on the block's faces, 2 inside).
+  auto cells_x = [nx](int i) { return (i > 0) + (i < nx); };
+  auto cells_y = [ny](int j) { return (j > 0) + (j < ny); };
+  auto cells_z = [nz](int k) { return (k > 0) + (k < nz); };
+  auto share = [material](const SpringParams& p, int cells, int full) {
+    SpringParams q = p;
+    if (material) q.stiffness_n_per_m *= static_cast<double>(cells) / full;
+    return q;
+  };
   if (spec.edges.enabled) {
     const SpringParams& p = spec.edges;
+    const SpringFamily f = SpringFamily::kEdge;
     for (int k = 0; k <= nz; ++k)
       for (int j = 0; j <= ny; ++j)
-        for (int i = 0; i <= nx; ++i) {
-          if (i < nx) bb.add_spring(id(i, j, k), id(i + 1, j, k), p, SpringFamily::kEdge);
-          if (j < ny) bb.add_spring(id(i, j, k), id(i, j + 1, k), p, SpringFamily::kEdge);
-          if (k < nz) bb.add_spring(id(i, j, k), id(i, j, k + 1), p, SpringFamily::kEdge);
+        for (int i = 0; i <= nx; ++i) {  // an edge touches up to 4 cells
+          const int a = id(i, j, k);
+          if (i < nx) bb.add_spring(a, id(i + 1, j, k), share(p, cells_y(j) * cells_z(k), 4), f);
+          if (j < ny) bb.add_spring(a, id(i, j + 1, k), share(p, cells_x(i) * cells_z(k), 4), f);
+          if (k < nz) bb.add_spring(a, id(i, j, k + 1), share(p, cells_x(i) * cells_y(j), 4), f);
         }
   }
   if (spec.face_diagonals.enabled) {
-    const SpringParams& p = spec.face_diagonals;
     const SpringFamily f = SpringFamily::kFaceDiagonal;
     for (int k = 0; k <= nz; ++k)
       for (int j = 0; j <= ny; ++j)
-        for (int i = 0; i <= nx; ++i) {
+        for (int i = 0; i <= nx; ++i) {  // a face touches up to 2 cells
           if (j < ny && k < nz) {  // face normal to x
+            const SpringParams p = share(spec.face_diagonals, cells_x(i), 2);
             bb.add_spring(id(i, j, k), id(i, j + 1, k + 1), p, f);
             bb.add_spring(id(i, j + 1, k), id(i, j, k + 1), p, f);
           }
           if (i < nx && k < nz) {  // face normal to y
+            const SpringParams p = share(spec.face_diagonals, cells_y(j), 2);
             bb.add_spring(id(i, j, k), id(i + 1, j, k + 1), p, f);
             bb.add_spring(id(i + 1, j, k), id(i, j, k + 1), p, f);
           }
           if (i < nx && j < ny) {  // face normal to z
+            const SpringParams p = share(spec.face_diagonals, cells_z(k), 2);
             bb.add_spring(id(i, j, k), id(i + 1, j + 1, k), p, f);
             bb.add_spring(id(i + 1, j, k), id(i, j + 1, k), p, f);
           }

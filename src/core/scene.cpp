@@ -150,19 +150,12 @@ class Reader {
                              "stiffness", "damping", "tear_strain", "shear", "bend", "pinned",
                              "velocity", "youngs_modulus", "poisson_ratio", "thickness",
                              "density"});
-      if (node["youngs_modulus"]) {
-        spec.youngs_modulus_pa = number(node["youngs_modulus"], path + ".youngs_modulus");
-      }
-      if (node["poisson_ratio"]) {
-        spec.poisson_ratio = number(node["poisson_ratio"], path + ".poisson_ratio");
-      }
-      if (node["thickness"]) spec.thickness_m = number(node["thickness"], path + ".thickness");
-      if (node["density"]) spec.density_kg_per_m3 = number(node["density"], path + ".density");
     } else if (type == "cube") {
       spec.type = BodyType::kCube;
       only_keys(node, path, {"name", "type", "cells", "size", "origin", "mass", "node_mass",
                              "stiffness", "damping", "edges", "face_diagonals",
-                             "space_diagonals", "tear_strain", "pinned", "velocity"});
+                             "space_diagonals", "tear_strain", "pinned", "velocity",
+                             "youngs_modulus", "poisson_ratio", "density"});
     } else if (type == "rope") {
       spec.type = BodyType::kRope;
       only_keys(node, path, {"name", "type", "nodes", "start", "end", "mass", "node_mass",
@@ -183,6 +176,15 @@ class Reader {
     if (node["node_mass"]) spec.node_mass_kg = number(node["node_mass"], path + ".node_mass");
     mark(path + ".mass", node["mass"] ? node["mass"] : node);
     if (node["pinned"]) spec.pinned = integers(node["pinned"], path + ".pinned");
+    // Material keys (cloth, cube), range-checked by the builders.
+    if (node["youngs_modulus"]) {
+      spec.youngs_modulus_pa = number(node["youngs_modulus"], path + ".youngs_modulus");
+    }
+    if (node["poisson_ratio"]) {
+      spec.poisson_ratio = number(node["poisson_ratio"], path + ".poisson_ratio");
+    }
+    if (node["density"]) spec.density_kg_per_m3 = number(node["density"], path + ".density");
+    if (node["thickness"]) spec.thickness_m = number(node["thickness"], path + ".thickness");
 
     SpringParams base;
     if (node["stiffness"]) {
@@ -234,7 +236,7 @@ class Reader {
           spec.space_diagonals = family(node["space_diagonals"], path + ".space_diagonals", base);
         }
         if (!base.enabled && !node["edges"] && !node["face_diagonals"] &&
-            !node["space_diagonals"]) {
+            !node["space_diagonals"] && !node["youngs_modulus"]) {
           fail(path + ".stiffness", node, "missing (N/m, for every spring family)");
         }
         break;

@@ -710,6 +710,9 @@ Status World::set_obstacle_pose(const std::string& name, const Eigen::Isometry3d
   for (std::size_t k = 0; k < model_.obstacles.size(); ++k) {
     if (model_.obstacles[k].name != name) continue;
     if (!pose.matrix().allFinite()) return Status::error("pose of obstacle '" + name + "': not finite");
+    // A tool that moves does work on the body it pushes (like a moved pin): the energy bound of
+    // the blow-up check is taken again from the state after the move, not kept from before it.
+    if (pose.matrix() != obstacle_pose_[k].matrix()) energy_reference_pending_ = true;
     obstacle_pose_[k] = pose;
     return Status::success();
   }

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <sstream>
 
 #include "test_util.h"
 
@@ -193,6 +195,82 @@ bodies:
   EXPECT_NE(test::scene_error("bodies: [{name: c, type: cloth, rows: 3, cols: 3, youngs_modulus: 1e5,"
                               " density: 1000}]")
                 .find("bodies[0].thickness: missing"),
+            std::string::npos);
+}
+
+// Compression of a material cube between two frictionless planes (test::compression_test): the
+// bottom face rests on a table, a plate pushes the top face down by 1 % of the height; the
+// effective E and Poisson's ratio must be those of material_cube (builders.cpp): E and 1/4.
+test::Compression compress(const std::string& cells, const Eigen::Vector3d& size, double E) {
+  std::ostringstream yaml;
+  yaml << "gravity: [0, 0, 0]\nenvironment_damping: 60\n"
+       << "obstacles: [{name: table, type: plane, point: [0, 0, 0], normal: [0, 0, 1]},\n"
+       << "            {name: plate, type: plane, point: [0, 0, " << size.z()
+       << "], normal: [0, 0, -1]}]\n"
+       << "bodies: [{name: b, type: cube, cells: " << cells << ", size: [" << size.x() << ", "
+       << size.y() << ", " << size.z() << "], youngs_modulus: " << E
+       << ", poisson_ratio: 0.25, density: 1000}]\n";
+  World w(model_from_yaml(yaml.str()));
+  const test::Compression c = test::compression_test(w, 2, size.z(), size.x() * size.y());
+  EXPECT_LT(c.residual_speed_m_per_s, 1e-6);  // at rest
+  std::printf("cube %s in compression: E_eff / E = %.4f, nu_eff = %.4f\n", cells.c_str(),
+              c.youngs_modulus_pa / E, c.poisson_ratio);
+  return c;
+}
+
+TEST(Materials, CubeCompressionGivesYoungsModulusAndPoissonRatio) {
+  const test::Compression c = compress("[4, 4, 4]", Eigen::Vector3d(0.1, 0.1, 0.1), 1.0e4);
+  EXPECT_NEAR(c.youngs_modulus_pa / 1.0e4, 1.0, 0.10) << c.youngs_modulus_pa;
+  EXPECT_NEAR(c.poisson_ratio / 0.25, 1.0, 0.10) << c.poisson_ratio;
+  // A slender column of other cell counts: the constants do not depend on the lattice size.
+  const test::Compression col = compress("[2, 3, 8]", Eigen::Vector3d(0.02, 0.03, 0.08), 5.0e4);
+  EXPECT_NEAR(col.youngs_modulus_pa / 5.0e4, 1.0, 0.10) << col.youngs_modulus_pa;
+  EXPECT_NEAR(col.poisson_ratio / 0.25, 1.0, 0.10) << col.poisson_ratio;
+}
+
+TEST(Materials, CubeMaterialConstantsAndErrors) {
+  const Model m = model_from_yaml(
+      "bodies: [{name: b, type: cube, cells: [2, 2, 2], size: [0.2, 0.2, 0.2], "
+      "youngs_modulus: 1000, density: 500}]");
+  EXPECT_DOUBLE_EQ(m.mass[0] * 27, 500 * 0.008);  // density * volume, evenly on 27 nodes
+  // E h = 100 N/m: an inner edge 3/5 E h, one on a face half that, one on a block edge a
+  // quarter; an inner face diagonal 1/5 E h, one on the surface half; space diagonals 3/20 E h.
+  auto stiffness = [&m](int a, int b) {
+    for (int s = 0; s < m.spring_count(); ++s) {
+      if ((m.springs.i[s] == a && m.springs.j[s] == b) || (m.springs.i[s] == b && m.springs.j[s] == a)) {
+        return m.springs.stiffness[s];
+      }
+    }
+    return -1.0;
+  };
+  // Node (i, j, k) = 9 k + 3 j + i; 13 is the centre.
+  EXPECT_DOUBLE_EQ(stiffness(13, 14), 60.0);  // centre to +x face centre: 4 cells
+  EXPECT_DOUBLE_EQ(stiffness(4, 5), 30.0);    // in the bottom face: 2 cells
+  EXPECT_DOUBLE_EQ(stiffness(0, 1), 15.0);    // on a block edge: 1 cell
+  EXPECT_DOUBLE_EQ(stiffness(13, 17), 20.0);  // face diagonal inside (plane k = 1)
+  EXPECT_DOUBLE_EQ(stiffness(0, 4), 10.0);    // face diagonal on the bottom face
+  EXPECT_DOUBLE_EQ(stiffness(0, 13), 15.0);   // space diagonal
+  const std::string base =
+      "bodies: [{name: b, type: cube, cells: [2, 2, 2], size: [0.2, 0.2, 0.2], ";
+  EXPECT_NE(test::scene_error(base + "youngs_modulus: 1000, density: 500, poisson_ratio: 0.45}]")
+                .find("inline.yaml:1: bodies[0].poisson_ratio: a cube lattice (edges, face and "
+                      "space diagonals) can only represent a Poisson's ratio of 1/4 (Cauchy "
+                      "relation), got 0.45"),
+            std::string::npos);
+  EXPECT_NE(test::scene_error(base + "youngs_modulus: -3, density: 500}]")
+                .find("bodies[0].youngs_modulus: must be > 0 Pa, got -3"),
+            std::string::npos);
+  EXPECT_NE(test::scene_error(base + "youngs_modulus: 1000, stiffness: 10, density: 500}]")
+                .find("bodies[0].stiffness: give either a material (youngs_modulus) or a "
+                      "stiffness, not both"),
+            std::string::npos);
+  EXPECT_NE(test::scene_error(base + "youngs_modulus: 1000, density: 500, mass: 1}]")
+                .find("bodies[0].density: give either density or mass"),
+            std::string::npos);
+  EXPECT_NE(test::scene_error("bodies: [{name: b, type: cube, cells: [2, 2, 1], size: [0.2, 0.2, "
+                              "0.2], youngs_modulus: 1000, density: 500}]")
+                .find("bodies[0].size: a material cube needs cubic cells: size/cells = [0.1, 0.1, "
+                      "0.2] m"),
             std::string::npos);
 }
 

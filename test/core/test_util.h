@@ -60,6 +60,42 @@ inline double dense_omega_max(const Springs& s, const std::vector<double>& mass,
   return std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
 }
 
+// Compression between two frictionless plane obstacles normal to `axis`, named "table" (at the
+// body's low face) and "plate" (at its high face, `length` away): the plate moves in by
+// strain * length, and at rest the load on the nodes of the high face over `area`, divided by
+// the strain, is the effective Young's modulus; the bulge along the next axis over the strain
+// is the effective Poisson's ratio.
+struct Compression {
+  double youngs_modulus_pa = 0.0;
+  double poisson_ratio = 0.0;
+  double residual_speed_m_per_s = 0.0;  // max |v| at the end: ~0 at rest
+};
+inline Compression compression_test(World& w, int axis, double length, double area,
+                                    double strain = 0.01) {
+  const int side = (axis + 1) % 3;
+  const Eigen::Matrix3Xd& x0 = w.model().initial_positions;
+  const double low = x0.row(axis).minCoeff();
+  Eigen::Vector3d push = Eigen::Vector3d::Zero();
+  push[axis] = -strain * length;
+  w.set_obstacle_pose("plate", Eigen::Isometry3d(Eigen::Translation3d(push)));
+  w.step_n(static_cast<int>(2.0 / w.time_step_s()));
+  std::vector<int> face;
+  for (int n = 0; n < w.model().node_count(); ++n) {
+    if (x0(axis, n) > low + length - 1e-9 * length) face.push_back(n);
+  }
+  Eigen::Vector3d f = Eigen::Vector3d::Zero();
+  w.group_load(w.model().bodies[0].name, face, &f, nullptr, nullptr);
+  const Eigen::Matrix3Xd& x = w.state().x;
+  const double axial = (length - (x.row(axis).maxCoeff() - x.row(axis).minCoeff())) / length;
+  const double width0 = x0.row(side).maxCoeff() - x0.row(side).minCoeff();
+  const double lateral = (x.row(side).maxCoeff() - x.row(side).minCoeff() - width0) / width0;
+  Compression c;
+  c.youngs_modulus_pa = f[axis] / area / axial;  // stress [Pa] over strain
+  c.poisson_ratio = lateral / axial;
+  c.residual_speed_m_per_s = w.state().v.cwiseAbs().maxCoeff();
+  return c;
+}
+
 inline std::string source_path(const std::string& relative) {
   return std::string(MSS_SOURCE_DIR) + "/" + relative;
 }

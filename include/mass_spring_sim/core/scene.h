@@ -82,8 +82,9 @@ struct BodySpec {
 
   double body_tear_strain = 0.0;  // custom bodies: tear_strain of all their springs
 
-  // cloth from a material instead of raw stiffness and mass (builders.cpp, material_cloth):
-  // youngs_modulus [Pa], thickness [m], poisson_ratio (must be 1/3, see there), density [kg/m^3].
+  // cloth and cube from a material instead of raw stiffness and mass (builders.cpp,
+  // material_cloth, material_cube): youngs_modulus [Pa], thickness [m, cloth], poisson_ratio
+  // (must be 1/3 for cloth, 1/4 for a cube, see there), density [kg/m^3].
   std::optional<double> youngs_modulus_pa;
   std::optional<double> poisson_ratio;
   std::optional<double> thickness_m;
