@@ -66,6 +66,7 @@ add_library(mass_spring_core
   src/core/integrators/implicit_euler.cpp
   src/core/integrators/projective_dynamics.cpp
   src/core/stability.cpp
+  src/core/modes.cpp
   src/core/world.cpp)
 target_include_directories(mass_spring_core PUBLIC include)
 target_include_directories(mass_spring_core SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
@@ -104,6 +105,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_extremes.cpp
     test/core/test_fuzz_regressions.cpp
     test/core/test_surgical.cpp
+    test/core/test_materials.cpp
     test/core/alloc_counter.cpp
     test/core/main.cpp)
   if(TARGET test_core)

@@ -67,6 +67,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     mss::SceneLimits limits;
     limits.max_nodes = 4000;
     limits.max_springs = 40000;
+    limits.max_modal_nodes = 300;  // damping_ratio's mode solve stays in milliseconds
     model = mss::build_model(mss::parse_scene(text, "fuzz.yaml"), limits);
   } catch (const mss::SceneError&) {
     return 0;  // rejected with a message: the expected answer to bad input

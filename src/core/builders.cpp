@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "mass_spring_sim/core/modes.h"
 #include "mass_spring_sim/core/scene.h"
 
 namespace mass_spring_sim {
@@ -509,6 +510,57 @@ void build_custom(const BodySpec& spec, BodyBuilder& bb, const Checker& check,
   }
 }
 
+// A body's `damping_ratio` zeta: spring damping proportional to stiffness, d_s = beta k_s, so
+// that the damping matrix is C = beta K + c M (c: the scene's environment_damping). That is
+// Rayleigh damping, under which every mode n of the linearised body keeps its shape and has the
+// ratio zeta_n = c / (2 omega_n) + beta omega_n / 2 (Bathe, Finite Element Procedures, 9.3.3).
+// Solving for mode 1 at omega_1 (modes.h) gives
+//   beta = (2 zeta - c / omega_1) / omega_1   [s],
+// so the lowest elastic mode has exactly the requested ratio, environment damping included.
+// Limits: higher modes are damped more, zeta_n ~ zeta omega_n / omega_1 (overdamped above
+// omega_1 / zeta); the top mode's ratio shortens the critical step (stability.cpp, Eq. 9 with
+// damping); omega_1 is that of the initial shape and pins (cuts, tears and live edits of the
+// environment damping do not re-match it); bodies with zero-stiffness deformations (flat cloth,
+// straight rope) have no lowest elastic mode and are refused.
+void apply_damping_ratio(const Scene& scene, int b, const SceneLimits& limits, Model* model) {
+  const BodySpec& spec = scene.bodies[b];
+  const Checker check(scene, b);
+  const double zeta = *spec.damping_ratio;
+  check.require(std::isfinite(zeta) && zeta >= 0.0 && zeta <= 1.0, "damping_ratio",
+                "must be >= 0 and <= 1", zeta);
+  Body& body = model->bodies[b];
+  for (int s = body.first_spring; s < body.first_spring + body.spring_count; ++s) {
+    if (model->springs.damping[s] > 0.0) {
+      std::ostringstream m;
+      m << "give either damping_ratio or damping (N*s/m), not both, got damping "
+        << model->springs.damping[s];
+      check.fail("damping_ratio", m.str());
+    }
+  }
+  int free_nodes = 0;
+  for (int n = 0; n < body.node_count; ++n) free_nodes += !model->initially_pinned[body.first_node + n];
+  check.require(free_nodes <= limits.max_modal_nodes, "damping_ratio",
+                "needs a body of at most " + std::to_string(limits.max_modal_nodes) +
+                    " free nodes (its lowest mode is solved for at load)",
+                free_nodes);
+  const LowestMode mode = lowest_elastic_mode(*model, b);
+  if (!mode.ok) check.fail("damping_ratio", mode.error);
+  const double w1 = mode.omega_rad_per_s;
+  const double c = model->settings.environment_damping_per_s;
+  const double beta = (2.0 * zeta - c / w1) / w1;
+  if (beta < 0.0) {
+    std::ostringstream m;
+    m << "environment_damping " << c << " 1/s alone gives the lowest mode (omega_1 = " << w1
+      << " rad/s) a ratio c/(2 omega_1) = " << c / (2.0 * w1) << ", above the requested, got "
+      << zeta;
+    check.fail("damping_ratio", m.str());
+  }
+  for (int s = body.first_spring; s < body.first_spring + body.spring_count; ++s) {
+    model->springs.damping[s] = beta * model->springs.stiffness[s];
+  }
+  body.lowest_omega_rad_per_s = w1;
+}
+
 }  // namespace
 
 std::string Scene::where(const std::string& key) const {
@@ -619,6 +671,10 @@ Model build_model(const Scene& scene, const SceneLimits& limits) {
   for (int k = 0; k < n; ++k) {
     model.initial_positions.col(k) = positions[k];
     model.initial_velocities.col(k) = velocities[k];
+  }
+  // Damping matched to the lowest mode needs the whole body: masses, springs, pins, positions.
+  for (std::size_t b = 0; b < scene.bodies.size(); ++b) {
+    if (scene.bodies[b].damping_ratio) apply_damping_ratio(scene, static_cast<int>(b), limits, &model);
   }
   return model;
 }

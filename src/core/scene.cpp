@@ -149,17 +149,18 @@ class Reader {
       only_keys(node, path, {"name", "type", "rows", "cols", "size", "origin", "mass", "node_mass",
                              "stiffness", "damping", "tear_strain", "shear", "bend", "pinned",
                              "velocity", "youngs_modulus", "poisson_ratio", "thickness",
-                             "density"});
+                             "density", "damping_ratio"});
     } else if (type == "cube") {
       spec.type = BodyType::kCube;
       only_keys(node, path, {"name", "type", "cells", "size", "origin", "mass", "node_mass",
                              "stiffness", "damping", "edges", "face_diagonals",
                              "space_diagonals", "tear_strain", "pinned", "velocity",
-                             "youngs_modulus", "poisson_ratio", "density"});
+                             "youngs_modulus", "poisson_ratio", "density", "damping_ratio"});
     } else if (type == "rope") {
       spec.type = BodyType::kRope;
       only_keys(node, path, {"name", "type", "nodes", "start", "end", "mass", "node_mass",
-                             "stiffness", "damping", "tear_strain", "bend", "pinned", "velocity"});
+                             "stiffness", "damping", "tear_strain", "bend", "pinned", "velocity",
+                             "damping_ratio"});
     } else if (type == "custom") {
       spec.type = BodyType::kCustom;
       only_keys(node, path, {"name", "type", "nodes", "springs", "triangles", "velocities",
@@ -185,6 +186,9 @@ class Reader {
     }
     if (node["density"]) spec.density_kg_per_m3 = number(node["density"], path + ".density");
     if (node["thickness"]) spec.thickness_m = number(node["thickness"], path + ".thickness");
+    if (node["damping_ratio"]) {
+      spec.damping_ratio = number(node["damping_ratio"], path + ".damping_ratio");
+    }
 
     SpringParams base;
     if (node["stiffness"]) {

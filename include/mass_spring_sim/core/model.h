@@ -71,6 +71,9 @@ struct Body {
   int triangle_count = 0;
   // Builder grid, for tools that address nodes by (row, col) or (i, j, k); zero where unused.
   std::array<int, 3> grid{{0, 0, 0}};
+  // With a scene damping_ratio: omega_1 [rad/s], the lowest elastic mode it was matched to
+  // (modes.h); 0 otherwise.
+  double lowest_omega_rad_per_s = 0.0;
 };
 
 struct Model {

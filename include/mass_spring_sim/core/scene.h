@@ -89,6 +89,9 @@ struct BodySpec {
   std::optional<double> poisson_ratio;
   std::optional<double> thickness_m;
   std::optional<double> density_kg_per_m3;
+  // Instead of raw damping: the damping ratio of the body's lowest elastic mode, given to it by
+  // spring damping proportional to stiffness (builders.cpp, apply_damping_ratio).
+  std::optional<double> damping_ratio;
   Eigen::Vector3d initial_velocity_m_per_s{0.0, 0.0, 0.0};  // added to every node
   std::vector<int> pinned;  // local node indices
 };
@@ -119,8 +122,12 @@ Scene load_scene_file(const std::string& path);
 struct SceneLimits {
   static constexpr std::int64_t kDefaultMaxNodes = 1000000;
   static constexpr std::int64_t kDefaultMaxSprings = 5000000;
+  // A body with damping_ratio has its lowest mode solved at load (modes.h), which factors a
+  // sparse matrix of the body: its free nodes are limited (measured cost: README, damping_ratio).
+  static constexpr std::int64_t kDefaultMaxModalNodes = 3000;
   std::int64_t max_nodes = kDefaultMaxNodes;
   std::int64_t max_springs = kDefaultMaxSprings;
+  std::int64_t max_modal_nodes = kDefaultMaxModalNodes;
 };
 
 // Builds the constant model from a scene (builders.cpp). Throws SceneError for a body that
