@@ -67,6 +67,7 @@ add_library(mass_spring_core
   src/core/integrators/projective_dynamics.cpp
   src/core/stability.cpp
   src/core/modes.cpp
+  src/core/mesh_io.cpp
   src/core/world.cpp)
 target_include_directories(mass_spring_core PUBLIC include)
 target_include_directories(mass_spring_core SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})

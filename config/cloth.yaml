@@ -9,7 +9,7 @@ safety_factor: 0.9              # fraction of the critical time step used by aut
 max_time_step: 0.001            # s, cap of auto when no spring limits the step
 bodies:
   - name: cloth                 # required, unique; used by services and in marker namespaces
-    type: cloth                 # required: cloth, cube, rope or custom
+    type: cloth                 # required: cloth, cube, rope, custom or mesh
     rows: 20                    # required: node rows (along y), >= 2
     cols: 20                    # required: node columns (along x), >= 2; node (r, c) = r*cols + c
     size: [1.0, 1.0]            # m, extent along x (columns) and y (rows)

@@ -8,6 +8,7 @@ std::string body_type_name(BodyType type) {
     case BodyType::kCube: return "cube";
     case BodyType::kRope: return "rope";
     case BodyType::kCustom: return "custom";
+    case BodyType::kMesh: return "mesh";
   }
   return "unknown";
 }

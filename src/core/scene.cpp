@@ -142,7 +142,7 @@ class Reader {
     mark(path, node);
     if (!node.IsMap()) fail(path, node, "expected a map describing a body, got " + text(node));
     BodySpec spec;
-    if (!node["type"]) fail(path + ".type", node, "missing (cloth, cube, rope or custom)");
+    if (!node["type"]) fail(path + ".type", node, "missing (cloth, cube, rope, custom or mesh)");
     const std::string type = string(node["type"], path + ".type");
     if (type == "cloth") {
       spec.type = BodyType::kCloth;
@@ -165,9 +165,15 @@ class Reader {
       spec.type = BodyType::kCustom;
       only_keys(node, path, {"name", "type", "nodes", "springs", "triangles", "velocities",
                              "tear_strain", "pinned", "velocity"});
+    } else if (type == "mesh") {
+      spec.type = BodyType::kMesh;
+      only_keys(node, path, {"name", "type", "file", "scale", "origin", "mass", "node_mass",
+                             "density", "stiffness", "damping", "tear_strain", "bend", "pinned",
+                             "velocity", "youngs_modulus", "poisson_ratio", "thickness",
+                             "damping_ratio"});
     } else {
       fail(path + ".type", node["type"],
-           "unknown body type '" + type + "' (expected cloth, cube, rope or custom)");
+           "unknown body type '" + type + "' (expected cloth, cube, rope, custom or mesh)");
     }
     if (node["name"]) spec.name = string(node["name"], path + ".name");
     mark(path + ".name", node);
@@ -250,6 +256,17 @@ class Reader {
         spec.rope_nodes = integer(node["nodes"], path + ".nodes");
         if (node["start"]) spec.start_m = vec3(node["start"], path + ".start");
         if (node["end"]) spec.end_m = vec3(node["end"], path + ".end");
+        spec.edges = base;
+        if (node["bend"]) spec.bend = family(node["bend"], path + ".bend", SpringParams{});
+        break;
+      }
+      case BodyType::kMesh: {
+        if (!node["file"]) fail(path + ".file", node, "missing (a .obj, .node or .ele file)");
+        spec.mesh_file = string(node["file"], path + ".file");
+        if (node["scale"]) spec.mesh_scale = number(node["scale"], path + ".scale");
+        if (!base.enabled && !node["youngs_modulus"]) {
+          fail(path + ".stiffness", node, "missing (N/m, or a material: youngs_modulus)");
+        }
         spec.edges = base;
         if (node["bend"]) spec.bend = family(node["bend"], path + ".bend", SpringParams{});
         break;
@@ -438,9 +455,16 @@ Scene load_scene_file(const std::string& path) {
   text << in.rdbuf();
   if (in.bad()) throw SceneError(path + ": cannot read scene file");
   std::string name = path;
+  std::string directory;
   const auto slash = name.find_last_of('/');
-  if (slash != std::string::npos) name = name.substr(slash + 1);
-  return parse_scene(text.str(), name);
+  if (slash != std::string::npos) {
+    directory = name.substr(0, slash);
+    if (directory.empty()) directory = "/";
+    name = name.substr(slash + 1);
+  }
+  Scene scene = parse_scene(text.str(), name);
+  scene.directory = directory;
+  return scene;
 }
 
 }  // namespace mass_spring_sim

@@ -1,10 +1,13 @@
-// Materials of volumetric bodies: damping matched to the lowest mode (damping_ratio). The
-// compression test of a material cube is in test_surgical.cpp (Materials.Cube*).
+// Materials of volumetric bodies: damping matched to the lowest mode (damping_ratio); mesh bodies
+// (OBJ surfaces, TetGen tetrahedra). The compression test of a material cube is in
+// test_surgical.cpp (Materials.Cube*).
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <sstream>
 
 #include "mass_spring_sim/core/modes.h"
@@ -188,6 +191,237 @@ TEST(Materials, DampingRatioErrors) {
                 .find("bodies[0].damping_ratio: the body deforms without any restoring force "
                       "besides rigid motion (a mechanism"),
             std::string::npos);
+}
+
+// --- meshes ------------------------------------------------------------------------------
+
+// A scene whose mesh paths are relative to `directory` (the shipped meshes by default).
+Model mesh_model(const std::string& yaml, const std::string& directory = "",
+                 const SceneLimits& limits = SceneLimits{}) {
+  Scene s = parse_scene(yaml, "inline.yaml");
+  s.directory = directory.empty() ? test::source_path("config/meshes") : directory;
+  return build_model(s, limits);
+}
+std::string mesh_error(const std::string& yaml, const std::string& directory = "",
+                       const SceneLimits& limits = SceneLimits{}) {
+  try {
+    mesh_model(yaml, directory, limits);
+  } catch (const SceneError& e) {
+    return e.what();
+  }
+  return "";
+}
+int count_family(const Model& m, SpringFamily f) {
+  return static_cast<int>(std::count(m.springs.family.begin(), m.springs.family.end(), f));
+}
+
+TEST(Meshes, ObjSurfacesGiveOneSpringPerEdgeAndBendingAcrossEdges) {
+  // Icosphere (scripts/make_meshes.py): 42 vertices, 80 triangles, closed, so E = 3F/2 = 120
+  // edges, each shared by two triangles: 120 bending pairs.
+  const Model ico = mesh_model("bodies: [{name: organ, type: mesh, file: icosphere.obj, scale: 0.05, "
+                               "origin: [0, 0, 1], mass: 0.2, stiffness: 50, bend: {stiffness: 5}}]");
+  EXPECT_EQ(ico.node_count(), 42);
+  EXPECT_EQ(ico.spring_count(), 240);
+  EXPECT_EQ(count_family(ico, SpringFamily::kEdge), 120);
+  EXPECT_EQ(count_family(ico, SpringFamily::kBend), 120);
+  EXPECT_EQ(static_cast<int>(ico.triangles.size()), 80);
+  EXPECT_EQ(ico.bodies[0].type, BodyType::kMesh);
+  double total = 0.0;
+  for (double m : ico.mass) total += m;
+  EXPECT_NEAR(total, 0.2, 1e-12);  // spread by area share
+  for (int n = 0; n < 42; ++n) {  // scaled and moved
+    EXPECT_NEAR((ico.initial_positions.col(n) - Eigen::Vector3d(0, 0, 1)).norm(), 0.05, 1e-9);
+  }
+  // Disc: 37 vertices, 54 triangles; V - E + F = 1 gives 90 edges, 18 on the border, so 72
+  // interior edges and 72 bending pairs; without `bend`, none.
+  const Model disc = mesh_model("bodies: [{name: d, type: mesh, file: disc.obj, node_mass: 0.01, "
+                                "stiffness: 50, damping: 0.01, bend: {stiffness: 5}}]");
+  EXPECT_EQ(disc.node_count(), 37);
+  EXPECT_EQ(count_family(disc, SpringFamily::kEdge), 90);
+  EXPECT_EQ(count_family(disc, SpringFamily::kBend), 72);
+  EXPECT_EQ(static_cast<int>(disc.triangles.size()), 54);
+  EXPECT_DOUBLE_EQ(disc.mass[5], 0.01);
+  EXPECT_EQ(mesh_model("bodies: [{name: d, type: mesh, file: disc.obj, mass: 1, stiffness: 5}]")
+                .spring_count(),
+            90);
+}
+
+TEST(Meshes, TetrahedraGiveSpringsOnTheirEdgesAndTheBoundaryAsSurface) {
+  // 6 x 4 x 2 cells of 5 tetrahedra: 7 * 5 * 3 = 105 nodes. Edges: 244 along the grid and one
+  // diagonal on each of the 188 cell faces: 432. Surface: 88 squares of the block's faces, two
+  // triangles each: 176.
+  const Model block = mesh_model("bodies: [{name: tissue, type: mesh, file: tissue_block.node, "
+                                 "youngs_modulus: 1.0e4, density: 1000}]");
+  EXPECT_EQ(block.node_count(), 105);
+  EXPECT_EQ(block.spring_count(), 432);
+  EXPECT_EQ(static_cast<int>(block.triangles.size()), 176);
+  double total = 0.0;
+  for (double m : block.mass) total += m;
+  EXPECT_NEAR(total, 1000 * 0.12 * 0.08 * 0.04, 1e-12);  // density * volume
+  // Every boundary triangle faces out of the block.
+  const Eigen::Vector3d centre(0.06, 0.04, 0.02);
+  for (const auto& t : block.triangles) {
+    const Eigen::Vector3d a = block.initial_positions.col(t[0]);
+    const Eigen::Vector3d n = (block.initial_positions.col(t[1]) - a)
+                                  .cross(block.initial_positions.col(t[2]) - a);
+    EXPECT_GT(n.dot(a - centre), 0.0);
+  }
+  // The .ele file names the same mesh.
+  EXPECT_EQ(mesh_model("bodies: [{name: t, type: mesh, file: tissue_block.ele, mass: 1, "
+                       "stiffness: 10}]")
+                .spring_count(),
+            432);
+}
+
+TEST(Meshes, TetrahedralMaterialBlockInCompression) {
+  // k_e = E sum V_T / l^2 (build_mesh). The shipped block's tetrahedra come in the few
+  // orientations of a 5-tetrahedra split of cubic cells, not spread over all orientations: under
+  // a uniform strain its cells have cubic symmetry, C11 = 4/3 E, C12 = C44 = 1/3 E (Cauchy-Born),
+  // a modulus of 6/5 E and a Poisson's ratio of 1/5 along the axes. The cells alternate, so the
+  // nodes are not all alike and relax away from the uniform strain: the measured modulus lies
+  // below that bound (minimum potential energy) and above E (README, "Meshes").
+  World w(mesh_model(R"(
+gravity: [0, 0, 0]
+environment_damping: 60
+obstacles: [{name: table, type: plane, point: [0, 0, 0], normal: [1, 0, 0]},
+            {name: plate, type: plane, point: [0.12, 0, 0], normal: [-1, 0, 0]}]
+bodies: [{name: tissue, type: mesh, file: tissue_block.node, youngs_modulus: 1.0e4,
+          poisson_ratio: 0.25, density: 1000}])"));
+  const test::Compression c = test::compression_test(w, 0, 0.12, 0.08 * 0.04);
+  EXPECT_LT(c.residual_speed_m_per_s, 1e-6);
+  std::printf("tetrahedral block in compression: E_eff / E = %.4f, nu_eff = %.4f\n",
+              c.youngs_modulus_pa / 1.0e4, c.poisson_ratio);
+  EXPECT_LE(c.youngs_modulus_pa / 1.0e4, 1.2 + 1e-3);
+  EXPECT_GE(c.youngs_modulus_pa / 1.0e4, 1.0);
+  EXPECT_GT(c.poisson_ratio, 0.2 - 1e-3);
+  EXPECT_LT(c.poisson_ratio, 0.25);
+  // Material errors name the key.
+  EXPECT_NE(mesh_error("bodies: [{name: t, type: mesh, file: tissue_block.node, youngs_modulus: 1e4,"
+                       " density: 1000, poisson_ratio: 0.4}]")
+                .find("bodies[0].poisson_ratio: a tetrahedral spring mesh can only represent a "
+                      "Poisson's ratio of 1/4"),
+            std::string::npos);
+  EXPECT_NE(mesh_error("bodies: [{name: d, type: mesh, file: disc.obj, youngs_modulus: 1e4, "
+                       "density: 1000}]")
+                .find("bodies[0].thickness: missing: a material surface mesh needs a thickness"),
+            std::string::npos);
+  // A surface with a material: k = E t sum A_T / l^2, sqrt(3)/4 E t for an equilateral triangle
+  // inside a mesh (two triangles per edge: twice that).
+  const Model disc = mesh_model("bodies: [{name: d, type: mesh, file: disc.obj, youngs_modulus: 1e4,"
+                                " thickness: 0.001, density: 1000}]");
+  EXPECT_GT(disc.springs.stiffness[0], 0.0);
+}
+
+// Writes `text` to a file in a fresh test directory and returns the directory.
+std::string write_file(const std::string& name, const std::string& text) {
+  const std::string dir = testing::TempDir();
+  std::ofstream(dir + "/" + name) << text;
+  return dir;
+}
+
+TEST(Meshes, BrokenFilesAreRefusedNamingTheFileAndLine) {
+  auto obj_error = [](const std::string& text) {
+    const std::string dir = write_file("mss_bad.obj", text);
+    return mesh_error("bodies: [{name: m, type: mesh, file: mss_bad.obj, mass: 1, stiffness: 1}]",
+                      dir);
+  };
+  EXPECT_EQ(obj_error("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n"),
+            "inline.yaml:1: bodies[0].file: mss_bad.obj:4: face 1: vertex 4 out of range 1..3");
+  EXPECT_EQ(obj_error("v 0 0 0\nv 1 0 zero\n"),
+            "inline.yaml:1: bodies[0].file: mss_bad.obj:2: vertex 2: expected a finite number, got "
+            "'zero'");
+  EXPECT_EQ(obj_error("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n"),
+            "inline.yaml:1: bodies[0].file: mss_bad.obj:4: face 1: has zero area (collinear "
+            "vertices)");
+  EXPECT_EQ(obj_error("# header\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 5 5 5\nf 1 2 3\n"),
+            "inline.yaml:1: bodies[0].file: mss_bad.obj:5: vertex 3 belongs to no face (it would "
+            "have no mass)");
+  EXPECT_EQ(obj_error("v 0 0 0\ncurv 0 1\n"),
+            "inline.yaml:1: bodies[0].file: mss_bad.obj:2: unknown OBJ statement 'curv'");
+  EXPECT_EQ(obj_error("v 0 0 0\n"), "inline.yaml:1: bodies[0].file: mss_bad.obj: no face (f) in the mesh file");
+  // Negative (relative) indices and v/t/n forms are read.
+  EXPECT_EQ(obj_error("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf -3/1 -2/1/1 -1//1\n"), "");
+
+  auto tet_error = [](const std::string& node, const std::string& ele) {
+    write_file("mss_bad.node", node);
+    const std::string dir = write_file("mss_bad.ele", ele);
+    return mesh_error("bodies: [{name: m, type: mesh, file: mss_bad.node, mass: 1, stiffness: 1}]",
+                      dir);
+  };
+  const std::string nodes = "4 3 0 0\n1 0 0 0\n2 1 0 0\n3 0 1 0\n4 0 0 1\n";
+  EXPECT_EQ(tet_error(nodes, "1 4 0\n1 1 2 3 4\n"), "");
+  EXPECT_EQ(tet_error(nodes, "1 4 0\n1 1 2 3 5\n"),
+            "inline.yaml:1: bodies[0].file: mss_bad.ele:2: tetrahedron 1: node 5 out of range 1..4");
+  EXPECT_EQ(tet_error(nodes, "1 10 0\n"),
+            "inline.yaml:1: bodies[0].file: mss_bad.ele:1: header: only 4-node tetrahedra are "
+            "supported, got 10");
+  EXPECT_EQ(tet_error(nodes, "2 4 0\n1 1 2 3 4\n"),
+            "inline.yaml:1: bodies[0].file: mss_bad.ele:2: ends after 1 of 2 tetrahedra");
+  EXPECT_EQ(tet_error(nodes, "1 4 0\n1 1 2 3 3\n"),
+            "inline.yaml:1: bodies[0].file: mss_bad.ele:2: tetrahedron 1: has zero volume (flat or "
+            "repeated nodes)");
+  EXPECT_EQ(tet_error("4 2 0 0\n", "1 4 0\n1 1 2 3 4\n"),
+            "inline.yaml:1: bodies[0].file: mss_bad.node:1: header: dimension must be 3, got 2");
+  EXPECT_EQ(tet_error("# points\n4 3 0 0\n1 0 0 0\n2 1 0 0\n3 0 1 0\n5 0 0 1\n", "1 4 0\n1 1 2 3 4\n"),
+            "inline.yaml:1: bodies[0].file: mss_bad.node:6: point numbered 5, expected 4");
+  EXPECT_EQ(mesh_error("bodies: [{name: m, type: mesh, file: nothere.obj, mass: 1, stiffness: 1}]"),
+            "inline.yaml:1: bodies[0].file: nothere.obj: cannot open mesh file (no such regular "
+            "file)");
+  for (const char* outside : {"/etc/hosts.obj", "../meshes/disc.obj", "a/../../disc.obj"}) {
+    EXPECT_EQ(mesh_error(std::string("bodies: [{name: m, type: mesh, file: '") + outside +
+                         "', mass: 1, stiffness: 1}]"),
+              std::string("inline.yaml:1: bodies[0].file: must be a path inside the scene file's "
+                          "directory (relative, without '..'), got '") + outside + "'");
+  }
+  EXPECT_EQ(mesh_error("bodies: [{name: m, type: mesh, file: mesh.stl, mass: 1, stiffness: 1}]"),
+            "inline.yaml:1: bodies[0].file: expected a .obj, .node or .ele file, got 'mesh.stl'");
+  EXPECT_EQ(mesh_error("bodies: [{name: m, type: mesh, file: disc.obj, mass: 1}]"),
+            "inline.yaml:1: bodies[0].stiffness: missing (N/m, or a material: youngs_modulus)");
+  EXPECT_EQ(mesh_error("bodies: [{name: m, type: mesh, file: tissue_block.node, mass: 1, stiffness: 1, "
+                       "bend: {stiffness: 1}}]"),
+            "inline.yaml:1: bodies[0].bend: bending springs are for surface meshes (.obj), not "
+            "tetrahedra");
+}
+
+TEST(Meshes, MeshSizeCountsAgainstTheSceneLimits) {
+  SceneLimits limits;
+  limits.max_nodes = 100;  // the block has 105
+  EXPECT_EQ(mesh_error("bodies: [{name: t, type: mesh, file: tissue_block.node, mass: 1, "
+                       "stiffness: 1}]",
+                       "", limits),
+            "inline.yaml:1: bodies[0].file: tissue_block.node:3: header: 105 points, more than the "
+            "scene limit 100");
+  limits.max_nodes = 1000;
+  limits.max_springs = 400;  // the block has 432 springs
+  EXPECT_NE(mesh_error("bodies: [{name: t, type: mesh, file: tissue_block.node, mass: 1, "
+                       "stiffness: 1}]",
+                       "", limits)
+                .find("bodies[0].file: scene too large: tissue_block.node gives 432 springs, limit "
+                      "400 springs in a scene"),
+            std::string::npos);
+  // Counted with the bodies before it.
+  limits.max_springs = 5000;
+  limits.max_nodes = 140;
+  EXPECT_NE(mesh_error("bodies: [{name: a, type: mesh, file: icosphere.obj, mass: 1, stiffness: 1},"
+                       " {name: b, type: mesh, file: tissue_block.node, mass: 1, stiffness: 1}]",
+                       "", limits)
+                .find("bodies[1].file: tissue_block.node:3: header: 105 points, more than the scene "
+                      "limit 98"),
+            std::string::npos);
+}
+
+TEST(Meshes, DampingRatioOnATetrahedralMesh) {
+  // The block pinned at its base (the 35 nodes at z = 0) gets its lowest mode matched.
+  std::ostringstream pins;
+  for (int n = 0; n < 35; ++n) pins << (n ? ", " : "") << n;
+  const Model m = mesh_model("bodies: [{name: t, type: mesh, file: tissue_block.node, "
+                             "youngs_modulus: 1.0e4, density: 1000, damping_ratio: 0.1, pinned: [" +
+                             pins.str() + "]}]");
+  const Dense d = dense_system(m);
+  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> eig(d.K, d.M);
+  const double w1 = std::sqrt(eig.eigenvalues()[0]);
+  EXPECT_NEAR(m.bodies[0].lowest_omega_rad_per_s / w1, 1.0, 1e-8);
+  EXPECT_NEAR(m.springs.damping[7] / m.springs.stiffness[7], 2.0 * 0.1 / w1, 1e-12);
 }
 
 }  // namespace

@@ -152,6 +152,30 @@ class MarkersTest(unittest.TestCase):
         self.state.wait_next(5.0, lambda m: list(m.body_names) == ['cloth'])
 
 
+    def test_mesh_scene_surface(self):
+        """The demo's tetrahedral block: its markers draw the boundary faces of the tetrahedra."""
+        self.assertTrue(self.load('package://mass_spring_sim/config/tissue_block.yaml').success)
+        try:
+            a = self.markers.wait_next(5.0, lambda a: 'tissue/nodes' in util.markers_by_ns(a))
+            self.assertIsNotNone(a)
+            ns = util.markers_by_ns(a)
+            s = self.state.wait_next(5.0, lambda m: list(m.body_names) == ['tissue'])
+            self.assertIsNotNone(s)
+            # 7 x 5 x 3 nodes; 432 tetrahedron edges (244 along the grid, one diagonal on each of
+            # the 188 cell faces); 88 squares on the block's faces, two triangles each.
+            self.assertEqual(s.live_nodes, 105)
+            self.assertEqual(s.live_springs, 432)
+            self.assertEqual(len(ns['tissue/nodes'].points), 105)
+            self.assertEqual(len(ns['tissue/springs'].points), 2 * 432)
+            self.assertEqual(ns['tissue/surface'].type, Marker.TRIANGLE_LIST)
+            self.assertEqual(len(ns['tissue/surface'].points), 3 * 176)
+            self.assertEqual(len(ns['tissue/pinned'].points), 35)
+            self.assertTrue(all(util.finite_point(p) for p in ns['tissue/surface'].points))
+        finally:
+            self.assertTrue(self.load('package://mass_spring_sim/config/cloth.yaml').success)
+        self.state.wait_next(5.0, lambda m: list(m.body_names) == ['cloth'])
+
+
 if __name__ == '__main__':
     rospy.init_node('test_markers')
     rostest.rosrun('mass_spring_sim', 'markers', MarkersTest)

@@ -80,6 +80,11 @@ struct BodySpec {
   std::vector<std::array<int, 3>> custom_triangles;
   std::vector<Eigen::Vector3d> custom_velocities;  // empty, or one per node
 
+  // mesh: a triangle surface (.obj) or a tetrahedral mesh (.node/.ele), path relative to the
+  // scene file; node n = vertex n of the file (0-based) at origin + scale * its coordinates.
+  std::string mesh_file;
+  double mesh_scale = 1.0;
+
   double body_tear_strain = 0.0;  // custom bodies: tear_strain of all their springs
 
   // cloth and cube from a material instead of raw stiffness and mass (builders.cpp,
@@ -101,6 +106,7 @@ struct Scene {
   std::vector<BodySpec> bodies;
   std::vector<Obstacle> obstacles;
   std::string source = "<scene>";  // file name used in messages
+  std::string directory;            // of the scene file: mesh paths are relative to it
   // Line (1-based) of each key the parser saw, by path: "time_step", "bodies[0].stiffness".
   // Lets build_model() name the line of a value it rejects.
   std::map<std::string, int> key_lines;

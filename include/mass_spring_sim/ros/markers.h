@@ -1,7 +1,8 @@
 // rviz markers of a world: per body, stable namespaces and ids (id 0 in each namespace):
 //   <body>/springs  LINE_LIST, one segment per live spring, coloured by strain
 //                   (blue compressed, white at rest, red stretched)
-//   <body>/surface  TRIANGLE_LIST of the live surface triangles (cloth, cube)
+//   <body>/surface  TRIANGLE_LIST of the live surface triangles (cloth, cube, mesh: the OBJ
+//                   faces or the boundary faces of the tetrahedra)
 //   <body>/nodes    SPHERE_LIST of every live node
 //   <body>/pinned   SPHERE_LIST of the pinned nodes, larger, in a distinct colour
 //   <body>/grabbed  SPHERE_LIST of the grabbed nodes, highlighted
