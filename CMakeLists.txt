@@ -66,6 +66,8 @@ add_library(mass_spring_core
   src/core/integrators/implicit_euler.cpp
   src/core/integrators/projective_dynamics.cpp
   src/core/stability.cpp
+  src/core/modes.cpp
+  src/core/mesh_io.cpp
   src/core/world.cpp
   src/core/command.cpp
   src/core/state_file.cpp)
@@ -107,6 +109,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_fuzz_regressions.cpp
     test/core/test_surgical.cpp
     test/core/test_replay.cpp
+    test/core/test_materials.cpp
     test/core/alloc_counter.cpp
     test/core/main.cpp)
   if(TARGET test_core)

@@ -1,12 +1,17 @@
 // Builders: cloth, cube, rope and custom bodies from their scene description (scene.h), and
 // build_model(), which validates every value and assembles the constant model.
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cctype>
 #include <limits>
+#include <map>
 #include <set>
 #include <sstream>
 
+#include "mass_spring_sim/core/mesh_io.h"
+#include "mass_spring_sim/core/modes.h"
 #include "mass_spring_sim/core/scene.h"
 
 namespace mass_spring_sim {
@@ -148,21 +153,32 @@ double node_mass(const BodySpec& spec, int count, const Checker& check) {
 // Gelder's area-weighted rule (J. Graphics Tools 3(2), 1998), an edge spring takes this share per
 // adjacent cell: a border edge, with one cell, gets half. Mass: density * t * area, lumped
 // evenly on the nodes.
-void material_cloth(const BodySpec& spec, BodySpec* out, const Checker& check) {
-  const double E = *spec.youngs_modulus_pa;
-  check.positive(E, "youngs_modulus", "Pa");
-  if (!spec.thickness_m) check.fail("thickness", "missing: a material cloth needs a thickness (m)");
-  check.positive(*spec.thickness_m, "thickness", "m");
-  if (spec.poisson_ratio && std::abs(*spec.poisson_ratio - 1.0 / 3.0) > 0.01) {
+// What every material body checks: E > 0, a Poisson's ratio the lattice can represent
+// (`lattice_nu`, with `why` saying which lattice), and no raw stiffness beside the material.
+void check_material(const BodySpec& spec, const Checker& check, double lattice_nu,
+                    const char* lattice_nu_text, const char* why, bool raw_stiffness) {
+  check.positive(*spec.youngs_modulus_pa, "youngs_modulus", "Pa");
+  if (spec.poisson_ratio && !(std::abs(*spec.poisson_ratio - lattice_nu) <= 0.01)) {
     std::ostringstream m;
-    m << "a spring lattice (edges and both diagonals) can only represent a Poisson's ratio of "
-         "1/3 (Cauchy relation), got "
-      << *spec.poisson_ratio;
+    m << why << " can only represent a Poisson's ratio of " << lattice_nu_text
+      << " (Cauchy relation), got " << *spec.poisson_ratio;
     check.fail("poisson_ratio", m.str());
   }
-  if (spec.edges.enabled || spec.shear.enabled) {
-    check.fail("stiffness", "give either a material (youngs_modulus) or stiffness/shear, not both");
+  if (raw_stiffness) {
+    check.fail("stiffness", "give either a material (youngs_modulus) or a stiffness, not both");
   }
+  if (spec.density_kg_per_m3) {
+    check.positive(*spec.density_kg_per_m3, "density", "kg/m^3");
+    if (spec.mass_kg || spec.node_mass_kg) check.fail("density", "give either density or mass");
+  }
+}
+
+void material_cloth(const BodySpec& spec, BodySpec* out, const Checker& check) {
+  const double E = *spec.youngs_modulus_pa;
+  check_material(spec, check, 1.0 / 3.0, "1/3", "a spring lattice (edges and both diagonals)",
+                 spec.edges.enabled || spec.shear.enabled);
+  if (!spec.thickness_m) check.fail("thickness", "missing: a material cloth needs a thickness (m)");
+  check.positive(*spec.thickness_m, "thickness", "m");
   const double dx = spec.cloth_size_m.x() / (spec.cols - 1);
   const double dy = spec.cloth_size_m.y() / (spec.rows - 1);
   if (std::abs(dx - dy) > 1e-3 * std::max(dx, dy)) {
@@ -175,10 +191,55 @@ void material_cloth(const BodySpec& spec, BodySpec* out, const Checker& check) {
   out->edges = SpringParams{true, 0.75 * et, spec.edges.damping_n_s_per_m, spec.edges.tear_strain};
   out->shear = SpringParams{true, 0.375 * et, spec.edges.damping_n_s_per_m, spec.edges.tear_strain};
   if (spec.density_kg_per_m3) {
-    check.positive(*spec.density_kg_per_m3, "density", "kg/m^3");
-    if (spec.mass_kg || spec.node_mass_kg) check.fail("density", "give either density or mass");
     out->mass_kg = *spec.density_kg_per_m3 * *spec.thickness_m * spec.cloth_size_m.x() *
                    spec.cloth_size_m.y();
+  }
+}
+
+// A cube given by its material: spring constants that make the lattice behave, for small uniform
+// strains, as an isotropic solid of Young's modulus E. Our own derivation (Cauchy-Born, as for
+// the cloth above), for cubic cells of side h and V = h^3:
+//
+// A spring of stiffness k, rest length l and direction n stores 1/2 k l^2 (n.eps.n)^2 under a
+// uniform small strain eps, so the lattice's elasticity tensor is C_ijkl = 1/V sum k l^2 n_i n_j
+// n_k n_l over the springs of one cell. Per cell there are 3 edges (k_e, l = h, along x, y, z),
+// 6 face diagonals (k_f, l = h sqrt 2, two per plane) and 4 space diagonals (k_s, l = h sqrt 3):
+//   C11 = (k_e + 2 k_f + 4/3 k_s) / h,   C12 = C44 = (k_f + 4/3 k_s) / h.
+// C12 = C44 holds for any k (the Cauchy relation of central forces): the lattice has Lame
+// constants lambda = mu and so Poisson's ratio nu = lambda / (2 (lambda + mu)) = 1/4 only, any
+// other value is refused. Isotropy (C11 - C12 = 2 C44) needs k_e = k_f + 8/3 k_s; then
+// E = mu (3 lambda + 2 mu)/(lambda + mu) = 5/2 mu, i.e. k_f + 4/3 k_s = 2/5 E h. One degree of
+// freedom is left; we give the face and space diagonals equal shares of mu (k_f = 4/3 k_s):
+//   k_e = 3/5 E h,   k_f = 1/5 E h,   k_s = 3/20 E h.
+// (Lloyd, Szekely and Harders, IEEE TVCG 13(5), 2007, reach the same limit, nu = 1/4, for
+// tetrahedral spring meshes.) Each cell adds its share to the springs it touches, a quarter of
+// k_e to each of its 12 edges and half of k_f to each of its 12 face diagonals (build_cube), so
+// springs on the surface of the block get the share of the cells they border: a uniform strain
+// then stores exactly V_block W, with no stiff or soft skin. Mass: density * volume, lumped
+// evenly on the nodes. Compression test: test_surgical.cpp, Materials.CubeCompression.
+void material_cube(const BodySpec& spec, BodySpec* out, const Checker& check) {
+  const double E = *spec.youngs_modulus_pa;
+  check_material(spec, check, 0.25, "1/4",
+                 "a cube lattice (edges, face and space diagonals)",
+                 spec.edges.enabled || spec.face_diagonals.enabled ||
+                     spec.space_diagonals.enabled);
+  const Eigen::Vector3d h(spec.cube_size_m.x() / spec.cells[0],
+                          spec.cube_size_m.y() / spec.cells[1],
+                          spec.cube_size_m.z() / spec.cells[2]);
+  if (h.maxCoeff() - h.minCoeff() > 1e-3 * h.maxCoeff()) {
+    std::ostringstream m;
+    m << "a material cube needs cubic cells: size/cells = [" << h.x() << ", " << h.y() << ", "
+      << h.z() << "] m";
+    check.fail("size", m.str());
+  }
+  const double eh = E * h.x();
+  const double d = spec.edges.damping_n_s_per_m;
+  const double tear = spec.body_tear_strain;
+  out->edges = SpringParams{true, 0.6 * eh, d, tear};
+  out->face_diagonals = SpringParams{true, 0.2 * eh, d, tear};
+  out->space_diagonals = SpringParams{true, 0.15 * eh, d, tear};
+  if (spec.density_kg_per_m3) {
+    out->mass_kg = *spec.density_kg_per_m3 * spec.cube_size_m.prod();
   }
 }
 
@@ -253,8 +314,9 @@ void build_cloth(const BodySpec& input, BodyBuilder& bb, Body& body, const Check
   body.grid = {{rows, cols, 0}};
 }
 
-void build_cube(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker& check,
+void build_cube(const BodySpec& input, BodyBuilder& bb, Body& body, const Checker& check,
                 const SceneLimits& limits) {
+  BodySpec spec = input;
   const int nx = spec.cells[0], ny = spec.cells[1], nz = spec.cells[2];
   check.require(nx >= 1, "cells[0]", "must be >= 1", nx);
   check.require(ny >= 1, "cells[1]", "must be >= 1", ny);
@@ -262,6 +324,8 @@ void build_cube(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker
   check.positive(spec.cube_size_m.x(), "size[0]", "m");
   check.positive(spec.cube_size_m.y(), "size[1]", "m");
   check.positive(spec.cube_size_m.z(), "size[2]", "m");
+  const bool material = spec.youngs_modulus_pa.has_value();
+  if (material) material_cube(input, &spec, check);
   if (!spec.edges.enabled && !spec.face_diagonals.enabled && !spec.space_diagonals.enabled) {
     check.fail("edges", "a cube needs at least one spring family (edges, face_diagonals, "
                         "space_diagonals) and a stiffness");
@@ -291,32 +355,46 @@ void build_cube(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker
     }
   }
   // Each family is generated over the lattice, not per cell, so that a spring shared by two
-  // cells is created once (paper Fig. 2).
+  // cells is created once (paper Fig. 2). With a material, a spring gets the share of the cells
+  // it borders (material_cube): `cells` of them out of `full` inside the block.
+  // cells_x(i): cells along x that touch lattice plane i (1 on the block's faces, 2 inside).
+  auto cells_x = [nx](int i) { return (i > 0) + (i < nx); };
+  auto cells_y = [ny](int j) { return (j > 0) + (j < ny); };
+  auto cells_z = [nz](int k) { return (k > 0) + (k < nz); };
+  auto share = [material](const SpringParams& p, int cells, int full) {
+    SpringParams q = p;
+    if (material) q.stiffness_n_per_m *= static_cast<double>(cells) / full;
+    return q;
+  };
   if (spec.edges.enabled) {
     const SpringParams& p = spec.edges;
+    const SpringFamily f = SpringFamily::kEdge;
     for (int k = 0; k <= nz; ++k)
       for (int j = 0; j <= ny; ++j)
-        for (int i = 0; i <= nx; ++i) {
-          if (i < nx) bb.add_spring(id(i, j, k), id(i + 1, j, k), p, SpringFamily::kEdge);
-          if (j < ny) bb.add_spring(id(i, j, k), id(i, j + 1, k), p, SpringFamily::kEdge);
-          if (k < nz) bb.add_spring(id(i, j, k), id(i, j, k + 1), p, SpringFamily::kEdge);
+        for (int i = 0; i <= nx; ++i) {  // an edge touches up to 4 cells
+          const int a = id(i, j, k);
+          if (i < nx) bb.add_spring(a, id(i + 1, j, k), share(p, cells_y(j) * cells_z(k), 4), f);
+          if (j < ny) bb.add_spring(a, id(i, j + 1, k), share(p, cells_x(i) * cells_z(k), 4), f);
+          if (k < nz) bb.add_spring(a, id(i, j, k + 1), share(p, cells_x(i) * cells_y(j), 4), f);
         }
   }
   if (spec.face_diagonals.enabled) {
-    const SpringParams& p = spec.face_diagonals;
     const SpringFamily f = SpringFamily::kFaceDiagonal;
     for (int k = 0; k <= nz; ++k)
       for (int j = 0; j <= ny; ++j)
-        for (int i = 0; i <= nx; ++i) {
+        for (int i = 0; i <= nx; ++i) {  // a face touches up to 2 cells
           if (j < ny && k < nz) {  // face normal to x
+            const SpringParams p = share(spec.face_diagonals, cells_x(i), 2);
             bb.add_spring(id(i, j, k), id(i, j + 1, k + 1), p, f);
             bb.add_spring(id(i, j + 1, k), id(i, j, k + 1), p, f);
           }
           if (i < nx && k < nz) {  // face normal to y
+            const SpringParams p = share(spec.face_diagonals, cells_y(j), 2);
             bb.add_spring(id(i, j, k), id(i + 1, j, k + 1), p, f);
             bb.add_spring(id(i + 1, j, k), id(i, j, k + 1), p, f);
           }
           if (i < nx && j < ny) {  // face normal to z
+            const SpringParams p = share(spec.face_diagonals, cells_z(k), 2);
             bb.add_spring(id(i, j, k), id(i + 1, j + 1, k), p, f);
             bb.add_spring(id(i + 1, j, k), id(i, j + 1, k), p, f);
           }
@@ -380,6 +458,170 @@ void build_rope(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker
   body.grid = {{n, 0, 0}};
 }
 
+// A mesh body (scene key `file`): nodes at the file's vertices, one spring per unique element
+// edge, the surface triangles of the file (OBJ) or the boundary faces of the tetrahedra.
+//
+// Lumped masses: each triangle gives a third of its area A_T, each tetrahedron a quarter of its
+// volume V_T to its corners; `mass` is spread in proportion to these shares, `density` gives
+// rho V_T / 4 (tetrahedra) or rho t A_T / 3 (surfaces, with `thickness` t).
+//
+// Materials, our own Cauchy-Born derivation for unstructured meshes: an edge e of length l in
+// the elements T gets k_e = E sum_T V_T / l^2 (tetrahedra), or k_e = E t sum_T A_T / l^2
+// (triangles). Each element's springs then store, under a uniform strain eps,
+// 1/2 E V_T sum_e (n_e.eps.n_e)^2 (n_e: the edge directions); averaged over the orientations of
+// the element, sum_e n_i n_j n_k n_l over its 6 (3) edges is 6/15 (3/8) times
+// (d_ij d_kl + d_ik d_jl + d_il d_jk), i.e. Lame constants lambda = mu = 2/5 E (plane:
+// 3/8 E t), which is an isotropic solid of modulus E and Poisson's ratio 1/4 (a membrane of
+// modulus E t and ratio 1/3; for an equilateral triangle k = sqrt(3)/4 E t, as Lloyd, Szekely
+// and Harders, IEEE TVCG 13(5), 2007, find). Exact on average over a mesh of well-spread
+// element orientations; a structured mesh whose elements share one orientation is anisotropic
+// and deviates (the shipped block: README, "Meshes"). Other Poisson's ratios are refused.
+void build_mesh(const Scene& scene, const BodySpec& spec, BodyBuilder& bb, const Checker& check,
+                const SceneLimits& limits) {
+  if (spec.mesh_file.empty()) check.fail("file", "must name a .obj, .node or .ele file");
+  check.positive(spec.mesh_scale, "scale", "(factor)");
+  const std::string& name = spec.mesh_file;
+  // Inside the scene's own directory only: a scene (or a ~load_scene request) must not make the
+  // loader read, and quote in its errors, files elsewhere. No absolute path, no "..".
+  if (name.front() == '/' || name == ".." || name.rfind("../", 0) == 0 ||
+      name.find("/../") != std::string::npos ||
+      (name.size() >= 3 && name.compare(name.size() - 3, 3, "/..") == 0)) {
+    check.fail("file", "must be a path inside the scene file's directory (relative, without "
+                       "'..'), got '" + name + "'");
+  }
+  const std::string path = scene.directory.empty() ? name : scene.directory + "/" + name;
+  std::string lower = name;
+  std::transform(lower.begin(), lower.end(), lower.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  auto ends_with = [&lower](const std::string& e) {
+    return lower.size() >= e.size() && lower.compare(lower.size() - e.size(), e.size(), e) == 0;
+  };
+  const bool obj = ends_with(".obj");
+  if (!obj && !ends_with(".node") && !ends_with(".ele")) {
+    check.fail("file", "expected a .obj, .node or .ele file, got '" + name + "'");
+  }
+  // What the scene may still hold, so that a large file fails while it is being read.
+  constexpr double kIntMax = static_cast<double>(std::numeric_limits<int>::max());
+  MeshLimits ml;
+  ml.max_vertices = static_cast<std::int64_t>(std::max(
+      0.0, std::min(static_cast<double>(limits.max_nodes), kIntMax) - bb.model.node_count()));
+  ml.max_elements = std::min<std::int64_t>(limits.max_springs, std::numeric_limits<int>::max());
+  Mesh mesh;
+  try {
+    if (obj) {
+      mesh = load_obj(path, name, ml);
+    } else {
+      const auto dot = name.find_last_of('.');
+      mesh = load_tetgen(path.substr(0, path.size() - (name.size() - dot)), name.substr(0, dot), ml);
+    }
+  } catch (const SceneError& e) {
+    check.fail("file", e.what());
+  }
+  const bool tets = !mesh.tetrahedra.empty();
+  const bool material = spec.youngs_modulus_pa.has_value();
+  if (material) {
+    check_material(spec, check, tets ? 0.25 : 1.0 / 3.0, tets ? "1/4" : "1/3",
+                   tets ? "a tetrahedral spring mesh" : "a triangle spring mesh",
+                   spec.edges.enabled);
+    if (!tets) {
+      if (!spec.thickness_m) {
+        check.fail("thickness", "missing: a material surface mesh needs a thickness (m)");
+      }
+      check.positive(*spec.thickness_m, "thickness", "m");
+    }
+  } else if (spec.density_kg_per_m3) {
+    check.fail("density", "needs a material (youngs_modulus), or give mass");
+  }
+  check.require(spec.edges.enabled || material, "stiffness", "missing: mesh springs need a stiffness",
+                "none");
+  const int nv = static_cast<int>(mesh.vertices.size());
+  std::vector<Eigen::Vector3d> x(nv);
+  for (int v = 0; v < nv; ++v) x[v] = spec.origin_m + spec.mesh_scale * mesh.vertices[v];
+  // Element measure (V_T or A_T) per unique edge, and per node (the lumping share).
+  std::map<std::pair<int, int>, double> edges;
+  std::vector<double> share(nv, 0.0);
+  auto add_edge = [&edges](int a, int b, double measure) {
+    edges[{std::min(a, b), std::max(a, b)}] += measure;
+  };
+  if (tets) {
+    for (const auto& t : mesh.tetrahedra) {
+      const double volume =
+          std::abs((x[t[1]] - x[t[0]]).cross(x[t[2]] - x[t[0]]).dot(x[t[3]] - x[t[0]])) / 6.0;
+      for (int a = 0; a < 4; ++a) {
+        share[t[a]] += volume / 4.0;
+        for (int b = a + 1; b < 4; ++b) add_edge(t[a], t[b], volume);
+      }
+    }
+  } else {
+    for (const auto& t : mesh.triangles) {
+      const double area = 0.5 * (x[t[1]] - x[t[0]]).cross(x[t[2]] - x[t[0]]).norm();
+      for (int a = 0; a < 3; ++a) {
+        share[t[a]] += area / 3.0;
+        add_edge(t[a], t[(a + 1) % 3], area);
+      }
+    }
+  }
+  for (int v = 0; v < nv; ++v) {
+    if (!(share[v] > 0.0)) {
+      check.fail("file", mesh.vertex_file + ":" + std::to_string(mesh.vertex_line[v]) + ": vertex " +
+                             std::to_string(v) + " belongs to no " +
+                             (tets ? "tetrahedron" : "face") + " (it would have no mass)");
+    }
+  }
+  // Bending (surfaces): across every edge shared by exactly two triangles, a spring between
+  // the two vertices opposite it, unless they are already joined.
+  std::vector<std::pair<int, int>> bends;
+  if (spec.bend.enabled) {
+    if (tets) check.fail("bend", "bending springs are for surface meshes (.obj), not tetrahedra");
+    std::map<std::pair<int, int>, std::vector<int>> opposite;
+    for (const auto& t : mesh.triangles) {
+      for (int a = 0; a < 3; ++a) {
+        const int i = t[a], j = t[(a + 1) % 3];
+        opposite[{std::min(i, j), std::max(i, j)}].push_back(t[(a + 2) % 3]);
+      }
+    }
+    std::set<std::pair<int, int>> seen;
+    for (const auto& kv : opposite) {
+      if (kv.second.size() != 2) continue;  // a border or non-manifold edge
+      const std::pair<int, int> p{std::min(kv.second[0], kv.second[1]),
+                                  std::max(kv.second[0], kv.second[1])};
+      if (p.first == p.second || edges.count(p) || !seen.insert(p).second) continue;
+      bends.push_back(p);
+    }
+  }
+  check_size(bb.model, limits, check, "file", name, nv,
+             static_cast<double>(edges.size() + bends.size()));
+  // Masses.
+  double total_share = 0.0;
+  for (double w : share) total_share += w;
+  std::vector<double> m(nv);
+  if (material && spec.density_kg_per_m3) {
+    const double per_share = *spec.density_kg_per_m3 * (tets ? 1.0 : *spec.thickness_m);
+    for (int v = 0; v < nv; ++v) m[v] = per_share * share[v];
+  } else {
+    const double node = node_mass(spec, nv, check);  // checks mass / node_mass
+    for (int v = 0; v < nv; ++v) {
+      m[v] = spec.mass_kg ? *spec.mass_kg * share[v] / total_share : node;
+    }
+  }
+  for (int v = 0; v < nv; ++v) {
+    if (!(std::isfinite(m[v]) && m[v] > 0.0)) check.fail("mass", "gives a node no positive mass");
+    bb.add_node(x[v], m[v]);
+  }
+  const double material_factor =
+      material ? *spec.youngs_modulus_pa * (tets ? 1.0 : *spec.thickness_m) : 0.0;
+  for (const auto& kv : edges) {
+    SpringParams p = spec.edges;
+    if (material) {
+      const double l = (x[kv.first.first] - x[kv.first.second]).norm();
+      p.stiffness_n_per_m = material_factor * kv.second / (l * l);
+    }
+    bb.add_spring(kv.first.first, kv.first.second, p, SpringFamily::kEdge);
+  }
+  for (const auto& p : bends) bb.add_spring(p.first, p.second, spec.bend, SpringFamily::kBend);
+  for (const auto& t : mesh.triangles) bb.add_triangle(t[0], t[1], t[2]);
+}
+
 void build_custom(const BodySpec& spec, BodyBuilder& bb, const Checker& check,
                   const SceneLimits& limits) {
   // The lists are already in memory (bounded by the file), but the world built from them is not.
@@ -436,6 +678,57 @@ void build_custom(const BodySpec& spec, BodyBuilder& bb, const Checker& check,
   }
 }
 
+// A body's `damping_ratio` zeta: spring damping proportional to stiffness, d_s = beta k_s, so
+// that the damping matrix is C = beta K + c M (c: the scene's environment_damping). That is
+// Rayleigh damping, under which every mode n of the linearised body keeps its shape and has the
+// ratio zeta_n = c / (2 omega_n) + beta omega_n / 2 (Bathe, Finite Element Procedures, 9.3.3).
+// Solving for mode 1 at omega_1 (modes.h) gives
+//   beta = (2 zeta - c / omega_1) / omega_1   [s],
+// so the lowest elastic mode has exactly the requested ratio, environment damping included.
+// Limits: higher modes are damped more, zeta_n ~ zeta omega_n / omega_1 (overdamped above
+// omega_1 / zeta); the top mode's ratio shortens the critical step (stability.cpp, Eq. 9 with
+// damping); omega_1 is that of the initial shape and pins (cuts, tears and live edits of the
+// environment damping do not re-match it); bodies with zero-stiffness deformations (flat cloth,
+// straight rope) have no lowest elastic mode and are refused.
+void apply_damping_ratio(const Scene& scene, int b, const SceneLimits& limits, Model* model) {
+  const BodySpec& spec = scene.bodies[b];
+  const Checker check(scene, b);
+  const double zeta = *spec.damping_ratio;
+  check.require(std::isfinite(zeta) && zeta >= 0.0 && zeta <= 1.0, "damping_ratio",
+                "must be >= 0 and <= 1", zeta);
+  Body& body = model->bodies[b];
+  for (int s = body.first_spring; s < body.first_spring + body.spring_count; ++s) {
+    if (model->springs.damping[s] > 0.0) {
+      std::ostringstream m;
+      m << "give either damping_ratio or damping (N*s/m), not both, got damping "
+        << model->springs.damping[s];
+      check.fail("damping_ratio", m.str());
+    }
+  }
+  int free_nodes = 0;
+  for (int n = 0; n < body.node_count; ++n) free_nodes += !model->initially_pinned[body.first_node + n];
+  check.require(free_nodes <= limits.max_modal_nodes, "damping_ratio",
+                "needs a body of at most " + std::to_string(limits.max_modal_nodes) +
+                    " free nodes (its lowest mode is solved for at load)",
+                free_nodes);
+  const LowestMode mode = lowest_elastic_mode(*model, b);
+  if (!mode.ok) check.fail("damping_ratio", mode.error);
+  const double w1 = mode.omega_rad_per_s;
+  const double c = model->settings.environment_damping_per_s;
+  const double beta = (2.0 * zeta - c / w1) / w1;
+  if (beta < 0.0) {
+    std::ostringstream m;
+    m << "environment_damping " << c << " 1/s alone gives the lowest mode (omega_1 = " << w1
+      << " rad/s) a ratio c/(2 omega_1) = " << c / (2.0 * w1) << ", above the requested, got "
+      << zeta;
+    check.fail("damping_ratio", m.str());
+  }
+  for (int s = body.first_spring; s < body.first_spring + body.spring_count; ++s) {
+    model->springs.damping[s] = beta * model->springs.stiffness[s];
+  }
+  body.lowest_omega_rad_per_s = w1;
+}
+
 }  // namespace
 
 std::string Scene::where(const std::string& key) const {
@@ -482,6 +775,7 @@ Model build_model(const Scene& scene, const SceneLimits& limits) {
       case BodyType::kCube: build_cube(spec, bb, body, check, limits); break;
       case BodyType::kRope: build_rope(spec, bb, body, check, limits); break;
       case BodyType::kCustom: build_custom(spec, bb, check, limits); break;
+      case BodyType::kMesh: build_mesh(scene, spec, bb, check, limits); break;
     }
     body.node_count = model.node_count() - body.first_node;
     // Finite values can still give non-finite geometry: origin + size, or a squared distance in
@@ -490,6 +784,7 @@ Model build_model(const Scene& scene, const SceneLimits& limits) {
     {
       const char* extent = spec.type == BodyType::kRope     ? "end"
                            : spec.type == BodyType::kCustom ? "nodes"
+                           : spec.type == BodyType::kMesh   ? "scale"
                                                             : "size";
       for (const Eigen::Vector3d& x : bb.positions) {
         if (!x.allFinite()) check.fail(extent, "node positions overflow (not finite)");
@@ -546,6 +841,10 @@ Model build_model(const Scene& scene, const SceneLimits& limits) {
   for (int k = 0; k < n; ++k) {
     model.initial_positions.col(k) = positions[k];
     model.initial_velocities.col(k) = velocities[k];
+  }
+  // Damping matched to the lowest mode needs the whole body: masses, springs, pins, positions.
+  for (std::size_t b = 0; b < scene.bodies.size(); ++b) {
+    if (scene.bodies[b].damping_ratio) apply_damping_ratio(scene, static_cast<int>(b), limits, &model);
   }
   return model;
 }

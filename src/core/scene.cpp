@@ -142,38 +142,38 @@ class Reader {
     mark(path, node);
     if (!node.IsMap()) fail(path, node, "expected a map describing a body, got " + text(node));
     BodySpec spec;
-    if (!node["type"]) fail(path + ".type", node, "missing (cloth, cube, rope or custom)");
+    if (!node["type"]) fail(path + ".type", node, "missing (cloth, cube, rope, custom or mesh)");
     const std::string type = string(node["type"], path + ".type");
     if (type == "cloth") {
       spec.type = BodyType::kCloth;
       only_keys(node, path, {"name", "type", "rows", "cols", "size", "origin", "mass", "node_mass",
                              "stiffness", "damping", "tear_strain", "shear", "bend", "pinned",
                              "velocity", "youngs_modulus", "poisson_ratio", "thickness",
-                             "density"});
-      if (node["youngs_modulus"]) {
-        spec.youngs_modulus_pa = number(node["youngs_modulus"], path + ".youngs_modulus");
-      }
-      if (node["poisson_ratio"]) {
-        spec.poisson_ratio = number(node["poisson_ratio"], path + ".poisson_ratio");
-      }
-      if (node["thickness"]) spec.thickness_m = number(node["thickness"], path + ".thickness");
-      if (node["density"]) spec.density_kg_per_m3 = number(node["density"], path + ".density");
+                             "density", "damping_ratio"});
     } else if (type == "cube") {
       spec.type = BodyType::kCube;
       only_keys(node, path, {"name", "type", "cells", "size", "origin", "mass", "node_mass",
                              "stiffness", "damping", "edges", "face_diagonals",
-                             "space_diagonals", "tear_strain", "pinned", "velocity"});
+                             "space_diagonals", "tear_strain", "pinned", "velocity",
+                             "youngs_modulus", "poisson_ratio", "density", "damping_ratio"});
     } else if (type == "rope") {
       spec.type = BodyType::kRope;
       only_keys(node, path, {"name", "type", "nodes", "start", "end", "mass", "node_mass",
-                             "stiffness", "damping", "tear_strain", "bend", "pinned", "velocity"});
+                             "stiffness", "damping", "tear_strain", "bend", "pinned", "velocity",
+                             "damping_ratio"});
     } else if (type == "custom") {
       spec.type = BodyType::kCustom;
       only_keys(node, path, {"name", "type", "nodes", "springs", "triangles", "velocities",
                              "tear_strain", "pinned", "velocity"});
+    } else if (type == "mesh") {
+      spec.type = BodyType::kMesh;
+      only_keys(node, path, {"name", "type", "file", "scale", "origin", "mass", "node_mass",
+                             "density", "stiffness", "damping", "tear_strain", "bend", "pinned",
+                             "velocity", "youngs_modulus", "poisson_ratio", "thickness",
+                             "damping_ratio"});
     } else {
       fail(path + ".type", node["type"],
-           "unknown body type '" + type + "' (expected cloth, cube, rope or custom)");
+           "unknown body type '" + type + "' (expected cloth, cube, rope, custom or mesh)");
     }
     if (node["name"]) spec.name = string(node["name"], path + ".name");
     mark(path + ".name", node);
@@ -183,6 +183,18 @@ class Reader {
     if (node["node_mass"]) spec.node_mass_kg = number(node["node_mass"], path + ".node_mass");
     mark(path + ".mass", node["mass"] ? node["mass"] : node);
     if (node["pinned"]) spec.pinned = integers(node["pinned"], path + ".pinned");
+    // Material keys (cloth, cube), range-checked by the builders.
+    if (node["youngs_modulus"]) {
+      spec.youngs_modulus_pa = number(node["youngs_modulus"], path + ".youngs_modulus");
+    }
+    if (node["poisson_ratio"]) {
+      spec.poisson_ratio = number(node["poisson_ratio"], path + ".poisson_ratio");
+    }
+    if (node["density"]) spec.density_kg_per_m3 = number(node["density"], path + ".density");
+    if (node["thickness"]) spec.thickness_m = number(node["thickness"], path + ".thickness");
+    if (node["damping_ratio"]) {
+      spec.damping_ratio = number(node["damping_ratio"], path + ".damping_ratio");
+    }
 
     SpringParams base;
     if (node["stiffness"]) {
@@ -234,7 +246,7 @@ class Reader {
           spec.space_diagonals = family(node["space_diagonals"], path + ".space_diagonals", base);
         }
         if (!base.enabled && !node["edges"] && !node["face_diagonals"] &&
-            !node["space_diagonals"]) {
+            !node["space_diagonals"] && !node["youngs_modulus"]) {
           fail(path + ".stiffness", node, "missing (N/m, for every spring family)");
         }
         break;
@@ -244,6 +256,17 @@ class Reader {
         spec.rope_nodes = integer(node["nodes"], path + ".nodes");
         if (node["start"]) spec.start_m = vec3(node["start"], path + ".start");
         if (node["end"]) spec.end_m = vec3(node["end"], path + ".end");
+        spec.edges = base;
+        if (node["bend"]) spec.bend = family(node["bend"], path + ".bend", SpringParams{});
+        break;
+      }
+      case BodyType::kMesh: {
+        if (!node["file"]) fail(path + ".file", node, "missing (a .obj, .node or .ele file)");
+        spec.mesh_file = string(node["file"], path + ".file");
+        if (node["scale"]) spec.mesh_scale = number(node["scale"], path + ".scale");
+        if (!base.enabled && !node["youngs_modulus"]) {
+          fail(path + ".stiffness", node, "missing (N/m, or a material: youngs_modulus)");
+        }
         spec.edges = base;
         if (node["bend"]) spec.bend = family(node["bend"], path + ".bend", SpringParams{});
         break;
@@ -432,9 +455,16 @@ Scene load_scene_file(const std::string& path) {
   text << in.rdbuf();
   if (in.bad()) throw SceneError(path + ": cannot read scene file");
   std::string name = path;
+  std::string directory;
   const auto slash = name.find_last_of('/');
-  if (slash != std::string::npos) name = name.substr(slash + 1);
-  return parse_scene(text.str(), name);
+  if (slash != std::string::npos) {
+    directory = name.substr(0, slash);
+    if (directory.empty()) directory = "/";
+    name = name.substr(slash + 1);
+  }
+  Scene scene = parse_scene(text.str(), name);
+  scene.directory = directory;
+  return scene;
 }
 
 }  // namespace mass_spring_sim

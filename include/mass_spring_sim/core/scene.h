@@ -80,14 +80,23 @@ struct BodySpec {
   std::vector<std::array<int, 3>> custom_triangles;
   std::vector<Eigen::Vector3d> custom_velocities;  // empty, or one per node
 
+  // mesh: a triangle surface (.obj) or a tetrahedral mesh (.node/.ele), path relative to the
+  // scene file; node n = vertex n of the file (0-based) at origin + scale * its coordinates.
+  std::string mesh_file;
+  double mesh_scale = 1.0;
+
   double body_tear_strain = 0.0;  // custom bodies: tear_strain of all their springs
 
-  // cloth from a material instead of raw stiffness and mass (builders.cpp, material_cloth):
-  // youngs_modulus [Pa], thickness [m], poisson_ratio (must be 1/3, see there), density [kg/m^3].
+  // cloth and cube from a material instead of raw stiffness and mass (builders.cpp,
+  // material_cloth, material_cube): youngs_modulus [Pa], thickness [m, cloth], poisson_ratio
+  // (must be 1/3 for cloth, 1/4 for a cube, see there), density [kg/m^3].
   std::optional<double> youngs_modulus_pa;
   std::optional<double> poisson_ratio;
   std::optional<double> thickness_m;
   std::optional<double> density_kg_per_m3;
+  // Instead of raw damping: the damping ratio of the body's lowest elastic mode, given to it by
+  // spring damping proportional to stiffness (builders.cpp, apply_damping_ratio).
+  std::optional<double> damping_ratio;
   Eigen::Vector3d initial_velocity_m_per_s{0.0, 0.0, 0.0};  // added to every node
   std::vector<int> pinned;  // local node indices
 };
@@ -97,6 +106,7 @@ struct Scene {
   std::vector<BodySpec> bodies;
   std::vector<Obstacle> obstacles;
   std::string source = "<scene>";  // file name used in messages
+  std::string directory;            // of the scene file: mesh paths are relative to it
   // Line (1-based) of each key the parser saw, by path: "time_step", "bodies[0].stiffness".
   // Lets build_model() name the line of a value it rejects.
   std::map<std::string, int> key_lines;
@@ -118,8 +128,12 @@ Scene load_scene_file(const std::string& path);
 struct SceneLimits {
   static constexpr std::int64_t kDefaultMaxNodes = 1000000;
   static constexpr std::int64_t kDefaultMaxSprings = 5000000;
+  // A body with damping_ratio has its lowest mode solved at load (modes.h), which factors a
+  // sparse matrix of the body: its free nodes are limited (measured cost: README, damping_ratio).
+  static constexpr std::int64_t kDefaultMaxModalNodes = 3000;
   std::int64_t max_nodes = kDefaultMaxNodes;
   std::int64_t max_springs = kDefaultMaxSprings;
+  std::int64_t max_modal_nodes = kDefaultMaxModalNodes;
 };
 
 // Builds the constant model from a scene (builders.cpp). Throws SceneError for a body that
