@@ -60,6 +60,7 @@ add_library(mass_spring_core
   src/core/forces.cpp
   src/core/integrator.cpp
   src/core/central_difference.cpp
+  src/core/grid_kernel.cpp
   src/core/integrators/symplectic_euler.cpp
   src/core/integrators/velocity_verlet.cpp
   src/core/integrators/rk4.cpp
@@ -104,6 +105,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_extremes.cpp
     test/core/test_fuzz_regressions.cpp
     test/core/test_surgical.cpp
+    test/core/test_fast_path.cpp
     test/core/alloc_counter.cpp
     test/core/main.cpp)
   if(TARGET test_core)

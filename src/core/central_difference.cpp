@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "mass_spring_sim/core/forces.h"
+#include "mass_spring_sim/core/grid_kernel.h"
 
 namespace mass_spring_sim {
 
@@ -106,16 +107,37 @@ class CentralDifference final : public Integrator {
   double stable_omega_dt(double xi) const override {
     return 2.0 * (std::sqrt(1.0 + xi * xi) - xi);
   }
-  void prepare(const Model&, const Springs&, const StepParams&, const State&,
-               StepScratch&) override {}
+  // The grid fast path when the scene allows it (grid_kernel.h), else the general gather path
+  // with its per-spring force buffer.
+  void prepare(const Model& model, const Springs& springs, const StepParams& params,
+               const State&, StepScratch& scratch) override {
+    scratch.fast_path = params.fast_path && grid_.build(model, springs);
+    if (scratch.fast_path) {
+      grid_.make_blocks(params.threads);
+      scratch.spring_force.resize(3, 0);
+    } else {
+      grid_.clear();
+      if (scratch.spring_force.cols() < springs.size()) {
+        scratch.spring_force.resize(3, springs.size());
+      }
+    }
+  }
   void restart(const Model& model, const Springs& springs, const StepParams& params,
                State& state, StepScratch& scratch) override {
     central_difference_start(model, springs, params, state, scratch);
   }
   bool step(const Model& model, const Springs& springs, const StepParams& params, State& state,
             StepScratch& scratch) override {
-    return central_difference_step(model, springs, params, state, scratch);
+    if (!scratch.fast_path) return central_difference_step(model, springs, params, state, scratch);
+    const bool finite = grid_.step(model, params, state.x, state.x_prev, state.v);
+    apply_prescribed(state, scratch, params.dt_s);
+    state.time_s += params.dt_s;
+    state.step += 1;
+    return finite;
   }
+
+ private:
+  GridKernel grid_;
 };
 
 }  // namespace

@@ -344,7 +344,7 @@ class Reader {
     if (!root.IsMap()) fail("scene", root, "expected a map with 'bodies', got " + text(root));
     only_keys(root, "", {"frame_id", "gravity", "environment_damping", "integrator", "time_step",
                          "safety_factor", "time_step_bound", "max_time_step",
-                         "projective_iterations", "threads", "obstacles", "bodies"});
+                         "projective_iterations", "threads", "fast_path", "obstacles", "bodies"});
     Settings& s = scene_.settings;
     if (root["frame_id"]) s.frame_id = string(root["frame_id"], "frame_id");
     if (root["gravity"]) s.gravity_m_per_s2 = vec3(root["gravity"], "gravity");
@@ -379,6 +379,7 @@ class Reader {
     }
     if (root["max_time_step"]) s.max_time_step_s = number(root["max_time_step"], "max_time_step");
     if (root["threads"]) s.threads = integer(root["threads"], "threads");
+    if (root["fast_path"]) s.fast_path = boolean(root["fast_path"], "fast_path");
     if (root["projective_iterations"]) {
       s.projective_iterations = integer(root["projective_iterations"], "projective_iterations");
     }

@@ -53,6 +53,7 @@ World::World(Model model)
     : model_(std::move(model)), integrator_(make_integrator(model_.settings.integrator)) {
   projective_iterations_ = model_.settings.projective_iterations;
   threads_ = model_.settings.threads;
+  fast_path_enabled_ = model_.settings.fast_path;
   stiffness_scale_.assign(model_.bodies.size(), 1.0);
   damping_scale_.assign(model_.bodies.size(), 1.0);
   environment_damping_per_s_ = model_.settings.environment_damping_per_s;
@@ -63,7 +64,6 @@ World::World(Model model)
   scratch_.force.setZero(3, n);
   scratch_.fixed_nodes.reserve(n);
   scratch_.fixed.assign(n, 0);
-  scratch_.spring_force.setZero(3, std::max(1, model_.spring_count()));
   active_.i.reserve(model_.springs.size());
   active_.j.reserve(model_.springs.size());
   active_.stiffness.reserve(model_.springs.size());
@@ -118,6 +118,7 @@ StepParams World::step_params() const {
   p.projective_iterations = projective_iterations_;
   p.threads = threads_;
   p.spring_damping = spring_damping_;  // cached with the active springs
+  p.fast_path = fast_path_enabled_;
   return p;
 }
 
@@ -199,7 +200,14 @@ Status World::set_threads(int threads) {
     return Status::error("threads: must be in 1..64, got " + std::to_string(threads));
   }
   threads_ = threads;
+  // The fast path splits its rows per thread when prepared: no allocation in the next step.
+  integrator_->prepare(model_, active_, step_params(), state_, scratch_);
   return Status::success();
+}
+
+void World::set_fast_path(bool enabled) {
+  fast_path_enabled_ = enabled;
+  integrator_->prepare(model_, active_, step_params(), state_, scratch_);
 }
 
 Status World::set_projective_iterations(int iterations) {

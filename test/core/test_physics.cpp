@@ -227,6 +227,9 @@ TEST(Energy, BoundedWithoutDamping) {
   };
   for (const Case& c : {Case{0.1, 0.03}, Case{0.3, 0.10}}) {
     World w = stretched_cloth("");
+    // The scheme in double precision; the float fast path has its own bound
+    // (FastPath.EnergyBoundedWithoutDamping in test_fast_path.cpp).
+    w.set_fast_path(false);
     ASSERT_TRUE(w.set_time_step(c.fraction * w.critical_time_step_s()));
     const double e0 = w.diagnostics().total_energy_j();
     ASSERT_GT(e0, 0.0);

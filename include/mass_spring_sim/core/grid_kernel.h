@@ -12,11 +12,12 @@
 //   of arrays), the spring forces of row r and of the rows r/r+1 go to small row buffers (in L1),
 //   and each node of row r gathers its eight springs with fixed signs and is updated by Eq. 11
 //   at once: every loop is unit-stride, branch-free and vectorised, with no scatter conflict.
-// - Float where it holds: the spring vector r = x_i - x_j and the lagged displacement
-//   (x - x_prev) are formed in double (no cancellation on absolute positions), then the force
-//   F = [k (l - l0) + d ((v_i - v_j) . e)] e is computed and summed in float; the update of
-//   Eq. 11 and the positions stay double. The error this costs (a relative ~1e-7 of l, i.e. a
-//   strain error ~1e-7) is measured against the double path in test_fast_path.cpp and in
+// - Float where it holds: the spring vector r = x_i - x_j, l^2 - l0^2 and the lagged
+//   displacement (x - x_prev) are formed in double (no cancellation on absolute positions or
+//   small strains), then the force F = [k (l - l0) + d ((v_i - v_j) . e)] e is computed and
+//   summed in float, with l - l0 = (l^2 - l0^2) / (l + l0); the update of Eq. 11 and the
+//   positions stay double. Each force keeps a relative error ~1e-7 of itself; what that does to
+//   a trajectory is measured against the double path in test_fast_path.cpp and in
 //   docs/benchmarks.md.
 // - Threads: rows are split into contiguous blocks; each block first takes what it needs from
 //   its neighbours' rows (copies of the boundary rows, the springs across the boundary), then,
@@ -26,6 +27,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 #include "mass_spring_sim/core/model.h"
@@ -57,7 +59,8 @@ class GridKernel {
   // kH (0, 1), kV (1, 0), kD (1, 1), kA (1, -1); A is stored at (r, c - 1), the cell's corner.
   enum Family { kH = 0, kV = 1, kD = 2, kA = 3, kFamilies = 4 };
   struct Params {
-    std::vector<float> k, d, l0;  // N/m, N s/m, m; shape rows x cols
+    std::vector<float> k, d;  // N/m, N s/m; shape rows x cols
+    std::vector<double> l0;   // m; double, so that l^2 - l0^2 keeps the small strains' bits
   };
   // Row buffers of one block of rows (one per thread): node rows as structure of arrays, the
   // spring forces of the current row and of the row above, each padded by one slot at each end.
@@ -77,22 +80,34 @@ class GridKernel {
     int tail_slot = -1;  // slot holding row_end (read before the barrier), -1 at the last row
   };
 
-  void prepare_block(const Block& b, RowBuffers& buf, const double* x, const double* xp) const;
-  double sweep_block(const Model& model, const StepParams& params, const Block& b,
-                     RowBuffers& buf, double* x, double* xp, double* v) const;
-  void load_row(const GridBody& g, int r, const double* x, const double* xp, RowBuffers& buf,
-                int slot) const;
-  void lower_springs(const GridBody& g, int r, const RowBuffers& buf, int slot_r, int slot_next,
-                     float inv_dt, bool damping, std::vector<float> (*out)[3]) const;
-  void make_blocks(int threads);
+  // Constants of one step, from StepParams.
+  struct StepConstants {
+    double dt2 = 0.0, prev_factor = 1.0, inv_denominator = 1.0, half_inv_dt = 0.0;
+    double g[3] = {0.0, 0.0, 0.0};
+    float inv_dt = 0.0f;
+    bool damping = false;
+  };
+
+  void prepare_block(const Block& b, const StepConstants& k, RowBuffers& buf, const double* x,
+                     const double* xp) const;
+  bool sweep_block(const Model& model, const StepConstants& k, const Block& b, RowBuffers& buf,
+                   double* x, double* xp, double* v) const;
+  void load_row(const GridBody& g, int r, const double* x, const double* xp, bool damping,
+                RowBuffers& buf, int slot) const;
+  // Forces of the springs V, D, A between rows r and r + 1 (slots of their node rows) into
+  // out[family - 1][component] at column + 1; zero when r is the last row.
+  void lower_springs(const GridBody& g, int r, const StepConstants& k, const RowBuffers& buf,
+                     int slot_r, int slot_next, std::vector<float> (*out)[3]) const;
 
   std::vector<GridBody> bodies_;
   std::vector<Block> blocks_;
-  std::vector<RowBuffers> buffers_;  // one per block
-  std::vector<double> partial_;      // per block: sum of the new positions (finite check)
-  int blocks_threads_ = 0;           // thread count the blocks were made for
-  float inv_dt_ = 0.0f;              // of the current step (set in step())
-  bool damping_ = false;
+  std::vector<RowBuffers> buffers_;   // one per block
+  std::vector<std::uint8_t> finite_;  // per block: every new position finite
+  int blocks_threads_ = 0;            // thread count the blocks were made for
+ public:
+  // Splits each body's rows into min(threads, rows) blocks and sizes their buffers. Allocates:
+  // called by CentralDifference::prepare (and when the thread count changes).
+  void make_blocks(int threads);
 };
 
 }  // namespace mass_spring_sim

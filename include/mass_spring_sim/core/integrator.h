@@ -24,6 +24,7 @@ struct StepParams {
   bool spring_damping = false;  // false: no damping term in the force loop at all
   int projective_iterations = 10;
   int threads = 1;  // of the central-difference force pass (results identical on any count)
+  bool fast_path = true;  // central difference may take the grid fast path (grid_kernel.h)
 };
 
 // Buffers shared by the methods, sized once at scene build: a step allocates nothing (except the
@@ -32,7 +33,10 @@ struct StepScratch {
   Eigen::Matrix3Xd force;        // total spring force on each node [N], 3 x N
   std::vector<int> fixed_nodes;  // nodes whose motion is prescribed (pinned, grabbed, cut)
   std::vector<std::uint8_t> fixed;  // shape N: 1 for the nodes in fixed_nodes
-  Eigen::Matrix3Xd spring_force;    // force on each spring's j end [N], 3 x S (model's S)
+  // Force on each spring's j end [N], 3 x S_active; sized by central difference's prepare for
+  // its general path only (empty on the grid fast path).
+  Eigen::Matrix3Xd spring_force;
+  bool fast_path = false;           // set by central difference's prepare: the grid fast path
   SpringIncidence incidence;        // springs of each node, for the gather (forces.h)
 };
 

@@ -57,6 +57,10 @@ struct Settings {
   int projective_iterations = 10;
   // Threads of the central-difference step (results are identical on any count).
   int threads = 1;
+  // The central-difference fast path for cloths on a regular grid (grid_kernel.h): chosen at
+  // scene build when every spring is an edge or shear spring of a cloth; spring forces in float,
+  // positions in double. false: always the general double-precision path.
+  bool fast_path = true;
 
   // Checks every value; the message names the key and the value. Changes nothing.
   Status validate() const;

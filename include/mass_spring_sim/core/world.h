@@ -54,6 +54,13 @@ class World {
   // Threads of the central-difference step (1..64); the result is bit-identical on any count.
   Status set_threads(int threads);
   int threads() const { return threads_; }
+  // The central-difference grid fast path (grid_kernel.h; scene key fast_path): allowed or not,
+  // and whether the current scene and method take it (every spring an edge or shear spring of a
+  // cloth, integrator central_difference). Results of the two paths differ by float rounding.
+  void set_fast_path(bool enabled);
+  bool fast_path_active() const {
+    return integrator_->type() == IntegratorType::kCentralDifference && scratch_.fast_path;
+  }
 
   // --- time step ----------------------------------------------------------------------------
   double time_step_s() const { return dt_s_; }
@@ -173,6 +180,7 @@ class World {
   int projective_iterations_ = 10;
   double recovery_scale_ = 1.0;  // factor on the automatic step after recover()
   int threads_ = 1;
+  bool fast_path_enabled_ = true;
   State state_;
   State snapshot_;  // last state known good (instability roll-back)
   Springs active_;

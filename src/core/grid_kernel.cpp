@@ -1,0 +1,399 @@
+#include "mass_spring_sim/core/grid_kernel.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "mass_spring_sim/core/forces.h"
+#include "mass_spring_sim/core/integrator.h"
+
+namespace mass_spring_sim {
+
+namespace {
+
+// kMinSpringLength^2 in float: below it a spring has no direction and gives no force.
+constexpr float kMinLength2 = static_cast<float>(kMinSpringLength * kMinSpringLength);
+
+// One row of springs s = 0..n-1 of a family: end i of spring s is entry s of the row buffers
+// (xi, wi), end j entry s of (xj, wj) (the caller offsets the pointers). Eqs. 1-2 with the
+// lagged velocity (x - x_prev) / dt, as forces.h: r = x_i - x_j, l = |r|,
+//   F = [k (l - l0) + d ((v_i - v_j) . e)] e,   e = r / l,   the force on j [N].
+// Precision: r = x_i - x_j and |r|^2 - l0^2 are formed in double (no cancellation however far
+// the body has moved, however small the strain), then the stretch is
+//   l - l0 = (|r|^2 - l0^2) / (l + l0)
+// with l = sqrt(|r|^2) in float: the stretch, hence the elastic force, keeps a relative error of
+// ~1e-7 of itself (not of l, which would be k l 6e-8 of noise at rest). Direction, damping and
+// the sums are float.
+template <bool kDamping>
+void spring_row(int n, const double* __restrict xi0, const double* __restrict xi1,
+                const double* __restrict xi2, const double* __restrict xj0,
+                const double* __restrict xj1, const double* __restrict xj2,
+                const float* __restrict wi0, const float* __restrict wi1,
+                const float* __restrict wi2, const float* __restrict wj0,
+                const float* __restrict wj1, const float* __restrict wj2,
+                const float* __restrict k, const float* __restrict d,
+                const double* __restrict l0, float inv_dt, float* __restrict f0,
+                float* __restrict f1, float* __restrict f2) {
+  for (int s = 0; s < n; ++s) {
+    const double rxd = xi0[s] - xj0[s];
+    const double ryd = xi1[s] - xj1[s];
+    const double rzd = xi2[s] - xj2[s];
+    const double l2d = rxd * rxd + ryd * ryd + rzd * rzd;
+    const float stretch2 = static_cast<float>(l2d - l0[s] * l0[s]);  // l^2 - l0^2 [m^2]
+    const float rx = static_cast<float>(rxd);
+    const float ry = static_cast<float>(ryd);
+    const float rz = static_cast<float>(rzd);
+    const float l2 = static_cast<float>(l2d);
+    // No direction below kMinSpringLength: no force. A 0/1 factor and a max, not a branch, so
+    // that the loop stays branch-free and vectorises.
+    const float has_direction = l2 >= kMinLength2 ? 1.0f : 0.0f;
+    const float l = std::sqrt(std::max(l2, kMinLength2));
+    const float inv_l = 1.0f / l;
+    // Eq. 1: k (l - l0), positive in tension; l + l0 > 0 wherever has_direction holds.
+    float magnitude = k[s] * (stretch2 / (l + static_cast<float>(l0[s])));
+    if (kDamping) {  // Eq. 2: d ((v_i - v_j) . e), v = (x - x_prev) / dt
+      const float vx = wi0[s] - wj0[s];
+      const float vy = wi1[s] - wj1[s];
+      const float vz = wi2[s] - wj2[s];
+      magnitude += d[s] * inv_dt * (vx * rx + vy * ry + vz * rz) * inv_l;
+    }
+    const float scale = has_direction * magnitude * inv_l;
+    f0[s] = scale * rx;
+    f1[s] = scale * ry;
+    f2[s] = scale * rz;
+  }
+}
+
+}  // namespace
+
+void GridKernel::clear() {
+  bodies_.clear();
+  blocks_.clear();
+  buffers_.clear();
+  finite_.clear();
+  blocks_threads_ = 0;
+}
+
+bool GridKernel::build(const Model& model, const Springs& active) {
+  clear();
+  // Every body with nodes must be a cloth on the builder's grid (node (r, c) = r cols + c):
+  // the sweep updates grid nodes only.
+  std::vector<int> grid_of_body(model.bodies.size(), -1);
+  for (std::size_t b = 0; b < model.bodies.size(); ++b) {
+    const Body& body = model.bodies[b];
+    if (body.node_count == 0) continue;
+    const int rows = body.grid[0], cols = body.grid[1];
+    if (body.type != BodyType::kCloth || rows < 2 || cols < 2 || body.grid[2] != 0 ||
+        rows * cols != body.node_count) {
+      clear();
+      return false;
+    }
+    GridBody g;
+    g.first_node = body.first_node;
+    g.rows = rows;
+    g.cols = cols;
+    for (Params& p : g.family) {
+      p.k.assign(rows * cols, 0.0f);
+      p.d.assign(rows * cols, 0.0f);
+      p.l0.assign(rows * cols, 0.0);
+    }
+    grid_of_body[b] = static_cast<int>(bodies_.size());
+    bodies_.push_back(std::move(g));
+  }
+  if (bodies_.empty()) return false;
+  std::vector<int> body_of_node(model.node_count(), -1);
+  for (std::size_t b = 0; b < model.bodies.size(); ++b) {
+    const Body& body = model.bodies[b];
+    for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
+      body_of_node[n] = grid_of_body[b];
+    }
+  }
+  std::vector<std::uint8_t> taken[kFamilies];
+  for (int f = 0; f < kFamilies; ++f) {
+    std::size_t slots = 0;
+    for (const GridBody& g : bodies_) slots = std::max<std::size_t>(slots, g.rows * g.cols);
+    taken[f].assign(slots, 0);
+  }
+  // Slots are filled body by body; `taken` is reset between bodies (springs are grouped by body).
+  int current_body = -1;
+  for (int s = 0; s < active.size(); ++s) {
+    const int gb = body_of_node[active.i[s]];
+    if (gb < 0 || body_of_node[active.j[s]] != gb) {
+      clear();
+      return false;
+    }
+    if (gb != current_body) {
+      if (gb < current_body) {  // springs of one body not contiguous: not the builder's order
+        clear();
+        return false;
+      }
+      for (auto& t : taken) std::fill(t.begin(), t.end(), 0);
+      current_body = gb;
+    }
+    GridBody& g = bodies_[gb];
+    int a = active.i[s] - g.first_node, b = active.j[s] - g.first_node;
+    if (a > b) std::swap(a, b);  // the force of a spring does not depend on its orientation
+    const int ra = a / g.cols, ca = a % g.cols, rb = b / g.cols, cb = b % g.cols;
+    int family = -1, slot = -1;
+    if (rb == ra && cb == ca + 1) {
+      family = kH;
+      slot = a;
+    } else if (rb == ra + 1 && cb == ca) {
+      family = kV;
+      slot = a;
+    } else if (rb == ra + 1 && cb == ca + 1) {
+      family = kD;
+      slot = a;
+    } else if (rb == ra + 1 && cb == ca - 1) {
+      family = kA;  // stored at the cell's corner (ra, ca - 1)
+      slot = a - 1;
+    }
+    if (family < 0 || taken[family][slot]) {
+      clear();
+      return false;
+    }
+    taken[family][slot] = 1;
+    g.family[family].k[slot] = static_cast<float>(active.stiffness[s]);
+    g.family[family].d[slot] = static_cast<float>(active.damping[s]);
+    g.family[family].l0[slot] = active.rest_length[s];
+  }
+  return true;
+}
+
+void GridKernel::make_blocks(int threads) {
+  threads = std::max(1, std::min(threads, kMaxThreads));
+  blocks_.clear();
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    const int rows = bodies_[b].rows;
+    const int n = std::min(threads, rows);
+    for (int t = 0; t < n; ++t) {
+      Block blk;
+      blk.body = static_cast<int>(b);
+      blk.row_begin = rows * t / n;
+      blk.row_end = rows * (t + 1) / n;
+      blk.first_slot = 0;
+      blk.tail_slot = blk.row_end < rows ? 2 : -1;
+      blocks_.push_back(blk);
+    }
+  }
+  buffers_.resize(blocks_.size());
+  for (std::size_t i = 0; i < blocks_.size(); ++i) {
+    const int cols = bodies_[blocks_[i].body].cols;
+    RowBuffers& buf = buffers_[i];
+    for (int slot = 0; slot < 3; ++slot) {
+      for (int c = 0; c < 3; ++c) {
+        buf.x[slot][c].assign(cols, 0.0);
+        buf.w[slot][c].assign(cols, 0.0f);
+      }
+    }
+    // Padded by one at each end: entry c + 1 holds column c, entries 0 and cols (for H, D, A
+    // whose last column has no spring) and cols + 1 stay zero.
+    for (auto& f : buf.cur)
+      for (auto& c : f) c.assign(cols + 2, 0.0f);
+    for (auto& f : buf.prev)
+      for (auto& c : f) c.assign(cols + 2, 0.0f);
+  }
+  finite_.assign(blocks_.size(), 1);
+  blocks_threads_ = threads;
+}
+
+std::size_t GridKernel::bytes() const {
+  std::size_t n = 0;
+  for (const GridBody& g : bodies_) {
+    n += kFamilies * (2 * sizeof(float) + sizeof(double)) * g.rows * g.cols;
+  }
+  for (std::size_t i = 0; i < buffers_.size(); ++i) {
+    const std::size_t cols = bodies_[blocks_[i].body].cols;
+    n += 9 * cols * (sizeof(double) + sizeof(float)) + 21 * (cols + 2) * sizeof(float);
+  }
+  return n;
+}
+
+void GridKernel::load_row(const GridBody& g, int r, const double* x, const double* xp,
+                          bool damping, RowBuffers& buf, int slot) const {
+  const int C = g.cols;
+  const double* __restrict px = x + 3 * (g.first_node + r * C);
+  const double* __restrict pp = xp + 3 * (g.first_node + r * C);
+  double* __restrict X = buf.x[slot][0].data();
+  double* __restrict Y = buf.x[slot][1].data();
+  double* __restrict Z = buf.x[slot][2].data();
+  for (int c = 0; c < C; ++c) {
+    X[c] = px[3 * c];
+    Y[c] = px[3 * c + 1];
+    Z[c] = px[3 * c + 2];
+  }
+  if (!damping) return;
+  // Lagged displacement u_t - u_{t-dt} per node [m]: small, so float keeps ~7 digits of it.
+  float* __restrict WX = buf.w[slot][0].data();
+  float* __restrict WY = buf.w[slot][1].data();
+  float* __restrict WZ = buf.w[slot][2].data();
+  for (int c = 0; c < C; ++c) {
+    WX[c] = static_cast<float>(px[3 * c] - pp[3 * c]);
+    WY[c] = static_cast<float>(px[3 * c + 1] - pp[3 * c + 1]);
+    WZ[c] = static_cast<float>(px[3 * c + 2] - pp[3 * c + 2]);
+  }
+}
+
+namespace {
+
+// A family's spring row from node-row slots: end i at column s + ci of row buffer `a`, end j
+// at column s + cj of row buffer `b`; output at entry s + 1 of `out`.
+template <bool kDamping, typename Buffers, typename Params>
+void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const Params& p,
+                int param_offset, float inv_dt, std::vector<float>* out) {
+  spring_row<kDamping>(
+      n, buf.x[a][0].data() + ci, buf.x[a][1].data() + ci, buf.x[a][2].data() + ci,
+      buf.x[b][0].data() + cj, buf.x[b][1].data() + cj, buf.x[b][2].data() + cj,
+      buf.w[a][0].data() + ci, buf.w[a][1].data() + ci, buf.w[a][2].data() + ci,
+      buf.w[b][0].data() + cj, buf.w[b][1].data() + cj, buf.w[b][2].data() + cj,
+      p.k.data() + param_offset, p.d.data() + param_offset, p.l0.data() + param_offset, inv_dt,
+      out[0].data() + 1, out[1].data() + 1, out[2].data() + 1);
+}
+
+}  // namespace
+
+void GridKernel::lower_springs(const GridBody& g, int r, const StepConstants& k,
+                               const RowBuffers& buf, int slot_r, int slot_next,
+                               std::vector<float> (*out)[3]) const {
+  const int C = g.cols;
+  if (r + 1 >= g.rows) {
+    for (int f = 0; f < 3; ++f)
+      for (auto& c : out[f]) std::fill(c.begin(), c.end(), 0.0f);
+    return;
+  }
+  const int rs = r * C;
+  // V (r, c)-(r+1, c); D (r, c)-(r+1, c+1); A (r, c+1)-(r+1, c), stored at (r, c).
+  if (k.damping) {
+    family_row<true>(C, buf, slot_r, 0, slot_next, 0, g.family[kV], rs, k.inv_dt, out[0]);
+    family_row<true>(C - 1, buf, slot_r, 0, slot_next, 1, g.family[kD], rs, k.inv_dt, out[1]);
+    family_row<true>(C - 1, buf, slot_r, 1, slot_next, 0, g.family[kA], rs, k.inv_dt, out[2]);
+  } else {
+    family_row<false>(C, buf, slot_r, 0, slot_next, 0, g.family[kV], rs, k.inv_dt, out[0]);
+    family_row<false>(C - 1, buf, slot_r, 0, slot_next, 1, g.family[kD], rs, k.inv_dt, out[1]);
+    family_row<false>(C - 1, buf, slot_r, 1, slot_next, 0, g.family[kA], rs, k.inv_dt, out[2]);
+  }
+}
+
+void GridKernel::prepare_block(const Block& b, const StepConstants& k, RowBuffers& buf,
+                               const double* x, const double* xp) const {
+  // What this block reads of rows that other blocks update: its first row, the row above it
+  // (for the springs across the upper boundary) and the row below its last one.
+  const GridBody& g = bodies_[b.body];
+  load_row(g, b.row_begin, x, xp, k.damping, buf, b.first_slot);
+  if (b.row_begin > 0) {
+    load_row(g, b.row_begin - 1, x, xp, k.damping, buf, 1);
+    lower_springs(g, b.row_begin - 1, k, buf, 1, b.first_slot, buf.prev);
+  } else {
+    for (auto& f : buf.prev)
+      for (auto& c : f) std::fill(c.begin(), c.end(), 0.0f);
+  }
+  if (b.tail_slot >= 0) load_row(g, b.row_end, x, xp, k.damping, buf, b.tail_slot);
+}
+
+bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const Block& b,
+                             RowBuffers& buf, double* x, double* xp, double* v) const {
+  const GridBody& g = bodies_[b.body];
+  const int C = g.cols;
+  int finite = 1;
+  int cur = b.first_slot;
+  for (int r = b.row_begin; r < b.row_end; ++r) {
+    // Row r + 1 into the free slot (slots 0 and 1 alternate; slot 2 holds the tail row, read
+    // before the barrier because the next block updates it).
+    int next = -1;
+    if (r + 1 < g.rows) {
+      if (r + 1 == b.row_end) {
+        next = b.tail_slot;
+      } else {
+        next = cur == 0 ? 1 : 0;
+        load_row(g, r + 1, x, xp, k.damping, buf, next);
+      }
+    }
+    // H (r, c)-(r, c+1) of this row, then V, D, A down to row r + 1.
+    if (k.damping) {
+      family_row<true>(C - 1, buf, cur, 0, cur, 1, g.family[kH], r * C, k.inv_dt, buf.cur[kH]);
+    } else {
+      family_row<false>(C - 1, buf, cur, 0, cur, 1, g.family[kH], r * C, k.inv_dt, buf.cur[kH]);
+    }
+    lower_springs(g, r, k, buf, cur, next, &buf.cur[kV]);
+    // Gather and Eq. 11 for the nodes of row r (entry c + 1 of a padded buffer is column c):
+    // node (r, c) is end j of H(r, c-1), V(r-1, c), D(r-1, c-1), A(r-1, c) (sign +) and end i
+    // of H(r, c), V(r, c), D(r, c), A(r, c-1) (sign -). Then
+    //   u_{t+dt} = [dt^2 (g + f / m) + 2 u_t - (1 - c dt/2) u_{t-dt}] / (1 + c dt/2)
+    //   v_{t+dt} = (3 u_{t+dt} - 4 u_t + u_{t-dt}) / (2 dt).
+    const int n0 = g.first_node + r * C;
+    const double* __restrict inv_m = model.inv_mass.data() + n0;
+    double* __restrict px = x + 3 * n0;
+    double* __restrict pp = xp + 3 * n0;
+    double* __restrict pv = v + 3 * n0;
+    for (int comp = 0; comp < 3; ++comp) {
+      const float* __restrict H = buf.cur[kH][comp].data();
+      const float* __restrict V = buf.cur[kV][comp].data();
+      const float* __restrict D = buf.cur[kD][comp].data();
+      const float* __restrict A = buf.cur[kA][comp].data();
+      const float* __restrict Vp = buf.prev[0][comp].data();
+      const float* __restrict Dp = buf.prev[1][comp].data();
+      const float* __restrict Ap = buf.prev[2][comp].data();
+      const double* __restrict u = buf.x[cur][comp].data();
+      const double gc = k.g[comp], dt2 = k.dt2, prev_factor = k.prev_factor,
+                   inv_denominator = k.inv_denominator, half_inv_dt = k.half_inv_dt;
+      for (int c = 0; c < C; ++c) {
+        const float f = (H[c] - H[c + 1]) + (Vp[c + 1] - V[c + 1]) + (Dp[c] - D[c + 1]) +
+                        (Ap[c + 1] - A[c]);
+        const double x_now = u[c];
+        const double x_old = pp[3 * c + comp];
+        const double x_new =
+            (dt2 * (gc + static_cast<double>(f) * inv_m[c]) + 2.0 * x_now -
+             prev_factor * x_old) * inv_denominator;
+        pv[3 * c + comp] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
+        pp[3 * c + comp] = x_now;
+        px[3 * c + comp] = x_new;
+        // |x| <= max is false for NaN and infinity: an AND reduction that vectorises.
+        finite &= std::fabs(x_new) <= 1e300;
+      }
+    }
+    for (int f = 0; f < 3; ++f) std::swap(buf.prev[f], buf.cur[f + 1]);
+    cur = next;
+  }
+  return finite != 0;
+}
+
+bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
+                      Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v) {
+  const int threads = std::max(1, std::min(params.threads, kMaxThreads));
+  if (threads != blocks_threads_) make_blocks(threads);  // World prepares on a thread change
+  StepConstants k;
+  const double dt = params.dt_s;
+  const double half_c_dt = 0.5 * params.environment_damping_per_s * dt;
+  k.dt2 = dt * dt;
+  k.prev_factor = 1.0 - half_c_dt;
+  k.inv_denominator = 1.0 / (1.0 + half_c_dt);
+  k.half_inv_dt = 0.5 / dt;
+  for (int c = 0; c < 3; ++c) k.g[c] = params.gravity_m_per_s2[c];
+  k.inv_dt = static_cast<float>(1.0 / dt);
+  k.damping = params.spring_damping;
+  double* px = x.data();
+  double* pp = x_prev.data();
+  double* pv = v.data();
+  const int nb = static_cast<int>(blocks_.size());
+  if (threads <= 1) {  // no OpenMP region at all: entering one costs about a microsecond
+    for (int b = 0; b < nb; ++b) prepare_block(blocks_[b], k, buffers_[b], px, pp);
+    for (int b = 0; b < nb; ++b) finite_[b] = sweep_block(model, k, blocks_[b], buffers_[b], px, pp, pv);
+  } else {
+    // Phase 1 reads the boundary rows, the implicit barrier of the first loop keeps them
+    // unchanged until every block has read them, phase 2 updates the rows in place. Block b
+    // runs on thread b % threads in both phases (static schedule), whatever OpenMP grants.
+#pragma omp parallel num_threads(threads)
+    {
+#pragma omp for schedule(static, 1)
+      for (int b = 0; b < nb; ++b) prepare_block(blocks_[b], k, buffers_[b], px, pp);
+#pragma omp for schedule(static, 1)
+      for (int b = 0; b < nb; ++b) {
+        finite_[b] = sweep_block(model, k, blocks_[b], buffers_[b], px, pp, pv);
+      }
+    }
+  }
+  bool finite = true;
+  for (std::uint8_t f : finite_) finite = finite && f;
+  return finite;
+}
+
+}  // namespace mass_spring_sim

@@ -1,0 +1,196 @@
+// The central-difference grid fast path (grid_kernel.h): when it is taken, that its float
+// forces stay within stated tolerances of the double-precision general path over trajectories
+// (positions and energy), that it follows pins, grabs and cuts as the general path does, that
+// it conserves energy like the scheme should, and that its results are bit-identical on any
+// thread count.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "alloc_counter.h"
+#include "test_util.h"
+
+namespace mass_spring_sim {
+namespace {
+
+using test::model_from_yaml;
+
+// A 32 x 32 cloth hanging from two corners, as the benchmark's (1 m, 0.2 kg, 500 N/m edges and
+// shear, 0.05 N s/m), falling and swinging through large displacements.
+const char* kHangingCloth = R"(
+bodies:
+  - {name: c, type: cloth, rows: 32, cols: 32, size: [1, 1], origin: [0, 0, 1], mass: 0.2,
+     stiffness: 500, damping: 0.05, shear: {stiffness: 500, damping: 0.05}, pinned: [0, 31]})";
+
+World world(const std::string& yaml, bool fast) {
+  World w(model_from_yaml(yaml));
+  w.set_fast_path(fast);
+  EXPECT_EQ(w.fast_path_active(), fast);
+  return w;
+}
+
+double max_displacement(const World& w) {
+  return (w.state().x - w.model().initial_positions).colwise().norm().maxCoeff();
+}
+
+TEST(FastPath, TakenOnlyForEdgeAndShearCloths) {
+  EXPECT_TRUE(World(model_from_yaml(kHangingCloth)).fast_path_active());
+  const std::string cloth =
+      "bodies: [{name: c, type: cloth, rows: 4, cols: 5, mass: 0.1, stiffness: 100";
+  EXPECT_TRUE(World(model_from_yaml(cloth + "}]")).fast_path_active());  // edges only
+  EXPECT_FALSE(World(model_from_yaml(cloth + ", bend: {stiffness: 10}}]")).fast_path_active());
+  EXPECT_FALSE(World(model_from_yaml("fast_path: false\n" + cloth + "}]")).fast_path_active());
+  EXPECT_FALSE(World(model_from_yaml(
+      "bodies: [{name: r, type: rope, nodes: 5, node_mass: 0.1, stiffness: 10}]")).fast_path_active());
+  EXPECT_FALSE(World(model_from_yaml(
+      "bodies: [{name: b, type: cube, cells: [2, 2, 2], size: [0.1, 0.1, 0.1], mass: 1,"
+      " stiffness: 100}]")).fast_path_active());
+  // A cloth beside a rope: the rope's nodes are not on a grid, so neither body takes it.
+  EXPECT_FALSE(World(model_from_yaml(
+      "bodies: [{name: c, type: cloth, rows: 4, cols: 5, mass: 0.1, stiffness: 100},"
+      " {name: r, type: rope, nodes: 3, node_mass: 0.1, stiffness: 10, start: [0, 0, 2],"
+      " end: [1, 0, 2]}]"))
+                   .fast_path_active());
+  World w(model_from_yaml(cloth + "}]"));
+  int removed = 0;
+  ASSERT_TRUE(w.cut("c", {7}, &removed));  // cut springs leave empty grid slots
+  EXPECT_TRUE(w.fast_path_active());
+  w.set_integrator(IntegratorType::kRk4);
+  EXPECT_FALSE(w.fast_path_active());
+  w.set_integrator(IntegratorType::kCentralDifference);
+  EXPECT_TRUE(w.fast_path_active());
+}
+
+TEST(FastPath, FloatForcesStayCloseToTheDoublePathOverATrajectory) {
+  // The cloth falls, swings by up to 1.5 m and its free corners whip: a chaotic motion, in which
+  // any perturbation grows (measured on the double path alone: 1e-12 m on one node grows to
+  // 1e-6 m in 1500 steps and to 2e-2 m in 3000). So the comparison is in two parts:
+  // - the first 1000 steps (0.25 s, the fall), before chaos amplifies the rounding: positions
+  //   within 1e-6 of the largest displacement and energy within 1e-6 of its range;
+  // - 4000 steps (1 s): the energy, which damping takes down, within 1 % of the double path's
+  //   loss (the motions differ in detail, not in what they do).
+  World d = world(kHangingCloth, false), f = world(kHangingCloth, true);
+  ASSERT_EQ(d.time_step_s(), f.time_step_s());
+  const double e0 = d.diagnostics().total_energy_j();
+  double dx = 0.0, de = 0.0, e_range = 0.0, disp = 0.0;
+  for (int n = 0; n < 4000; ++n) {
+    ASSERT_TRUE(d.step());
+    ASSERT_TRUE(f.step());
+    if (n == 999) {
+      disp = max_displacement(d);
+      dx = (d.state().x - f.state().x).cwiseAbs().maxCoeff();
+    }
+    if (n < 1000 && n % 50 == 49) {
+      const double ed = d.diagnostics().total_energy_j();
+      de = std::max(de, std::abs(ed - f.diagnostics().total_energy_j()));
+      e_range = std::max(e_range, std::abs(ed - e0));
+    }
+  }
+  const double loss_d = e0 - d.diagnostics().total_energy_j();
+  const double loss_f = e0 - f.diagnostics().total_energy_j();
+  std::printf("  float vs double, 1000 steps: max |dx| %.3g m of max displacement %.3g m (%.2g), "
+              "max |dE| %.3g J of energy range %.3g J (%.2g); 4000 steps: energy lost %.6g J "
+              "(double) vs %.6g J (float)\n",
+              dx, disp, dx / disp, de, e_range, de / e_range, loss_d, loss_f);
+  EXPECT_GT(disp, 0.2);
+  EXPECT_LT(dx, 1e-6 * disp);
+  EXPECT_LT(de, 1e-6 * e_range);
+  EXPECT_GT(loss_d, 0.0);
+  EXPECT_NEAR(loss_f / loss_d, 1.0, 0.01);
+}
+
+TEST(FastPath, PinsGrabsAndCutsAsTheDoublePath) {
+  const char* scene = R"(
+environment_damping: 0.5
+bodies:
+  - {name: c, type: cloth, rows: 12, cols: 10, mass: 0.1, stiffness: 300, damping: 0.02,
+     shear: {stiffness: 100}, pinned: [0, 9]})";
+  World d = world(scene, false), f = world(scene, true);
+  const Eigen::Vector3d grab_target = d.state().x.col(115) + Eigen::Vector3d(0.0, 0.05, 0.02);
+  const Eigen::Vector3d pin_target = d.state().x.col(0) + Eigen::Vector3d(-0.02, 0.0, 0.01);
+  for (World* w : {&d, &f}) {
+    int removed = 0;
+    ASSERT_TRUE(w->cut("c", {44, 45}, &removed));
+    ASSERT_TRUE(w->grab("c", 115, grab_target));
+    ASSERT_TRUE(w->pin("c", {0}, true, {pin_target}));
+    ASSERT_TRUE(w->fast_path_active() == (w == &f));
+    ASSERT_EQ(w->step_n(300), 300);
+  }
+  EXPECT_EQ(f.state().x.col(115), grab_target);
+  EXPECT_EQ(f.state().x.col(0), pin_target);
+  EXPECT_EQ(f.state().x.col(44), d.state().x.col(44));  // cut nodes stay where they were
+  // The moved pin and the grab jerk the cloth, which amplifies rounding; measured after 300
+  // steps: 1.9e-7 m and 1.9e-5 m/s apart (of moves of centimetres at up to 1 m/s).
+  EXPECT_LT((d.state().x - f.state().x).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LT((d.state().v - f.state().v).cwiseAbs().maxCoeff(), 1e-4);
+}
+
+TEST(FastPath, EnergyBoundedWithoutDamping) {
+  // Energy.BoundedWithoutDamping (test_physics.cpp) on the fast path: the same free cloth
+  // stretched 10 %, undamped, at 0.3 of the critical step for 120 000 steps. The float
+  // rounding takes the chaotic trajectory elsewhere, but the energy stays on the double path's
+  // plateau: no drift, and the same mean. (Measured: window maxima up to 1.108 E0 against
+  // 1.087 for the double path, plateau means 1.056-1.058 for both.)
+  double mean[2] = {0.0, 0.0};
+  for (int fast = 0; fast < 2; ++fast) {
+    Model model = model_from_yaml(
+        "gravity: [0, 0, 0]\nbodies:\n  - {name: c, type: cloth, rows: 8, cols: 8, mass: 0.1,"
+        " stiffness: 300, shear: {stiffness: 100}, damping: 0}\n");
+    model.initial_positions *= 1.1;
+    World w(std::move(model));
+    w.set_fast_path(fast == 1);
+    ASSERT_TRUE(w.set_time_step(0.3 * w.critical_time_step_s()));
+    const double e0 = w.diagnostics().total_energy_j();
+    double early = 0.0, late = 0.0, hi = 0.0;
+    for (int k = 0; k < 12; ++k) {
+      double m = 0.0;
+      for (int n = 0; n < 10000; ++n) {
+        ASSERT_TRUE(w.step());
+        const double e = w.diagnostics().total_energy_j() / e0;
+        hi = std::max(hi, e);
+        m += e / 10000;
+      }
+      (k < 6 ? early : late) = std::max(k < 6 ? early : late, m);
+      if (k >= 6) mean[fast] += m / 6;
+    }
+    EXPECT_LT(hi, 1.12) << fast;
+    EXPECT_LT(late / early, 1.01) << fast;
+  }
+  EXPECT_NEAR(mean[1] / mean[0], 1.0, 0.005);
+}
+
+TEST(FastPath, BitIdenticalOnAnyThreadCount) {
+  // Rows split in 1, 2, 3 and 5 blocks: every spring force is computed by the same code from the
+  // same inputs, every node sums in the same order.
+  const char* scene = R"(
+environment_damping: 0.1
+bodies:
+  - {name: c, type: cloth, rows: 23, cols: 17, mass: 0.1, stiffness: 300, damping: 0.02,
+     shear: {stiffness: 100}, pinned: [0, 16]})";
+  World one(model_from_yaml(scene));
+  ASSERT_TRUE(one.fast_path_active());
+  ASSERT_EQ(one.step_n(500), 500);
+  for (int threads : {2, 3, 5}) {
+    World w(model_from_yaml(scene));
+    ASSERT_TRUE(w.set_threads(threads));
+    ASSERT_EQ(w.step_n(500), 500);
+    EXPECT_EQ(w.state().x, one.state().x) << threads;
+    EXPECT_EQ(w.state().v, one.state().v) << threads;
+    EXPECT_EQ(w.state_hash(), one.state_hash()) << threads;
+  }
+}
+
+TEST(FastPath, StepsAllocateNothing) {
+  World w(model_from_yaml(kHangingCloth));
+  ASSERT_TRUE(w.set_threads(2));
+  ASSERT_TRUE(w.fast_path_active());
+  w.step_n(10);
+  const std::size_t before = test::allocation_count();
+  w.step_n(1000);  // includes the periodic blow-up checks and snapshots
+  EXPECT_EQ(test::allocation_count() - before, 0u);
+}
+
+}  // namespace
+}  // namespace mass_spring_sim
