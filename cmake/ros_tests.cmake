@@ -27,6 +27,16 @@ add_rostest(test/ros/tuning.test DEPENDENCIES mass_spring_node)
 # SIGINT / SIGTERM in the middle of long outer steps: prompt clean exit, restart works.
 add_rostest(test/ros/sigint.test DEPENDENCIES mass_spring_node)
 
+# Fuzz test of the node: random and malformed requests to every service and random
+# interactive-marker feedback, with every published message checked for NaN/Inf (C++ for speed).
+add_rostest_gtest(test_fuzz_node test/ros/fuzz_node.test test/ros/test_fuzz_node.cpp)
+if(TARGET test_fuzz_node)
+  target_include_directories(test_fuzz_node SYSTEM PRIVATE ${MSS_ROS_INCLUDE_DIRS})
+  target_link_libraries(test_fuzz_node ${MSS_ROS_LIBRARIES})
+  target_compile_options(test_fuzz_node PRIVATE ${MSS_WARNINGS})
+  add_dependencies(test_fuzz_node ${${PROJECT_NAME}_EXPORTED_TARGETS} mass_spring_node)
+endif()
+
 # The shipped launch files resolve (packages, node types, args); rviz is not needed for that.
 find_package(roslaunch REQUIRED)
 roslaunch_add_file_check(launch/cloth.launch rviz:=false DEPENDENCIES mass_spring_node)

@@ -367,6 +367,14 @@ int World::step_n(int n) {
 // ---------------------------------------------------------------------------------------------
 // Operations
 
+Status check_position(const Eigen::Vector3d& p, const std::string& field) {
+  if (p.allFinite() && p.cwiseAbs().maxCoeff() <= kMaxCoordinateM) return Status::success();
+  std::ostringstream m;
+  m << field << ": must be finite and within " << kMaxCoordinateM << " m, got (" << p.x() << ", "
+    << p.y() << ", " << p.z() << ")";
+  return Status::error(m.str());
+}
+
 Status World::resolve(const std::string& body, int node, int* global) const {
   const int b = model_.find_body(body);
   if (b < 0) return Status::error("unknown body '" + body + "'");
@@ -385,6 +393,11 @@ Status World::check_nodes(const std::string& body, const std::vector<int>& nodes
   *b = model_.find_body(body);
   if (*b < 0) return Status::error("unknown body '" + body + "'");
   if (nodes.empty()) return Status::error("nodes: empty list");
+  const int count = model_.bodies[static_cast<std::size_t>(*b)].node_count;
+  if (nodes.size() > static_cast<std::size_t>(count)) {
+    return Status::error("nodes: " + std::to_string(nodes.size()) + " given, more than the " +
+                         std::to_string(count) + " nodes of body '" + body + "'");
+  }
   for (int node : nodes) {
     int g = 0;
     Status s = resolve(body, node, &g);
@@ -407,11 +420,8 @@ Status World::pin(const std::string& body, const std::vector<int>& nodes, bool p
       return Status::error(m.str());
     }
     for (std::size_t k = 0; k < positions.size(); ++k) {
-      if (!positions[k].allFinite()) {
-        std::ostringstream m;
-        m << "positions[" << k << "]: not finite";
-        return Status::error(m.str());
-      }
+      Status st = check_position(positions[k], "positions[" + std::to_string(k) + "]");
+      if (!st) return st;
     }
   }
   for (std::size_t k = 0; k < nodes.size(); ++k) {
@@ -435,7 +445,7 @@ Status World::grab(const std::string& body, int node, const Eigen::Vector3d& tar
   int b = 0;
   Status s = check_nodes(body, {node}, &b);
   if (!s) return s;
-  if (!target.allFinite()) return Status::error("target: not finite");
+  if (Status st = check_position(target, "target"); !st) return st;
   const int g = model_.bodies[b].first_node + node;
   state_.target.col(g) = target;
   if (state_.grabbed[g]) {  // moving the target changes no topology: no re-estimate
@@ -710,6 +720,8 @@ Status World::set_obstacle_pose(const std::string& name, const Eigen::Isometry3d
   for (std::size_t k = 0; k < model_.obstacles.size(); ++k) {
     if (model_.obstacles[k].name != name) continue;
     if (!pose.matrix().allFinite()) return Status::error("pose of obstacle '" + name + "': not finite");
+    if (Status st = check_position(pose.translation(), "pose of obstacle '" + name + "'"); !st)
+      return st;
     obstacle_pose_[k] = pose;
     return Status::success();
   }

@@ -1,12 +1,22 @@
 #include "mass_spring_sim/ros/conversions.h"
 
 #include <cmath>
+#include <sstream>
 
 namespace mass_spring_sim {
 namespace ros_layer {
 
-bool is_finite(const geometry_msgs::Point& p) {
-  return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
+Status check_pose(const geometry_msgs::Pose& pose, const std::string& field) {
+  if (Status st = check_position(to_eigen(pose.position), field + ".position"); !st) return st;
+  const auto& q = pose.orientation;
+  const double norm = std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w);
+  if (!(std::abs(norm - 1.0) <= 1e-3)) {  // also false for NaN
+    std::ostringstream m;
+    m << field << ".orientation: must be a unit quaternion, got (" << q.x << ", " << q.y << ", "
+      << q.z << ", " << q.w << ")";
+    return Status::error(m.str());
+  }
+  return Status::success();
 }
 
 std::vector<int> node_to_body(const Model& model) {

@@ -57,7 +57,7 @@ void Interaction::set_world(const World& world, const MarkerBuilder& markers,
   menu_ = interactive_markers::MenuHandler();
   auto menu_cb = [this](const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
     const int b = world_->model().find_body(f->marker_name);
-    if (b >= 0) on_menu(b, f);
+    if (b >= 0 && accept(*f)) on_menu(b, f);
   };
   pin_entry_ = menu_.insert("Pin here", menu_cb);
   unpin_entry_ = menu_.insert("Unpin", menu_cb);
@@ -223,7 +223,44 @@ int Interaction::nearest_in_body(int b, const Eigen::Vector3d& p, bool pinned_on
   return best;
 }
 
+Status Interaction::check_feedback(const InteractiveMarkerFeedback& f) const {
+  if (f.header.frame_id != frame_id_) {
+    return Status::error("feedback on '" + f.marker_name + "': header.frame_id '" +
+                         f.header.frame_id + "' is not the markers' frame '" + frame_id_ + "'");
+  }
+  if (Status st = check_pose(f.pose, "pose"); !st)
+    return Status::error("feedback on '" + f.marker_name + "': " + st.message);
+  if (f.mouse_point_valid) {
+    if (Status st = check_position(to_eigen(f.mouse_point), "mouse_point"); !st)
+      return Status::error("feedback on '" + f.marker_name + "': " + st.message);
+  }
+  return Status::success();
+}
+
+bool Interaction::accept(const InteractiveMarkerFeedback& f) {
+  const Status st = check_feedback(f);
+  if (st) return true;
+  ++rejected_feedback_;
+  ROS_WARN_THROTTLE(1.0, "interaction: %s; ignored (%lld so far)", st.message.c_str(),
+                    static_cast<long long>(rejected_feedback_));
+  restore_pose(f.marker_name);
+  return false;
+}
+
+void Interaction::restore_pose(const std::string& marker) {
+  const auto h = handles_.find(marker);
+  if (h != handles_.end()) {
+    server_->setPose(marker, pose_at(h->second));
+    return;
+  }
+  const int b = world_->model().find_body(marker);
+  if (b < 0) return;
+  server_->setPose(marker, pose_at(drag_.active && drag_.body == b ? drag_.pose_current
+                                                                  : Eigen::Vector3d::Zero()));
+}
+
 void Interaction::on_body_feedback(int b, const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
+  if (!accept(*f)) return;
   const std::string& name = world_->model().bodies[static_cast<std::size_t>(b)].name;
   switch (f->event_type) {
     case InteractiveMarkerFeedback::MOUSE_DOWN: {
@@ -233,7 +270,16 @@ void Interaction::on_body_feedback(int b, const visualization_msgs::InteractiveM
       }
       const Eigen::Vector3d click = to_eigen(f->mouse_point);
       const int n = nearest_in_body(b, click, false);
-      if (n < 0 || !click.allFinite()) return;
+      if (n < 0) return;
+      // A press while another drag is on (a lost MOUSE_UP): that drag ends here, released.
+      if (drag_.active) {
+        pending_.push_back(Command{Command::Type::kRelease,
+                                   world_->model().bodies[static_cast<std::size_t>(drag_.body)].name,
+                                   {drag_.node}, {}});
+        const int previous = drag_.body;
+        drag_ = Drag();
+        if (previous != b) insert_body_marker(previous);
+      }
       drag_.active = true;
       drag_.marker = name;
       drag_.body = b;
@@ -267,6 +313,7 @@ void Interaction::on_body_feedback(int b, const visualization_msgs::InteractiveM
 }
 
 void Interaction::on_pin_feedback(int b, int n, const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
+  if (!accept(*f)) return;
   const std::string& body = world_->model().bodies[static_cast<std::size_t>(b)].name;
   const Eigen::Vector3d p = to_eigen_pos(f->pose);
   switch (f->event_type) {
@@ -294,7 +341,7 @@ void Interaction::on_menu(int b, const visualization_msgs::InteractiveMarkerFeed
     return;
   }
   if (!f->mouse_point_valid) {
-    ROS_WARN("interaction: menu on '%s' without a 3-D point, ignored", body.name.c_str());
+    ROS_WARN_THROTTLE(1.0, "interaction: menu on '%s' without a 3-D point, ignored", body.name.c_str());
     return;
   }
   const Eigen::Vector3d p = to_eigen(f->mouse_point);

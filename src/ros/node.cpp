@@ -37,13 +37,6 @@ ros::WallTime next_due(const ros::WallTime& due, const ros::WallTime& now, doubl
   return next < now ? now + period(rate_hz) : next;
 }
 
-Status check_finite(const std::vector<geometry_msgs::Point>& points, const char* field) {
-  for (std::size_t k = 0; k < points.size(); ++k)
-    if (!is_finite(points[k]))
-      return Status::error(std::string(field) + "[" + std::to_string(k) + "] is not finite");
-  return Status::success();
-}
-
 std::string join(const std::vector<int>& values) {
   std::string out;
   for (std::size_t k = 0; k < values.size(); ++k) out += (k ? "," : "") + std::to_string(values[k]);
@@ -255,6 +248,10 @@ bool SimulationNode::lookup(const std::string& frame, Eigen::Isometry3d* pose,
   pose->translation() = Eigen::Vector3d(p.x, p.y, p.z);
   if (!pose->matrix().allFinite()) {
     if (error) *error = "frame '" + frame + "': not finite";
+    return false;
+  }
+  if (Status st = check_position(pose->translation(), "frame '" + frame + "'"); !st) {
+    if (error) *error = st.message;
     return false;
   }
   return true;
@@ -539,6 +536,7 @@ void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat)
   stat.add("recoveries", recoveries_);
   stat.add("last recovery", last_recovery_);
   stat.add("fell behind real time", lag_events_);
+  stat.add("rejected feedback", interaction_->rejected_feedback());
   stat.add("live nodes", d.live_nodes);
   stat.add("live springs", d.live_springs);
   stat.add("kinetic energy [J]", d.kinetic_energy_j);
@@ -547,22 +545,21 @@ void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat)
 
 // --- services: validate (the World's Status), apply, answer; nothing changes on error --------
 
+// The World validates every field of a command (body, indices, list lengths, positions: finite
+// and within kMaxCoordinateM) and changes nothing on error; the services only translate.
 bool SimulationNode::on_pin(Pin::Request& req, Pin::Response& res) {
-  Status st = check_finite(req.positions, "positions");
-  if (st) {
-    Command c{req.pinned ? Command::Type::kPin : Command::Type::kUnpin, req.body,
-              std::vector<int>(req.nodes.begin(), req.nodes.end()), {}};
-    for (const auto& p : req.positions) c.positions.push_back(to_eigen(p));
-    st = execute(c).status;
-  }
+  Command c{req.pinned ? Command::Type::kPin : Command::Type::kUnpin, req.body,
+            std::vector<int>(req.nodes.begin(), req.nodes.end()), {}};
+  for (const auto& p : req.positions) c.positions.push_back(to_eigen(p));
+  const Status st = execute(c).status;
   res.success = st.ok;
   res.message = st.message;
   return true;
 }
 
 bool SimulationNode::on_grab(Grab::Request& req, Grab::Response& res) {
-  Status st = is_finite(req.target) ? Status::success() : Status::error("target is not finite");
-  if (st) st = execute(Command{Command::Type::kGrab, req.body, {req.node}, {to_eigen(req.target)}}).status;
+  const Status st =
+      execute(Command{Command::Type::kGrab, req.body, {req.node}, {to_eigen(req.target)}}).status;
   res.success = st.ok;
   res.message = st.message;
   return true;
@@ -586,8 +583,8 @@ bool SimulationNode::on_cut(Cut::Request& req, Cut::Response& res) {
 
 bool SimulationNode::on_nearest_node(NearestNode::Request& req, NearestNode::Response& res) {
   res.success = false;
-  if (!is_finite(req.point)) {
-    res.message = "point is not finite";
+  if (Status st = check_position(to_eigen(req.point), "point"); !st) {
+    res.message = st.message;
     return true;
   }
   int body = -1, node = -1;
@@ -715,7 +712,11 @@ bool SimulationNode::on_attach(Attach::Request& req, Attach::Response& res) {
   } else if (!lookup(req.frame_id, &pose, &error)) {
     res.message = error;
   } else {
-    // Validate every node first, so that nothing changes on error.
+    // Validate every node first, so that nothing changes on error. Duplicates are found in a
+    // sorted copy (O(n log n): a request of 10^5 nodes must not cost 10^10 comparisons).
+    std::vector<int> sorted = at.nodes;
+    std::sort(sorted.begin(), sorted.end());
+    const auto twice = std::adjacent_find(sorted.begin(), sorted.end());
     for (int node : at.nodes) {
       int g = 0;
       if (Status st = world_->resolve(at.body, node, &g); !st) {
@@ -728,7 +729,7 @@ bool SimulationNode::on_attach(Attach::Request& req, Attach::Response& res) {
                       (world_->state().alive[gi] ? "already grabbed" : "cut");
         return true;
       }
-      if (std::count(at.nodes.begin(), at.nodes.end(), node) > 1) {
+      if (twice != sorted.end() && *twice == node) {
         res.message = "node " + std::to_string(node) + " given twice";
         return true;
       }
@@ -748,12 +749,15 @@ bool SimulationNode::on_attach(Attach::Request& req, Attach::Response& res) {
 }
 
 int SimulationNode::detach(const std::string& body, const std::vector<int>& nodes) {
+  // Membership by binary search in a sorted copy: O((a + n) log n) for a attached and n asked.
+  std::vector<int> wanted = nodes;
+  std::sort(wanted.begin(), wanted.end());
   int released = 0;
   for (std::size_t a = 0; a < attachments_.size();) {
     Attachment& at = attachments_[a];
     if (at.body == body) {
       for (std::size_t k = 0; k < at.nodes.size();) {
-        if (nodes.empty() || std::count(nodes.begin(), nodes.end(), at.nodes[k]) > 0) {
+        if (wanted.empty() || std::binary_search(wanted.begin(), wanted.end(), at.nodes[k])) {
           world_->release(body, at.nodes[k]);
           ++released;
           at.nodes.erase(at.nodes.begin() + static_cast<std::ptrdiff_t>(k));

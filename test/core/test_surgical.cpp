@@ -113,6 +113,8 @@ bodies: [{name: c, type: cloth, rows: 10, cols: 10, size: [0.5, 0.5], origin: [0
   EXPECT_LE(recoveries, 2);
   EXPECT_LT(w.state().x(2, 45), -0.1);  // the middle was pushed down
   EXPECT_FALSE(w.set_obstacle_pose("scalpel", Eigen::Isometry3d::Identity()).ok);
+  EXPECT_EQ(w.set_obstacle_pose("tool", Eigen::Isometry3d(Eigen::Translation3d(0, 5e9, 0))).message,
+            "pose of obstacle 'tool': must be finite and within 1e+09 m, got (0, 5e+09, 0)");
   EXPECT_NE(test::scene_error("obstacles: [{name: s, type: sphere, center: [0, 0, 0], radius: -1}]\n"
                               "bodies: [{name: r, type: rope, nodes: 3, node_mass: 1, stiffness: 1}]")
                 .find("obstacles[0].radius: must be > 0 m, got -1"),

@@ -80,8 +80,14 @@ TEST(Pin, RejectsBadInputAndChangesNothing) {
   expect_rejected(w, w.pin("cloth", {}, true), "nodes: empty", before);
   expect_rejected(w, w.pin("cloth", {1, 2}, true, {Eigen::Vector3d(0, 0, 0)}), "positions: 1 given for 2",
                   before);
-  expect_rejected(w, w.pin("cloth", {1}, true, {Eigen::Vector3d(0, nan, 0)}), "positions[0]: not finite",
-                  before);
+  expect_rejected(w, w.pin("cloth", {1}, true, {Eigen::Vector3d(0, nan, 0)}),
+                  "positions[0]: must be finite and within 1e+09 m, got (0, nan, 0)", before);
+  // Finite but absurd: 1e300 m would overflow squared lengths and energies to Inf.
+  expect_rejected(w, w.pin("cloth", {1, 2}, true, {Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, -1e300)}),
+                  "positions[1]: must be finite and within 1e+09 m, got (0, 0, -1e+300)", before);
+  // A list longer than the body (100 nodes) can only repeat nodes: refused before the loop.
+  expect_rejected(w, w.pin("cloth", std::vector<int>(101, 1), true),
+                  "nodes: 101 given, more than the 100 nodes of body 'cloth'", before);
   expect_rejected(w, w.pin("cloth", {1}, false, {Eigen::Vector3d(0, 0, 0)}), "only allowed when pinning",
                   before);
 }
@@ -121,10 +127,15 @@ TEST(Grab, RejectsBadInputAndChangesNothing) {
   const Snapshot before(w);
   const double inf = std::numeric_limits<double>::infinity();
   expect_rejected(w, w.grab("cloth", 100, Eigen::Vector3d::Zero()), "out of range", before);
-  expect_rejected(w, w.grab("cloth", 3, Eigen::Vector3d(inf, 0, 0)), "target: not finite", before);
+  expect_rejected(w, w.grab("cloth", 3, Eigen::Vector3d(inf, 0, 0)),
+                  "target: must be finite and within 1e+09 m, got (inf, 0, 0)", before);
+  expect_rejected(w, w.grab("cloth", 3, Eigen::Vector3d(0, 2e9, 0)),
+                  "target: must be finite and within 1e+09 m, got (0, 2e+09, 0)", before);
   expect_rejected(w, w.grab("nope", 3, Eigen::Vector3d::Zero()), "unknown body 'nope'", before);
   expect_rejected(w, w.release("cloth", 3), "node 3 of body 'cloth' is not grabbed", before);
   expect_rejected(w, w.release("rope", 7), "node index 7 out of range for body 'rope'", before);
+  // The bound itself is allowed.
+  EXPECT_TRUE(w.grab("cloth", 3, Eigen::Vector3d(0, 0, -1e9)));
 }
 
 TEST(Cut, RemovesExactlyTheTouchingSpringsAndTriangles) {

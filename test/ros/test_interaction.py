@@ -13,7 +13,7 @@ from geometry_msgs.msg import Point, Pose
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import InteractiveMarkerFeedback as Feedback
-from visualization_msgs.msg import InteractiveMarkerInit
+from visualization_msgs.msg import InteractiveMarkerInit, InteractiveMarkerUpdate
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import mss_test_util as util  # noqa: E402
@@ -50,9 +50,9 @@ class InteractionTest(unittest.TestCase):
         self.pause(False)
         self.reset()
 
-    def send(self, event, marker='cloth', pose=None, point=None, entry=0):
+    def send(self, event, marker='cloth', pose=None, point=None, entry=0, frame='world'):
         f = Feedback()
-        f.header.frame_id = 'world'
+        f.header.frame_id = frame
         f.client_id = '/rviz/InteractiveMarkers'
         f.marker_name = marker
         f.control_name = 'drag'
@@ -150,6 +150,41 @@ class InteractionTest(unittest.TestCase):
         s2 = self.wait_state(lambda m: True)
         self.assertFalse(any(s2.grabbed))
         self.assertTrue(all(s2.alive))
+
+    def test_malformed_feedback_is_refused_and_never_republished(self):
+        # Anyone may publish feedback. Each of these would grab node 5 if it were accepted; the
+        # last, valid one does, which shows the others were refused and not just slow.
+        updates = []
+        sub = rospy.Subscriber(N + '/interaction/update', InteractiveMarkerUpdate,
+                               updates.append, queue_size=100)
+        time.sleep(0.3)
+        s = self.wait_state(lambda m: True)
+        point = s.positions[5]
+        nan, inf = float('nan'), float('inf')
+        bad_quaternion = pose_at(0.0, 0.0, 0.0)
+        bad_quaternion.orientation.w = 0.0
+        bad = [dict(pose=pose_at(nan, 0.0, 0.0), point=point),
+               dict(pose=pose_at(0.0, 2e9, 0.0), point=point),
+               dict(pose=bad_quaternion, point=point),
+               dict(point=Point(inf, point.y, point.z)),
+               dict(point=point, frame='some_other_frame')]
+        for kw in bad:
+            self.send(Feedback.MOUSE_DOWN, **kw)
+        # A pose update carrying NaN: the server copies it into its next update unless the node
+        # puts its own pose back.
+        self.send(Feedback.POSE_UPDATE, pose=pose_at(nan, nan, 0.0))
+        time.sleep(1.0)
+        s2 = self.wait_state(lambda m: True)
+        self.assertFalse(any(s2.grabbed), 'malformed feedback grabbed a node')
+        self.send(Feedback.MOUSE_DOWN, point=point)
+        self.wait_state(lambda m: m.grabbed[5])
+        self.send(Feedback.MOUSE_UP)
+        time.sleep(0.3)
+        sub.unregister()
+        self.assertTrue(updates, 'no ~interaction/update received')
+        for u in updates:
+            for p in [m.pose for m in u.markers] + [q.pose for q in u.poses]:
+                self.assertTrue(util.finite_point(p.position), 'non-finite pose republished')
 
 
 if __name__ == '__main__':

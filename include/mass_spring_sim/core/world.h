@@ -34,6 +34,16 @@ struct InstabilityReport {
   std::string reason;          // "non-finite position" or "energy growth ..."
 };
 
+// Largest |coordinate| [m] of a position a command may give (pin positions, grab targets,
+// obstacle poses, query points). Far beyond any scene that keeps the precision it needs (README:
+// 1e-10 m at 1e6 m), yet squared distances (<= 1e19 m^2) and elastic energies k l^2 / 2 stay many
+// orders of magnitude below overflow, so no command can push a finite request into Inf.
+constexpr double kMaxCoordinateM = 1e9;
+
+// Ok when every component of `p` is finite and |p_i| <= kMaxCoordinateM; otherwise an error
+// naming `field` and the value: "target: must be finite and within 1e+09 m, got (nan, 0, 0)".
+Status check_position(const Eigen::Vector3d& p, const std::string& field);
+
 class World {
  public:
   // Builds the state from the model (initial positions, velocities, pins) and picks the time
@@ -91,7 +101,8 @@ class World {
   int instability_events() const { return instability_events_; }
 
   // --- operations (validated; nothing changes on error) -------------------------------------
-  // Global index of local node `node` of `body`, or an error naming them.
+  // Global index of local node `node` of `body`, or an error naming them. Lists of nodes may
+  // not be longer than the body (no use for that beyond making a request expensive).
   Status resolve(const std::string& body, int node, int* global) const;
   // Pins (pinned = true) or unpins nodes. With `positions` (one per node, or empty), the
   // pinned nodes are moved there: a prescribed displacement at the next step.

@@ -3,6 +3,7 @@
 
 #include <Eigen/Core>
 #include <geometry_msgs/Point.h>
+#include <geometry_msgs/Pose.h>
 #include <geometry_msgs/Vector3.h>
 #include <std_msgs/ColorRGBA.h>
 
@@ -44,7 +45,9 @@ inline std_msgs::ColorRGBA rgba(float r, float g, float b, float a = 1.0f) {
   return c;
 }
 
-bool is_finite(const geometry_msgs::Point& p);
+// A pose from a message: position as check_position() (finite, within kMaxCoordinateM), the
+// orientation finite and a unit quaternion to 1e-3 (what rviz sends). Errors name `field`.
+Status check_pose(const geometry_msgs::Pose& pose, const std::string& field);
 
 // Node index of each global node -> its body index. Shape N.
 std::vector<int> node_to_body(const Model& model);

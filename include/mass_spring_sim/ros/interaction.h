@@ -15,6 +15,7 @@
 #include <interactive_markers/menu_handler.h>
 #include <ros/node_handle.h>
 
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
@@ -42,6 +43,12 @@ class Interaction {
   std::vector<Command> take_commands();
   // True between MOUSE_DOWN and MOUSE_UP on a body.
   bool dragging() const { return drag_.active; }
+  // Feedback messages refused so far (check_feedback), for diagnostics.
+  std::int64_t rejected_feedback() const { return rejected_feedback_; }
+  // Why a feedback message is refused, or ok: the frame must be the markers' frame, the pose
+  // finite, within kMaxCoordinateM and a unit quaternion, the mouse point (when marked valid)
+  // finite and within range. Anyone may publish on ~interaction/feedback.
+  Status check_feedback(const visualization_msgs::InteractiveMarkerFeedback& f) const;
 
  private:
   struct Drag {
@@ -58,6 +65,12 @@ class Interaction {
   void on_pin_feedback(int body, int node,
                        const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f);
   void on_menu(int body, const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f);
+  // check_feedback(); on refusal, counts it and puts the marker's pose back (restore_pose).
+  bool accept(const visualization_msgs::InteractiveMarkerFeedback& f);
+  // The server copies a POSE_UPDATE's pose into its pending update before it calls us: a
+  // refused pose would go out on ~interaction/update with the next applyChanges(). This sets
+  // the marker back to where the node has it.
+  void restore_pose(const std::string& marker);
   void insert_body_marker(int body);
   void update_pin_handles();
   // Nearest live node of `body` to p (local index); pinned_only restricts to pinned nodes.
@@ -76,6 +89,7 @@ class Interaction {
   std::string dragged_pin_;                        // pin handle being dragged, or empty
   std::map<std::string, Eigen::Vector3d> handles_;  // pin handle name -> last published position
   std::vector<Command> pending_;
+  std::int64_t rejected_feedback_ = 0;
 };
 
 }  // namespace ros_layer
