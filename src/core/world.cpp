@@ -376,6 +376,14 @@ int World::step_n(int n) {
 // ---------------------------------------------------------------------------------------------
 // Operations
 
+Status check_position(const Eigen::Vector3d& p, const std::string& field) {
+  if (p.allFinite() && p.cwiseAbs().maxCoeff() <= kMaxCoordinateM) return Status::success();
+  std::ostringstream m;
+  m << field << ": must be finite and within " << kMaxCoordinateM << " m, got (" << p.x() << ", "
+    << p.y() << ", " << p.z() << ")";
+  return Status::error(m.str());
+}
+
 Status World::resolve(const std::string& body, int node, int* global) const {
   const int b = model_.find_body(body);
   if (b < 0) return Status::error("unknown body '" + body + "'");
@@ -394,6 +402,11 @@ Status World::check_nodes(const std::string& body, const std::vector<int>& nodes
   *b = model_.find_body(body);
   if (*b < 0) return Status::error("unknown body '" + body + "'");
   if (nodes.empty()) return Status::error("nodes: empty list");
+  const int count = model_.bodies[static_cast<std::size_t>(*b)].node_count;
+  if (nodes.size() > static_cast<std::size_t>(count)) {
+    return Status::error("nodes: " + std::to_string(nodes.size()) + " given, more than the " +
+                         std::to_string(count) + " nodes of body '" + body + "'");
+  }
   for (int node : nodes) {
     int g = 0;
     Status s = resolve(body, node, &g);
@@ -416,11 +429,8 @@ Status World::pin(const std::string& body, const std::vector<int>& nodes, bool p
       return Status::error(m.str());
     }
     for (std::size_t k = 0; k < positions.size(); ++k) {
-      if (!positions[k].allFinite()) {
-        std::ostringstream m;
-        m << "positions[" << k << "]: not finite";
-        return Status::error(m.str());
-      }
+      Status st = check_position(positions[k], "positions[" + std::to_string(k) + "]");
+      if (!st) return st;
     }
   }
   for (std::size_t k = 0; k < nodes.size(); ++k) {
@@ -455,11 +465,9 @@ Status World::grab(const std::string& body, const std::vector<int>& nodes,
     return Status::error(m.str());
   }
   for (std::size_t k = 0; k < targets.size(); ++k) {
-    if (!targets[k].allFinite()) {
-      return Status::error((nodes.size() == 1 ? std::string("target")
-                                              : "targets[" + std::to_string(k) + "]") +
-                           ": not finite");
-    }
+    const std::string field =
+        nodes.size() == 1 ? std::string("target") : "targets[" + std::to_string(k) + "]";
+    if (Status st = check_position(targets[k], field); !st) return st;
   }
   bool newly_grabbed = false;
   for (std::size_t k = 0; k < nodes.size(); ++k) {
@@ -750,6 +758,8 @@ Status World::set_obstacle_pose(const std::string& name, const Eigen::Isometry3d
   for (std::size_t k = 0; k < model_.obstacles.size(); ++k) {
     if (model_.obstacles[k].name != name) continue;
     if (!pose.matrix().allFinite()) return Status::error("pose of obstacle '" + name + "': not finite");
+    if (Status st = check_position(pose.translation(), "pose of obstacle '" + name + "'"); !st)
+      return st;
     // A tool that moves does work on the body it pushes (like a moved pin): the energy bound of
     // the blow-up check is taken again from the state after the move, not kept from before it.
     if (pose.matrix() != obstacle_pose_[k].matrix()) energy_reference_pending_ = true;
