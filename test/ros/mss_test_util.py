@@ -1,5 +1,7 @@
 """Helpers shared by the rostest scripts of mass_spring_sim (no test cases here)."""
 import math
+import os
+import signal
 import threading
 import time
 
@@ -68,6 +70,21 @@ def body_slice(state, name):
 
 def markers_by_ns(array):
     return {m.ns: m for m in array.markers}
+
+
+def stop_recorder(proc, bag, timeout=20.0):
+    """Stops `rosbag record` (started with subprocess.Popen) and waits until its bag is closed.
+    The rosbag script passes SIGINT on to its recorder and exits at once, before the recorder
+    has closed the bag (renamed BAG.active to BAG): waiting for the script alone is a race.
+    Returns True when the bag is there."""
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=timeout)
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if os.path.exists(bag) and not os.path.exists(bag + '.active'):
+            return True
+        time.sleep(0.05)
+    return os.path.exists(bag)
 
 
 def wait_for_service(name, timeout=20.0):

@@ -165,9 +165,7 @@ class ReplayTest(unittest.TestCase):
         self.session()
         final = self.step(5)
         time.sleep(0.5)
-        rec.send_signal(signal.SIGINT)
-        rec.wait(timeout=20)
-        self.assertTrue(os.path.exists(bag), 'no bag written')
+        self.assertTrue(util.stop_recorder(rec, bag), 'no bag written')
         with rosbag.Bag(bag) as b:
             recorded = [m for _, m, _ in b.read_messages(topics=[EVENTS])]
         kinds = set(e.what for e in recorded)

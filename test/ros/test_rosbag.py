@@ -44,9 +44,7 @@ class RosbagTest(unittest.TestCase):
             time.sleep(0.1)
         self.assertTrue(subscribed, 'rosbag record did not subscribe within 30 s')
         time.sleep(seconds)
-        p.send_signal(signal.SIGINT)
-        p.wait(timeout=20)
-        self.assertTrue(os.path.exists(self.bag),
+        self.assertTrue(util.stop_recorder(p, self.bag),
                         'no bag written (rosbag record exit code %s)' % p.returncode)
 
     def test_record_without_gaps_and_play_back(self):
