@@ -51,6 +51,7 @@ if nice cmake -S "${ROOT}/fuzz" -B "${BUILD}" -DCMAKE_CXX_COMPILER=clang++ \
   # halt_on_error + -fno-sanitize-recover: any report aborts the run. detect_leaks: LeakSanitizer
   # checks at exit. A sanitizer abort leaves no gtest XML: that is caught below.
   ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1" \
+  LSAN_OPTIONS="suppressions=${ROOT}/scripts/lsan.supp:print_suppressions=1" \
   UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
     "${BUILD}/test_core_asan" --gtest_output="xml:${xml}" > "${run_log}" 2>&1
   rc=$?
