@@ -94,7 +94,6 @@ Status SimulationNode::init() {
   interaction_ = std::make_unique<Interaction>(pnh_, params_.max_pin_handles);
   tf_listener_ = std::make_unique<tf2_ros::TransformListener>(tf_buffer_, nh_);
   Tuning::Hooks hooks;
-  hooks.publish_event = [this](Event e) { publish_event(std::move(e)); };
   hooks.paused = [this] { return paused_; };
   hooks.set_paused = [this](bool paused) { set_paused(paused); };
   hooks.set_integrator = [this](const std::string& name) {

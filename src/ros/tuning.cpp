@@ -2,7 +2,6 @@
 
 #include <ros/console.h>
 
-#include "mass_spring_sim/ros/commands.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {

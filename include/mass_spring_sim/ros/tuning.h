@@ -25,7 +25,6 @@
 #include <vector>
 
 #include "mass_spring_sim/BodyTuningConfig.h"
-#include "mass_spring_sim/Event.h"
 #include "mass_spring_sim/TuningConfig.h"
 #include "mass_spring_sim/core/command.h"
 #include "mass_spring_sim/core/status.h"
@@ -39,7 +38,6 @@ class Tuning {
   // What belongs to the node: its event stream and its pause / integrator switch (which publish
   // their own events and call refresh()).
   struct Hooks {
-    std::function<void(Event)> publish_event;
     std::function<bool()> paused;
     std::function<void(bool)> set_paused;
     std::function<Status(const std::string&)> set_integrator;
