@@ -16,7 +16,10 @@ add_rostest(test/ros/scene_access.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/markers.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/interaction.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/state_hz.test DEPENDENCIES mass_spring_node)
+# 30 s of recording (scripts/rosbag_soak.sh: 5 minutes).
 add_rostest(test/ros/rosbag.test DEPENDENCIES mass_spring_node)
+# 1 000 feedback messages per second for 30 s: real-time factor and memory.
+add_rostest(test/ros/flood.test DEPENDENCIES mass_spring_node)
 # Instability recovery, live integrator switch, reaction wrenches, tf-driven grasps/obstacles.
 add_rostest(test/ros/recovery.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/integrator.test DEPENDENCIES mass_spring_node)

@@ -1,8 +1,11 @@
 #!/usr/bin/python3
-"""Recording ~state with rosbag for a few seconds gives messages without gaps that play back."""
+"""Recording ~state with rosbag for ~duration seconds (rosbag.test: 30; scripts/rosbag_soak.sh:
+300 by default) gives every message the node published, without a gap in header.seq, at its
+~state rate, and the bag plays back. Prints the figures for docs/reliability.md."""
 import os
 import shutil
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -48,30 +51,51 @@ class RosbagTest(unittest.TestCase):
                         'no bag written (rosbag record exit code %s)' % p.returncode)
 
     def test_record_without_gaps_and_play_back(self):
-        self.record(3.0)
+        duration = float(rospy.get_param('~duration', 3.0))
+        rate_hz = float(rospy.get_param('/mass_spring_node/state_rate', 100.0))
+        self.record(duration)
+        # header.seq is the first field of the serialized message (std_msgs/Header, uint32):
+        # read raw, so that a 5-minute bag (30 000 states) does not have to be deserialized.
+        seqs, sample = [], []
         with rosbag.Bag(self.bag) as bag:
-            msgs = [m for _, m, _ in bag.read_messages(topics=[TOPIC])]
-        self.assertGreater(len(msgs), 200, 'about 100 Hz for ~3 s expected')
-        seqs = [m.header.seq for m in msgs]
+            for k, (_, raw, _) in enumerate(bag.read_messages(topics=[TOPIC], raw=True)):
+                seqs.append(struct.unpack_from('<I', raw[1])[0])
+                if k % 100 == 0:
+                    msg = State()
+                    msg.deserialize(raw[1])
+                    sample.append(msg)
+        gaps = sum(1 for a, b in zip(seqs, seqs[1:]) if b != a + 1)
+        size_mb = os.path.getsize(self.bag) / 1e6
+        print('[rosbag] %d states recorded in %.0f s (%.1f Hz), seq %d..%d, %d gaps, bag %.1f MB'
+              % (len(seqs), duration, len(seqs) / duration, seqs[0], seqs[-1], gaps, size_mb))
+        sys.stdout.flush()
+        self.assertEqual(gaps, 0, 'gaps in header.seq')
         self.assertEqual(seqs, list(range(seqs[0], seqs[0] + len(seqs))), 'gaps in header.seq')
-        stamps = [m.header.stamp for m in msgs]
+        # The node kept its rate the whole time (a gap-free bag of a stalled node would pass).
+        self.assertGreater(len(seqs), 0.9 * rate_hz * duration,
+                           'about %.0f Hz for %.0f s expected' % (rate_hz, duration))
+        stamps = [m.header.stamp for m in sample]
         self.assertTrue(all(a < b for a, b in zip(stamps, stamps[1:])), 'stamps not increasing')
-        times = [m.sim_time for m in msgs]
+        times = [m.sim_time for m in sample]
         self.assertTrue(all(a < b for a, b in zip(times, times[1:])), 'sim_time not increasing')
-        self.assertTrue(all(len(m.positions) == 400 for m in msgs))
-        self.assertTrue(all(util.finite_point(p) for m in msgs[::25] for p in m.positions))
+        self.assertTrue(all(len(m.positions) == 400 for m in sample))
+        self.assertTrue(all(util.finite_point(p) for m in sample for p in m.positions))
 
         # Play back onto another topic and receive it.
         received = []
         sub = rospy.Subscriber('/playback/state', State, lambda m: received.append(m.header.seq),
                                queue_size=1000)
         time.sleep(0.5)
-        subprocess.run(['rosbag', 'play', '-q', self.bag, TOPIC + ':=/playback/state'],
+        # The first 3 s of the bag (a 5-minute bag would take 5 minutes to play).
+        subprocess.run(['rosbag', 'play', '-q', '-u', '3', self.bag,
+                        TOPIC + ':=/playback/state'],
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=60,
                        check=True)
         time.sleep(1.0)
         sub.unregister()
-        self.assertGreater(len(received), 0.9 * len(msgs), 'playback lost messages')
+        in_first_3s = sum(1 for q in seqs if q - seqs[0] < 3.0 * rate_hz)
+        self.assertGreater(len(received), 0.9 * in_first_3s,
+                           'playback lost messages')
         self.assertTrue(set(received) <= set(seqs))
 
 

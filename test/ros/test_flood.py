@@ -1,0 +1,167 @@
+#!/usr/bin/python3
+"""Flood of interactive-marker feedback: ~rate messages per second (1 000) for ~duration seconds
+(30): drags of the free corner (MOUSE_DOWN, a stream of POSE_UPDATEs, MOUSE_UP), a pin and unpin
+from the menu now and then, and 5 % malformed messages (NaN poses) among them. Meanwhile the node
+must keep the real-time factor it reports on ~state at 0.95 or more and its resident memory
+(VmRSS in /proc/<pid>/status) must grow by at most 5 MB. Prints the figures for
+docs/reliability.md."""
+import math
+import os
+import sys
+import threading
+import time
+import unittest
+import xmlrpc.client
+
+import rosgraph
+import rosnode
+import rospy
+import rostest
+from geometry_msgs.msg import Point, Pose
+from visualization_msgs.msg import InteractiveMarkerFeedback as Feedback
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import mss_test_util as util  # noqa: E402
+from mass_spring_sim.msg import State  # noqa: E402
+
+N = util.NODE
+CORNER = 399            # the free corner of the default 20 x 20 cloth
+PIN_HERE, UNPIN = 1, 2  # menu entry ids, in insertion order
+MIN_RTF = 0.95
+MAX_GROWTH_KB = 5 * 1024
+
+
+def node_pid(name):
+    master = rosgraph.Master('/test_flood')
+    uri = rosnode.get_api_uri(master, name)
+    code, _, pid = xmlrpc.client.ServerProxy(uri).getPid('/test_flood')
+    assert code == 1, 'getPid failed'
+    return pid
+
+
+def rss_kb(pid):
+    with open('/proc/%d/status' % pid) as f:
+        for line in f:
+            if line.startswith('VmRSS:'):
+                return int(line.split()[1])
+    raise AssertionError('no VmRSS for pid %d' % pid)
+
+
+def pose_at(x, y, z):
+    p = Pose()
+    p.position.x, p.position.y, p.position.z = x, y, z
+    p.orientation.w = 1.0
+    return p
+
+
+class FloodTest(unittest.TestCase):
+    def setUp(self):
+        self.duration = float(rospy.get_param('~duration', 30.0))
+        self.rate = float(rospy.get_param('~rate', 1000.0))
+        self.lock = threading.Lock()
+        self.samples = []  # (wall time, real_time_factor, any grabbed, pinned corner)
+        self.state_sub = rospy.Subscriber(N + '/state', State, self.on_state, queue_size=10)
+        self.pub = rospy.Publisher(N + '/interaction/feedback', Feedback, queue_size=1000)
+        deadline = time.time() + 20.0
+        while self.pub.get_num_connections() == 0 and time.time() < deadline:
+            time.sleep(0.05)
+        self.assertGreater(self.pub.get_num_connections(), 0, 'nobody listens to feedback')
+        self.pid = node_pid(N)
+
+    def on_state(self, s):
+        with self.lock:
+            self.samples.append((time.time(), s.real_time_factor, any(s.grabbed),
+                                 s.pinned[CORNER] if len(s.pinned) > CORNER else False,
+                                 s.positions[CORNER] if len(s.positions) > CORNER else None))
+
+    def window(self, t0, t1):
+        with self.lock:
+            return [x for x in self.samples if t0 <= x[0] <= t1]
+
+    def feedback(self, event, pose, point=None, entry=0):
+        f = Feedback()
+        f.header.frame_id = 'world'
+        f.client_id = '/flood'
+        f.marker_name = 'cloth'
+        f.control_name = 'drag'
+        f.event_type = event
+        f.pose = pose
+        f.menu_entry_id = entry
+        if point is not None:
+            f.mouse_point = point
+            f.mouse_point_valid = True
+        return f
+
+    def messages(self):
+        """An endless, cyclic stream: every 1 000 messages one drag of the corner (a press at
+        it, 997 pose updates tracing a circle of 5 cm, a release) and a pin / unpin from the
+        menu; every 20th pose update has a NaN pose (refused)."""
+        k = 0
+        while True:
+            with self.lock:
+                corner = self.samples[-1][4]
+            yield self.feedback(Feedback.MOUSE_DOWN, pose_at(0, 0, 0), point=corner)
+            for j in range(997):
+                a = 2.0 * math.pi * j / 997.0
+                if j % 20 == 19:
+                    yield self.feedback(Feedback.POSE_UPDATE, pose_at(float('nan'), 0, 0))
+                else:
+                    yield self.feedback(Feedback.POSE_UPDATE,
+                                        pose_at(0.05 * math.sin(a), 0.0, 0.05 * (1 - math.cos(a))))
+            yield self.feedback(Feedback.MOUSE_UP, pose_at(0, 0, 0))
+            yield self.feedback(Feedback.MENU_SELECT, pose_at(0, 0, 0), point=corner,
+                                entry=PIN_HERE if k % 2 == 0 else UNPIN)
+            k += 1
+
+    def test_flood(self):
+        self.assertIsNotNone(util.state_listener().wait_next(20.0), 'no ~state')
+        time.sleep(3.0)  # the node's real-time factor is measured over the last second
+        quiet = [x[1] for x in self.window(time.time() - 2.0, time.time())]
+        rss_before = rss_kb(self.pid)
+
+        stream = self.messages()
+        sent = 0
+        batch = 10
+        period = batch / self.rate
+        t0 = time.time()
+        next_t = t0
+        rss_curve = [(0.0, rss_before)]
+        while time.time() - t0 < self.duration:
+            for _ in range(batch):
+                self.pub.publish(next(stream))
+            sent += batch
+            next_t += period
+            delay = next_t - time.time()
+            if delay > 0:
+                time.sleep(delay)
+            if sent % 5000 == 0:
+                rss_curve.append((time.time() - t0, rss_kb(self.pid)))
+        t1 = time.time()
+        rss_after = rss_kb(self.pid)
+        time.sleep(1.5)  # the window that covers the end of the flood
+        flood = self.window(t0 + 1.5, t1 + 1.0)
+        rtf = [x[1] for x in flood]
+        achieved = sent / (t1 - t0)
+        growth = rss_after - rss_before
+        print('[flood] %d feedback messages in %.1f s (%.0f/s); real-time factor during the '
+              'flood: min %.3f, mean %.3f over %d states (quiet before: min %.3f); VmRSS %d kB '
+              'before, %d kB after (%+d kB); VmRSS curve [s, kB]: %s'
+              % (sent, t1 - t0, achieved, min(rtf), sum(rtf) / len(rtf), len(rtf),
+                 min(quiet) if quiet else float('nan'), rss_before, rss_after, growth,
+                 ' '.join('%.0f:%d' % c for c in rss_curve)))
+        sys.stdout.flush()
+        self.assertGreater(achieved, 0.95 * self.rate, 'the test could not send at the rate')
+        # The flood had an effect: the corner was grabbed, and pinned by the menu, meanwhile.
+        self.assertTrue(any(x[2] for x in flood), 'no drag took effect')
+        self.assertTrue(any(x[3] for x in flood), 'no menu pin took effect')
+        self.assertGreaterEqual(min(rtf), MIN_RTF, 'real-time factor fell below %.2f' % MIN_RTF)
+        self.assertLessEqual(growth, MAX_GROWTH_KB, 'VmRSS grew by %d kB' % growth)
+        # Still alive, and still stepping.
+        s = util.state_listener().wait_next(5.0)
+        self.assertIsNotNone(s)
+        self.assertTrue(all(util.finite_point(p) for p in s.positions))
+
+
+if __name__ == '__main__':
+    rospy.init_node('test_flood')
+    rostest.rosrun('mass_spring_sim', 'flood', FloodTest)
