@@ -1,5 +1,8 @@
 // Step benchmarks (STYLE.md principle 9: first-class, not tests). One program, one run:
-//   ours_cd/...            World::step (central difference) on cloths and cubes
+//   ours_cd/...            World::step (central difference) on cloths and cubes (cloths: the
+//                          grid fast path, see fast_path counter)
+//   ours_cd_general/...    the same cloths on the general double-precision path
+//   ours_cd_2t/..., ours_cd_1t_wall/...   two threads and its one-thread twin, wall clock
 //   ours_<integrator>/...  the rest of the integrator ladder, each at its automatic step
 //   probe_f32/..., probe_f64/...   the limit probe (probe_kernel.h), 1 and 2 threads
 //   bullet_.../...         Bullet 3.24 on the same cloth (bullet_peer.h)
@@ -15,6 +18,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <memory>
 #include <string>
@@ -53,6 +57,28 @@ mss::World& cloth_world(int n, mss::IntegratorType type = mss::IntegratorType::k
   if (!w) {
     w.reset(new mss::World(mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)))));
     if (type != mss::IntegratorType::kCentralDifference) w->set_integrator(type);
+  }
+  return *w;
+}
+
+// The same cloth stepped on two threads (World::set_threads; bit-identical to one thread).
+mss::World& cloth_world_2t(int n) {
+  static std::map<int, std::unique_ptr<mss::World>> cache;
+  auto& w = cache[n];
+  if (!w) {
+    w.reset(new mss::World(mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)))));
+    if (!w->set_threads(2)) std::abort();
+  }
+  return *w;
+}
+
+// The same cloth on the general double-precision path (World::set_fast_path(false)).
+mss::World& cloth_world_general(int n) {
+  static std::map<int, std::unique_ptr<mss::World>> cache;
+  auto& w = cache[n];
+  if (!w) {
+    w.reset(new mss::World(mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)))));
+    w->set_fast_path(false);
   }
   return *w;
 }
@@ -115,6 +141,7 @@ void bm_world(benchmark::State& state, mss::World* w) {
   set_counters(state, w->active_springs().size());
   state.counters["instability_events"] = w->instability_events() - events_before;
   state.counters["dt_s"] = w->time_step_s();
+  state.counters["fast_path"] = w->fast_path_active() ? 1.0 : 0.0;
 }
 
 void bm_probe(benchmark::State& state, ProbePrecision precision, int n, int threads) {
@@ -209,6 +236,40 @@ void run_checks() {
         "%.3g (%.2g of it); 2 threads == 1 thread bitwise: %s\n",
         n, n, steps, disp, d_float, d_float / disp, same ? "yes" : "NO");
   }
+  {
+    // Our fast path against the general double-precision path (float forces, 128^2): positions
+    // during the fall, before the chaotic swing amplifies rounding (test_fast_path.cpp).
+    const int n = 128, steps = 1000;
+    mss::World f = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
+    mss::World d = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
+    d.set_fast_path(false);
+    for (int k = 0; k < steps; ++k) {
+      f.step();
+      d.step();
+    }
+    const double dx = (f.state().x - d.state().x).cwiseAbs().maxCoeff();
+    std::printf(
+        "cloth %dx%d, %d steps (%.3g s): fast path %s, max displacement %.6f; |fast - general| "
+        "max %.3g (%.2g of it)\n",
+        n, n, steps, steps * f.time_step_s(), f.fast_path_active() ? "on" : "OFF",
+        max_displacement(d), dx, dx / max_displacement(d));
+  }
+  for (int n : {128, 256, 512}) {
+    // Our step on two threads against one: positions and velocities must be bitwise equal.
+    const int steps = n >= 512 ? 100 : 300;
+    mss::World w1 = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
+    mss::World w2 = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
+    if (!w2.set_threads(2)) std::abort();
+    for (int k = 0; k < steps; ++k) {
+      w1.step();
+      w2.step();
+    }
+    const bool same = w1.state().x == w2.state().x && w1.state().v == w2.state().v &&
+                      w1.state().x_prev == w2.state().x_prev;
+    std::printf("cloth %dx%d, %d steps: ours 2 threads == 1 thread bitwise: %s (max displacement "
+                "%.6f)\n",
+                n, n, steps, same ? "yes" : "NO", max_displacement(w1));
+  }
   for (int n : {32, 64}) {
     mss::World w = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
     const int steps = 2000;
@@ -263,6 +324,12 @@ class RatioReporter : public benchmark::ConsoleReporter {
                   (std::to_string(n) + "^2").c_str(), ours, f32, f64, ours / f32, ours / f64,
                   f32t1 / f32t2, bex / ours);
     }
+    for (int n : kClothSizes) {
+      const std::string s = "/cloth" + std::to_string(n);
+      std::printf("cloth %d^2: ours 2-thread gain (wall) %.2f; general path / fast path %.2f\n",
+                  n, get("ours_cd_1t_wall" + s) / get("ours_cd_2t" + s),
+                  get("ours_cd_general" + s) / get("ours_cd" + s));
+    }
     for (int n : kBulletSizes) {
       const std::string s = "/cloth" + std::to_string(n);
       const double ours = get("ours_cd" + s);
@@ -286,6 +353,15 @@ void register_all() {
     benchmark::RegisterBenchmark(("ours_cd" + s).c_str(), [n](benchmark::State& st) {
       bm_world(st, &cloth_world(n));
     })->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("ours_cd_general" + s).c_str(), [n](benchmark::State& st) {
+      bm_world(st, &cloth_world_general(n));
+    })->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("ours_cd_2t" + s).c_str(), [n](benchmark::State& st) {
+      bm_world(st, &cloth_world_2t(n));
+    })->UseRealTime()->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("ours_cd_1t_wall" + s).c_str(), [n](benchmark::State& st) {
+      bm_world(st, &cloth_world(n));
+    })->UseRealTime()->Unit(benchmark::kMicrosecond);
     benchmark::RegisterBenchmark(("probe_f32" + s).c_str(), [n](benchmark::State& st) {
       bm_probe(st, ProbePrecision::kFloat, n, 1);
     })->Unit(benchmark::kMicrosecond);

@@ -119,7 +119,9 @@ def main():
         bex = ns(runs, "bullet_deformable_explicit" + c)
         b = runs.get("ours_cd" + c, {})
         rows.append((n, int(b.get("springs", 0)), ours, b.get("steps_per_s", math.nan), f32, f64,
-                     ours / f32, ours / f64, f32w / f32t2, f64w / f64t2, bex / ours))
+                     ours / f32, ours / f64, f32w / f32t2, f64w / f64t2, bex / ours,
+                     ns(runs, "ours_cd_general" + c), ns(runs, "ours_cd_1t_wall" + c),
+                     ns(runs, "ours_cd_2t" + c)))
 
     md = []
     md.append("# Benchmarks\n")
@@ -162,6 +164,16 @@ def main():
     for r in rows:
         md.append(f"| {r[0]}^2 | {r[1]:,} | {fmt(r[2])} | {fmt(r[3], 0)} | {fmt(r[4])} | {fmt(r[5])} | "
                   f"{fmt(r[6])} | {fmt(r[7])} | {fmt(r[8])} | {fmt(r[9])} | {fmt(r[10], 1)} |")
+    md.append("")
+    md.append("Our cloths run the grid fast path (`fast_path` counter 1 in `step.json`); the general "
+              "double-precision path on the same cloths, and our step on two threads (wall clock, "
+              "against its one-thread twin in wall clock, same run):\n")
+    md.append("| cloth | fast path ns | general path ns | general / fast | 1 thread (wall) ns | "
+              "2 threads (wall) ns | 2-thread gain |")
+    md.append("|---|---|---|---|---|---|---|")
+    for r in rows:
+        md.append(f"| {r[0]}^2 | {fmt(r[2])} | {fmt(r[11])} | {fmt(r[11] / r[2])} | {fmt(r[12])} | "
+                  f"{fmt(r[13])} | {fmt(r[12] / r[13])} |")
     md.append("")
     md.append("Bullet on the same cloth (ns per spring-step, and Bullet / ours):\n")
     md.append("| cloth | ours | deformable explicit | deformable implicit | classic btSoftBody |")
@@ -227,7 +239,9 @@ def main():
             if xs:
                 ax.plot(xs, ys, style, label=label)
         cl = [f"/cloth{n}" for n in sizes]
-        series("ours_cd", cl, "ours, central difference (cloth)", "o-")
+        series("ours_cd", cl, "ours, central difference, fast path (cloth)", "o-")
+        series("ours_cd_general", cl, "ours, central difference, general path (cloth)", "o:")
+        series("ours_cd_2t", cl, "ours, fast path, 2 threads (wall)", "D-")
         series("ours_cd", ["/cube8", "/cube16"], "ours, central difference (cube)", "s")
         series("probe_f64", cl, "limit probe, double", "^--")
         series("probe_f32", cl, "limit probe, float", "v--")
