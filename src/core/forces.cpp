@@ -177,4 +177,14 @@ void spring_energy_and_strain(const Springs& springs, const Eigen::Matrix3Xd& x,
   *max_strain = strain;
 }
 
+double spring_elastic_energy(const Springs& springs, const Eigen::Matrix3Xd& x) {
+  double energy = 0.0;
+  for (int s = 0; s < springs.size(); ++s) {
+    const double l = (x.col(springs.i[s]) - x.col(springs.j[s])).norm();
+    const double dl = l - springs.rest_length[s];
+    energy += 0.5 * springs.stiffness[s] * dl * dl;
+  }
+  return energy;
+}
+
 }  // namespace mass_spring_sim

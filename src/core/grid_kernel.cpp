@@ -324,24 +324,36 @@ bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const B
     double* __restrict px = x + 3 * n0;
     double* __restrict pp = xp + 3 * n0;
     double* __restrict pv = v + 3 * n0;
-    for (int comp = 0; comp < 3; ++comp) {
-      const float* __restrict H = buf.cur[kH][comp].data();
-      const float* __restrict V = buf.cur[kV][comp].data();
-      const float* __restrict D = buf.cur[kD][comp].data();
-      const float* __restrict A = buf.cur[kA][comp].data();
-      const float* __restrict Vp = buf.prev[0][comp].data();
-      const float* __restrict Dp = buf.prev[1][comp].data();
-      const float* __restrict Ap = buf.prev[2][comp].data();
-      const double* __restrict u = buf.x[cur][comp].data();
-      const double gc = k.g[comp], dt2 = k.dt2, prev_factor = k.prev_factor,
-                   inv_denominator = k.inv_denominator, half_inv_dt = k.half_inv_dt;
-      for (int c = 0; c < C; ++c) {
-        const float f = (H[c] - H[c + 1]) + (Vp[c + 1] - V[c + 1]) + (Dp[c] - D[c + 1]) +
-                        (Ap[c + 1] - A[c]);
-        const double x_now = u[c];
+    const float* __restrict H[3] = {buf.cur[kH][0].data(), buf.cur[kH][1].data(),
+                                    buf.cur[kH][2].data()};
+    const float* __restrict V[3] = {buf.cur[kV][0].data(), buf.cur[kV][1].data(),
+                                    buf.cur[kV][2].data()};
+    const float* __restrict D[3] = {buf.cur[kD][0].data(), buf.cur[kD][1].data(),
+                                    buf.cur[kD][2].data()};
+    const float* __restrict A[3] = {buf.cur[kA][0].data(), buf.cur[kA][1].data(),
+                                    buf.cur[kA][2].data()};
+    const float* __restrict Vp[3] = {buf.prev[0][0].data(), buf.prev[0][1].data(),
+                                     buf.prev[0][2].data()};
+    const float* __restrict Dp[3] = {buf.prev[1][0].data(), buf.prev[1][1].data(),
+                                     buf.prev[1][2].data()};
+    const float* __restrict Ap[3] = {buf.prev[2][0].data(), buf.prev[2][1].data(),
+                                     buf.prev[2][2].data()};
+    const double g[3] = {k.g[0], k.g[1], k.g[2]};
+    const double dt2 = k.dt2, prev_factor = k.prev_factor, inv_denominator = k.inv_denominator,
+                 half_inv_dt = k.half_inv_dt;
+    // One pass over the row, the three components of a node together: the node arrays are
+    // read and written once, as whole (x, y, z) groups, which vectorises with shuffles (three
+    // passes of one component each were stride-3 gathers and scatters). u_t is read from x,
+    // which holds the same values as the row buffer (row r is written here only).
+    for (int c = 0; c < C; ++c) {
+      const double m_inv = inv_m[c];
+      for (int comp = 0; comp < 3; ++comp) {
+        const float f = (H[comp][c] - H[comp][c + 1]) + (Vp[comp][c + 1] - V[comp][c + 1]) +
+                        (Dp[comp][c] - D[comp][c + 1]) + (Ap[comp][c + 1] - A[comp][c]);
+        const double x_now = px[3 * c + comp];
         const double x_old = pp[3 * c + comp];
         const double x_new =
-            (dt2 * (gc + static_cast<double>(f) * inv_m[c]) + 2.0 * x_now -
+            (dt2 * (g[comp] + static_cast<double>(f) * m_inv) + 2.0 * x_now -
              prev_factor * x_old) * inv_denominator;
         pv[3 * c + comp] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
         pp[3 * c + comp] = x_now;

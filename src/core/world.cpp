@@ -316,14 +316,24 @@ std::string World::check_energy() {
     take_energy_reference();
     return {};
   }
-  const Diagnostics d = diagnostics();
-  const double gain = d.total_energy_j() - reference_energy_j_;
+  const double gain = check_total_energy_j(ke) - reference_energy_j_;
   if (gain > kEnergyGainFactor * reference_scale_j_) {
     m << "energy growth: total energy rose by " << gain << " J with nothing doing work (reference "
       << reference_energy_j_ << " J, scale " << reference_scale_j_ << " J)";
     return m.str();
   }
   return {};
+}
+
+double World::check_total_energy_j(double kinetic_energy_j) const {
+  // The sums of diagnostics(), in its order: kinetic + (elastic + gravitational).
+  double gravitational_j = 0.0;
+  for (int n = 0; n < model_.node_count(); ++n) {
+    if (state_.alive[n]) {
+      gravitational_j -= model_.mass[n] * model_.settings.gravity_m_per_s2.dot(state_.x.col(n));
+    }
+  }
+  return kinetic_energy_j + (spring_elastic_energy(active_, state_.x) + gravitational_j);
 }
 
 bool World::step() {

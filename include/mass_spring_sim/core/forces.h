@@ -70,4 +70,9 @@ void for_each_chunk(int threads, int n, Body&& body) {
 void spring_energy_and_strain(const Springs& springs, const Eigen::Matrix3Xd& x,
                               double* elastic_energy_j, double* max_strain);
 
+// The elastic energy alone, for the blow-up check (World::check_energy): the same terms summed
+// in the same order as spring_energy_and_strain, so bit-identical to its energy, without the
+// strain's division and maximum.
+double spring_elastic_energy(const Springs& springs, const Eigen::Matrix3Xd& x);
+
 }  // namespace mass_spring_sim

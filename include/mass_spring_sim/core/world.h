@@ -257,6 +257,9 @@ class World {
   // Blow-up detection (world.cpp, check_energy): kinetic-energy growth rate, and total energy
   // gained without anything doing work, against the reference taken after the last operation.
   std::string check_energy();
+  // Diagnostics::total_energy_j() of the state, bit for bit, from the kinetic energy the check
+  // has already summed (no strain, no counts: the check runs every 32 steps).
+  double check_total_energy_j(double kinetic_energy_j) const;
   void reset_energy_reference();
   void take_energy_reference();
   double last_check_energy_j_ = 0.0;
