@@ -206,6 +206,15 @@ def main():
     md.append("ns per spring-step at each method's own automatic time step (dt); simulated time per "
               "wall second is dt x steps/s.\n")
 
+    rtf_path = os.path.join(a.results, "node_rtf.txt")
+    if os.path.exists(rtf_path):
+        md.append("## The node in real time (`scripts/node_rtf.sh`, its own run)\n")
+        md.append("`mass_spring_node` on the same cloths at its automatic time step, markers at 30 Hz "
+                  "and state at 100 Hz, with subscribers on `~markers`, `~state` and `/diagnostics` "
+                  "(the messages are sent in full and taken as raw bytes). The real-time factor is "
+                  "the node's own (`State.real_time_factor`); sim/wall is measured by the "
+                  "subscriber. Target: at least 1.0.\n")
+        md.append("```\n" + open(rtf_path).read().strip() + "\n```\n")
     md.append("## Checks from the same run\n")
     md.append("```\n" + "\n".join(section(step_txt, "== checks", "---")).strip() + "\n```\n")
     md.append("## Heap allocations per step (`mss_bench_alloc`)\n")

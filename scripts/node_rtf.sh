@@ -2,8 +2,8 @@
 # Runs mass_spring_node on the benchmark cloths (bench/bench_scenes.h: 1 m, 0.2 kg, edges and
 # shear at 500 N/m and 0.05 N s/m, two corners pinned) with markers at 30 Hz and state at
 # 100 Hz, subscribes to ~markers, ~state and /diagnostics as rviz would (scripts/node_rtf.py),
-# and reports the real-time factor achieved and the message rates. Not a test: figures go to
-# docs/benchmarks.md by hand, with the command.
+# and reports the real-time factor achieved and the message rates. Not a test. The report also
+# goes to .ws/bench/node_rtf.txt, which the next scripts/bench.sh puts into docs/benchmarks.md.
 #
 #   scripts/node_rtf.sh [seconds] [threads]     default 20 s per cloth, 1 thread
 #   MSS_RTF_RUNS="64:central_difference 128:symplectic_euler:2" scripts/node_rtf.sh
@@ -40,6 +40,11 @@ roscore -p "${PORT}" >"${TMP}/roscore.log" 2>&1 &
 pids+=("$!")
 for _ in $(seq 1 100); do rostopic list >/dev/null 2>&1 && break; sleep 0.2; done
 
+REPORT="${ROOT}/.ws/bench/node_rtf.txt"
+mkdir -p "$(dirname "${REPORT}")"
+exec > >(tee "${REPORT}")
+echo "[node_rtf] scripts/node_rtf.sh $*  (MSS_RTF_RUNS=\"${RUNS}\")"
+echo "[node_rtf] commit $(git -C "${ROOT}" rev-parse --short HEAD 2>/dev/null || echo unknown), $(date -u '+%Y-%m-%d %H:%M UTC')"
 echo "[node_rtf] load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 for run in ${RUNS}; do
   IFS=: read -r n integrator run_threads <<<"${run}"
