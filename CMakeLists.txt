@@ -14,15 +14,18 @@ set(MSS_WARNINGS -Wall -Wextra -Wpedantic -Werror -Wno-error=maybe-uninitialized
 # compiler may use that machine's vector units. Every target of the package gets the same flag
 # (Eigen's fixed-size types must agree on alignment across translation units).
 # -fno-math-errno lets sqrt vectorise.
-option(MSS_NATIVE "Compile for this machine's CPU (-march=native)" ON)
-if(MSS_NATIVE)
+# (catkin_lint's GLOBAL_VAR_COLLISION wants the package name in lower case in an option's name; the
+# upper-case MASS_SPRING_SIM_ prefix keeps the options just as apart from other packages'.)
+#catkin_lint: ignore_once global_var_collision
+option(MASS_SPRING_SIM_NATIVE "Compile for this machine's CPU (-march=native)" ON)
+if(MASS_SPRING_SIM_NATIVE)
   add_compile_options(-march=native)
 endif()
 add_compile_options(-fno-math-errno)
 
 find_package(catkin REQUIRED COMPONENTS
-  roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers tf2 tf2_ros
-  diagnostic_updater diagnostic_msgs rosbag message_generation dynamic_reconfigure)
+  diagnostic_msgs diagnostic_updater dynamic_reconfigure geometry_msgs interactive_markers
+  message_generation rosbag roscpp std_msgs std_srvs tf2 tf2_ros visualization_msgs)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(OpenMP REQUIRED)
@@ -36,7 +39,7 @@ if(MSS_SRV_FILES)
   add_service_files(FILES ${MSS_SRV_FILES})
 endif()
 if(MSS_MSG_FILES OR MSS_SRV_FILES)
-  generate_messages(DEPENDENCIES std_msgs geometry_msgs)
+  generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 endif()
 
 # Live tuning (dynamic_reconfigure): ~tuning and ~tuning/<body>. Must come before catkin_package.
@@ -45,33 +48,33 @@ generate_dynamic_reconfigure_options(cfg/Tuning.cfg cfg/BodyTuning.cfg)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES mass_spring_core
-  CATKIN_DEPENDS roscpp std_msgs std_srvs geometry_msgs visualization_msgs interactive_markers
-                 tf2 tf2_ros diagnostic_updater diagnostic_msgs rosbag message_runtime
-                 dynamic_reconfigure
+  CATKIN_DEPENDS diagnostic_msgs diagnostic_updater dynamic_reconfigure geometry_msgs
+                 interactive_markers message_runtime rosbag roscpp std_msgs std_srvs tf2 tf2_ros
+                 visualization_msgs
   DEPENDS EIGEN3
-  CFG_EXTRAS mass_spring_sim-extras.cmake)  # the -march flag, for packages that use the core
+  CFG_EXTRAS ${PROJECT_NAME}-extras.cmake)  # the -march flag, for packages that use the core
 
 # --- core: the physics, Eigen and yaml-cpp only, no ROS header -------------------------------
 add_library(mass_spring_core
-  src/core/settings.cpp
-  src/core/model.cpp
-  src/core/scene.cpp
   src/core/builders.cpp
-  src/core/forces.cpp
-  src/core/integrator.cpp
   src/core/central_difference.cpp
+  src/core/command.cpp
+  src/core/forces.cpp
   src/core/grid_kernel.cpp
-  src/core/integrators/symplectic_euler.cpp
-  src/core/integrators/velocity_verlet.cpp
-  src/core/integrators/rk4.cpp
+  src/core/integrator.cpp
   src/core/integrators/implicit_euler.cpp
   src/core/integrators/projective_dynamics.cpp
-  src/core/stability.cpp
-  src/core/modes.cpp
+  src/core/integrators/rk4.cpp
+  src/core/integrators/symplectic_euler.cpp
+  src/core/integrators/velocity_verlet.cpp
   src/core/mesh_io.cpp
-  src/core/world.cpp
-  src/core/command.cpp
-  src/core/state_file.cpp)
+  src/core/model.cpp
+  src/core/modes.cpp
+  src/core/scene.cpp
+  src/core/settings.cpp
+  src/core/stability.cpp
+  src/core/state_file.cpp
+  src/core/world.cpp)
 target_include_directories(mass_spring_core PUBLIC include)
 target_include_directories(mass_spring_core SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 target_link_libraries(mass_spring_core PUBLIC yaml-cpp OpenMP::OpenMP_CXX)
@@ -91,8 +94,10 @@ target_compile_options(mass_spring_trade PRIVATE ${MSS_WARNINGS})
 include(cmake/bench.cmake OPTIONAL)
 
 # --- ROS layer: translation only (parameters and commands in, messages out) ------------------
-option(MSS_WITH_ROS "Build the ROS layer (node, interaction); OFF builds the core alone" ON)
-if(MSS_WITH_ROS)
+#catkin_lint: ignore_once global_var_collision
+option(MASS_SPRING_SIM_WITH_ROS "Build the ROS layer (node, interaction); OFF builds the core alone"
+       ON)
+if(MASS_SPRING_SIM_WITH_ROS)
   include(cmake/ros_layer.cmake OPTIONAL)
 endif()
 
@@ -122,11 +127,17 @@ if(CATKIN_ENABLE_TESTING)
       MSS_RUNNER="$<TARGET_FILE:mass_spring_run>")
     add_dependencies(test_core mass_spring_run)
   endif()
-  if(MSS_WITH_ROS)
+  if(MASS_SPRING_SIM_WITH_ROS)
     include(cmake/ros_tests.cmake OPTIONAL)
   endif()
 endif()
 
+# Every executable file outside test/ is a tool of the checkout (scripts/, bench/report.py): they
+# work on the source tree (.ws/, docs/, output/) and are not installed. catkin_lint reports this
+# check for the whole package only (it runs after the last command, so ignore_once cannot reach
+# it); scripts/catkin_lint.sh lists what it ignored and fails if an ignored file lies outside
+# scripts/ and bench/, so a node script elsewhere that is not installed is still caught.
+#catkin_lint: ignore uninstalled_script
 install(TARGETS mass_spring_core mass_spring_run mass_spring_trade
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}

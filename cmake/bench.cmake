@@ -16,6 +16,9 @@ if(PKG_CONFIG_FOUND)
 else()
   find_package(Bullet REQUIRED)
   add_library(mss_bullet INTERFACE)
+  # catkin_lint warns that an INTERFACE include path outside the package is exported, but this
+  # target is local to the build (catkin_package() does not export it; only the benchmarks link it).
+  #catkin_lint: ignore_once external_interface_path
   target_include_directories(mss_bullet SYSTEM INTERFACE ${BULLET_INCLUDE_DIRS})
   target_link_libraries(mss_bullet INTERFACE ${BULLET_LIBRARIES})
   set(MSS_BULLET_TARGET mss_bullet)
@@ -39,3 +42,8 @@ target_compile_options(mss_bench_alloc PRIVATE ${MSS_WARNINGS})
 add_executable(mss_bench_memory bench/peak_memory.cpp)
 target_link_libraries(mss_bench_memory mass_spring_core)
 target_compile_options(mss_bench_memory PRIVATE ${MSS_WARNINGS})
+
+# Installed beside the batch runner, so that an installed package can be measured too
+# (rosrun mass_spring_sim mss_bench_step); scripts/bench.sh runs the ones in devel.
+install(TARGETS mss_bench_alloc mss_bench_memory mss_bench_step
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -38,6 +38,8 @@ if [ ${build_rc} -ne 0 ]; then
   tail -n 40 "${WS}/test.log"
   echo "[test] building or running the tests failed (log: .ws/test.log)"
 fi
+# catkin_lint -W2 on the package (docs/reliability.md): one case, failed when it reports anything.
+/usr/bin/python3 scripts/catkin_lint.py --junit "${RESULTS}/mass_spring_sim/lint-catkin_lint.xml" || true
 # Core tests under ASan + UBSan and a 60 s fuzz burst of the scene loader (clang, plain CMake in
 # .ws/sanitize): their JUnit XML goes beside the catkin results and is counted with them.
 scripts/sanitize.sh "${RESULTS}" || echo "[test] sanitizer tests or fuzz burst failed (see above)"
