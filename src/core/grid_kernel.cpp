@@ -47,9 +47,14 @@ void spring_row(int n, const double* __restrict xi0, const double* __restrict xi
     // that the loop stays branch-free and vectorises.
     const float has_direction = l2 >= kMinLength2 ? 1.0f : 0.0f;
     const float l = std::sqrt(std::max(l2, kMinLength2));
-    const float inv_l = 1.0f / l;
-    // Eq. 1: k (l - l0), positive in tension; l + l0 > 0 wherever has_direction holds.
-    float magnitude = k[s] * (stretch2 / (l + static_cast<float>(l0[s])));
+    const float sum = l + static_cast<float>(l0[s]);  // l + l0 > 0: l >= kMinSpringLength
+    // One division for both 1 / l and 1 / (l + l0): q = 1 / (l (l + l0)). A square root and a
+    // division per spring is what the divider takes per 16 lanes; a second division cost a
+    // quarter of the loop.
+    const float q = 1.0f / (l * sum);
+    const float inv_l = sum * q;
+    // Eq. 1: k (l - l0) = k (l^2 - l0^2) / (l + l0), positive in tension.
+    float magnitude = k[s] * (stretch2 * (l * q));
     if (kDamping) {  // Eq. 2: d ((v_i - v_j) . e), v = (x - x_prev) / dt
       const float vx = wi0[s] - wj0[s];
       const float vy = wi1[s] - wj1[s];
