@@ -196,6 +196,7 @@ void GridKernel::make_blocks(int threads) {
       for (auto& c : f) c.assign(cols + 2, 0.0f);
     for (auto& f : buf.prev)
       for (auto& c : f) c.assign(cols + 2, 0.0f);
+    buf.accel.assign(3 * cols, 0.0);
   }
   finite_.assign(blocks_.size(), 1);
   blocks_threads_ = threads;
@@ -208,7 +209,8 @@ std::size_t GridKernel::bytes() const {
   }
   for (std::size_t i = 0; i < buffers_.size(); ++i) {
     const std::size_t cols = bodies_[blocks_[i].body].cols;
-    n += 9 * cols * (sizeof(double) + sizeof(float)) + 21 * (cols + 2) * sizeof(float);
+    n += 9 * cols * (sizeof(double) + sizeof(float)) + 21 * (cols + 2) * sizeof(float) +
+         3 * cols * sizeof(double);
   }
   return n;
 }
@@ -346,26 +348,30 @@ bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const B
     const double g[3] = {k.g[0], k.g[1], k.g[2]};
     const double dt2 = k.dt2, prev_factor = k.prev_factor, inv_denominator = k.inv_denominator,
                  half_inv_dt = k.half_inv_dt;
-    // One pass over the row, the three components of a node together: the node arrays are
-    // read and written once, as whole (x, y, z) groups, which vectorises with shuffles (three
-    // passes of one component each were stride-3 gathers and scatters). u_t is read from x,
-    // which holds the same values as the row buffer (row r is written here only).
+    // Two passes over the row. The first gathers the springs of each node (row buffers, unit
+    // stride) into dt^2 a per degree of freedom, stored node by node (x, y, z) as the state
+    // is; the second runs Eq. 11 over the row's 3 C degrees of freedom as one flat,
+    // unit-stride loop. Only the first pass interleaves (one array of doubles); a single pass
+    // that read and wrote the three state arrays as (x, y, z) groups spent more on shuffles
+    // than on arithmetic.
+    double* __restrict step_accel = buf.accel.data();
     for (int c = 0; c < C; ++c) {
       const double m_inv = inv_m[c];
       for (int comp = 0; comp < 3; ++comp) {
         const float f = (H[comp][c] - H[comp][c + 1]) + (Vp[comp][c + 1] - V[comp][c + 1]) +
                         (Dp[comp][c] - D[comp][c + 1]) + (Ap[comp][c + 1] - A[comp][c]);
-        const double x_now = px[3 * c + comp];
-        const double x_old = pp[3 * c + comp];
-        const double x_new =
-            (dt2 * (g[comp] + static_cast<double>(f) * m_inv) + 2.0 * x_now -
-             prev_factor * x_old) * inv_denominator;
-        pv[3 * c + comp] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
-        pp[3 * c + comp] = x_now;
-        px[3 * c + comp] = x_new;
-        // |x| <= max is false for NaN and infinity: an AND reduction that vectorises.
-        finite &= std::fabs(x_new) <= 1e300;
+        step_accel[3 * c + comp] = dt2 * (g[comp] + static_cast<double>(f) * m_inv);
       }
+    }
+    for (int e = 0; e < 3 * C; ++e) {
+      const double x_now = px[e];
+      const double x_old = pp[e];
+      const double x_new = (step_accel[e] + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
+      pv[e] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
+      pp[e] = x_now;
+      px[e] = x_new;
+      // |x| <= max is false for NaN and infinity: an AND reduction that vectorises.
+      finite &= std::fabs(x_new) <= 1e300;
     }
     for (int f = 0; f < 3; ++f) std::swap(buf.prev[f], buf.cur[f + 1]);
     cur = next;

@@ -69,6 +69,7 @@ class GridKernel {
     std::vector<float> w[3][3];   // [slot][component]: x - x_prev of that row [m], shape cols
     std::vector<float> cur[4][3];   // [family][component] springs of row r [N], cols + 2
     std::vector<float> prev[3][3];  // V, D, A of row r-1 [N], cols + 2
+    std::vector<double> accel;      // dt^2 (g + f / m) of row r [m], (x, y, z) per node, 3 cols
   };
   struct GridBody {
     int first_node = 0, rows = 0, cols = 0;
