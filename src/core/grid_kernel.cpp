@@ -13,6 +13,16 @@ namespace {
 // kMinSpringLength^2 in float: below it a spring has no direction and gives no force.
 constexpr float kMinLength2 = static_cast<float>(kMinSpringLength * kMinSpringLength);
 
+// Spring rows are computed in whole vectors of kLanes floats (AVX-512: 16): a row of 127
+// springs left 15 to GCC's scalar remainder loop, which took a fifth of the force time. The
+// springs past the end of a row read the padding of the row buffers (zero) and parameters that
+// are zero (the empty last-column slots) or belong to the next row, and write entries past
+// `cols` of the force rows, which the gather never reads. Row buffers and parameter arrays
+// carry kLanes slots of padding for it.
+constexpr int kLanes = 16;
+int whole_lanes(int n) { return (n + kLanes - 1) / kLanes * kLanes; }
+int padded(int cols) { return whole_lanes(cols) + kLanes; }
+
 // One row of springs s = 0..n-1 of a family: end i of spring s is entry s of the row buffers
 // (xi, wi), end j entry s of (xj, wj) (the caller offsets the pointers). Eqs. 1-2 with the
 // lagged velocity (x - x_prev) / dt, as forces.h: r = x_i - x_j, l = |r|,
@@ -97,9 +107,9 @@ bool GridKernel::build(const Model& model, const Springs& active) {
     g.rows = rows;
     g.cols = cols;
     for (Params& p : g.family) {
-      p.k.assign(rows * cols, 0.0f);
-      p.d.assign(rows * cols, 0.0f);
-      p.l0.assign(rows * cols, 0.0);
+      p.k.assign(rows * cols + kLanes, 0.0f);
+      p.d.assign(rows * cols + kLanes, 0.0f);
+      p.l0.assign(rows * cols + kLanes, 0.0);
     }
     grid_of_body[b] = static_cast<int>(bodies_.size());
     bodies_.push_back(std::move(g));
@@ -186,16 +196,17 @@ void GridKernel::make_blocks(int threads) {
     RowBuffers& buf = buffers_[i];
     for (int slot = 0; slot < 3; ++slot) {
       for (int c = 0; c < 3; ++c) {
-        buf.x[slot][c].assign(cols, 0.0);
-        buf.w[slot][c].assign(cols, 0.0f);
+        buf.x[slot][c].assign(padded(cols), 0.0);
+        buf.w[slot][c].assign(padded(cols), 0.0f);
       }
     }
-    // Padded by one at each end: entry c + 1 holds column c, entries 0 and cols (for H, D, A
-    // whose last column has no spring) and cols + 1 stay zero.
+    // Entry c + 1 holds column c. Entry 0 stays zero; entry cols of H, D and A (whose last
+    // column has no spring) is the zero force of an empty slot; entries past cols are the
+    // padding of whole vectors (kLanes), never read.
     for (auto& f : buf.cur)
-      for (auto& c : f) c.assign(cols + 2, 0.0f);
+      for (auto& c : f) c.assign(padded(cols), 0.0f);
     for (auto& f : buf.prev)
-      for (auto& c : f) c.assign(cols + 2, 0.0f);
+      for (auto& c : f) c.assign(padded(cols), 0.0f);
     buf.accel.assign(3 * cols, 0.0);
   }
   finite_.assign(blocks_.size(), 1);
@@ -205,11 +216,11 @@ void GridKernel::make_blocks(int threads) {
 std::size_t GridKernel::bytes() const {
   std::size_t n = 0;
   for (const GridBody& g : bodies_) {
-    n += kFamilies * (2 * sizeof(float) + sizeof(double)) * g.rows * g.cols;
+    n += kFamilies * (2 * sizeof(float) + sizeof(double)) * (g.rows * g.cols + kLanes);
   }
   for (std::size_t i = 0; i < buffers_.size(); ++i) {
     const std::size_t cols = bodies_[blocks_[i].body].cols;
-    n += 9 * cols * (sizeof(double) + sizeof(float)) + 21 * (cols + 2) * sizeof(float) +
+    n += 9 * padded(cols) * (sizeof(double) + sizeof(float)) + 21 * padded(cols) * sizeof(float) +
          3 * cols * sizeof(double);
   }
   return n;
@@ -243,12 +254,13 @@ void GridKernel::load_row(const GridBody& g, int r, const double* x, const doubl
 namespace {
 
 // A family's spring row from node-row slots: end i at column s + ci of row buffer `a`, end j
-// at column s + cj of row buffer `b`; output at entry s + 1 of `out`.
+// at column s + cj of row buffer `b`; output at entry s + 1 of `out`. Runs n rounded up to
+// whole vectors (kLanes).
 template <bool kDamping, typename Buffers, typename Params>
 void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const Params& p,
                 int param_offset, float inv_dt, std::vector<float>* out) {
   spring_row<kDamping>(
-      n, buf.x[a][0].data() + ci, buf.x[a][1].data() + ci, buf.x[a][2].data() + ci,
+      whole_lanes(n), buf.x[a][0].data() + ci, buf.x[a][1].data() + ci, buf.x[a][2].data() + ci,
       buf.x[b][0].data() + cj, buf.x[b][1].data() + cj, buf.x[b][2].data() + cj,
       buf.w[a][0].data() + ci, buf.w[a][1].data() + ci, buf.w[a][2].data() + ci,
       buf.w[b][0].data() + cj, buf.w[b][1].data() + cj, buf.w[b][2].data() + cj,

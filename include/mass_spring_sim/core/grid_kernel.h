@@ -59,16 +59,17 @@ class GridKernel {
   // kH (0, 1), kV (1, 0), kD (1, 1), kA (1, -1); A is stored at (r, c - 1), the cell's corner.
   enum Family { kH = 0, kV = 1, kD = 2, kA = 3, kFamilies = 4 };
   struct Params {
-    std::vector<float> k, d;  // N/m, N s/m; shape rows x cols
+    std::vector<float> k, d;  // N/m, N s/m; shape rows x cols, then padding (grid_kernel.cpp)
     std::vector<double> l0;   // m; double, so that l^2 - l0^2 keeps the small strains' bits
   };
   // Row buffers of one block of rows (one per thread): node rows as structure of arrays, the
   // spring forces of the current row and of the row above, each padded by one slot at each end.
   struct RowBuffers {
-    std::vector<double> x[3][3];  // [slot][component]: x, y, z of a node row [m], shape cols
-    std::vector<float> w[3][3];   // [slot][component]: x - x_prev of that row [m], shape cols
-    std::vector<float> cur[4][3];   // [family][component] springs of row r [N], cols + 2
-    std::vector<float> prev[3][3];  // V, D, A of row r-1 [N], cols + 2
+    // Each padded past cols to whole vectors (grid_kernel.cpp, kLanes).
+    std::vector<double> x[3][3];  // [slot][component]: x, y, z of a node row [m], cols
+    std::vector<float> w[3][3];   // [slot][component]: x - x_prev of that row [m], cols
+    std::vector<float> cur[4][3];   // [family][component] springs of row r [N], 1 + cols
+    std::vector<float> prev[3][3];  // V, D, A of row r-1 [N], 1 + cols
     std::vector<double> accel;      // dt^2 (g + f / m) of row r [m], (x, y, z) per node, 3 cols
   };
   struct GridBody {
