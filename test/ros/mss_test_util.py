@@ -7,9 +7,36 @@ import time
 
 import rospy
 from mass_spring_sim.msg import Event, State
-from visualization_msgs.msg import MarkerArray
+from geometry_msgs.msg import Pose
+from visualization_msgs.msg import InteractiveMarkerFeedback, MarkerArray
 
 NODE = '/mass_spring_node'
+
+
+def pose_at(x, y, z):
+    """A pose at (x, y, z) m with the identity orientation."""
+    p = Pose()
+    p.position.x, p.position.y, p.position.z = x, y, z
+    p.orientation.w = 1.0
+    return p
+
+
+def feedback(event, pose=None, point=None, entry=0, marker='cloth', frame='world',
+             client='/rviz/InteractiveMarkers'):
+    """An interactive-marker feedback message as rviz sends it for the drag control of
+    `marker`; `point` (the mouse's 3-D point) is set valid when given."""
+    f = InteractiveMarkerFeedback()
+    f.header.frame_id = frame
+    f.client_id = client
+    f.marker_name = marker
+    f.control_name = 'drag'
+    f.event_type = event
+    f.pose = pose if pose is not None else pose_at(0.0, 0.0, 0.0)
+    f.menu_entry_id = entry
+    if point is not None:
+        f.mouse_point = point
+        f.mouse_point_valid = True
+    return f
 
 
 class Latest(object):

@@ -17,7 +17,6 @@ import rosgraph
 import rosnode
 import rospy
 import rostest
-from geometry_msgs.msg import Point, Pose
 from visualization_msgs.msg import InteractiveMarkerFeedback as Feedback
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -46,12 +45,7 @@ def rss_kb(pid):
                 return int(line.split()[1])
     raise AssertionError('no VmRSS for pid %d' % pid)
 
-
-def pose_at(x, y, z):
-    p = Pose()
-    p.position.x, p.position.y, p.position.z = x, y, z
-    p.orientation.w = 1.0
-    return p
+pose_at = util.pose_at
 
 
 class FloodTest(unittest.TestCase):
@@ -78,19 +72,9 @@ class FloodTest(unittest.TestCase):
         with self.lock:
             return [x for x in self.samples if t0 <= x[0] <= t1]
 
-    def feedback(self, event, pose, point=None, entry=0):
-        f = Feedback()
-        f.header.frame_id = 'world'
-        f.client_id = '/flood'
-        f.marker_name = 'cloth'
-        f.control_name = 'drag'
-        f.event_type = event
-        f.pose = pose
-        f.menu_entry_id = entry
-        if point is not None:
-            f.mouse_point = point
-            f.mouse_point_valid = True
-        return f
+    @staticmethod
+    def feedback(event, pose, point=None, entry=0):
+        return util.feedback(event, pose, point, entry, client='/flood')
 
     def messages(self):
         """An endless, cyclic stream: every 1 000 messages one drag of the corner (a press at

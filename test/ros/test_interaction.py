@@ -9,7 +9,7 @@ import unittest
 
 import rospy
 import rostest
-from geometry_msgs.msg import Point, Pose
+from geometry_msgs.msg import Point
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import InteractiveMarkerFeedback as Feedback
@@ -21,12 +21,7 @@ import mss_test_util as util  # noqa: E402
 N = util.NODE
 PIN_HERE, UNPIN, CUT_HERE, RELEASE = 1, 2, 3, 4  # menu entry ids, in insertion order
 
-
-def pose_at(x, y, z):
-    p = Pose()
-    p.position.x, p.position.y, p.position.z = x, y, z
-    p.orientation.w = 1.0
-    return p
+pose_at = util.pose_at
 
 
 class InteractionTest(unittest.TestCase):
@@ -51,17 +46,7 @@ class InteractionTest(unittest.TestCase):
         self.reset()
 
     def send(self, event, marker='cloth', pose=None, point=None, entry=0, frame='world'):
-        f = Feedback()
-        f.header.frame_id = frame
-        f.client_id = '/rviz/InteractiveMarkers'
-        f.marker_name = marker
-        f.control_name = 'drag'
-        f.event_type = event
-        f.pose = pose if pose is not None else pose_at(0.0, 0.0, 0.0)
-        f.menu_entry_id = entry
-        if point is not None:
-            f.mouse_point = point
-            f.mouse_point_valid = True
+        f = util.feedback(event, pose, point, entry, marker, frame)
         self.feedback.publish(f)
 
     def wait_state(self, pred, timeout=10.0):

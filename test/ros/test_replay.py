@@ -18,7 +18,7 @@ import rosbag
 import rosgraph
 import rospy
 import rostest
-from geometry_msgs.msg import Point, Pose
+from geometry_msgs.msg import Point
 from std_srvs.srv import SetBool
 from visualization_msgs.msg import InteractiveMarkerFeedback as Feedback
 
@@ -32,12 +32,7 @@ EVENTS = N + '/events'
 COMMANDS = ('pin', 'unpin', 'grab', 'release', 'cut', 'reset', 'set_integrator',
             'obstacle_pose', 'attach', 'detach', 'instability', 'tear')
 
-
-def pose_at(x, y, z):
-    p = Pose()
-    p.position.x, p.position.y, p.position.z = x, y, z
-    p.orientation.w = 1.0
-    return p
+pose_at = util.pose_at
 
 
 def wait_subscribed(topic, node, timeout=30.0):
@@ -91,16 +86,7 @@ class ReplayTest(unittest.TestCase):
     def feedback_and_wait(self, event, expect, pose, point=None):
         """Sends one feedback message; waits until its command is on ~events."""
         before = len([e for e in self.events.all if e.what == expect])
-        f = Feedback()
-        f.header.frame_id = 'world'
-        f.client_id = '/rviz/InteractiveMarkers'
-        f.marker_name = 'cloth'
-        f.control_name = 'drag'
-        f.event_type = event
-        f.pose = pose
-        if point is not None:
-            f.mouse_point = point
-            f.mouse_point_valid = True
+        f = util.feedback(event, pose, point)
         self.feedback.publish(f)
         deadline = time.time() + 10.0
         while time.time() < deadline:

@@ -4,7 +4,6 @@
 ~state rate, and the bag plays back. Prints the figures for docs/reliability.md."""
 import os
 import shutil
-import signal
 import struct
 import subprocess
 import sys
