@@ -1,7 +1,12 @@
 #include "mass_spring_sim/core/grid_kernel.h"
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
@@ -80,12 +85,104 @@ void spring_row(int n, const double* __restrict xi0, const double* __restrict xi
 
 }  // namespace
 
+// ---------------------------------------------------------------------------------------------
+// ThreadTeam: run(fn, context) calls fn(context, t) for t = 0..size-1, t = 0 on the caller, and
+// returns when every call has returned. A worker that finds no work spins for up to kSpin,
+// then sleeps on wake_; the caller waits for the last worker the same way (done_). A phase is
+// published by bumping generation_ under mutex_, so a worker that is about to sleep either sees
+// it or is already waiting when notified. No allocation in run().
+class ThreadTeam {
+ public:
+  explicit ThreadTeam(int threads) {
+    for (int t = 1; t < threads; ++t) workers_.emplace_back([this, t] { work(t); });
+  }
+  ~ThreadTeam() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_.store(true, std::memory_order_relaxed);
+      generation_.fetch_add(1, std::memory_order_release);
+    }
+    wake_.notify_all();
+    for (std::thread& w : workers_) w.join();
+  }
+  ThreadTeam(const ThreadTeam&) = delete;
+  ThreadTeam& operator=(const ThreadTeam&) = delete;
+
+  void run(void (*fn)(void*, int), void* context) {
+    fn_ = fn;
+    context_ = context;
+    pending_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      generation_.fetch_add(1, std::memory_order_release);
+    }
+    wake_.notify_all();
+    fn(context, 0);
+    if (spin_until([this] { return pending_.load(std::memory_order_acquire) == 0; })) return;
+    std::unique_lock<std::mutex> lock(mutex_);
+    done_.wait(lock, [this] { return pending_.load(std::memory_order_acquire) == 0; });
+  }
+
+ private:
+  // About the time of a step's serial part (the blow-up check, prescribed nodes): long enough
+  // that back-to-back steps never sleep, short enough that a thread that lost its core costs
+  // the others little.
+  static constexpr std::chrono::microseconds kSpin{50};
+
+  template <typename Ready>
+  static bool spin_until(Ready ready) {
+    const auto start = std::chrono::steady_clock::now();
+    for (int i = 1;; ++i) {
+      if (ready()) return true;
+#if defined(__x86_64__) || defined(__i386__)
+      __builtin_ia32_pause();
+#endif
+      if (i % 64 == 0 && std::chrono::steady_clock::now() - start > kSpin) return ready();
+    }
+  }
+
+  void work(int t) {
+    std::uint64_t seen = 0;
+    for (;;) {
+      std::uint64_t g = 0;
+      const auto published = [&] {
+        g = generation_.load(std::memory_order_acquire);
+        return g != seen;
+      };
+      if (!spin_until(published)) {
+        std::unique_lock<std::mutex> lock(mutex_);
+        wake_.wait(lock, published);
+      }
+      seen = g;
+      if (stop_.load(std::memory_order_relaxed)) return;  // ordered by the acquire above
+      fn_(context_, t);
+      if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        done_.notify_one();
+      }
+    }
+  }
+
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable wake_, done_;
+  std::atomic<std::uint64_t> generation_{0};
+  std::atomic<int> pending_{0};
+  std::atomic<bool> stop_{false};
+  void (*fn_)(void*, int) = nullptr;
+  void* context_ = nullptr;
+};
+
+GridKernel::GridKernel() = default;
+GridKernel::~GridKernel() = default;
+
 void GridKernel::clear() {
   bodies_.clear();
   blocks_.clear();
   buffers_.clear();
   finite_.clear();
   blocks_threads_ = 0;
+  // team_ stays: its threads are kept for the next build with the same thread count.
 }
 
 bool GridKernel::build(const Model& model, const Springs& active) {
@@ -211,6 +308,11 @@ void GridKernel::make_blocks(int threads) {
   }
   finite_.assign(blocks_.size(), 1);
   blocks_threads_ = threads;
+  if (threads != team_threads_) {
+    team_.reset();
+    if (threads > 1) team_ = std::make_unique<ThreadTeam>(threads);
+    team_threads_ = threads;
+  }
 }
 
 std::size_t GridKernel::bytes() const {
@@ -409,22 +511,36 @@ bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matri
   double* pp = x_prev.data();
   double* pv = v.data();
   const int nb = static_cast<int>(blocks_.size());
-  if (threads <= 1) {  // no OpenMP region at all: entering one costs about a microsecond
+  if (threads <= 1) {
     for (int b = 0; b < nb; ++b) prepare_block(blocks_[b], k, buffers_[b], px, pp);
     for (int b = 0; b < nb; ++b) finite_[b] = sweep_block(model, k, blocks_[b], buffers_[b], px, pp, pv);
   } else {
-    // Phase 1 reads the boundary rows, the implicit barrier of the first loop keeps them
-    // unchanged until every block has read them, phase 2 updates the rows in place. Block b
-    // runs on thread b % threads in both phases (static schedule), whatever OpenMP grants.
-#pragma omp parallel num_threads(threads)
-    {
-#pragma omp for schedule(static, 1)
-      for (int b = 0; b < nb; ++b) prepare_block(blocks_[b], k, buffers_[b], px, pp);
-#pragma omp for schedule(static, 1)
-      for (int b = 0; b < nb; ++b) {
-        finite_[b] = sweep_block(model, k, blocks_[b], buffers_[b], px, pp, pv);
-      }
-    }
+    // Phase 1 reads the boundary rows; run() returns when every block has read them, and only
+    // then does phase 2 update the rows in place. Block b runs on thread b % threads.
+    struct Phase {
+      GridKernel* self;
+      const Model* model;
+      const StepConstants* k;
+      double *px, *pp, *pv;
+      int threads, blocks;
+    } phase{this, &model, &k, px, pp, pv, threads, nb};
+    team_->run(
+        [](void* c, int t) {
+          const Phase& p = *static_cast<const Phase*>(c);
+          for (int b = t; b < p.blocks; b += p.threads) {
+            p.self->prepare_block(p.self->blocks_[b], *p.k, p.self->buffers_[b], p.px, p.pp);
+          }
+        },
+        &phase);
+    team_->run(
+        [](void* c, int t) {
+          const Phase& p = *static_cast<const Phase*>(c);
+          for (int b = t; b < p.blocks; b += p.threads) {
+            p.self->finite_[b] = p.self->sweep_block(*p.model, *p.k, p.self->blocks_[b],
+                                                     p.self->buffers_[b], p.px, p.pp, p.pv);
+          }
+        },
+        &phase);
   }
   bool finite = true;
   for (std::uint8_t f : finite_) finite = finite && f;

@@ -28,6 +28,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "mass_spring_sim/core/model.h"
@@ -36,8 +37,20 @@ namespace mass_spring_sim {
 
 struct StepParams;
 
+// The fast path's own threads (grid_kernel.cpp): workers that wait for the next phase by
+// spinning for a bounded time (about 50 us) and then sleep on a condition variable. OpenMP's
+// default wait (libgomp spins for milliseconds) made two threads 10-100x slower than one as
+// soon as another process wanted a core: the spinning thread held the core that the working
+// one needed.
+class ThreadTeam;
+
 class GridKernel {
  public:
+  GridKernel();
+  ~GridKernel();
+  GridKernel(const GridKernel&) = delete;
+  GridKernel& operator=(const GridKernel&) = delete;
+
   // Takes the active springs (model node indices) if every one of them joins two nodes of one
   // cloth body on the grid offsets (0,1), (1,0), (1,1) or (1,-1), at most one spring per slot.
   // Returns false (and holds nothing) otherwise. Allocates; never called per step.
@@ -106,9 +119,12 @@ class GridKernel {
   std::vector<RowBuffers> buffers_;   // one per block
   std::vector<std::uint8_t> finite_;  // per block: every new position finite
   int blocks_threads_ = 0;            // thread count the blocks were made for
+  std::unique_ptr<ThreadTeam> team_;  // team_threads_ - 1 workers; none for one thread
+  int team_threads_ = 1;
  public:
-  // Splits each body's rows into min(threads, rows) blocks and sizes their buffers. Allocates:
-  // called by CentralDifference::prepare (and when the thread count changes).
+  // Splits each body's rows into min(threads, rows) blocks, sizes their buffers and starts
+  // threads - 1 workers. Allocates: called by CentralDifference::prepare (and when the thread
+  // count changes).
   void make_blocks(int threads);
 };
 
