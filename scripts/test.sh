@@ -43,6 +43,8 @@ fi
 # Core tests under ASan + UBSan and a 60 s fuzz burst of the scene loader (clang, plain CMake in
 # .ws/sanitize): their JUnit XML goes beside the catkin results and is counted with them.
 scripts/sanitize.sh "${RESULTS}" || echo "[test] sanitizer tests or fuzz burst failed (see above)"
+# ThreadSanitizer: the threaded core tests and the node under load (docs/reliability.md).
+scripts/tsan.sh "${RESULTS}" || echo "[test] ThreadSanitizer runs failed (see above)"
 # End to end: the node and the real rviz under Xvfb, driven with the mouse (test/e2e/), and the
 # README's commands. A run killed by its time limit writes no result: counted as a failure.
 e2e_rc=0
