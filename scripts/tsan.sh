@@ -82,8 +82,9 @@ fi
 
 # libarcher.so is installed beside the libomp the binaries load.
 libomp="$(ldd "${BUILD}/test_core_tsan" | awk '/libomp/ { print $3; exit }')"
-archer="$(dirname "$(readlink -f "${libomp:-/nonexistent}")")/libarcher.so"
-if [ ! -f "${archer}" ]; then
+archer=""
+[ -n "${libomp}" ] && archer="$(dirname "$(readlink -f "${libomp}")")/libarcher.so"
+if [ -z "${archer}" ] || [ ! -f "${archer}" ]; then
   junit "${OUT}/tsan-archer.xml" tsan_archer archer_found "libarcher.so not found beside '${libomp}'" /dev/null
   echo "[tsan] libarcher.so not found (libomp: '${libomp}')"
   exit 1
