@@ -72,7 +72,7 @@ fi
 log="${BUILD}/tsan_build.log"
 echo "[tsan] building with clang, -fsanitize=thread (in ${BUILD#"${ROOT}/"})"
 if ! { nice cmake -S "${ROOT}/fuzz/tsan" -B "${BUILD}" -DCMAKE_CXX_COMPILER=clang++ \
-         -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMSS_GENERATED_INCLUDE="${generated}" > "${log}" 2>&1 &&
+         -DCMAKE_BUILD_TYPE=Release -DMSS_GENERATED_INCLUDE="${generated}" > "${log}" 2>&1 &&
        nice cmake --build "${BUILD}" -j"$(nproc)" >> "${log}" 2>&1; }; then
   tail -n 30 "${log}"
   junit "${OUT}/tsan-build.xml" tsan_build tsan_build "building the ThreadSanitizer targets failed" "${log}"

@@ -19,8 +19,10 @@ project(mass_spring_sim_tsan CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
+# Release for NDEBUG, as in the product; the optimisation and debug flags below come after the
+# build type's and override them.
 if(NOT CMAKE_BUILD_TYPE)
-  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+  set(CMAKE_BUILD_TYPE Release)
 endif()
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "ThreadSanitizer with OpenMP needs clang and libomp: "
@@ -37,10 +39,11 @@ find_package(OpenMP REQUIRED)
 find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
 
-# -O1 -g: readable stacks in the reports at a bearable speed. No -march=native: every target
+# -O1 with line tables: stacks with file:line in the reports at a bearable speed (full debug
+# information would only make the build slower). No -march=native: every target
 # here is built with the same flags, so Eigen's layouts agree without it.
 set(MSS_TSAN_FLAGS -fsanitize=thread -fno-omit-frame-pointer)
-add_compile_options(-O1 -g -fno-math-errno -Wall -Wextra)
+add_compile_options(-O1 -gline-tables-only -fno-math-errno -Wall -Wextra)
 add_compile_options(${MSS_TSAN_FLAGS})
 add_link_options(${MSS_TSAN_FLAGS})
 
