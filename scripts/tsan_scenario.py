@@ -1,13 +1,16 @@
 #!/usr/bin/python3
 """The node's threads under ThreadSanitizer (run by scripts/tsan.sh): a private roscore, the
-instrumented mass_spring_node on test/tsan/tsan_cloth.yaml (two OpenMP threads), the load of
-test/tsan/tsan_client.py for SECONDS seconds, then SIGINT. Writes three JUnit cases to
+instrumented mass_spring_node on test/tsan/tsan_cloth.yaml (two step threads; the client's
+~load_scene alternates it with tsan_cloth_rope.yaml, two OpenMP threads), the load of
+test/tsan/tsan_client.py for SECONDS seconds, then SIGINT. Writes JUnit cases to
 RESULTS/tsan-node.xml:
 
   node_under_load   every service answered during the load and the node still answers after it
   no_tsan_reports   the node printed no "WARNING: ThreadSanitizer" (suppressions: scripts/tsan.supp)
   clean_exit        after SIGINT the node exits with 0 within the time limit (TSan's exit code
                     is 66 when it reported anything)
+  archer_active     (with --archer) libarcher announced itself: the OpenMP runtime ran, with
+                    the annotations TSan needs for it
 
     tsan_scenario.py --node BIN --work DIR --results DIR [--seconds 20]
 
@@ -25,7 +28,8 @@ import time
 from xml.sax.saxutils import escape, quoteattr
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SCENE = os.path.join(ROOT, 'test', 'tsan', 'tsan_cloth.yaml')
+SCENE = os.path.join(ROOT, 'test', 'tsan', 'tsan_cloth.yaml')  # fast path, its own threads
+SCENE_GENERAL = os.path.join(ROOT, 'test', 'tsan', 'tsan_cloth_rope.yaml')  # OpenMP
 CLIENT = os.path.join(ROOT, 'test', 'tsan', 'tsan_client.py')
 SUPPRESSIONS = os.path.join(ROOT, 'scripts', 'tsan.supp')
 REPORT = 'WARNING: ThreadSanitizer'
@@ -150,7 +154,7 @@ def main():
         t0 = time.time()
         with open(client_log, 'w') as log:
             client = subprocess.Popen(['/usr/bin/python3', CLIENT, str(args.seconds),
-                                       summary_file, SCENE],
+                                       summary_file, SCENE, SCENE_GENERAL],
                                       env=env, stdout=log, stderr=subprocess.STDOUT,
                                       stdin=subprocess.DEVNULL, start_new_session=True)
             client_rc = client.wait(timeout=args.seconds + 240.0)

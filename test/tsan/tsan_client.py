@@ -2,13 +2,13 @@
 """Load for the ThreadSanitizer scenario (scripts/tsan.sh): keeps every thread of the running
 mass_spring_node busy at once for DURATION seconds, then checks the node still answers.
 
-    tsan_client.py DURATION SUMMARY.json SCENE
+    tsan_client.py DURATION SUMMARY.json SCENE...
 
 At the same time, each from its own client thread:
   - service calls in a shuffled cycle: nearest_node, pin/unpin (with positions), grab/release,
     pause + step + unpause, set_integrator (fast path, general path, back), cut, reset, save_state /
-    load_state, attach / detach to a moving tf frame, load_scene (SCENE, the running one: a new World and new
-    interactive markers while feedback is arriving);
+    load_state, attach / detach to a moving tf frame, load_scene (the SCENEs in turn: a new World, its step
+    threads and new interactive markers while feedback is arriving);
   - interactive-marker feedback as rviz sends it: drags of the body (MOUSE_DOWN, POSE_UPDATEs,
     MOUSE_UP), right-click menu entries, drags of pin handles, and feedback for unknown markers;
   - dynamic_reconfigure updates of ~tuning and ~tuning/cloth;
@@ -68,9 +68,10 @@ def random_point(rng, spread=0.3):
 
 
 class Load(object):
-    def __init__(self, duration, scene):
+    def __init__(self, duration, scenes):
         self.deadline = time.time() + duration
-        self.scene = scene
+        self.scenes = scenes
+        self.loads = 0
         self.answered = Counts()
         self.errors = Counts()
         self.sent = Counts()
@@ -155,7 +156,9 @@ class Load(object):
         self.call('detach', 'cloth', [])
 
     def load_scene(self, rng):
-        self.call('load_scene', self.scene)
+        # Both service threads come here; an exact alternation does not matter.
+        self.loads += 1
+        self.call('load_scene', self.scenes[self.loads % len(self.scenes)])
 
     # --- interactive-marker feedback -------------------------------------------------------------
     def send(self, event, marker='cloth', pose=None, point=None, entry=0):
@@ -249,9 +252,9 @@ class Load(object):
 def main():
     duration = float(sys.argv[1])
     summary_file = sys.argv[2]
-    scene = sys.argv[3]
+    scenes = sys.argv[3:]
     rospy.init_node('tsan_client', disable_signals=True)
-    load = Load(duration, scene)
+    load = Load(duration, scenes)
     threads = [threading.Thread(target=load.services, args=(1,)),
                threading.Thread(target=load.services, args=(2,)),
                threading.Thread(target=load.feedback_loop, args=(3,)),

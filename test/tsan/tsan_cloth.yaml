@@ -1,6 +1,7 @@
-# The ThreadSanitizer scenario's scene (scripts/tsan.sh): a small edge-and-shear cloth, so that the
-# central-difference step takes the grid fast path, on two OpenMP threads. Small enough that the
-# instrumented node keeps stepping while a client hammers it.
+# The ThreadSanitizer scenario's first scene (scripts/tsan.sh): a small edge-and-shear cloth, so
+# that the central-difference step takes the grid fast path, on two threads (its own worker
+# team). Small enough that the instrumented node keeps stepping while a client hammers it.
+# tsan_cloth_rope.yaml adds a rope: the general path, with OpenMP.
 frame_id: world
 gravity: [0.0, 0.0, -9.81]
 environment_damping: 0.5
