@@ -91,11 +91,20 @@ if [ -z "${archer}" ] || [ ! -f "${archer}" ]; then
 fi
 export OMP_TOOL_LIBRARIES="${archer}"
 
+# clang 14's TSan runtime refuses some kernels' address-space layouts ("unexpected memory
+# mapping", with high mmap randomisation): then every run goes without address randomisation.
+wrap=()
+"${BUILD}/tsan_canary" threads > "${BUILD}/layout_probe.log" 2>&1
+if grep -q "unexpected memory mapping" "${BUILD}/layout_probe.log"; then
+  wrap=(setarch "$(uname -m)" -R)
+  echo "[tsan] this kernel's address layout needs ${wrap[*]}"
+fi
+
 # 1. The canary: both races must be reported with these very options.
 cases=()
 for mode in openmp threads; do
   clog="${BUILD}/canary_${mode}.log"
-  "${BUILD}/tsan_canary" "${mode}" > "${clog}" 2>&1
+  "${wrap[@]}" "${BUILD}/tsan_canary" "${mode}" > "${clog}" 2>&1
   rc=$?
   if [ ${rc} -eq 66 ] && grep -q "WARNING: ThreadSanitizer: data race" "${clog}"; then
     cases+=("canary_${mode}" "" "${clog}")
@@ -112,7 +121,7 @@ filter="FastPath.BitIdenticalOnAnyThreadCount:Determinism.*:Ladder.TwoThreadsGiv
 xml="${OUT}/gtest-test_core_tsan.xml"
 run_log="${BUILD}/test_core_tsan.log"
 echo "[tsan] running test_core_tsan (${filter}); log: ${run_log#"${ROOT}/"}"
-ARCHER_OPTIONS="verbose=1" "${BUILD}/test_core_tsan" --gtest_filter="${filter}" \
+ARCHER_OPTIONS="verbose=1" "${wrap[@]}" "${BUILD}/test_core_tsan" --gtest_filter="${filter}" \
   --gtest_output="xml:${xml}" > "${run_log}" 2>&1
 rc=$?
 grep -E "^\[  (PASSED|FAILED) |^\[ +FAILED +\]|WARNING: ThreadSanitizer|SUMMARY" "${run_log}" | head -n 20
@@ -144,7 +153,7 @@ if [ "${NODE_SECONDS}" != "0" ]; then
     echo "[tsan] the node under load for ${NODE_SECONDS} s (logs in ${BUILD#"${ROOT}/"}/node/)"
     python3 "${ROOT}/scripts/tsan_scenario.py" --node "${BUILD}/mass_spring_node_tsan" \
       --work "${BUILD}/node" --results "${OUT}" --seconds "${NODE_SECONDS}" \
-      --archer "${archer}" || status=1
+      --archer "${archer}" --wrapper "${wrap[*]}" || status=1
   fi
 fi
 exit ${status}

@@ -104,6 +104,7 @@ def main():
     ap.add_argument('--results', required=True, help='directory of the JUnit file')
     ap.add_argument('--seconds', type=float, default=20.0, help='length of the load')
     ap.add_argument('--archer', default='', help='libarcher.so (OpenMP annotations for TSan)')
+    ap.add_argument('--wrapper', default='', help='command the node runs under (e.g. setarch)')
     args = ap.parse_args()
 
     os.makedirs(args.work, exist_ok=True)
@@ -146,9 +147,10 @@ def main():
             return 1
         with open(node_log, 'w') as log:
             node = subprocess.Popen(
-                [args.node, '__name:=mass_spring_node', '_scene:=' + SCENE, '_outer_step:=0.01',
-                 '_state_rate:=50', '_markers_rate:=10', '_interaction_rate:=10',
-                 '_state_dir:=' + env['ROS_HOME']],
+                args.wrapper.split() + [
+                    args.node, '__name:=mass_spring_node', '_scene:=' + SCENE, '_outer_step:=0.01',
+                    '_state_rate:=50', '_markers_rate:=10', '_interaction_rate:=10',
+                    '_state_dir:=' + env['ROS_HOME']],
                 env=node_env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                 start_new_session=True)
         t0 = time.time()
