@@ -68,7 +68,9 @@ TEST(FastPath, FloatForcesStayCloseToTheDoublePathOverATrajectory) {
   // any perturbation grows (measured on the double path alone: 1e-12 m on one node grows to
   // 1e-6 m in 1500 steps and to 2e-2 m in 3000). So the comparison is in two parts:
   // - the first 1000 steps (0.25 s, the fall), before chaos amplifies the rounding: positions
-  //   within 1e-6 of the largest displacement and energy within 1e-6 of its range;
+  //   within 1e-6 of the largest displacement and energy within 1e-5 of its range (1.1e-4 J;
+  //   measured: 1.0e-6 of it with GCC and -march=native, 1.5e-6 with clang in the sanitizer
+  //   build, whose float rounding differs);
   // - 4000 steps (1 s): the energy, which damping takes down, within 1 % of the double path's
   //   loss (the motions differ in detail, not in what they do).
   World d = world(kHangingCloth, false), f = world(kHangingCloth, true);
@@ -96,7 +98,7 @@ TEST(FastPath, FloatForcesStayCloseToTheDoublePathOverATrajectory) {
               dx, disp, dx / disp, de, e_range, de / e_range, loss_d, loss_f);
   EXPECT_GT(disp, 0.2);
   EXPECT_LT(dx, 1e-6 * disp);
-  EXPECT_LT(de, 1e-6 * e_range);
+  EXPECT_LT(de, 1e-5 * e_range);
   EXPECT_GT(loss_d, 0.0);
   EXPECT_NEAR(loss_f / loss_d, 1.0, 0.01);
 }
