@@ -2,16 +2,25 @@
 """Counts the test cases in the JUnit XML files under a folder and prints
 'N passed, N failed' (and ', N skipped'). Exits 1 if any failed or none ran.
 
-catkin_make run_tests exits 0 even when tests fail, so this is what judges a run.
+catkin_make run_tests exits 0 even when tests fail, so this is what judges a run. A step that
+dies before writing its result must not vanish from the count: `--expect FILE...` names the
+result files (relative to the folder) that every run writes, and a missing one is a failed
+case; so is a result file with no test case in it (a gtest filter that matched nothing).
+
+  count_results.py FOLDER [--build-failed RC] [--expect FILE...]
 """
 import os
 import sys
 import xml.etree.ElementTree as ET
 
 
-def main(folder, build_failed):
+def main(folder, build_failed, expected):
     passed = failed = skipped = 0
     failures = []
+    for rel in expected:
+        if not os.path.isfile(os.path.join(folder, rel)):
+            failed += 1
+            failures.append("%s: no result file (the step that writes it did not finish)" % rel)
     for root, _dirs, files in os.walk(folder):
         for name in sorted(files):
             if not name.endswith(".xml"):
@@ -27,6 +36,10 @@ def main(folder, build_failed):
             # beside the test's own results (rosunit-*.xml): the wrapper counts only if it failed
             # (the launch itself broke), so that no test is counted twice.
             wrapper = name.startswith("rostest-")
+            if next(tree.iter("testcase"), None) is None:
+                failed += 1
+                failures.append("%s: no test case in it (nothing ran)" % name)
+                continue
             for case in tree.iter("testcase"):
                 label = "%s.%s" % (case.get("classname", "?"), case.get("name", "?"))
                 if case.find("failure") is not None or case.find("error") is not None:
@@ -53,9 +66,14 @@ def main(folder, build_failed):
 
 if __name__ == "__main__":
     args = sys.argv[1:]
+    expected = []
+    if "--expect" in args:
+        k = args.index("--expect")
+        expected = args[k + 1:]
+        del args[k:]
     build_rc = 0
     if "--build-failed" in args:
         k = args.index("--build-failed")
         build_rc = int(args[k + 1])
         del args[k:k + 2]
-    sys.exit(main(args[0], build_rc != 0))
+    sys.exit(main(args[0], build_rc != 0, expected))

@@ -55,5 +55,21 @@ if [ ${e2e_rc} -ne 0 ] && [ ! -s "${RESULTS}/e2e/e2e-rviz.xml" ]; then
   build_rc=1
 fi
 /usr/bin/python3 test/e2e/test_readme_commands.py "${RESULTS}/e2e" || true
+# Every result file a complete run writes: a step that died without writing its own is counted
+# as a failed case (count_results.py --expect). One per rostest and launch check declared in
+# cmake/ros_tests.cmake, plus the gtests, the lint, the sanitizer runs and the end-to-end tests.
+expected=(mass_spring_sim/gtest-test_core.xml mass_spring_sim/gtest-test_ros_layer.xml
+          mass_spring_sim/lint-catkin_lint.xml mass_spring_sim/gtest-test_core_asan.xml
+          mass_spring_sim/tsan-canary.xml mass_spring_sim/gtest-test_core_tsan.xml
+          e2e/e2e-rviz.xml e2e/readme-commands.xml)
+# (MSS_FUZZ_SECONDS=0 and MSS_TSAN_SECONDS=0 skip the fuzz burst and the node under TSan.)
+[ "${MSS_FUZZ_SECONDS:-60}" != "0" ] && expected+=(mass_spring_sim/fuzz-scene_burst.xml)
+[ "${MSS_TSAN_SECONDS:-20}" != "0" ] && expected+=(mass_spring_sim/tsan-node.xml)
+while read -r t; do
+  expected+=("mass_spring_sim/rostest-test_ros_${t}.xml")
+done < <(sed -n 's|^ *add_rostest\(_gtest\)\?(.*test/ros/\([a-z_0-9]*\)\.test.*|\2|p' cmake/ros_tests.cmake)
+while read -r l; do
+  expected+=("mass_spring_sim/roslaunch-check_${l}.xml")
+done < <(sed -n 's|^ *roslaunch_add_file_check(launch/\([a-z_0-9]*\.launch\) \([a-z]*\):=\([a-z]*\).*|\1__\2_\3.launch|p' cmake/ros_tests.cmake | sed 's/\.launch__/__/')
 # The closing line 'N passed, N failed' comes last.
-python3 scripts/count_results.py "${RESULTS}" --build-failed ${build_rc}
+python3 scripts/count_results.py "${RESULTS}" --build-failed ${build_rc} --expect "${expected[@]}"

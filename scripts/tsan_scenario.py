@@ -140,6 +140,7 @@ def main():
                                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                stdin=subprocess.DEVNULL, start_new_session=True)
     node = None
+    client = None
     try:
         if not wait_for_master(env, 60.0):
             junit(os.path.join(args.results, 'tsan-node.xml'), 'tsan_node',
@@ -170,8 +171,10 @@ def main():
         if node.poll() is not None:
             msg = 'the node ended during the load (exit %s)' % node.returncode
         elif client_rc != 0:
-            msg = 'the client failed (exit %s): never answered %s, alive after: %s' % (
-                client_rc, summary.get('never_answered'), summary.get('alive_after'))
+            msg = ('the client failed (exit %s): never answered %s, never succeeded %s, step '
+                   'paths not seen %s, alive after: %s' % (
+                       client_rc, summary.get('never_answered'), summary.get('never_succeeded'),
+                       summary.get('step_paths_missing'), summary.get('alive_after')))
         else:
             msg = ''
         with open(client_log, errors='replace') as f:
@@ -192,6 +195,8 @@ def main():
     except subprocess.TimeoutExpired:
         cases.append(('node_under_load', 'the client did not finish in time', ''))
     finally:
+        if client is not None and client.poll() is None:
+            stop(client, signal.SIGKILL, 10.0)
         if node is not None and node.poll() is None:
             stop(node, signal.SIGKILL, 10.0)
         stop(roscore, signal.SIGINT, 30.0)

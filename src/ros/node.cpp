@@ -718,6 +718,9 @@ void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat)
   stat.add("scene", scene_path_);
   stat.add("paused", paused_);
   stat.add("integrator", integrator_name(world_->integrator()));
+  // Which step runs: the grid fast path of central difference (grid_kernel.h) or the general one.
+  stat.add("step path", world_->fast_path_active() ? "grid fast path" : "general");
+  stat.add("threads", world_->threads());
   stat.add("environment damping [1/s]", world_->environment_damping_per_s());
   stat.add("safety factor", world_->safety_factor());
   stat.add("last rejected tuning", tuning_->last_rejection());

@@ -185,7 +185,10 @@ bodies:
 }
 
 TEST(FastPath, StepsAllocateNothing) {
+  // The counter counts: building a world allocates (a counter stuck at zero fails here).
+  const std::size_t at_start = test::allocation_count();
   World w(model_from_yaml(kHangingCloth));
+  ASSERT_GT(test::allocation_count(), at_start + 10);
   ASSERT_TRUE(w.set_threads(2));
   ASSERT_TRUE(w.fast_path_active());
   w.step_n(10);

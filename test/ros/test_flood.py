@@ -138,6 +138,9 @@ class FloodTest(unittest.TestCase):
         # The flood had an effect: the corner was grabbed, and pinned by the menu, meanwhile.
         self.assertTrue(any(x[2] for x in flood), 'no drag took effect')
         self.assertTrue(any(x[3] for x in flood), 'no menu pin took effect')
+        # The NaN poses among the drags never reached the state: the dragged corner stayed finite.
+        self.assertTrue(all(x[4] is not None and util.finite_point(x[4]) for x in flood),
+                        'the dragged corner became non-finite')
         self.assertGreaterEqual(min(rtf), MIN_RTF, 'real-time factor fell below %.2f' % MIN_RTF)
         self.assertLessEqual(growth, MAX_GROWTH_KB, 'VmRSS grew by %d kB' % growth)
         # Still alive, and still stepping.

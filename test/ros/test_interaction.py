@@ -158,6 +158,9 @@ class InteractionTest(unittest.TestCase):
         # A pose update carrying NaN: the server copies it into its next update unless the node
         # puts its own pose back.
         self.send(Feedback.POSE_UPDATE, pose=pose_at(nan, nan, 0.0))
+        nan_orientation = pose_at(0.0, 0.0, 0.0)
+        nan_orientation.orientation.x = nan
+        self.send(Feedback.POSE_UPDATE, pose=nan_orientation)
         time.sleep(1.0)
         s2 = self.wait_state(lambda m: True)
         self.assertFalse(any(s2.grabbed), 'malformed feedback grabbed a node')
@@ -167,9 +170,15 @@ class InteractionTest(unittest.TestCase):
         time.sleep(0.3)
         sub.unregister()
         self.assertTrue(updates, 'no ~interaction/update received')
-        for u in updates:
-            for p in [m.pose for m in u.markers] + [q.pose for q in u.poses]:
-                self.assertTrue(util.finite_point(p.position), 'non-finite pose republished')
+        poses = [p for u in updates
+                 for p in [m.pose for m in u.markers] + [q.pose for q in u.poses]]
+        # Keep-alive updates carry no pose: the drags above must have produced some.
+        self.assertTrue(poses, 'no pose in any ~interaction/update')
+        for p in poses:
+            self.assertTrue(util.finite_point(p.position), 'non-finite position republished')
+            q = p.orientation
+            self.assertAlmostEqual(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w, 1.0, places=3,
+                                   msg='non-unit or non-finite orientation republished')
 
 
 if __name__ == '__main__':

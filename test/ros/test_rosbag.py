@@ -51,15 +51,18 @@ class RosbagTest(unittest.TestCase):
 
     def test_record_without_gaps_and_play_back(self):
         duration = float(rospy.get_param('~duration', 3.0))
-        rate_hz = float(rospy.get_param('/mass_spring_node/state_rate', 100.0))
+        rate_hz = float(rospy.get_param('/mass_spring_node/state_rate'))  # set in rosbag.test
         self.record(duration)
-        # header.seq is the first field of the serialized message (std_msgs/Header, uint32):
-        # read raw, so that a 5-minute bag (30 000 states) does not have to be deserialized.
-        seqs, sample = [], []
+        # The serialized message starts with its std_msgs/Header: seq (uint32), then the stamp
+        # (uint32 secs, uint32 nsecs). Both are read raw from every message, so that a 5-minute
+        # bag (30 000 states) need not be deserialized; every 10th is deserialized in full.
+        seqs, stamps, sample = [], [], []
         with rosbag.Bag(self.bag) as bag:
             for k, (_, raw, _) in enumerate(bag.read_messages(topics=[TOPIC], raw=True)):
-                seqs.append(struct.unpack_from('<I', raw[1])[0])
-                if k % 100 == 0:
+                seq, secs, nsecs = struct.unpack_from('<III', raw[1])
+                seqs.append(seq)
+                stamps.append(secs * 1000000000 + nsecs)
+                if k % 10 == 0:
                     msg = State()
                     msg.deserialize(raw[1])
                     sample.append(msg)
@@ -73,8 +76,9 @@ class RosbagTest(unittest.TestCase):
         # The node kept its rate the whole time (a gap-free bag of a stalled node would pass).
         self.assertGreater(len(seqs), 0.9 * rate_hz * duration,
                            'about %.0f Hz for %.0f s expected' % (rate_hz, duration))
-        stamps = [m.header.stamp for m in sample]
         self.assertTrue(all(a < b for a, b in zip(stamps, stamps[1:])), 'stamps not increasing')
+        self.assertEqual([m.header.stamp.to_nsec() for m in sample], stamps[::10],
+                         'raw header read wrongly')
         times = [m.sim_time for m in sample]
         self.assertTrue(all(a < b for a, b in zip(times, times[1:])), 'sim_time not increasing')
         self.assertTrue(all(len(m.positions) == 400 for m in sample))

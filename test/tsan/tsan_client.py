@@ -17,7 +17,9 @@ At the same time, each from its own client thread:
     roscpp's threads have every publication to send.
 Refusals are fine (a node index cut away, a state of another scene): an answer is what counts.
 The summary has the calls answered per service, the feedback sent and the messages received.
-Exit status 1 if a service never answered or the node stopped answering.
+Exit status 1 if a service never answered or never succeeded, a scene never loaded, /diagnostics
+never showed both step paths (grid fast path and general) on two threads, or the node stopped
+answering.
 """
 import json
 import random
@@ -73,7 +75,9 @@ class Load(object):
         self.scenes = scenes
         self.loads = 0
         self.answered = Counts()
+        self.succeeded = Counts()  # answers with success true (or no success field)
         self.errors = Counts()
+        self.step_paths = Counts()  # /diagnostics: 'step path' x 'threads' seen
         self.sent = Counts()
         self.received = Counts()
         names = {'nearest_node': NearestNode, 'pin': Pin, 'grab': Grab, 'release': Release,
@@ -88,11 +92,17 @@ class Load(object):
             rospy.Subscriber(N + '/state', State, lambda m: self.received.add('state')),
             rospy.Subscriber(N + '/markers', MarkerArray, lambda m: self.received.add('markers')),
             rospy.Subscriber(N + '/events', Event, lambda m: self.received.add('events')),
-            rospy.Subscriber('/diagnostics', DiagnosticArray,
-                             lambda m: self.received.add('diagnostics')),
+            rospy.Subscriber('/diagnostics', DiagnosticArray, self.on_diagnostics),
             rospy.Subscriber(N + '/interaction/update', InteractiveMarkerUpdate,
                              lambda m: self.received.add('interaction_update')),
         ]
+
+    def on_diagnostics(self, msg):
+        self.received.add('diagnostics')
+        for status in msg.status:
+            kv = {v.key: v.value for v in status.values}
+            if 'step path' in kv:
+                self.step_paths.add('%s, %s threads' % (kv['step path'], kv.get('threads', '?')))
 
     def running(self):
         return time.time() < self.deadline and not rospy.is_shutdown()
@@ -101,6 +111,8 @@ class Load(object):
         try:
             res = self.srv[name](*args)
             self.answered.add(name)
+            if getattr(res, 'success', True):
+                self.succeeded.add(name)
             return res
         except (rospy.ServiceException, rospy.ROSException) as exc:
             self.errors.add(name)
@@ -158,7 +170,10 @@ class Load(object):
     def load_scene(self, rng):
         # Both service threads come here; an exact alternation does not matter.
         self.loads += 1
-        self.call('load_scene', self.scenes[self.loads % len(self.scenes)])
+        scene = self.scenes[self.loads % len(self.scenes)]
+        res = self.call('load_scene', scene)
+        if res is not None and res.success:
+            self.succeeded.add('load_scene ' + scene.rsplit('/', 1)[-1])
 
     # --- interactive-marker feedback -------------------------------------------------------------
     def send(self, event, marker='cloth', pose=None, point=None, entry=0):
@@ -269,13 +284,21 @@ def main():
     load.call('reset')
     alive = load.call('nearest_node', Point(0.0, 0.0, 1.0)) is not None
     missing = [name for name in load.srv if load.answered.values.get(name, 0) == 0]
-    summary = {'answered': load.answered.values, 'errors': load.errors.values,
-               'sent': load.sent.values, 'received': load.received.values,
-               'never_answered': missing, 'alive_after': alive}
+    # What the run must have exercised, or it proves little: every service succeeded at least
+    # once, each scene was loaded, and both step paths ran on two threads.
+    wanted = (list(load.srv) + ['load_scene ' + s.rsplit('/', 1)[-1] for s in scenes])
+    never_succeeded = [name for name in wanted if load.succeeded.values.get(name, 0) == 0]
+    paths = ['grid fast path, 2 threads', 'general, 2 threads']
+    paths_missing = [p for p in paths if load.step_paths.values.get(p, 0) == 0]
+    summary = {'answered': load.answered.values, 'succeeded': load.succeeded.values,
+               'errors': load.errors.values, 'sent': load.sent.values,
+               'received': load.received.values, 'step_paths': load.step_paths.values,
+               'never_answered': missing, 'never_succeeded': never_succeeded,
+               'step_paths_missing': paths_missing, 'alive_after': alive}
     with open(summary_file, 'w') as f:
         json.dump(summary, f, indent=1, sort_keys=True)
     print(json.dumps(summary, sort_keys=True))
-    return 0 if alive and not missing else 1
+    return 0 if alive and not missing and not never_succeeded and not paths_missing else 1
 
 
 if __name__ == '__main__':
