@@ -864,7 +864,7 @@ Status World::group_load(const std::string& body, const std::vector<int>& nodes,
 }
 
 std::uint64_t World::state_hash() const {
-  Fnv1a h;
+  WordHash h;
   h.matrix(state_.x);
   h.matrix(state_.x_prev);
   h.matrix(state_.v);

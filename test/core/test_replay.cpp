@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "mass_spring_sim/core/command.h"
+#include "mass_spring_sim/core/hash.h"
 #include "mass_spring_sim/core/state_file.h"
 #include "test_util.h"
 
@@ -114,6 +115,37 @@ TEST(Replay, CommandLogOnAFreshWorldGivesTheSameHash) {
   World other(model_from_yaml(kScene));
   session(other, IntegratorType::kCentralDifference, true);
   EXPECT_NE(other.state_hash(), live.state_hash());
+}
+
+TEST(StateHash, EveryBitOfTheStateCounts) {
+  // WordHash, which state_hash uses: each step is a bijection of the running hash, so flipping
+  // any one bit of the input changes the result; a shorter tail does not collide with its
+  // zero-padded twin.
+  double data[3] = {0.25, -1.5, 3.0};
+  unsigned char flags[11] = {1, 0, 1, 1, 0, 0, 1, 0, 1, 1, 1};
+  auto hash = [&](std::size_t flag_count) {
+    WordHash h;
+    h.bytes(data, sizeof data);
+    h.bytes(flags, flag_count);
+    return h.get();
+  };
+  const std::uint64_t base = hash(11);
+  int unchanged = 0;
+  auto* bytes = reinterpret_cast<unsigned char*>(data);
+  for (std::size_t bit = 0; bit < 8 * sizeof data; ++bit) {
+    bytes[bit / 8] ^= static_cast<unsigned char>(1u << (bit % 8));
+    if (hash(11) == base) ++unchanged;
+    bytes[bit / 8] ^= static_cast<unsigned char>(1u << (bit % 8));
+  }
+  for (std::size_t bit = 0; bit < 8 * sizeof flags; ++bit) {
+    flags[bit / 8] ^= static_cast<unsigned char>(1u << (bit % 8));
+    if (hash(11) == base) ++unchanged;
+    flags[bit / 8] ^= static_cast<unsigned char>(1u << (bit % 8));
+  }
+  EXPECT_EQ(unchanged, 0);
+  EXPECT_EQ(hash(11), base);
+  flags[10] = 0;
+  EXPECT_NE(hash(11), hash(10));  // trailing zero byte vs none
 }
 
 TEST(Determinism, ThreeRunsAndTwoThreadCountsGiveTheSameBitsUnderEveryIntegrator) {

@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,47 @@ class Fnv1a {
 
  private:
   std::uint64_t h_ = 1469598103934665603ull;  // FNV offset basis
+};
+
+// The same idea a 64-bit word at a time (h = (h xor w) * prime, then h xor= h >> 29), eight
+// times fewer multiplications than Fnv1a: World::state_hash, which the node computes for every
+// ~state message (3 x 4 doubles per node). Each step is a bijection of h, so two inputs of the
+// same length that differ in one word always hash differently. Not the bytes of Fnv1a: files
+// (fingerprint, checksum) keep that one.
+class WordHash {
+ public:
+  void bytes(const void* data, std::size_t n) {
+    const unsigned char* p = static_cast<const unsigned char*>(data);
+    std::size_t k = 0;
+    for (; k + 8 <= n; k += 8) {
+      std::uint64_t w;
+      std::memcpy(&w, p + k, 8);
+      mix(w);
+    }
+    if (k < n) {  // the tail, zero-padded, and its length (so that padding cannot collide)
+      std::uint64_t w = 0;
+      std::memcpy(&w, p + k, n - k);
+      mix(w);
+      mix(n - k);
+    }
+  }
+  template <typename T>
+  void value(const T& v) {
+    bytes(&v, sizeof v);
+  }
+  template <typename T>
+  void array(const std::vector<T>& v) {
+    bytes(v.data(), sizeof(T) * v.size());
+  }
+  void matrix(const Eigen::Matrix3Xd& m) { bytes(m.data(), sizeof(double) * m.size()); }
+  std::uint64_t get() const { return h_; }
+
+ private:
+  void mix(std::uint64_t w) {
+    h_ = (h_ ^ w) * 1099511628211ull;
+    h_ ^= h_ >> 29;
+  }
+  std::uint64_t h_ = 1469598103934665603ull;
 };
 
 }  // namespace mass_spring_sim
