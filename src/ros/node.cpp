@@ -1030,6 +1030,20 @@ bool SimulationNode::on_detach(Detach::Request& req, Detach::Response& res) {
     res.success = false;
     return true;
   }
+  // The body and every index are checked like ~release's (an unknown body or an index outside
+  // it is an error naming it, not "nothing matches"); a cut node may still be asked for.
+  res.success = false;
+  if (world_->model().find_body(req.body) < 0) {
+    res.message = "unknown body '" + req.body + "'";
+    return true;
+  }
+  for (int node : req.nodes) {
+    int g = 0;
+    if (Status st = world_->resolve(req.body, node, &g); !st) {
+      res.message = st.message;
+      return true;
+    }
+  }
   const std::vector<int> nodes(req.nodes.begin(), req.nodes.end());
   const std::vector<int> released = detach(req.body, nodes);
   res.success = !released.empty();
