@@ -6,6 +6,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <mutex>
+#include <system_error>
 #include <thread>
 
 #include "mass_spring_sim/core/forces.h"
@@ -93,18 +94,18 @@ void spring_row(int n, const double* __restrict xi0, const double* __restrict xi
 // it or is already waiting when notified. No allocation in run().
 class ThreadTeam {
  public:
+  // Throws std::system_error when the system refuses a thread; the ones already started are
+  // stopped and joined first (a joinable std::thread destroyed would call std::terminate).
   explicit ThreadTeam(int threads) {
-    for (int t = 1; t < threads; ++t) workers_.emplace_back([this, t] { work(t); });
-  }
-  ~ThreadTeam() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stop_.store(true, std::memory_order_relaxed);
-      generation_.fetch_add(1, std::memory_order_release);
+    workers_.reserve(static_cast<std::size_t>(threads));
+    try {
+      for (int t = 1; t < threads; ++t) workers_.emplace_back([this, t] { work(t); });
+    } catch (...) {
+      stop();
+      throw;
     }
-    wake_.notify_all();
-    for (std::thread& w : workers_) w.join();
   }
+  ~ThreadTeam() { stop(); }
   ThreadTeam(const ThreadTeam&) = delete;
   ThreadTeam& operator=(const ThreadTeam&) = delete;
 
@@ -139,6 +140,17 @@ class ThreadTeam {
 #endif
       if (i % 64 == 0 && std::chrono::steady_clock::now() - start > kSpin) return ready();
     }
+  }
+
+  void stop() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_.store(true, std::memory_order_relaxed);
+      generation_.fetch_add(1, std::memory_order_release);
+    }
+    wake_.notify_all();
+    for (std::thread& w : workers_) w.join();
+    workers_.clear();
   }
 
   void work(int t) {
@@ -310,8 +322,16 @@ void GridKernel::make_blocks(int threads) {
   blocks_threads_ = threads;
   if (threads != team_threads_) {
     team_.reset();
-    if (threads > 1) team_ = std::make_unique<ThreadTeam>(threads);
-    team_threads_ = threads;
+    team_threads_ = 1;
+    if (threads > 1) {
+      try {
+        team_ = std::make_unique<ThreadTeam>(threads);
+        team_threads_ = threads;
+      } catch (const std::system_error&) {
+        // The system has no thread to spare (a process or memory limit): the blocks run one
+        // after the other on this thread, which gives the same bits; the next prepare retries.
+      }
+    }
   }
 }
 
@@ -511,7 +531,7 @@ bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matri
   double* pp = x_prev.data();
   double* pv = v.data();
   const int nb = static_cast<int>(blocks_.size());
-  if (threads <= 1) {
+  if (threads <= 1 || !team_) {
     for (int b = 0; b < nb; ++b) prepare_block(blocks_[b], k, buffers_[b], px, pp);
     for (int b = 0; b < nb; ++b) finite_[b] = sweep_block(model, k, blocks_[b], buffers_[b], px, pp, pv);
   } else {

@@ -1,12 +1,17 @@
 // The central-difference grid fast path (grid_kernel.h): when it is taken, that its float
 // forces stay within stated tolerances of the double-precision general path over trajectories
 // (positions and energy), that it follows pins, grabs and cuts as the general path does, that
-// it conserves energy like the scheme should, and that its results are bit-identical on any
-// thread count.
+// it conserves energy like the scheme should, that its results are bit-identical on any
+// thread count, and that a system refusing its threads costs speed, not a crash.
 #include <gtest/gtest.h>
+
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <string>
 
 #include "alloc_counter.h"
@@ -195,6 +200,79 @@ TEST(FastPath, StepsAllocateNothing) {
   const std::size_t before = test::allocation_count();
   w.step_n(1000);  // includes the periodic blow-up checks and snapshots
   EXPECT_EQ(test::allocation_count() - before, 0u);
+}
+
+}  // namespace
+}  // namespace mass_spring_sim
+
+namespace mass_spring_sim {
+namespace {
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define MSS_UNDER_SANITIZER 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define MSS_UNDER_SANITIZER 1
+#endif
+#endif
+
+long status_kb(const char* key) {  // a "Key:   N kB" line of /proc/self/status
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  const std::string k = std::string(key) + ":";
+  while (std::getline(f, line)) {
+    if (line.compare(0, k.size(), k) == 0) return std::stol(line.substr(k.size()));
+  }
+  return -1;
+}
+
+TEST(FastPath, RefusedThreadsFallBackToOneThreadWithTheSameBits) {
+#ifdef MSS_UNDER_SANITIZER
+  GTEST_SKIP() << "address-space limits and the sanitizers' shadow memory do not mix";
+#else
+  // A child process whose address space has room for a few 8 MB thread stacks asks for 32
+  // threads: the system refuses most of them (std::system_error in the team's constructor).
+  // Before, the half-built team's condition variables were destroyed with its threads still
+  // waiting on them (measured: the process hung for good; then std::terminate for the joinable
+  // threads); now they are joined and the step runs its blocks on one thread: the same bits.
+  // The child has 60 s (SIGALRM), so a regression fails here instead of hanging the run.
+  World one(model_from_yaml(kHangingCloth));
+  ASSERT_TRUE(one.fast_path_active());
+  ASSERT_EQ(one.step_n(200), 200);
+  const std::uint64_t expected = one.state_hash();
+
+  int fd[2];
+  ASSERT_EQ(pipe(fd), 0);
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    close(fd[0]);
+    alarm(60);
+    World w(model_from_yaml(kHangingCloth));
+    const rlim_t limit = static_cast<rlim_t>(status_kb("VmSize") + 40 * 1024) * 1024;
+    const rlimit rl{limit, limit};
+    if (setrlimit(RLIMIT_AS, &rl) != 0) _exit(3);
+    if (!w.set_threads(32)) _exit(4);
+    const int steps = w.step_n(200);
+    const long threads = status_kb("Threads");
+    const std::uint64_t result[3] = {static_cast<std::uint64_t>(steps),
+                                     static_cast<std::uint64_t>(threads), w.state_hash()};
+    if (write(fd[1], result, sizeof result) != static_cast<ssize_t>(sizeof result)) _exit(5);
+    _exit(0);
+  }
+  close(fd[1]);
+  std::uint64_t result[3] = {0, 0, 0};
+  const ssize_t got = read(fd[0], result, sizeof result);
+  close(fd[0]);
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << "the child died (signal " << WTERMSIG(status) << ")";
+  ASSERT_EQ(WEXITSTATUS(status), 0);
+  ASSERT_EQ(got, static_cast<ssize_t>(sizeof result));
+  EXPECT_EQ(result[0], 200u);
+  EXPECT_EQ(result[1], 1u) << "the threads were not refused: the test proves nothing";
+  EXPECT_EQ(result[2], expected);
+#endif
 }
 
 }  // namespace
