@@ -21,7 +21,9 @@ RUNS="${MSS_RTF_RUNS:-64:central_difference 128:central_difference}"
 
 if ! command -v rosrun >/dev/null || ! rospack find mass_spring_sim >/dev/null 2>&1; then
   # shellcheck disable=SC1091
+  set +u  # the ROS setup scripts read unset variables
   source "${ROOT}/.ws/devel/setup.bash"
+  set -u
 fi
 export ROS_MASTER_URI="${ROS_MASTER_URI:-http://localhost:11311}"
 PORT="${ROS_MASTER_URI##*:}"
