@@ -14,6 +14,7 @@ add_library(mass_spring_ros
   src/ros/markers.cpp
   src/ros/node.cpp
   src/ros/obstacle_markers.cpp
+  src/ros/output_thread.cpp
   src/ros/params.cpp
   src/ros/shutdown.cpp
   src/ros/state_message.cpp

@@ -12,31 +12,35 @@ namespace {
 
 using visualization_msgs::Marker;
 
-Marker make_marker(const std::string& frame_id, const ros::Time& stamp, const std::string& ns,
-                   int type, double scale, const std_msgs::ColorRGBA& color) {
-  Marker m;
+// Sets every field of a reused marker; its point and colour lists are emptied, not freed.
+void reset_marker(Marker& m, const std::string& frame_id, const ros::Time& stamp,
+                  const std::string& ns, int type, double scale, const std_msgs::ColorRGBA& color) {
   m.header.frame_id = frame_id;
   m.header.stamp = stamp;
   m.ns = ns;
   m.id = 0;
   m.type = type;
   m.action = Marker::ADD;
+  m.pose = geometry_msgs::Pose();
   m.pose.orientation.w = 1.0;
   m.scale.x = scale;
   m.scale.y = scale;
   m.scale.z = scale;
   m.color = color;
-  return m;
+  m.points.clear();
+  m.colors.clear();
 }
 
 // Empty lists are sent as DELETE of the same namespace and id: the part disappears in rviz.
-void finish(Marker& m, visualization_msgs::MarkerArray& out) {
+void finish(Marker& m) {
   if (m.points.empty()) {
     m.action = Marker::DELETE;
     m.colors.clear();
   }
-  out.markers.push_back(std::move(m));
 }
+
+// The five lists of a body, in this order in the array.
+enum List { kSprings = 0, kSurface, kNodes, kPinned, kGrabbed, kLists };
 
 // Strain colour: blue (compressed) -> white (rest) -> red (stretched), saturating at |scale|.
 std_msgs::ColorRGBA strain_color(double strain, double scale) {
@@ -47,11 +51,28 @@ std_msgs::ColorRGBA strain_color(double strain, double scale) {
 
 }  // namespace
 
+void capture(const World& world, MarkerInput& out) {
+  const State& s = world.state();
+  out.x = s.x;
+  out.alive = s.alive;
+  out.pinned = s.pinned;
+  out.grabbed = s.grabbed;
+  const Springs& active = world.active_springs();
+  out.spring_i = active.i;
+  out.spring_j = active.j;
+  out.rest_length_m = active.rest_length;
+  const std::vector<int>& live = world.live_triangles();
+  out.triangles.resize(live.size());
+  const auto& all = world.model().triangles;
+  for (std::size_t k = 0; k < live.size(); ++k) out.triangles[k] = all[static_cast<std::size_t>(live[k])];
+}
+
 MarkerBuilder::MarkerBuilder(const Model& model, MarkerStyle style)
     : style_(style), node_body_(node_to_body(model)) {
   node_diameter_m_.assign(model.bodies.size(), 0.02);
   for (std::size_t b = 0; b < model.bodies.size(); ++b) {
     const Body& body = model.bodies[b];
+    body_names_.push_back(body.name);
     double sum = 0.0;
     int count = 0;
     for (int s = body.first_spring; s < body.first_spring + body.spring_count; ++s) {
@@ -65,49 +86,59 @@ MarkerBuilder::MarkerBuilder(const Model& model, MarkerStyle style)
   }
 }
 
-void MarkerBuilder::build(const World& world, const std::string& frame_id, const ros::Time& stamp,
-                          bool delete_all_first, visualization_msgs::MarkerArray& out) const {
-  const Model& model = world.model();
-  const State& s = world.state();
-  out.markers.clear();
+void MarkerBuilder::build(const World& world, const std::string& frame_id,
+                          const ros::Time& stamp, bool delete_all_first,
+                          visualization_msgs::MarkerArray& out) const {
+  MarkerInput in;
+  capture(world, in);
+  build(in, frame_id, stamp, delete_all_first, out);
+}
+
+void MarkerBuilder::build(const MarkerInput& in, const std::string& frame_id,
+                          const ros::Time& stamp, bool delete_all_first,
+                          visualization_msgs::MarkerArray& out) const {
+  const std::size_t nb = body_names_.size();
+  const std::size_t first = delete_all_first ? 1 : 0;
+  out.markers.resize(first + kLists * nb);
   if (delete_all_first) {
-    Marker m;
+    Marker& m = out.markers[0];
+    m = Marker();  // once per new scene
     m.header.frame_id = frame_id;
     m.header.stamp = stamp;
     m.action = Marker::DELETEALL;
     m.pose.orientation.w = 1.0;
-    out.markers.push_back(m);
   }
-  const std::size_t nb = model.bodies.size();
-  std::vector<Marker> springs, surface, nodes, pinned, grabbed;
+  const auto list = [&](std::size_t b, List l) -> Marker& {
+    return out.markers[first + kLists * b + l];
+  };
   for (std::size_t b = 0; b < nb; ++b) {
-    const std::string& name = model.bodies[b].name;
+    const std::string& name = body_names_[b];
     const double d = node_diameter_m_[b];
-    springs.push_back(make_marker(frame_id, stamp, name + "/springs", Marker::LINE_LIST, 0.2 * d,
-                                  rgba(1.0f, 1.0f, 1.0f)));
+    reset_marker(list(b, kSprings), frame_id, stamp, name + "/springs", Marker::LINE_LIST,
+                 0.2 * d, rgba(1.0f, 1.0f, 1.0f));
     // Opaque on purpose: rviz's Interact tool cannot pick the interaction layer's faint click
     // spheres in front of a transparent shape (interaction.cpp).
-    surface.push_back(make_marker(frame_id, stamp, name + "/surface", Marker::TRIANGLE_LIST, 1.0,
-                                  rgba(0.35f, 0.65f, 1.0f, 1.0f)));
-    nodes.push_back(make_marker(frame_id, stamp, name + "/nodes", Marker::SPHERE_LIST, d,
-                                rgba(0.85f, 0.85f, 0.85f)));
-    pinned.push_back(make_marker(frame_id, stamp, name + "/pinned", Marker::SPHERE_LIST, 1.8 * d,
-                                 rgba(1.0f, 0.45f, 0.0f)));
-    grabbed.push_back(make_marker(frame_id, stamp, name + "/grabbed", Marker::SPHERE_LIST,
-                                  2.2 * d, rgba(1.0f, 1.0f, 0.0f)));
+    reset_marker(list(b, kSurface), frame_id, stamp, name + "/surface", Marker::TRIANGLE_LIST, 1.0,
+                 rgba(0.35f, 0.65f, 1.0f, 1.0f));
+    reset_marker(list(b, kNodes), frame_id, stamp, name + "/nodes", Marker::SPHERE_LIST, d,
+                 rgba(0.85f, 0.85f, 0.85f));
+    reset_marker(list(b, kPinned), frame_id, stamp, name + "/pinned", Marker::SPHERE_LIST,
+                 1.8 * d, rgba(1.0f, 0.45f, 0.0f));
+    reset_marker(list(b, kGrabbed), frame_id, stamp, name + "/grabbed", Marker::SPHERE_LIST,
+                 2.2 * d, rgba(1.0f, 1.0f, 0.0f));
   }
 
-  const Springs& active = world.active_springs();
-  for (int k = 0; k < active.size(); ++k) {
-    const auto ks = static_cast<std::size_t>(k);
-    const int i = active.i[ks];
-    const int j = active.j[ks];
-    const Eigen::Vector3d xi = s.x.col(i);
-    const Eigen::Vector3d xj = s.x.col(j);
+  const Eigen::Matrix3Xd& x = in.x;
+  for (std::size_t k = 0; k < in.spring_i.size(); ++k) {
+    const int i = in.spring_i[k];
+    const int j = in.spring_j[k];
+    const Eigen::Vector3d xi = x.col(i);
+    const Eigen::Vector3d xj = x.col(j);
     if (!xi.allFinite() || !xj.allFinite()) continue;
-    const double l0 = active.rest_length[ks];
+    const double l0 = in.rest_length_m[k];
+    // Strain (l - l0) / l0 [-], the colour's measure.
     const double strain = l0 > 0.0 ? (xi - xj).norm() / l0 - 1.0 : 0.0;
-    Marker& m = springs[static_cast<std::size_t>(node_body_[static_cast<std::size_t>(i)])];
+    Marker& m = list(static_cast<std::size_t>(node_body_[static_cast<std::size_t>(i)]), kSprings);
     const std_msgs::ColorRGBA c = strain_color(strain, style_.strain_color_scale);
     m.points.push_back(to_point(xi));
     m.points.push_back(to_point(xj));
@@ -115,11 +146,10 @@ void MarkerBuilder::build(const World& world, const std::string& frame_id, const
     m.colors.push_back(c);
   }
 
-  for (int t : world.live_triangles()) {
-    const auto& tri = model.triangles[static_cast<std::size_t>(t)];
-    const Eigen::Vector3d a = s.x.col(tri[0]), b = s.x.col(tri[1]), c = s.x.col(tri[2]);
+  for (const auto& tri : in.triangles) {
+    const Eigen::Vector3d a = x.col(tri[0]), b = x.col(tri[1]), c = x.col(tri[2]);
     if (!a.allFinite() || !b.allFinite() || !c.allFinite()) continue;
-    Marker& m = surface[static_cast<std::size_t>(node_body_[static_cast<std::size_t>(tri[0])])];
+    Marker& m = list(static_cast<std::size_t>(node_body_[static_cast<std::size_t>(tri[0])]), kSurface);
     m.points.push_back(to_point(a));
     m.points.push_back(to_point(b));
     m.points.push_back(to_point(c));
@@ -128,25 +158,19 @@ void MarkerBuilder::build(const World& world, const std::string& frame_id, const
     m.colors.insert(m.colors.end(), 3, m.color);
   }
 
-  for (int n = 0; n < model.node_count(); ++n) {
+  for (Eigen::Index n = 0; n < x.cols(); ++n) {
     const auto k = static_cast<std::size_t>(n);
-    if (!s.alive[k]) continue;
-    const Eigen::Vector3d x = s.x.col(n);
-    if (!x.allFinite()) continue;
+    if (!in.alive[k]) continue;
+    const Eigen::Vector3d p3 = x.col(n);
+    if (!p3.allFinite()) continue;
     const auto b = static_cast<std::size_t>(node_body_[k]);
-    const geometry_msgs::Point p = to_point(x);
-    nodes[b].points.push_back(p);
-    if (s.pinned[k]) pinned[b].points.push_back(p);
-    if (s.grabbed[k]) grabbed[b].points.push_back(p);
+    const geometry_msgs::Point p = to_point(p3);
+    list(b, kNodes).points.push_back(p);
+    if (in.pinned[k]) list(b, kPinned).points.push_back(p);
+    if (in.grabbed[k]) list(b, kGrabbed).points.push_back(p);
   }
 
-  for (std::size_t b = 0; b < nb; ++b) {
-    finish(springs[b], out);
-    finish(surface[b], out);
-    finish(nodes[b], out);
-    finish(pinned[b], out);
-    finish(grabbed[b], out);
-  }
+  for (std::size_t m = first; m < out.markers.size(); ++m) finish(out.markers[m]);
 }
 
 }  // namespace ros_layer

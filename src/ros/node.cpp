@@ -178,7 +178,7 @@ void SimulationNode::swap_in(std::unique_ptr<World> world, const std::string& pa
   scene_fixed_dt_ = !world_->time_step_auto();
   MarkerStyle style;
   style.strain_color_scale = params_.strain_color_scale;
-  markers_ = std::make_unique<MarkerBuilder>(world_->model(), style);
+  markers_ = std::make_shared<const MarkerBuilder>(world_->model(), style);
   interaction_->set_world(*world_, *markers_, frame_id_);
   tuning_->set_world(*world_);  // one ~tuning/<body> per body; the new scene's values shown
   scene_changed_ = true;
@@ -561,20 +561,30 @@ void SimulationNode::publish_state(const ros::Time& stamp) {
   loop.outer_step_s = params_.outer_step_s;
   loop.real_time_factor = measured_rtf_;
   loop.paused = paused_;
-  if (!fill_snapshot(*world_, loop, frame_id_, snapshot_)) {
+  // Copied here, serialised and sent on the output thread.
+  if (!fill_snapshot(*world_, loop, frame_id_, output_.state_slot())) {
     ROS_ERROR_THROTTLE(2.0, "state has non-finite values: not published");
     return;
   }
-  state_pub_.publish(snapshot_, stamp);
+  output_.queue_state(stamp);
 }
 
 void SimulationNode::publish_markers(const ros::Time& stamp) {
   // Markers are only built while someone subscribes.
   if (markers_pub_.getNumSubscribers() == 0) return;
-  markers_->build(*world_, frame_id_, stamp, scene_changed_, marker_array_);
-  append_obstacle_markers(*world_, frame_id_, stamp, marker_array_);
+  // Copied here, built and sent on the output thread; skipped (and counted) while the previous
+  // frame is still being built.
+  MarkerFrame* frame = output_.marker_slot();
+  if (frame == nullptr) return;
+  frame->builder = markers_;
+  capture(*world_, frame->input);
+  frame->frame_id = frame_id_;
+  frame->stamp = stamp;
+  frame->delete_all_first = scene_changed_;
+  frame->extra.markers.clear();
+  append_obstacle_markers(*world_, frame_id_, stamp, frame->extra);
   scene_changed_ = false;
-  markers_pub_.publish(marker_array_);
+  output_.queue_markers();
 }
 
 void SimulationNode::publish_tf(const ros::Time& stamp) {
@@ -664,6 +674,7 @@ void SimulationNode::run() {
   wall_anchor_ = window_start_ = start;
   clock_anchor_s_ = window_clock_s_ = clock_s_;
   next_state_ = next_markers_ = next_interaction_ = next_diagnostics_ = next_clock_ = start;
+  output_.start(&state_pub_, &markers_pub_);
   while (!shutdown_requested()) {
     // Every callback (services, marker feedback, /clock) runs here, between two steps.
     ros::spinOnce();
@@ -696,6 +707,7 @@ void SimulationNode::run() {
     publish_outputs(now);
     pace();
   }
+  output_.stop();
 }
 
 void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
@@ -738,6 +750,9 @@ void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat)
   stat.add("last recovery", last_recovery_);
   stat.add("fell behind real time", lag_events_);
   stat.add("rejected feedback", interaction_->rejected_feedback());
+  stat.add("states published", output_.published_states());
+  stat.add("marker frames published", output_.published_marker_frames());
+  stat.add("marker frames skipped (output thread busy)", output_.skipped_marker_frames());
   stat.add("live nodes", d.live_nodes);
   stat.add("live springs", d.live_springs);
   stat.add("kinetic energy [J]", d.kinetic_energy_j);

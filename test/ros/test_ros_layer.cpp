@@ -112,6 +112,52 @@ TEST(Markers, CutRemovesTouchingSpringsAndGrabIsHighlighted) {
   EXPECT_EQ(m["sheet/grabbed"].points.size(), 1u);
 }
 
+// The output thread builds into the same array at 30 Hz: a second build of the same scene must
+// reuse the point lists (no reallocation) and give the same markers as a fresh array; a
+// captured input must give what the World gives.
+TEST(Markers, RebuildReusesTheListsAndMatchesAFreshBuild) {
+  mss::World world = make_world();
+  rl::MarkerBuilder builder(world.model(), rl::MarkerStyle{});
+  visualization_msgs::MarkerArray reused;
+  builder.build(world, "lab", ros::Time(1), true, reused);  // DELETEALL first, then not
+  builder.build(world, "lab", ros::Time(1), false, reused);
+  ASSERT_EQ(reused.markers.size(), 10u);
+  const geometry_msgs::Point* springs = reused.markers[0].points.data();
+  const geometry_msgs::Point* surface = reused.markers[1].points.data();
+  ASSERT_EQ(reused.markers[0].ns, "sheet/springs");
+  ASSERT_GT(reused.markers[0].points.size(), 0u);
+  const double z0 = world.state().x(2, 8);
+  ASSERT_EQ(world.step_n(5), 5);
+  rl::MarkerInput in;
+  rl::capture(world, in);
+  builder.build(in, "lab", ros::Time(2), false, reused);
+  EXPECT_EQ(reused.markers[0].points.data(), springs);
+  EXPECT_EQ(reused.markers[1].points.data(), surface);
+  visualization_msgs::MarkerArray fresh;
+  builder.build(world, "lab", ros::Time(2), false, fresh);
+  ASSERT_EQ(fresh.markers.size(), reused.markers.size());
+  for (std::size_t k = 0; k < fresh.markers.size(); ++k) {
+    const Marker& a = fresh.markers[k];
+    const Marker& b = reused.markers[k];
+    EXPECT_EQ(a.ns, b.ns);
+    EXPECT_EQ(a.type, b.type);
+    EXPECT_EQ(a.action, b.action);
+    EXPECT_EQ(a.header.stamp, b.header.stamp);
+    EXPECT_DOUBLE_EQ(a.scale.x, b.scale.x);
+    ASSERT_EQ(a.points.size(), b.points.size()) << a.ns;
+    ASSERT_EQ(a.colors.size(), b.colors.size()) << a.ns;
+    for (std::size_t p = 0; p < a.points.size(); ++p) {
+      EXPECT_EQ(a.points[p].x, b.points[p].x);
+      EXPECT_EQ(a.points[p].z, b.points[p].z);
+    }
+    for (std::size_t c = 0; c < a.colors.size(); ++c) EXPECT_EQ(a.colors[c].g, b.colors[c].g);
+  }
+  // The rebuilt nodes are the World's now, and they moved.
+  ASSERT_EQ(reused.markers[2].ns, "sheet/nodes");
+  EXPECT_EQ(reused.markers[2].points[8].z, world.state().x(2, 8));
+  EXPECT_NE(world.state().x(2, 8), z0);
+}
+
 TEST(Markers, StrainColours) {
   mss::World world = make_world();
   rl::MarkerBuilder builder(world.model(), rl::MarkerStyle{});

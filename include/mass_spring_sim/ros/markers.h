@@ -7,11 +7,16 @@
 //   <body>/pinned   SPHERE_LIST of the pinned nodes, larger, in a distinct colour
 //   <body>/grabbed  SPHERE_LIST of the grabbed nodes, highlighted
 // A list that becomes empty (all pins released, everything cut) is sent as DELETE, so cut parts
-// disappear. Read-only: builds messages from a const World, no physics.
+// disappear. Read-only, no physics: build() reads a MarkerInput, the few arrays of a World that
+// markers show, which capture() copies out on the node's loop thread so that the output thread
+// (output_thread.h) can build and publish while the World steps on.
 #pragma once
 
 #include <visualization_msgs/MarkerArray.h>
 
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -19,6 +24,18 @@
 
 namespace mass_spring_sim {
 namespace ros_layer {
+
+// What the markers of a World are made of, at one instant. Global node indices throughout.
+struct MarkerInput {
+  Eigen::Matrix3Xd x;                                // positions [m], 3 x N
+  std::vector<std::uint8_t> alive, pinned, grabbed;  // shape N
+  std::vector<int> spring_i, spring_j;               // the live springs' ends, shape S'
+  std::vector<double> rest_length_m;                 // their l0 [m], shape S'
+  std::vector<std::array<int, 3>> triangles;         // the live surface triangles
+};
+
+// Copies the arrays markers need out of `world`; no allocation once `out` is sized (same scene).
+void capture(const World& world, MarkerInput& out);
 
 struct MarkerStyle {
   double strain_color_scale = 0.05;  // |strain| at which the colour saturates
@@ -31,7 +48,11 @@ class MarkerBuilder {
 
   // Fills `out` with the markers of every body. `delete_all_first` prepends a DELETEALL (used
   // once after a new scene, so markers of bodies that no longer exist go away).
-  // Non-finite points are left out (never published).
+  // Non-finite points are left out (never published). `out` is reused: with the same scene and
+  // counts, a build allocates nothing (the point and colour lists keep their capacity).
+  void build(const MarkerInput& in, const std::string& frame_id, const ros::Time& stamp,
+             bool delete_all_first, visualization_msgs::MarkerArray& out) const;
+  // capture() then build(), for callers on the World's thread (tests).
   void build(const World& world, const std::string& frame_id, const ros::Time& stamp,
              bool delete_all_first, visualization_msgs::MarkerArray& out) const;
 
@@ -41,6 +62,7 @@ class MarkerBuilder {
 
  private:
   MarkerStyle style_;
+  std::vector<std::string> body_names_;
   std::vector<int> node_body_;           // shape N
   std::vector<double> node_diameter_m_;  // per body
 };

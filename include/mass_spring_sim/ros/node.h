@@ -1,14 +1,16 @@
 // mass_spring_node: the thin ROS class around a World. Parameters in, commands in, messages out;
 // no physics here.
 //
-// Threading assumption: everything runs on ONE thread. run() is a loop of
+// Threading assumption: the World has ONE thread, the loop's. run() is a loop of
 //   ros::spinOnce()  ->  apply queued commands  ->  one outer step  ->  publish  ->  pace
 // Service and interactive-marker callbacks are only ever called from that ros::spinOnce() (the
 // node uses the global callback queue, no AsyncSpinner, and the interactive-marker server has no
 // spin thread), so every callback falls between two steps and the World needs no lock. This is
-// only safe because the node is single-threaded: adding a spinner thread would break it.
-// The one other thread is the tf2_ros::TransformListener's: it only fills tf_buffer_ (which is
-// thread-safe) and never touches the World; the loop reads the buffer between steps.
+// only safe because callbacks run on the loop thread: adding a spinner thread would break it.
+// Two other threads never touch the World: the tf2_ros::TransformListener's only fills
+// tf_buffer_ (thread-safe), which the loop reads between steps; the output thread
+// (output_thread.h) publishes ~state and builds and publishes ~markers from copies that the
+// loop hands it ("publish" above is that copy).
 #pragma once
 
 #include <diagnostic_updater/diagnostic_updater.h>
@@ -43,6 +45,7 @@
 #include "mass_spring_sim/ros/file_access.h"
 #include "mass_spring_sim/ros/interaction.h"
 #include "mass_spring_sim/ros/markers.h"
+#include "mass_spring_sim/ros/output_thread.h"
 #include "mass_spring_sim/ros/params.h"
 #include "mass_spring_sim/ros/snapshot.h"
 #include "mass_spring_sim/ros/state_message.h"
@@ -164,7 +167,7 @@ class SimulationNode {
   std::string scene_path_;
 
   std::unique_ptr<World> world_;
-  std::unique_ptr<MarkerBuilder> markers_;
+  std::shared_ptr<const MarkerBuilder> markers_;  // shared with queued marker frames
   std::unique_ptr<Interaction> interaction_;
   std::unique_ptr<Tuning> tuning_;  // ~tuning and ~tuning/<body> (dynamic_reconfigure)
   bool scene_fixed_dt_ = false;  // the scene fixed dt: keep it, substeps = outer / dt
@@ -172,7 +175,6 @@ class SimulationNode {
   bool paused_ = false;
 
   StatePublisher state_pub_;
-  StateSnapshot snapshot_;
   ros::Publisher markers_pub_;
   ros::Publisher events_pub_;
   ros::Publisher clock_pub_;
@@ -200,7 +202,6 @@ class SimulationNode {
   // (reset and load_scene do not turn it back), it drives /clock and the stamps.
   double clock_s_ = 0.0;
   ros::Time last_tf_stamp_;
-  visualization_msgs::MarkerArray marker_array_;
 
   // Pacing (wall clock): sim seconds since the anchor should take (sim / real_time_factor).
   ros::WallTime wall_anchor_;
@@ -219,6 +220,9 @@ class SimulationNode {
   int last_substeps_ = 1;
 
   ros::WallTime next_state_, next_markers_, next_interaction_, next_diagnostics_, next_clock_;
+
+  // Last member: destroyed (stopped) first, before the publishers it uses.
+  OutputThread output_;
 };
 
 }  // namespace ros_layer
