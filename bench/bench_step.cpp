@@ -186,6 +186,14 @@ double max_displacement(const mss::World& w) {
   return (w.state().x - w.model().initial_positions).colwise().norm().maxCoeff();
 }
 
+// What the checks found wrong (printed as NO / OFF / DOES NOT MOVE); main() fails the run then:
+// figures of a wrong or frozen step are not figures.
+int g_failed_checks = 0;
+const char* verdict(bool ok, const char* yes, const char* no) {
+  if (!ok) ++g_failed_checks;
+  return ok ? yes : no;
+}
+
 void run_checks() {
   std::printf("== checks (same physics; numbers are positions in m) ==\n");
   {
@@ -234,7 +242,7 @@ void run_checks() {
     std::printf(
         "cloth %dx%d, %d steps: probe_f64 max displacement %.6f; |probe_f32 - probe_f64| max "
         "%.3g (%.2g of it); 2 threads == 1 thread bitwise: %s\n",
-        n, n, steps, disp, d_float, d_float / disp, same ? "yes" : "NO");
+        n, n, steps, disp, d_float, d_float / disp, verdict(same, "yes", "NO"));
   }
   {
     // Our fast path against the general double-precision path (float forces, 128^2): positions
@@ -251,12 +259,14 @@ void run_checks() {
     std::printf(
         "cloth %dx%d, %d steps (%.3g s): fast path %s, max displacement %.6f; |fast - general| "
         "max %.3g (%.2g of it)\n",
-        n, n, steps, steps * f.time_step_s(), f.fast_path_active() ? "on" : "OFF",
+        n, n, steps, steps * f.time_step_s(), verdict(f.fast_path_active(), "on", "OFF"),
         max_displacement(d), dx, dx / max_displacement(d));
   }
   for (int n : {128, 256, 512}) {
     // Our step on two threads against one: positions and velocities must be bitwise equal.
-    const int steps = n >= 512 ? 100 : 300;
+    // Enough steps for the pins' disturbance (one row per step at most) to cross the block
+    // boundary at row n / 2, so the springs across it carry more than the free fall.
+    const int steps = n / 2 + 100;
     mss::World w1 = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
     mss::World w2 = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
     if (!w2.set_threads(2)) std::abort();
@@ -268,7 +278,7 @@ void run_checks() {
                       w1.state().x_prev == w2.state().x_prev;
     std::printf("cloth %dx%d, %d steps: ours 2 threads == 1 thread bitwise: %s (max displacement "
                 "%.6f)\n",
-                n, n, steps, same ? "yes" : "NO", max_displacement(w1));
+                n, n, steps, verdict(same, "yes", "NO"), max_displacement(w1));
   }
   for (int n : {32, 64}) {
     mss::World w = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
@@ -287,7 +297,7 @@ void run_checks() {
       const double d = b.max_displacement_m(&finite);
       std::printf("  %-28s substeps %d, free-edge dz %.6f, max displacement %.6f, finite %s%s\n",
                   mss::bench::bullet_mode_name(mode).c_str(), substeps, b.free_edge_dz_m(), d,
-                  finite ? "yes" : "NO", d < 1e-4 ? "  <-- DOES NOT MOVE" : "");
+                  verdict(finite, "yes", "NO"), verdict(d >= 1e-4, "", "  <-- DOES NOT MOVE"));
     }
   }
   std::fflush(stdout);
@@ -435,5 +445,10 @@ int main(int argc, char** argv) {
   benchmark::RunSpecifiedBenchmarks(&reporter);
   reporter.print_ratios();
   benchmark::Shutdown();
+  if (g_failed_checks > 0) {
+    std::fprintf(stderr, "mss_bench_step: %d check(s) failed (NO / OFF / DOES NOT MOVE above)\n",
+                 g_failed_checks);
+    return 1;
+  }
   return 0;
 }

@@ -23,6 +23,12 @@ namespace {
 //   the limit is up to 4x off, so the margin is wide) (kinetic + elastic + m |g| L, L the size of
 //   the body) is blow-up, even when the geometric nonlinearity saturates the growth.
 constexpr int kCheckEvery = 32;
+// The energy-from-nowhere bound needs the elastic energy, a pass over every spring that costs
+// about five steps of the grid fast path (a 128^2 cloth: ~250 us against ~110 us a step), and
+// it ran on one thread while the step ran on two. Only every kTotalEnergyEvery-th check
+// (every 128 steps) evaluates it: a gain that is slow is not urgent, and a fast one trips the
+// growth rate, which every check still tests (a kinetic-energy pass over the nodes).
+constexpr int kTotalEnergyEvery = 4;
 // Largest factor set_spring_scale() takes on a body's stiffness or damping. omega_max grows as
 // sqrt(k) and the damped limit (Eq. 9 with the correction) shrinks as 1/xi for large xi, so a
 // factor of 1e6 already divides the critical step by 1e3 (stiffness) or more (damping): beyond
@@ -297,8 +303,7 @@ void World::take_energy_reference() {
                        mass * model_.settings.gravity_m_per_s2.norm() * size + kEnergyFloorJ;
 }
 
-std::string World::check_energy() {
-  std::ostringstream m;
+std::string World::check_energy(bool total) {
   const double ke = kinetic_energy(model_, state_);
   if (last_check_energy_j_ > kEnergyFloorJ && ke > kGrowthFactor * last_check_energy_j_) {
     ++growth_checks_;
@@ -307,6 +312,7 @@ std::string World::check_energy() {
   }
   last_check_energy_j_ = ke;
   if (growth_checks_ >= kGrowthChecks) {
+    std::ostringstream m;
     m << "energy growth: kinetic energy rose more than " << kGrowthFactor << "x in each of "
       << kGrowthChecks << " checks " << kCheckEvery << " steps apart (now " << ke << " J)";
     return m.str();
@@ -319,8 +325,10 @@ std::string World::check_energy() {
     take_energy_reference();
     return {};
   }
+  if (!total) return {};
   const double gain = check_total_energy_j(ke) - reference_energy_j_;
   if (gain > kEnergyGainFactor * reference_scale_j_) {
+    std::ostringstream m;
     m << "energy growth: total energy rose by " << gain << " J with nothing doing work (reference "
       << reference_energy_j_ << " J, scale " << reference_scale_j_ << " J)";
     return m.str();
@@ -348,8 +356,11 @@ bool World::step() {
   if (!finite) {
     reason = "non-finite position";
   } else if (state_.step % kCheckEvery == 0) {
-    reason = check_energy();
-    if (reason.empty() && growth_checks_ == 0) {
+    // A snapshot only of a state that passed every test, so a roll-back never lands on a
+    // state whose energy had not been checked.
+    const bool total = state_.step % (kCheckEvery * kTotalEnergyEvery) == 0;
+    reason = check_energy(total);
+    if (reason.empty() && growth_checks_ == 0 && total) {
       take_snapshot();
       instability_.unstable = false;
     }

@@ -256,9 +256,11 @@ class World {
   double dt_s_ = 1e-3;
   // Blow-up detection (world.cpp, check_energy): kinetic-energy growth rate, and total energy
   // gained without anything doing work, against the reference taken after the last operation.
-  std::string check_energy();
+  // `total`: also the total-energy bound (a pass over the springs); step() asks for it on
+  // every kTotalEnergyEvery-th check only.
+  std::string check_energy(bool total = true);
   // Diagnostics::total_energy_j() of the state, bit for bit, from the kinetic energy the check
-  // has already summed (no strain, no counts: the check runs every 32 steps).
+  // has already summed (no strain, no counts: it runs every 128 steps).
   double check_total_energy_j(double kinetic_energy_j) const;
   void reset_energy_reference();
   void take_energy_reference();
