@@ -148,6 +148,32 @@ TEST(StateHash, EveryBitOfTheStateCounts) {
   EXPECT_NE(hash(11), hash(10));  // trailing zero byte vs none
 }
 
+// Recorded hashes (bags of ~events, state files' fingerprints and checksums) stay valid only
+// while both hashes give the same bits: one fixed input through every helper, with the values
+// the hashes gave before WordHash and Fnv1a shared their helpers. The 3 flag bytes take
+// WordHash's tail path.
+template <typename Hash>
+std::uint64_t pinned_input_hash() {
+  Hash h;
+  Eigen::Matrix3Xd m(3, 2);
+  m << 0.5, -1.25, 2.0, 0.0, 3.75, -0.0;
+  h.matrix(m);
+  h.array(std::vector<double>{1.0, 2.5, -3.0});
+  h.array(std::vector<unsigned char>{1, 0, 1});
+  h.value(std::int64_t{42});
+  h.value(0.125);
+  return h.get();
+}
+
+TEST(StateHash, KnownValuesOfAFixedInputDoNotChange) {
+  EXPECT_EQ(pinned_input_hash<WordHash>(), 0xeda27c5c882307d4ull);
+  EXPECT_EQ(pinned_input_hash<Fnv1a>(), 0xafd99a74e5b44d87ull);
+  Fnv1a text;
+  text.text("safety_factor");
+  EXPECT_EQ(text.get(), 0x41bff752202e2232ull);
+  EXPECT_EQ(WordHash().get(), 1469598103934665603ull);  // the start value, of no input
+}
+
 TEST(Determinism, ThreeRunsAndTwoThreadCountsGiveTheSameBitsUnderEveryIntegrator) {
   for (IntegratorType t : kAll) {
     std::vector<std::uint64_t> hashes;

@@ -12,32 +12,48 @@
 
 namespace mass_spring_sim {
 
-class Fnv1a {
+// The starting value of both hashes. Not the published FNV offset basis (14695981039346656037):
+// one digit short. Kept as it is, since every state file's fingerprint and checksum and every
+// recorded state hash depend on it (test/core/test_replay.cpp pins values).
+inline constexpr std::uint64_t kHashStart = 1469598103934665603ull;
+inline constexpr std::uint64_t kFnvPrime = 1099511628211ull;
+
+// What both hashes feed in the same way: a plain value, a vector's elements, a 3xN matrix, as
+// their bytes. Derived provides bytes(data, n), the mixing step.
+template <typename Derived>
+class HashInput {
+ public:
+  template <typename T>
+  void value(const T& v) {
+    self().bytes(&v, sizeof v);
+  }
+  template <typename T>
+  void array(const std::vector<T>& v) {
+    self().bytes(v.data(), sizeof(T) * v.size());
+  }
+  void matrix(const Eigen::Matrix3Xd& m) { self().bytes(m.data(), sizeof(double) * m.size()); }
+  std::uint64_t get() const { return h_; }
+
+ protected:
+  std::uint64_t h_ = kHashStart;
+
+ private:
+  Derived& self() { return static_cast<Derived&>(*this); }
+};
+
+class Fnv1a : public HashInput<Fnv1a> {
  public:
   void bytes(const void* data, std::size_t n) {
     const unsigned char* p = static_cast<const unsigned char*>(data);
     for (std::size_t k = 0; k < n; ++k) {
       h_ ^= p[k];
-      h_ *= 1099511628211ull;  // FNV prime
+      h_ *= kFnvPrime;
     }
   }
-  template <typename T>
-  void value(const T& v) {
-    bytes(&v, sizeof v);
-  }
-  template <typename T>
-  void array(const std::vector<T>& v) {
-    bytes(v.data(), sizeof(T) * v.size());
-  }
-  void matrix(const Eigen::Matrix3Xd& m) { bytes(m.data(), sizeof(double) * m.size()); }
   void text(const std::string& s) {
     value(s.size());
     bytes(s.data(), s.size());
   }
-  std::uint64_t get() const { return h_; }
-
- private:
-  std::uint64_t h_ = 1469598103934665603ull;  // FNV offset basis
 };
 
 // The same idea a 64-bit word at a time (h = (h xor w) * prime, then h xor= h >> 29), eight
@@ -45,7 +61,7 @@ class Fnv1a {
 // ~state message (3 x 4 doubles per node). Each step is a bijection of h, so two inputs of the
 // same length that differ in one word always hash differently. Not the bytes of Fnv1a: files
 // (fingerprint, checksum) keep that one.
-class WordHash {
+class WordHash : public HashInput<WordHash> {
  public:
   void bytes(const void* data, std::size_t n) {
     const unsigned char* p = static_cast<const unsigned char*>(data);
@@ -62,23 +78,12 @@ class WordHash {
       mix(n - k);
     }
   }
-  template <typename T>
-  void value(const T& v) {
-    bytes(&v, sizeof v);
-  }
-  template <typename T>
-  void array(const std::vector<T>& v) {
-    bytes(v.data(), sizeof(T) * v.size());
-  }
-  void matrix(const Eigen::Matrix3Xd& m) { bytes(m.data(), sizeof(double) * m.size()); }
-  std::uint64_t get() const { return h_; }
 
  private:
   void mix(std::uint64_t w) {
-    h_ = (h_ ^ w) * 1099511628211ull;
+    h_ = (h_ ^ w) * kFnvPrime;
     h_ ^= h_ >> 29;
   }
-  std::uint64_t h_ = 1469598103934665603ull;
 };
 
 }  // namespace mass_spring_sim
