@@ -22,6 +22,7 @@ never showed both step paths (grid fast path and general) on two threads, or the
 answering.
 """
 import json
+import os
 import random
 import sys
 import threading
@@ -32,7 +33,7 @@ import tf2_ros
 from dynamic_reconfigure.msg import Config, DoubleParameter, StrParameter
 from dynamic_reconfigure.srv import Reconfigure
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Point, Pose, TransformStamped
+from geometry_msgs.msg import Point, TransformStamped
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import InteractiveMarkerFeedback as Feedback
 from visualization_msgs.msg import InteractiveMarkerUpdate, MarkerArray
@@ -40,6 +41,10 @@ from visualization_msgs.msg import InteractiveMarkerUpdate, MarkerArray
 from mass_spring_sim.msg import Event, State
 from mass_spring_sim.srv import (Attach, Cut, Detach, Grab, LoadScene, LoadState, NearestNode,
                                  Pin, Release, SaveState, SetIntegrator, Step)
+
+# The message builders the rostests use (test/ros/mss_test_util.py).
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'ros'))
+from mss_test_util import feedback, pose_at  # noqa: E402
 
 N = '/mass_spring_node'
 NODES = 144  # tsan_cloth.yaml: 12 x 12
@@ -55,13 +60,6 @@ class Counts(object):
     def add(self, key, n=1):
         with self._lock:
             self.values[key] = self.values.get(key, 0) + n
-
-
-def pose_at(x, y, z):
-    p = Pose()
-    p.position.x, p.position.y, p.position.z = x, y, z
-    p.orientation.w = 1.0
-    return p
 
 
 def random_point(rng, spread=0.3):
@@ -87,7 +85,7 @@ class Load(object):
         for name in names:
             rospy.wait_for_service(N + '/' + name, timeout=120.0)
         self.srv = {name: rospy.ServiceProxy(N + '/' + name, t) for name, t in names.items()}
-        self.feedback = rospy.Publisher(N + '/interaction/feedback', Feedback, queue_size=100)
+        self.feedback_pub = rospy.Publisher(N + '/interaction/feedback', Feedback, queue_size=100)
         self.subs = [
             rospy.Subscriber(N + '/state', State, lambda m: self.received.add('state')),
             rospy.Subscriber(N + '/markers', MarkerArray, lambda m: self.received.add('markers')),
@@ -177,19 +175,9 @@ class Load(object):
 
     # --- interactive-marker feedback -------------------------------------------------------------
     def send(self, event, marker='cloth', pose=None, point=None, entry=0):
-        f = Feedback()
-        f.header.frame_id = 'world'
+        f = feedback(event, pose=pose, point=point, entry=entry, marker=marker)
         f.header.stamp = rospy.Time.now()
-        f.client_id = '/rviz/InteractiveMarkers'
-        f.marker_name = marker
-        f.control_name = 'drag'
-        f.event_type = event
-        f.pose = pose if pose is not None else pose_at(0.0, 0.0, 0.0)
-        f.menu_entry_id = entry
-        if point is not None:
-            f.mouse_point = point
-            f.mouse_point_valid = True
-        self.feedback.publish(f)
+        self.feedback_pub.publish(f)
         self.sent.add('feedback')
 
     def feedback_loop(self, seed):
