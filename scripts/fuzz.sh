@@ -13,8 +13,9 @@
 # Exit status: 0 when nothing was found, 1 on a finding or a failed build.
 set -uo pipefail
 
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-export PATH="/usr/bin:/bin:/usr/sbin:/sbin:${PATH}"
+# ROOT, PATH and clang_build.
+# shellcheck source-path=SCRIPTDIR source=lib/clang_build.sh
+source "$(dirname "${BASH_SOURCE[0]}")/lib/clang_build.sh"
 BUILD="${MSS_SANITIZE_BUILD:-${ROOT}/.ws/sanitize}"
 
 junit=""
@@ -59,9 +60,7 @@ PY
 
 mkdir -p "${BUILD}"
 echo "[fuzz] building fuzz_scene (clang, ASan + UBSan + libFuzzer) in ${BUILD#"${ROOT}/"}"
-if ! { nice cmake -S "${ROOT}/fuzz" -B "${BUILD}" -DCMAKE_CXX_COMPILER=clang++ \
-         -DCMAKE_BUILD_TYPE=RelWithDebInfo > "${BUILD}/fuzz_build.log" 2>&1 &&
-       nice cmake --build "${BUILD}" --target fuzz_scene -j"$(nproc)" >> "${BUILD}/fuzz_build.log" 2>&1; }; then
+if ! clang_build "${ROOT}/fuzz" "${BUILD}" RelWithDebInfo "${BUILD}/fuzz_build.log" fuzz_scene; then
   tail -n 30 "${BUILD}/fuzz_build.log"
   echo "[fuzz] build failed (log: ${BUILD}/fuzz_build.log)"
   write_junit 1 0 "building fuzz_scene failed" "${BUILD}/fuzz_build.log"

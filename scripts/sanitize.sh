@@ -11,8 +11,9 @@
 # Exit status: non-zero when anything failed.
 set -uo pipefail
 
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-export PATH="/usr/bin:/bin:/usr/sbin:/sbin:${PATH}"
+# ROOT, PATH and clang_build.
+# shellcheck source-path=SCRIPTDIR source=lib/clang_build.sh
+source "$(dirname "${BASH_SOURCE[0]}")/lib/clang_build.sh"
 BUILD="${MSS_SANITIZE_BUILD:-${ROOT}/.ws/sanitize}"
 RESULTS="${1:-${ROOT}/.ws/build/test_results}"
 OUT="${RESULTS}/mass_spring_sim"
@@ -41,9 +42,7 @@ PY
 status=0
 log="${BUILD}/sanitize_build.log"
 echo "[sanitize] building the core tests with clang, ASan + UBSan (in ${BUILD#"${ROOT}/"})"
-if nice cmake -S "${ROOT}/fuzz" -B "${BUILD}" -DCMAKE_CXX_COMPILER=clang++ \
-     -DCMAKE_BUILD_TYPE=RelWithDebInfo > "${log}" 2>&1 &&
-   nice cmake --build "${BUILD}" --target test_core_asan -j"$(nproc)" >> "${log}" 2>&1; then
+if clang_build "${ROOT}/fuzz" "${BUILD}" RelWithDebInfo "${log}" test_core_asan; then
   xml="${OUT}/gtest-test_core_asan.xml"
   rm -f "${xml}"
   run_log="${BUILD}/test_core_asan.log"

@@ -18,8 +18,9 @@
 # Exit status: non-zero when anything failed.
 set -uo pipefail
 
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-export PATH="/usr/bin:/bin:/usr/sbin:/sbin:${PATH}"
+# ROOT, PATH and clang_build.
+# shellcheck source-path=SCRIPTDIR source=lib/clang_build.sh
+source "$(dirname "${BASH_SOURCE[0]}")/lib/clang_build.sh"
 BUILD="${MSS_TSAN_BUILD:-${ROOT}/.ws/tsan}"
 RESULTS="${1:-${ROOT}/.ws/build/test_results}"
 OUT="${RESULTS}/mass_spring_sim"
@@ -71,9 +72,8 @@ if [ "${NODE_SECONDS}" != "0" ]; then
 fi
 log="${BUILD}/tsan_build.log"
 echo "[tsan] building with clang, -fsanitize=thread (in ${BUILD#"${ROOT}/"})"
-if ! { nice cmake -S "${ROOT}/fuzz/tsan" -B "${BUILD}" -DCMAKE_CXX_COMPILER=clang++ \
-         -DCMAKE_BUILD_TYPE=Release -DMSS_GENERATED_INCLUDE="${generated}" > "${log}" 2>&1 &&
-       nice cmake --build "${BUILD}" -j"$(nproc)" >> "${log}" 2>&1; }; then
+if ! clang_build "${ROOT}/fuzz/tsan" "${BUILD}" Release "${log}" "" \
+       -DMSS_GENERATED_INCLUDE="${generated}"; then
   tail -n 30 "${log}"
   junit "${OUT}/tsan-build.xml" tsan_build tsan_build "building the ThreadSanitizer targets failed" "${log}"
   echo "[tsan] build failed (log: ${log#"${ROOT}/"})"
@@ -146,8 +146,8 @@ if [ "${NODE_SECONDS}" != "0" ]; then
       "the node needs the catkin build first (generated headers in ${DEVEL#"${ROOT}/"}/include)" /dev/null
     status=1
   else
-    # shellcheck disable=SC1091
     set +u
+    # shellcheck disable=SC1091
     source "${DEVEL}/setup.bash"
     set -u
     echo "[tsan] the node under load for ${NODE_SECONDS} s (logs in ${BUILD#"${ROOT}/"}/node/)"
