@@ -5,7 +5,7 @@ gravity: [0.0, 0.0, -9.81]      # m/s^2
 environment_damping: 0.2        # c in C = c*M (paper Eq. 3), 1/s; 0 = no damping pass
 integrator: central_difference  # the paper's explicit scheme (Eqs. 4-11)
 time_step: auto                 # s, or auto = safety_factor * critical time step (Eq. 9)
-safety_factor: 0.9              # fraction of the critical time step used by auto, in (0, 1]
+safety_factor: 0.9              # fraction of the critical time step used by auto, in [0.001, 1]
 max_time_step: 0.001            # s, cap of auto when no spring limits the step
 bodies:
   - name: cloth                 # required, unique; used by services and in marker namespaces

@@ -6,7 +6,7 @@ gravity: [0.0, 0.0, 0.0]        # m/s^2: off, so the free cube stays in view
 environment_damping: 0.5        # c in C = c*M (paper Eq. 3), 1/s
 integrator: central_difference  # the paper's explicit scheme (Eqs. 4-11)
 time_step: auto                 # s, or auto = safety_factor * critical time step (Eq. 9)
-safety_factor: 0.9              # fraction of the critical time step used by auto, in (0, 1]
+safety_factor: 0.9              # fraction of the critical time step used by auto, in [0.001, 1]
 bodies:
   - name: cube                  # required, unique
     type: cube                  # required

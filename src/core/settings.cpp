@@ -64,6 +64,20 @@ std::string integrator_names() {
   return out;
 }
 
+Status Settings::check_safety_factor(double factor) {
+  std::ostringstream msg;
+  if (!std::isfinite(factor) || factor <= 0.0 || factor > 1.0) {
+    msg << "safety_factor: must be in (0, 1], got " << factor;
+    return Status::error(msg.str());
+  }
+  if (factor < kMinSafetyFactor) {
+    msg << "safety_factor: must be at least " << kMinSafetyFactor
+        << " (the substeps would grow more than 1000 times), got " << factor;
+    return Status::error(msg.str());
+  }
+  return Status::success();
+}
+
 Status Settings::validate() const {
   std::ostringstream msg;
   if (!gravity_m_per_s2.allFinite()) {
@@ -78,10 +92,7 @@ Status Settings::validate() const {
     msg << "time_step: must be > 0 s or 'auto', got " << time_step_s;
     return Status::error(msg.str());
   }
-  if (!std::isfinite(safety_factor) || safety_factor <= 0.0 || safety_factor > 1.0) {
-    msg << "safety_factor: must be in (0, 1], got " << safety_factor;
-    return Status::error(msg.str());
-  }
+  if (Status st = check_safety_factor(safety_factor); !st) return st;
   if (!std::isfinite(max_time_step_s) || max_time_step_s <= 0.0) {
     msg << "max_time_step: must be > 0 s, got " << max_time_step_s;
     return Status::error(msg.str());

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "mass_spring_sim/core/hash.h"
+#include "mass_spring_sim/core/settings.h"
 
 namespace mass_spring_sim {
 
@@ -192,6 +193,8 @@ Status decode(const Model& model, const std::string& bytes, WorldState* out) {
   r.value(&w.reference_scale_j);
   r.value(&w.instability_events);
   if (!r.ok() || r.position() != bytes.size() - 8) return Status::error("malformed (layout)");
+  // The range of scenes and live tuning; World::set_state checks the other values.
+  if (Status st = Settings::check_safety_factor(w.safety_factor); !st) return st;
   *out = std::move(w);
   return Status::success();
 }

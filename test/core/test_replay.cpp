@@ -284,6 +284,33 @@ TEST_F(StateFileOnDisk, RoundTripAndRefusals) {
   std::string version = bytes;
   version[8] = 7;
   refused(write("version.state", version), "version 7, this build reads version 1", kScene);
+
+  // A safety factor below the range of scenes and live tuning, with a valid checksum: refused
+  // naming the field and the value (it used to be taken: set_state accepts (0, 1]).
+  World tuned(model_from_yaml(kScene));
+  const double marker = 0.8765432101234567;  // a value no other field of the file has
+  ASSERT_TRUE(tuned.set_safety_factor(marker));
+  const std::string tuned_file = path("tuned.state");
+  ASSERT_TRUE(save_state_file(tuned, tuned_file));
+  std::string tiny;
+  {
+    std::ifstream in(tuned_file, std::ios::binary);
+    tiny.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const std::string at(reinterpret_cast<const char*>(&marker), sizeof marker);
+  const std::size_t where = tiny.find(at);
+  ASSERT_NE(where, std::string::npos);
+  ASSERT_EQ(tiny.find(at, where + 1), std::string::npos);
+  const double small = 1e-4;
+  tiny.replace(where, sizeof small, reinterpret_cast<const char*>(&small), sizeof small);
+  Fnv1a sum;
+  sum.bytes(tiny.data(), tiny.size() - 8);
+  const std::uint64_t checksum = sum.get();
+  tiny.replace(tiny.size() - 8, 8, reinterpret_cast<const char*>(&checksum), 8);
+  refused(write("tiny_safety.state", tiny),
+          "safety_factor: must be at least 0.001 (the substeps would grow more than 1000 times), "
+          "got 0.0001",
+          kScene);
 }
 
 TEST(SetState, BadInputIsRefusedNamingTheFieldAndChangesNothing) {

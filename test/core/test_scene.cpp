@@ -2,6 +2,10 @@
 // names the key, the value and the line.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+#include <string>
+
 #include "test_util.h"
 
 namespace mass_spring_sim {
@@ -127,6 +131,33 @@ INSTANTIATE_TEST_SUITE_P(
         BadScene{"bodies:\n  - {name: c, type: cloth, rows: 3, cols: 3, mass: 1, stiffness: 1,"
                  " size: [1, 0]}\n",
                  {"bodies[0].size[1]", "must be > 0 m, got 0"}}));
+
+// The safety factor has one range everywhere, [0.001, 1]: scene files, state files and live
+// tuning (a factor of 1e-300 once asked for 2^31 - 1 substeps per outer step), with the same
+// messages as World::check_safety_factor.
+TEST(SceneSettings, SafetyFactorHasTheRangeOfLiveTuning) {
+  const std::string rope = "bodies: [{name: r, type: rope, nodes: 2, node_mass: 1, stiffness: 1}]\n";
+  const std::string tiny = scene_error("safety_factor: 1e-4\n" + rope);
+  EXPECT_EQ(tiny, "inline.yaml:1: safety_factor: must be at least 0.001 (the substeps would grow "
+                  "more than 1000 times), got 0.0001");
+  const std::string far = scene_error("frame_id: world\nsafety_factor: 1e-300\n" + rope);
+  EXPECT_EQ(far.rfind("inline.yaml:2: safety_factor: must be at least 0.001", 0), 0u) << far;
+  EXPECT_EQ(scene_error("safety_factor: 1.5\n" + rope),
+            "inline.yaml:1: safety_factor: must be in (0, 1], got 1.5");
+  EXPECT_NE(scene_error("safety_factor: 0\n" + rope), "");
+  EXPECT_EQ(scene_error("safety_factor: 0.001\n" + rope), "");  // both ends are in
+  EXPECT_EQ(scene_error("safety_factor: 1\n" + rope), "");
+  const double inf = std::numeric_limits<double>::infinity();
+  for (double f : {std::nan(""), -inf, -1.0, -0.0, 0.0, std::numeric_limits<double>::denorm_min(),
+                   1e-300, 1e-4, 9.99e-4, 1e-3, 0.5, 1.0, 1.0000001, 1.5, inf}) {
+    const Status settings = Settings::check_safety_factor(f), world = World::check_safety_factor(f);
+    EXPECT_EQ(settings.ok, world.ok) << f;
+    EXPECT_EQ(settings.message, world.message) << f;
+    Settings s;
+    s.safety_factor = f;
+    EXPECT_EQ(s.validate().message, settings.message) << f;
+  }
+}
 
 TEST(SceneFile, MissingFileIsAnError) {
   try {

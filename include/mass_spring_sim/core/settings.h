@@ -48,6 +48,7 @@ struct Settings {
   // Time step in seconds; <= 0 with time_step_auto = true means safety_factor * dt_cr.
   bool time_step_auto = true;
   double time_step_s = 0.0;
+  // In [kMinSafetyFactor, 1] (check_safety_factor).
   double safety_factor = 0.9;
   TimeStepBound time_step_bound = TimeStepBound::kCurrentConfiguration;
   // Upper bound for an automatic step when the scene has no spring that limits it, and the
@@ -64,6 +65,14 @@ struct Settings {
 
   // Checks every value; the message names the key and the value. Changes nothing.
   Status validate() const;
+
+  // The least safety factor: the automatic step at most 1000 times below that of factor 1 (a
+  // factor of 1e-300, valid in (0, 1], once asked for 2^31 - 1 substeps per outer step and the
+  // node's loop froze). One range for every way in: scene files (validate), state files
+  // (decode_state) and live tuning (World::check_safety_factor, whose messages are the same).
+  static constexpr double kMinSafetyFactor = 1e-3;
+  // [kMinSafetyFactor, 1]; the message names the field and the value.
+  static Status check_safety_factor(double factor);
 };
 
 }  // namespace mass_spring_sim

@@ -27,7 +27,8 @@ std::size_t max_state_file_bytes(const Model& model);
 // The bytes of the world's state.
 std::string encode_state(const World& world);
 // Decodes bytes written by encode_state for `model`; errors name what is wrong (not a state
-// file, version, byte order, another scene, truncated, checksum). Values are checked by set_state.
+// file, version, byte order, another scene, truncated, checksum, a safety factor outside the
+// range of Settings::check_safety_factor). The other values are checked by set_state.
 Status decode_state(const Model& model, const std::string& bytes, WorldState* out);
 
 // Writes the world's state to `path` (through a temporary file in the same directory, renamed
