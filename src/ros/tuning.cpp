@@ -2,6 +2,8 @@
 
 #include <ros/console.h>
 
+#include <map>
+
 
 namespace mass_spring_sim {
 namespace ros_layer {
@@ -10,26 +12,45 @@ Tuning::Tuning(const ros::NodeHandle& pnh, Hooks hooks) : pnh_(pnh), hooks_(std:
 
 void Tuning::set_world(World& world) {
   world_ = &world;
-  // The bodies of the old scene go; a server per body of the new one. The old servers are gone
-  // (services unadvertised) before the new ones advertise the same names.
-  bodies_.clear();
   const std::vector<Body>& bodies = world.model().bodies;
+  // The servers of the old scene's bodies, by name. Re-creating the server of a body the new
+  // scene has too would take its service away for a while (unadvertised, then the new server's
+  // parameter traffic with the master, then advertised again): calls in flight were dropped and
+  // calls meanwhile found no server, on every ~load_scene, even of the same scene. It stays.
+  std::map<std::string, std::unique_ptr<BodyEntry>> kept;
+  for (std::unique_ptr<BodyEntry>& entry : bodies_) {
+    if (entry) kept[entry->name] = std::move(entry);
+  }
+  bodies_.clear();
+  for (auto it = kept.begin(); it != kept.end();) {  // the bodies gone: their servers go first
+    bool stays = false;
+    for (const Body& body : bodies) stays = stays || body.name == it->first;
+    it = stays ? std::next(it) : kept.erase(it);
+  }
   for (std::size_t b = 0; b < bodies.size(); ++b) {
-    auto entry = std::make_unique<BodyEntry>();
-    try {
-      entry->server = std::make_unique<BodyServer>(
-          entry->mutex, ros::NodeHandle(pnh_, "tuning/" + bodies[b].name));
-    } catch (const ros::InvalidNameException& e) {
-      ROS_WARN("no ~tuning server for body '%s': %s", bodies[b].name.c_str(), e.what());
-      entry.reset();
-    }
-    if (entry) {
-      // The server starts from its defaults or from leftover parameters of an earlier run:
-      // show the values in force before the callback is attached (it is called at once).
-      entry->server->updateConfig(body_in_force(b));
-      entry->server->setCallback([this, b](BodyTuningConfig& config, std::uint32_t level) {
-        on_body(b, config, level);
-      });
+    const std::string& name = bodies[b].name;
+    std::unique_ptr<BodyEntry> entry;
+    if (auto it = kept.find(name); it != kept.end()) {
+      entry = std::move(it->second);
+      entry->server->updateConfig(body_in_force(b));  // the new world's values
+    } else {
+      entry = std::make_unique<BodyEntry>();
+      entry->name = name;
+      try {
+        entry->server =
+            std::make_unique<BodyServer>(entry->mutex, ros::NodeHandle(pnh_, "tuning/" + name));
+      } catch (const ros::InvalidNameException& e) {
+        ROS_WARN("no ~tuning server for body '%s': %s", name.c_str(), e.what());
+        entry.reset();
+      }
+      if (entry) {
+        // The server starts from its defaults or from leftover parameters of an earlier run:
+        // show the values in force before the callback is attached (it is called at once).
+        entry->server->updateConfig(body_in_force(b));
+        entry->server->setCallback([this, name](BodyTuningConfig& config, std::uint32_t level) {
+          on_body(name, config, level);
+        });
+      }
     }
     bodies_.push_back(std::move(entry));
   }
@@ -104,10 +125,13 @@ void Tuning::on_global(TuningConfig& config, std::uint32_t /*level*/) {
   in_callback_ = false;
 }
 
-void Tuning::on_body(std::size_t b, BodyTuningConfig& config, std::uint32_t /*level*/) {
-  if (!world_ || b >= world_->model().bodies.size()) return;
+void Tuning::on_body(const std::string& name, BodyTuningConfig& config, std::uint32_t /*level*/) {
+  if (!world_) return;
+  const std::vector<Body>& bodies = world_->model().bodies;
+  std::size_t b = 0;
+  while (b < bodies.size() && bodies[b].name != name) ++b;
+  if (b == bodies.size()) return;  // not in this scene (its server is removed with the load)
   in_callback_ = true;
-  const std::string& name = world_->model().bodies[b].name;
   const BodyTuningConfig was = body_in_force(b);
   if (config.stiffness_scale != was.stiffness_scale || config.damping_scale != was.damping_scale) {
     // k = stiffness_scale * k_scene [N/m], d = damping_scale * d_scene [N s/m]; the World

@@ -300,6 +300,35 @@ class Watch {
     std::lock_guard<std::mutex> lock(mutex_);
     return last_state_;
   }
+  // The scene in force as ~events tells it: the scene loads seen so far, and the body of the
+  // last scene loaded (config/cloth.yaml and config/cube.yaml have one body each, named like
+  // the file; "" for another scene), or before any load the start scene's body (first ~state).
+  struct SceneSeen {
+    std::int64_t loads = 0;
+    std::string body;
+  };
+  SceneSeen scene() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const std::int64_t loads = static_cast<std::int64_t>(loaded_bodies_.size());
+    return {loads, loads > 0 ? loaded_bodies_.back() : start_body_};
+  }
+  // Whether one of the scene loads after the first `loads` loaded a scene with `body` (`with`)
+  // or without it, waiting up to `timeout_s` for its ~events message (which comes a moment
+  // after the node swapped the worlds and the ~tuning/<body> servers).
+  bool loaded_since(std::int64_t loads, bool with, const std::string& body,
+                    double timeout_s) const {
+    const ros::WallTime until = ros::WallTime::now() + ros::WallDuration(timeout_s);
+    for (;;) {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        for (std::size_t k = static_cast<std::size_t>(loads); k < loaded_bodies_.size(); ++k)
+          if ((loaded_bodies_[k] == body) == with) return true;
+      }
+      if (ros::WallTime::now() >= until) return false;
+      ros::WallDuration(0.005).sleep();
+    }
+  }
+
   // "<server> rejected: <field>" -> how many such warnings the node logged.
   std::map<std::string, std::int64_t> rejections() const {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -355,6 +384,8 @@ class Watch {
     sequence("state", s->header.seq);
     last_state_ = s;
     bodies_.insert(s->body_names.begin(), s->body_names.end());
+    if (start_body_.empty() && loaded_bodies_.empty() && s->body_names.size() == 1)
+      start_body_ = s->body_names[0];
   }
   void on_markers(const visualization_msgs::MarkerArray::ConstPtr& a) {
     count("markers", all_finite(a->markers));
@@ -365,6 +396,10 @@ class Watch {
     count("events", all_finite(e->targets) && values_ok && finite(e->sim_time));
     std::lock_guard<std::mutex> lock(mutex_);
     sequence("events", e->header.seq);
+    if (e->what == "load_scene") {
+      const auto has = [&](const char* file) { return e->detail.find(file) != std::string::npos; };
+      loaded_bodies_.push_back(has("cloth.yaml") ? "cloth" : has("cube.yaml") ? "cube" : "");
+    }
   }
   void on_tf(const tf2_msgs::TFMessage::ConstPtr& t) {
     bool ok = true;
@@ -403,6 +438,8 @@ class Watch {
   std::set<std::string> reaction_bodies_;  // main thread only
   std::atomic<std::int64_t> infinite_dt_cr_{0};
   mss::State::ConstPtr last_state_;
+  std::vector<std::string> loaded_bodies_;  // per load_scene event, the body of its scene
+  std::string start_body_;                  // the body of the start scene
 };
 
 // --- what the generator knows about a request, and the verdict ---------------------------------
@@ -456,7 +493,8 @@ struct ServiceRun {
   std::int64_t valid_state = 0;       // built valid, refused for a reason of state
   std::int64_t invalid_named = 0;     // built invalid, refused naming the field at fault
   std::int64_t invalid_state = 0;     // built invalid, refused first for a reason of state
-  std::int64_t not_advertised = 0;    // ~tuning/<body> of a body not in the scene now
+  std::int64_t no_server_absent = 0;  // ~tuning/<body> of a body not in the scene: no server
+  std::int64_t no_server_load = 0;    // ~tuning/<body> gone with a scene load during the call
   std::int64_t call_failed = 0;       // transport failure: the node died or threw
   std::int64_t defects = 0;           // anything else (examples below)
   std::map<std::string, std::int64_t> by_field;  // invalid_named per field
@@ -802,8 +840,11 @@ struct Fuzzer {
 };
 
 // ~tuning or ~tuning/<body> (dynamic_reconfigure/Reconfigure: no message; a rejection is a
-// warning on /rosout, counted by the Watch). A request to the server of a body not in the scene
-// now finds no service: counted apart (the node's other services show whether it is alive).
+// warning on /rosout, counted by the Watch). ~tuning/<body> is judged against the scene in force
+// (Watch::scene, from the load_scene events): the server of a body not in the scene must not
+// answer, the server of the scene's body must, unless a scene load during the call changed
+// that (a load removes the servers of the bodies the new scene lacks and adds its own; the
+// server of a body both scenes have stays, so a reload of the same scene loses no call).
 ServiceRun fuzz_tuning(bool body, int n, std::uint64_t seed, const Watch& watch,
                        bool only_invalid = false,
                        std::map<std::string, std::int64_t>* expected_rejections = nullptr) {
@@ -814,9 +855,9 @@ ServiceRun fuzz_tuning(bool body, int n, std::uint64_t seed, const Watch& watch,
   ros::ServiceClient global = nh.serviceClient<Reconfigure>(kNode + "/tuning/set_parameters", true);
   const auto t0 = std::chrono::steady_clock::now();
   for (std::int64_t k = 0, tries = 0; k < n && ros::ok() && tries < 50LL * n; ++tries) {
-    std::string target, current = "cloth";
-    if (const mss::State::ConstPtr st = watch.last_state(); st && st->body_names.size() == 1)
-      current = st->body_names[0];
+    std::string target;
+    const Watch::SceneSeen scene = watch.scene();
+    const std::string current = scene.body.empty() ? "cloth" : scene.body;
     const TuningRequest t = body ? body_tuning(r, current, &target) : global_tuning(r);
     if (only_invalid && (t.expect.valid() || (body && target != "cloth"))) continue;
     ++out.sent;
@@ -825,11 +866,20 @@ ServiceRun fuzz_tuning(bool body, int n, std::uint64_t seed, const Watch& watch,
     srv.request.config = t.config;
     bool called = false;
     if (body) {
-      // Not persistent: the server goes and comes back with every scene load.
+      // Not persistent: the server goes with a load of the other scene, and comes back.
       ros::ServiceClient c =
           nh.serviceClient<Reconfigure>(kNode + "/tuning/" + target + "/set_parameters");
-      if (!c.call(srv)) {  // not there, or gone with a scene load during the call
-        ++out.not_advertised;
+      const bool in_scene = !scene.body.empty() && target == scene.body;
+      const bool answered = c.call(srv);
+      // Answered with no body of that name in the scene, or no answer from the scene's body:
+      // right only when a scene with (without) the body was loaded during the call.
+      if (answered != in_scene && !watch.loaded_since(scene.loads, answered, target, 2.0)) {
+        out.defect(k, "~tuning/" + target + (answered ? " answered" : " found no server") +
+                          ", the scene's body is '" + scene.body + "' (and no load changed that)");
+        continue;
+      }
+      if (!answered) {
+        ++(in_scene ? out.no_server_load : out.no_server_absent);
         continue;
       }
       called = true;
@@ -1062,11 +1112,13 @@ bool write_state_files(const std::string& dir, const std::string& good) {
 
 void print(const ServiceRun& k) {
   std::printf("[fuzz] %-15s sent %6lld  valid: success %6lld state %5lld  invalid: named %6lld "
-              "state %4lld  unadvertised %lld  call failed %lld  defects %lld  %.1f s (%.0f/s)\n",
+              "state %4lld  no server: body absent %lld, scene load %lld  call failed %lld  "
+              "defects %lld  %.1f s (%.0f/s)\n",
               k.name.c_str(), static_cast<long long>(k.sent),
               static_cast<long long>(k.valid_succeeded), static_cast<long long>(k.valid_state),
               static_cast<long long>(k.invalid_named), static_cast<long long>(k.invalid_state),
-              static_cast<long long>(k.not_advertised), static_cast<long long>(k.call_failed),
+              static_cast<long long>(k.no_server_absent),
+              static_cast<long long>(k.no_server_load), static_cast<long long>(k.call_failed),
               static_cast<long long>(k.defects), k.seconds, k.sent / std::max(k.seconds, 1e-9));
   if (!k.by_field.empty()) std::printf("[fuzz]   refused, by field:%s\n", to_string(k.by_field).c_str());
 }

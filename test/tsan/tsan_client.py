@@ -228,7 +228,8 @@ class Load(object):
                 body(c)
                 self.answered.add('tuning/cloth')
             except (rospy.ServiceException, rospy.ROSException) as exc:
-                # ~tuning/cloth is re-advertised on every scene load: a call may miss it.
+                # Both scenes have the body cloth, whose server stays through a load; a
+                # failure here is still only counted (the node must answer, not this call).
                 self.errors.add('tuning')
                 rospy.logdebug('tuning: %s', exc)
                 time.sleep(0.05)

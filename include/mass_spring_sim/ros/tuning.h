@@ -48,7 +48,10 @@ class Tuning {
   Tuning(const ros::NodeHandle& private_nh, Hooks hooks);
 
   // A new world (start, ~load_scene): one ~tuning/<body> server per body of its scene, and every
-  // config shows the new world's values. `world` must outlive the next set_world().
+  // config shows the new world's values. The server of a body the old scene had too (by name)
+  // stays: its service never goes away, a call waiting for the load is answered, and clients
+  // keep their connection; the servers of bodies gone are removed. `world` must outlive the
+  // next set_world().
   void set_world(World& world);
   // After something else changed a tuned value (~pause, ~set_integrator): the servers publish
   // the values in force again, so that dynparam shows the truth.
@@ -60,12 +63,14 @@ class Tuning {
   using GlobalServer = dynamic_reconfigure::Server<TuningConfig>;
   using BodyServer = dynamic_reconfigure::Server<BodyTuningConfig>;
   struct BodyEntry {
+    std::string name;              // the body's, and the server's namespace ~tuning/<name>
     boost::recursive_mutex mutex;  // declared before the server: destroyed after it
     std::unique_ptr<BodyServer> server;
   };
 
   void on_global(TuningConfig& config, std::uint32_t level);
-  void on_body(std::size_t body, BodyTuningConfig& config, std::uint32_t level);
+  // `body` by name: a server outlives scene loads, and its body's index may change.
+  void on_body(const std::string& body, BodyTuningConfig& config, std::uint32_t level);
   TuningConfig global_in_force() const;
   BodyTuningConfig body_in_force(std::size_t body) const;
   void reject(const std::string& server, const std::string& why);
