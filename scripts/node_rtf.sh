@@ -33,7 +33,9 @@ export ROS_HOME="${ROS_HOME:-${TMP}/ros_home}"
 pids=()
 cleanup() {
   for p in "${pids[@]}"; do kill "${p}" 2>/dev/null || true; done
-  wait 2>/dev/null || true
+  # Only our own processes: a bare `wait` also waited for the tee below, which waits for this
+  # script's output to end, and the script never exited.
+  for p in "${pids[@]}"; do wait "${p}" 2>/dev/null || true; done
   rm -rf "${TMP}"
 }
 trap cleanup EXIT
