@@ -34,9 +34,6 @@ constexpr int kTotalEnergyEvery = 4;
 // factor of 1e6 already divides the critical step by 1e3 (stiffness) or more (damping): beyond
 // it the substeps of one outer step explode and the loop stops answering.
 constexpr double kMaxSpringScale = 1e6;
-// Least safety factor World::set_safety_factor takes: the automatic step at most 1000 times
-// below that of safety_factor 1 (as kMaxSpringScale bounds the stiffness).
-constexpr double kMinSafetyFactor = 1e-3;
 constexpr int kGrowthChecks = 3;
 constexpr double kGrowthFactor = 4.0;
 constexpr double kEnergyGainFactor = 10.0;
@@ -612,22 +609,10 @@ Status World::set_environment_damping(double c_per_s) {
   return Status::success();
 }
 
-Status World::check_safety_factor(double factor) {
-  if (!std::isfinite(factor) || factor <= 0.0 || factor > 1.0) {
-    std::ostringstream m;
-    m << "safety_factor: must be in (0, 1], got " << factor;
-    return Status::error(m.str());
-  }
-  // Bounded below like the spring scales above: a factor of 1e-300 (valid in (0, 1]) asked for
-  // 2^31 - 1 substeps per outer step, and the node's loop froze inside one outer step.
-  if (factor < kMinSafetyFactor) {
-    std::ostringstream m;
-    m << "safety_factor: must be at least " << kMinSafetyFactor
-      << " (the substeps would grow more than 1000 times), got " << factor;
-    return Status::error(m.str());
-  }
-  return Status::success();
-}
+// Bounded below like the spring scales above: a factor of 1e-300 (valid in (0, 1]) asked for
+// 2^31 - 1 substeps per outer step, and the node's loop froze inside one outer step. The one
+// range of scene files, state files and live tuning.
+Status World::check_safety_factor(double factor) { return Settings::check_safety_factor(factor); }
 
 Status World::set_safety_factor(double factor) {
   if (Status st = check_safety_factor(factor); !st) return st;
@@ -1034,10 +1019,7 @@ Status World::set_state(const WorldState& w) {
                                w.environment_damping_per_s >= 0.0, ">= 0 1/s");
       !st)
     return st;
-  if (Status st = check_scalar("safety_factor", w.safety_factor,
-                               w.safety_factor > 0.0 && w.safety_factor <= 1.0, "in (0, 1]");
-      !st)
-    return st;
+  if (Status st = check_safety_factor(w.safety_factor); !st) return st;
   if (w.projective_iterations < 1 || w.projective_iterations > 1000) {
     return Status::error("projective_iterations: must be in 1..1000, got " +
                          std::to_string(w.projective_iterations));
