@@ -8,6 +8,7 @@
 #   scripts/node_rtf.sh [seconds] [threads]     default 20 s per cloth, 1 thread
 #   MSS_RTF_RUNS="64:central_difference 128:symplectic_euler:2" scripts/node_rtf.sh
 # Each run is rows:integrator[:threads] (threads defaults to the second argument).
+#   MSS_RTF_NODE_ARGS="_marker_springs:=false"   extra arguments for every node (e.g. lighter markers)
 #
 # Needs a built workspace (scripts/setup.sh: .ws) or a sourced one. Uses ROS_MASTER_URI's port
 # when it is set, else 11311, and starts its own roscore there (fails if one already runs).
@@ -20,8 +21,8 @@ THREADS="${2:-1}"
 RUNS="${MSS_RTF_RUNS:-64:central_difference 128:central_difference}"
 
 if ! command -v rosrun >/dev/null || ! rospack find mass_spring_sim >/dev/null 2>&1; then
-  # shellcheck disable=SC1091
   set +u  # the ROS setup scripts read unset variables
+  # shellcheck disable=SC1091
   source "${ROOT}/.ws/devel/setup.bash"
   set -u
 fi
@@ -47,7 +48,7 @@ for _ in $(seq 1 100); do rostopic list >/dev/null 2>&1 && break; sleep 0.2; don
 REPORT="${ROOT}/.ws/bench/node_rtf.txt"
 mkdir -p "$(dirname "${REPORT}")"
 exec > >(tee "${REPORT}")
-echo "[node_rtf] scripts/node_rtf.sh $*  (MSS_RTF_RUNS=\"${RUNS}\")"
+echo "[node_rtf] scripts/node_rtf.sh $*  (MSS_RTF_RUNS=\"${RUNS}\"${MSS_RTF_NODE_ARGS:+, MSS_RTF_NODE_ARGS=\"${MSS_RTF_NODE_ARGS}\"})"
 echo "[node_rtf] commit $(git -C "${ROOT}" rev-parse --short HEAD 2>/dev/null || echo unknown), $(date -u '+%Y-%m-%d %H:%M UTC')"
 echo "[node_rtf] load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 for run in ${RUNS}; do
@@ -65,9 +66,10 @@ bodies:
      mass: 0.2, stiffness: 500, damping: 0.05, shear: {stiffness: 500, damping: 0.05},
      pinned: [0, $((n - 1))]}
 YAML
+  # shellcheck disable=SC2086  # MSS_RTF_NODE_ARGS is a list of words
   rosrun mass_spring_sim mass_spring_node __name:=mass_spring_node _scene:="${scene}" \
     _scene_dirs:="${TMP}" _markers_rate:=30.0 _state_rate:=100.0 _real_time_factor:=1.0 \
-    >"${TMP}/node${n}.log" 2>&1 &
+    ${MSS_RTF_NODE_ARGS:-} >"${TMP}/node${n}.log" 2>&1 &
   node_pid=$!
   pids+=("${node_pid}")
   for _ in $(seq 1 100); do rostopic list 2>/dev/null | grep -q /mass_spring_node/state && break; sleep 0.2; done

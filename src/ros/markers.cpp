@@ -51,16 +51,22 @@ std_msgs::ColorRGBA strain_color(double strain, double scale) {
 
 }  // namespace
 
-void capture(const World& world, MarkerInput& out) {
+void capture(const World& world, MarkerInput& out, const MarkerStyle& style) {
   const State& s = world.state();
   out.x = s.x;
   out.alive = s.alive;
   out.pinned = s.pinned;
   out.grabbed = s.grabbed;
-  const Springs& active = world.active_springs();
-  out.spring_i = active.i;
-  out.spring_j = active.j;
-  out.rest_length_m = active.rest_length;
+  if (style.springs) {
+    const Springs& active = world.active_springs();
+    out.spring_i = active.i;
+    out.spring_j = active.j;
+    out.rest_length_m = active.rest_length;
+  } else {
+    out.spring_i.clear();
+    out.spring_j.clear();
+    out.rest_length_m.clear();
+  }
   const std::vector<int>& live = world.live_triangles();
   out.triangles.resize(live.size());
   const auto& all = world.model().triangles;
@@ -90,7 +96,7 @@ void MarkerBuilder::build(const World& world, const std::string& frame_id,
                           const ros::Time& stamp, bool delete_all_first,
                           visualization_msgs::MarkerArray& out) const {
   MarkerInput in;
-  capture(world, in);
+  capture(world, in, style_);
   build(in, frame_id, stamp, delete_all_first, out);
 }
 
@@ -129,7 +135,8 @@ void MarkerBuilder::build(const MarkerInput& in, const std::string& frame_id,
   }
 
   const Eigen::Matrix3Xd& x = in.x;
-  for (std::size_t k = 0; k < in.spring_i.size(); ++k) {
+  const std::size_t springs = style_.springs ? in.spring_i.size() : 0;
+  for (std::size_t k = 0; k < springs; ++k) {
     const int i = in.spring_i[k];
     const int j = in.spring_j[k];
     const Eigen::Vector3d xi = x.col(i);
@@ -165,7 +172,7 @@ void MarkerBuilder::build(const MarkerInput& in, const std::string& frame_id,
     if (!p3.allFinite()) continue;
     const auto b = static_cast<std::size_t>(node_body_[k]);
     const geometry_msgs::Point p = to_point(p3);
-    list(b, kNodes).points.push_back(p);
+    if (style_.nodes) list(b, kNodes).points.push_back(p);
     if (in.pinned[k]) list(b, kPinned).points.push_back(p);
     if (in.grabbed[k]) list(b, kGrabbed).points.push_back(p);
   }

@@ -178,6 +178,8 @@ void SimulationNode::swap_in(std::unique_ptr<World> world, const std::string& pa
   scene_fixed_dt_ = !world_->time_step_auto();
   MarkerStyle style;
   style.strain_color_scale = params_.strain_color_scale;
+  style.springs = params_.marker_springs;
+  style.nodes = params_.marker_nodes;
   markers_ = std::make_shared<const MarkerBuilder>(world_->model(), style);
   interaction_->set_world(*world_, *markers_, frame_id_);
   tuning_->set_world(*world_);  // one ~tuning/<body> per body; the new scene's values shown
@@ -577,7 +579,7 @@ void SimulationNode::publish_markers(const ros::Time& stamp) {
   MarkerFrame* frame = output_.marker_slot();
   if (frame == nullptr) return;
   frame->builder = markers_;
-  capture(*world_, frame->input);
+  capture(*world_, frame->input, markers_->style());
   frame->frame_id = frame_id_;
   frame->stamp = stamp;
   frame->delete_all_first = scene_changed_;

@@ -60,6 +60,8 @@ NodeParams read_params(const ros::NodeHandle& pnh) {
   pnh.param("interaction_rate", p.interaction_rate_hz, p.interaction_rate_hz);
   pnh.param("max_pin_handles", p.max_pin_handles, p.max_pin_handles);
   pnh.param("strain_color_scale", p.strain_color_scale, p.strain_color_scale);
+  pnh.param("marker_springs", p.marker_springs, p.marker_springs);
+  pnh.param("marker_nodes", p.marker_nodes, p.marker_nodes);
   pnh.param("start_paused", p.start_paused, p.start_paused);
   if (pnh.hasParam("scene_dirs")) {
     // A list of directories, or one directory as a plain string (what `_scene_dirs:=DIR` on

@@ -158,6 +158,41 @@ TEST(Markers, RebuildReusesTheListsAndMatchesAFreshBuild) {
   EXPECT_NE(world.state().x(2, 8), z0);
 }
 
+// ~marker_springs / ~marker_nodes false: those lists go out empty as DELETE (rviz removes them),
+// the capture copies no springs, and the surface, pinned and grabbed lists are unchanged.
+TEST(Markers, SpringAndNodeListsCanBeLeftOut) {
+  mss::World world = make_world();
+  ASSERT_TRUE(world.grab("sheet", 8, Eigen::Vector3d(0.3, 0.3, 0.1)).ok);
+  rl::MarkerBuilder full(world.model(), rl::MarkerStyle{});
+  rl::MarkerStyle light_style;
+  light_style.springs = false;
+  light_style.nodes = false;
+  rl::MarkerBuilder light(world.model(), light_style);
+  visualization_msgs::MarkerArray a, b;
+  full.build(world, "lab", ros::Time(0), false, a);
+  light.build(world, "lab", ros::Time(0), false, b);
+  auto mf = by_ns(a);
+  auto ml = by_ns(b);
+  ASSERT_EQ(ml.size(), 10u);
+  for (const char* ns : {"sheet/springs", "string/springs", "sheet/nodes", "string/nodes"}) {
+    EXPECT_EQ(ml[ns].action, Marker::DELETE) << ns;
+    EXPECT_TRUE(ml[ns].points.empty()) << ns;
+    EXPECT_TRUE(ml[ns].colors.empty()) << ns;
+    EXPECT_EQ(mf[ns].action, Marker::ADD) << ns;
+  }
+  for (const char* ns : {"sheet/surface", "sheet/pinned", "sheet/grabbed"}) {
+    EXPECT_EQ(ml[ns].action, Marker::ADD) << ns;
+    EXPECT_EQ(ml[ns].points.size(), mf[ns].points.size()) << ns;
+  }
+  EXPECT_EQ(ml["sheet/pinned"].points.size(), 1u);
+  EXPECT_EQ(ml["sheet/grabbed"].points.size(), 1u);
+  rl::MarkerInput in;
+  rl::capture(world, in, light_style);
+  EXPECT_TRUE(in.spring_i.empty() && in.spring_j.empty() && in.rest_length_m.empty());
+  rl::capture(world, in);
+  EXPECT_EQ(in.spring_i.size(), static_cast<std::size_t>(world.active_springs().size()));
+}
+
 TEST(Markers, StrainColours) {
   mss::World world = make_world();
   rl::MarkerBuilder builder(world.model(), rl::MarkerStyle{});

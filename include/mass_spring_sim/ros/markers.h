@@ -34,12 +34,18 @@ struct MarkerInput {
   std::vector<std::array<int, 3>> triangles;         // the live surface triangles
 };
 
-// Copies the arrays markers need out of `world`; no allocation once `out` is sized (same scene).
-void capture(const World& world, MarkerInput& out);
-
 struct MarkerStyle {
   double strain_color_scale = 0.05;  // |strain| at which the colour saturates
+  // The two big lists can be left out (sent as DELETE, not built, not copied): on a 128^2
+  // cloth the springs are 130 000 of the 243 000 points and the nodes 16 000 more. The surface,
+  // pinned and grabbed lists are always sent.
+  bool springs = true;  // ~marker_springs
+  bool nodes = true;    // ~marker_nodes
 };
+
+// Copies the arrays markers need out of `world` (the springs only when `style.springs`); no
+// allocation once `out` is sized (same scene).
+void capture(const World& world, MarkerInput& out, const MarkerStyle& style = MarkerStyle{});
 
 class MarkerBuilder {
  public:
@@ -58,6 +64,7 @@ class MarkerBuilder {
 
   // Size used for node spheres of body b [m]; the interaction layer sizes its handles with it.
   double node_diameter(int body) const { return node_diameter_m_[static_cast<std::size_t>(body)]; }
+  const MarkerStyle& style() const { return style_; }
   const std::vector<int>& node_body() const { return node_body_; }
 
  private:

@@ -32,6 +32,8 @@ struct NodeParams {
   double interaction_rate_hz = 20.0;  // ~interaction_rate: click-target refresh (wall clock)
   int max_pin_handles = 16;           // ~max_pin_handles: interactive markers for pins (few!)
   double strain_color_scale = 0.05;   // ~strain_color_scale: |strain| drawn fully red / blue
+  bool marker_springs = true;         // ~marker_springs: the <body>/springs lists
+  bool marker_nodes = true;           // ~marker_nodes: the <body>/nodes lists
   bool start_paused = false;          // ~start_paused
 
   // What ~load_scene may read (file_access.h). ~scene_dirs: the directories it may read from
