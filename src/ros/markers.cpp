@@ -78,7 +78,9 @@ MarkerBuilder::MarkerBuilder(const Model& model, MarkerStyle style)
   node_diameter_m_.assign(model.bodies.size(), 0.02);
   for (std::size_t b = 0; b < model.bodies.size(); ++b) {
     const Body& body = model.bodies[b];
-    body_names_.push_back(body.name);
+    for (const char* list : {"/springs", "/surface", "/nodes", "/pinned", "/grabbed"}) {
+      namespaces_.push_back(body.name + list);  // made once: a build copies, never concatenates
+    }
     double sum = 0.0;
     int count = 0;
     for (int s = body.first_spring; s < body.first_spring + body.spring_count; ++s) {
@@ -103,7 +105,7 @@ void MarkerBuilder::build(const World& world, const std::string& frame_id,
 void MarkerBuilder::build(const MarkerInput& in, const std::string& frame_id,
                           const ros::Time& stamp, bool delete_all_first,
                           visualization_msgs::MarkerArray& out) const {
-  const std::size_t nb = body_names_.size();
+  const std::size_t nb = namespaces_.size() / kLists;
   const std::size_t first = delete_all_first ? 1 : 0;
   out.markers.resize(first + kLists * nb);
   if (delete_all_first) {
@@ -118,19 +120,19 @@ void MarkerBuilder::build(const MarkerInput& in, const std::string& frame_id,
     return out.markers[first + kLists * b + l];
   };
   for (std::size_t b = 0; b < nb; ++b) {
-    const std::string& name = body_names_[b];
+    const auto ns = [&](List l) -> const std::string& { return namespaces_[kLists * b + l]; };
     const double d = node_diameter_m_[b];
-    reset_marker(list(b, kSprings), frame_id, stamp, name + "/springs", Marker::LINE_LIST,
+    reset_marker(list(b, kSprings), frame_id, stamp, ns(kSprings), Marker::LINE_LIST,
                  0.2 * d, rgba(1.0f, 1.0f, 1.0f));
     // Opaque on purpose: rviz's Interact tool cannot pick the interaction layer's faint click
     // spheres in front of a transparent shape (interaction.cpp).
-    reset_marker(list(b, kSurface), frame_id, stamp, name + "/surface", Marker::TRIANGLE_LIST, 1.0,
+    reset_marker(list(b, kSurface), frame_id, stamp, ns(kSurface), Marker::TRIANGLE_LIST, 1.0,
                  rgba(0.35f, 0.65f, 1.0f, 1.0f));
-    reset_marker(list(b, kNodes), frame_id, stamp, name + "/nodes", Marker::SPHERE_LIST, d,
+    reset_marker(list(b, kNodes), frame_id, stamp, ns(kNodes), Marker::SPHERE_LIST, d,
                  rgba(0.85f, 0.85f, 0.85f));
-    reset_marker(list(b, kPinned), frame_id, stamp, name + "/pinned", Marker::SPHERE_LIST,
+    reset_marker(list(b, kPinned), frame_id, stamp, ns(kPinned), Marker::SPHERE_LIST,
                  1.8 * d, rgba(1.0f, 0.45f, 0.0f));
-    reset_marker(list(b, kGrabbed), frame_id, stamp, name + "/grabbed", Marker::SPHERE_LIST,
+    reset_marker(list(b, kGrabbed), frame_id, stamp, ns(kGrabbed), Marker::SPHERE_LIST,
                  2.2 * d, rgba(1.0f, 1.0f, 0.0f));
   }
 

@@ -69,7 +69,7 @@ class MarkerBuilder {
 
  private:
   MarkerStyle style_;
-  std::vector<std::string> body_names_;
+  std::vector<std::string> namespaces_;  // "<body>/springs", ... : 5 per body, in list order
   std::vector<int> node_body_;           // shape N
   std::vector<double> node_diameter_m_;  // per body
 };
