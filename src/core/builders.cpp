@@ -794,6 +794,18 @@ Model build_model(const Scene& scene, const SceneLimits& limits) {
           check.fail(extent, "spring rest lengths overflow (not finite)");
         }
       }
+      // A positive node mass can still be too small to invert: 1 / m is +inf below ~5.6e-309 kg
+      // (found by fuzz/fuzz_scene.cpp: node_mass 0.011e-320, a denormal, passed "> 0").
+      const char* mass_key = spec.node_mass_kg ? "node_mass"
+                             : spec.mass_kg    ? "mass"
+                                               : "density";
+      for (int n = body.first_node; n < model.node_count(); ++n) {
+        if (!std::isfinite(model.inv_mass[n])) {
+          std::ostringstream m;
+          m << "node mass " << model.mass[n] << " kg is too small (1 / m is not finite)";
+          check.fail(mass_key, m.str());
+        }
+      }
     }
     positions.insert(positions.end(), bb.positions.begin(), bb.positions.end());
     body.spring_count = model.spring_count() - body.first_spring;

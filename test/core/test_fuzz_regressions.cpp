@@ -114,5 +114,24 @@ TEST(FuzzRegression, OverflowingGeometryIsRefused) {
                 {"bodies[0].end", "overflow"});
 }
 
+// Finding 3 (fuzz_scene's model check, CI burst): a denormal node mass is > 0 but 1 / m is +inf,
+// so the inverse masses were not finite. The message names the key and the mass.
+TEST(FuzzRegression, MassTooSmallToInvertIsRefused) {
+  expect_pieces(test::scene_error("integrator: implicit_euler\ntime_step: 1.001\nbodies:\n"
+                                  "  - name: cube\n    type: cube\n    cells: [2, 2, 1]\n"
+                                  "    size: [0.2, 0.1, 0.2]\n    node_mass: 0.011e-320\n"
+                                  "    stiffness: 1000\n    damping: 0.1\n"
+                                  "    face_diagonals: {stiffness: 400}\n"
+                                  "    space_diagonals: false\n    velocity: [0, 0, 1]\n"),
+                {"bodies[0].node_mass", "too small", "1 / m is not finite"});
+  // A total mass spread over many nodes underflows the same way.
+  expect_pieces(test::scene_error("bodies:\n  - {name: c, type: cloth, rows: 3, cols: 3,"
+                                  " mass: 1e-310, stiffness: 1}\n"),
+                {"bodies[0].mass", "too small"});
+  // The smallest normal double still inverts: accepted.
+  EXPECT_NO_THROW(build_model(parse_scene("bodies:\n  - {name: c, type: cloth, rows: 2, cols: 2,"
+                                          " node_mass: 1e-300, stiffness: 1}\n")));
+}
+
 }  // namespace
 }  // namespace mass_spring_sim
