@@ -92,7 +92,7 @@ void spring_row(int n, const double* __restrict xi0, const double* __restrict xi
 // then sleeps on wake_; the caller waits for the last worker the same way (done_). A phase is
 // published by bumping generation_ under mutex_, so a worker that is about to sleep either sees
 // it or is already waiting when notified. No allocation in run().
-class ThreadTeam {
+class alignas(kLinePair) ThreadTeam {
  public:
   // Throws std::system_error when the system refuses a thread; the ones already started are
   // stopped and joined first (a joinable std::thread destroyed would call std::terminate).
@@ -178,11 +178,14 @@ class ThreadTeam {
   std::vector<std::thread> workers_;
   std::mutex mutex_;
   std::condition_variable wake_, done_;
-  std::atomic<std::uint64_t> generation_{0};
-  std::atomic<int> pending_{0};
+  // Written by the caller once a phase, read by the workers' spin: a line pair of its own.
+  alignas(kLinePair) std::atomic<std::uint64_t> generation_{0};
   std::atomic<bool> stop_{false};
   void (*fn_)(void*, int) = nullptr;
   void* context_ = nullptr;
+  // Written by the workers at the end of a phase, read by the caller's spin: another one (the
+  // class is aligned, so nothing else on the heap shares it).
+  alignas(kLinePair) std::atomic<int> pending_{0};
 };
 
 GridKernel::GridKernel() = default;
@@ -192,7 +195,6 @@ void GridKernel::clear() {
   bodies_.clear();
   blocks_.clear();
   buffers_.clear();
-  finite_.clear();
   blocks_threads_ = 0;
   // team_ stays: its threads are kept for the next build with the same thread count.
 }
@@ -318,7 +320,6 @@ void GridKernel::make_blocks(int threads) {
       for (auto& c : f) c.assign(padded(cols), 0.0f);
     buf.accel.assign(3 * cols, 0.0);
   }
-  finite_.assign(blocks_.size(), 1);
   blocks_threads_ = threads;
   if (threads != team_threads_) {
     team_.reset();
@@ -380,7 +381,7 @@ namespace {
 // whole vectors (kLanes).
 template <bool kDamping, typename Buffers, typename Params>
 void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const Params& p,
-                int param_offset, float inv_dt, std::vector<float>* out) {
+                int param_offset, float inv_dt, LineVector<float>* out) {
   spring_row<kDamping>(
       whole_lanes(n), buf.x[a][0].data() + ci, buf.x[a][1].data() + ci, buf.x[a][2].data() + ci,
       buf.x[b][0].data() + cj, buf.x[b][1].data() + cj, buf.x[b][2].data() + cj,
@@ -394,7 +395,7 @@ void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const P
 
 void GridKernel::lower_springs(const GridBody& g, int r, const StepConstants& k,
                                const RowBuffers& buf, int slot_r, int slot_next,
-                               std::vector<float> (*out)[3]) const {
+                               LineVector<float> (*out)[3]) const {
   const int C = g.cols;
   if (r + 1 >= g.rows) {
     for (int f = 0; f < 3; ++f)
@@ -533,7 +534,9 @@ bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matri
   const int nb = static_cast<int>(blocks_.size());
   if (threads <= 1 || !team_) {
     for (int b = 0; b < nb; ++b) prepare_block(blocks_[b], k, buffers_[b], px, pp);
-    for (int b = 0; b < nb; ++b) finite_[b] = sweep_block(model, k, blocks_[b], buffers_[b], px, pp, pv);
+    for (int b = 0; b < nb; ++b) {
+      buffers_[b].finite = sweep_block(model, k, blocks_[b], buffers_[b], px, pp, pv);
+    }
   } else {
     // Phase 1 reads the boundary rows; run() returns when every block has read them, and only
     // then does phase 2 update the rows in place. Block b runs on thread b % threads.
@@ -556,14 +559,15 @@ bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matri
         [](void* c, int t) {
           const Phase& p = *static_cast<const Phase*>(c);
           for (int b = t; b < p.blocks; b += p.threads) {
-            p.self->finite_[b] = p.self->sweep_block(*p.model, *p.k, p.self->blocks_[b],
-                                                     p.self->buffers_[b], p.px, p.pp, p.pv);
+            RowBuffers& buf = p.self->buffers_[b];
+            buf.finite = p.self->sweep_block(*p.model, *p.k, p.self->blocks_[b], buf, p.px, p.pp,
+                                             p.pv);
           }
         },
         &phase);
   }
   bool finite = true;
-  for (std::uint8_t f : finite_) finite = finite && f;
+  for (const RowBuffers& buf : buffers_) finite = finite && buf.finite;
   return finite;
 }
 

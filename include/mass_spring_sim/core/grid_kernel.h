@@ -44,6 +44,37 @@ struct StepParams;
 // one needed.
 class ThreadTeam;
 
+// Bytes of the line pair that an x86 core moves between caches (a 64-byte line and the
+// adjacent-line prefetcher's partner).
+constexpr std::size_t kLinePair = 128;
+
+// Gives every buffer whole, kLinePair-aligned line pairs. Blocks on different threads write
+// their row buffers at every row; with plain vectors the heap put the end of one block's buffer
+// (or the thread team's flags, which the other thread spins on) in the same line as the start of
+// another's. That line went back and forth between the cores: each half of the 128^2 cloth took
+// about 2x as long as alone, and two threads were no faster than one (measured 110-125 us
+// against 127-135 us a step).
+template <typename T>
+struct LineAllocator {
+  using value_type = T;
+  LineAllocator() = default;
+  template <typename U>
+  LineAllocator(const LineAllocator<U>&) noexcept {}  // NOLINT: rebinding is implicit
+  T* allocate(std::size_t n) {
+    const std::size_t bytes = (n * sizeof(T) + kLinePair - 1) / kLinePair * kLinePair;
+    return static_cast<T*>(::operator new(bytes, std::align_val_t{kLinePair}));
+  }
+  void deallocate(T* p, std::size_t) noexcept {
+    ::operator delete(p, std::align_val_t{kLinePair});
+  }
+  template <typename U>
+  bool operator==(const LineAllocator<U>&) const noexcept { return true; }
+  template <typename U>
+  bool operator!=(const LineAllocator<U>&) const noexcept { return false; }
+};
+template <typename T>
+using LineVector = std::vector<T, LineAllocator<T>>;
+
 class GridKernel {
  public:
   GridKernel();
@@ -77,13 +108,16 @@ class GridKernel {
   };
   // Row buffers of one block of rows (one per thread): node rows as structure of arrays, the
   // spring forces of the current row and of the row above, each padded by one slot at each end.
-  struct RowBuffers {
+  // The struct and every buffer in it own whole 128-byte line pairs (LineVector), so that no
+  // line holds data of two blocks (see LineAllocator).
+  struct alignas(kLinePair) RowBuffers {
     // Each padded past cols to whole vectors (grid_kernel.cpp, kLanes).
-    std::vector<double> x[3][3];  // [slot][component]: x, y, z of a node row [m], cols
-    std::vector<float> w[3][3];   // [slot][component]: x - x_prev of that row [m], cols
-    std::vector<float> cur[4][3];   // [family][component] springs of row r [N], 1 + cols
-    std::vector<float> prev[3][3];  // V, D, A of row r-1 [N], 1 + cols
-    std::vector<double> accel;      // dt^2 (g + f / m) of row r [m], (x, y, z) per node, 3 cols
+    LineVector<double> x[3][3];  // [slot][component]: x, y, z of a node row [m], cols
+    LineVector<float> w[3][3];   // [slot][component]: x - x_prev of that row [m], cols
+    LineVector<float> cur[4][3];   // [family][component] springs of row r [N], 1 + cols
+    LineVector<float> prev[3][3];  // V, D, A of row r-1 [N], 1 + cols
+    LineVector<double> accel;      // dt^2 (g + f / m) of row r [m], (x, y, z) per node, 3 cols
+    bool finite = true;            // every new position of the block's last sweep finite
   };
   struct GridBody {
     int first_node = 0, rows = 0, cols = 0;
@@ -112,12 +146,11 @@ class GridKernel {
   // Forces of the springs V, D, A between rows r and r + 1 (slots of their node rows) into
   // out[family - 1][component] at column + 1; zero when r is the last row.
   void lower_springs(const GridBody& g, int r, const StepConstants& k, const RowBuffers& buf,
-                     int slot_r, int slot_next, std::vector<float> (*out)[3]) const;
+                     int slot_r, int slot_next, LineVector<float> (*out)[3]) const;
 
   std::vector<GridBody> bodies_;
   std::vector<Block> blocks_;
   std::vector<RowBuffers> buffers_;   // one per block
-  std::vector<std::uint8_t> finite_;  // per block: every new position finite
   int blocks_threads_ = 0;            // thread count the blocks were made for
   std::unique_ptr<ThreadTeam> team_;  // team_threads_ - 1 workers; none for one thread
   int team_threads_ = 1;
