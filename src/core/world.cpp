@@ -24,8 +24,8 @@ namespace {
 //   the body) is blow-up, even when the geometric nonlinearity saturates the growth.
 constexpr int kCheckEvery = 32;
 // The energy-from-nowhere bound needs the elastic energy, a pass over every spring that costs
-// about five steps of the grid fast path (a 128^2 cloth: ~250 us against ~110 us a step), and
-// it ran on one thread while the step ran on two. Only every kTotalEnergyEvery-th check
+// about two and a half steps of the grid fast path (a 128^2 cloth: ~250 us against ~110 us a
+// step), and it runs on one thread while the step runs on two. Only every kTotalEnergyEvery-th check
 // (every 128 steps) evaluates it: a gain that is slow is not urgent, and a fast one trips the
 // growth rate, which every check still tests (a kinetic-energy pass over the nodes).
 constexpr int kTotalEnergyEvery = 4;
