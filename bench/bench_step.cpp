@@ -154,6 +154,7 @@ void bm_probe(benchmark::State& state, ProbePrecision precision, int n, int thre
     }
     benchmark::ClobberMemory();
   }
+  p.stop_two_threads();  // its spinning worker would take a core from the benchmarks after it
   set_counters(state, p.spring_count());
 }
 

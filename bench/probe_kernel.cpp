@@ -70,7 +70,7 @@ class GridProbe final : public Probe {
     for (auto& s : scratch_) s.resize(cols);
   }
 
-  ~GridProbe() override { stop_worker(); }
+  ~GridProbe() override { stop_two_threads(); }
   GridProbe(const GridProbe&) = delete;
   GridProbe& operator=(const GridProbe&) = delete;
 
@@ -225,8 +225,11 @@ class GridProbe final : public Probe {
   }
 
   void start_worker() {
-    worker_ = std::thread([this] {
-      unsigned seen = 0;
+    stop_.store(false, std::memory_order_relaxed);
+    // A restarted worker must not take the phases of its predecessor for new ones.
+    const unsigned start = go_.load(std::memory_order_relaxed);
+    worker_ = std::thread([this, start] {
+      unsigned seen = start;
       for (;;) {
         unsigned g;
         for (int spins = 0; (g = go_.load(std::memory_order_acquire)) == seen; ++spins) {
@@ -239,7 +242,7 @@ class GridProbe final : public Probe {
       }
     });
   }
-  void stop_worker() {
+  void stop_two_threads() override {
     if (!worker_.joinable()) return;
     stop_.store(true, std::memory_order_release);
     go_.fetch_add(1, std::memory_order_release);

@@ -42,6 +42,10 @@ class Probe {
   // One step split into two row blocks (this thread and one persistent worker, spin barrier).
   // Bitwise identical to step(): each node's force is summed in the same order on any thread.
   virtual void step_two_threads() = 0;
+  // Joins that worker; the next step_two_threads() starts it again. The worker spins while it
+  // lives (a lean barrier), so a benchmark must stop it when it is done: left running, it took
+  // a core from every benchmark after it.
+  virtual void stop_two_threads() = 0;
   // Position of node i at the current time u_t, component c [m].
   virtual double position(int i, int c) const = 0;
   virtual int node_count() const = 0;

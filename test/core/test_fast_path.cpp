@@ -2,7 +2,8 @@
 // forces stay within stated tolerances of the double-precision general path over trajectories
 // (positions and energy), that it follows pins, grabs and cuts as the general path does, that
 // it conserves energy like the scheme should, that its results are bit-identical on any
-// thread count, and that a system refusing its threads costs speed, not a crash.
+// thread count, that the threads' row buffers share no cache line, and that a system refusing
+// its threads costs speed, not a crash.
 #include <gtest/gtest.h>
 
 #include <sys/resource.h>
@@ -10,11 +11,15 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "alloc_counter.h"
+#include "mass_spring_sim/core/grid_kernel.h"
 #include "test_util.h"
 
 namespace mass_spring_sim {
@@ -186,6 +191,27 @@ bodies:
     EXPECT_EQ(w.state().x, one.state().x) << threads;
     EXPECT_EQ(w.state().v, one.state().v) << threads;
     EXPECT_EQ(w.state_hash(), one.state_hash()) << threads;
+  }
+}
+
+TEST(FastPath, RowBuffersOwnWholeLinePairs) {
+  // The threads' row buffers (LineVector) must never share a cache line: each starts on a
+  // kLinePair boundary and owns whole pairs, so the next allocation starts past its last pair.
+  // Sizes that are not multiples of a pair (1, 33 and 145 floats: 4, 132 and 580 bytes).
+  std::vector<LineVector<float>> buffers;
+  for (int i = 0; i < 30; ++i) buffers.emplace_back(i % 3 == 0 ? 1 : i % 3 == 1 ? 33 : 145);
+  std::vector<std::pair<std::uintptr_t, std::uintptr_t>> pairs;  // [first pair, last pair]
+  for (const LineVector<float>& b : buffers) {
+    const auto begin = reinterpret_cast<std::uintptr_t>(b.data());
+    const auto last = begin + b.size() * sizeof(float) - 1;
+    EXPECT_EQ(begin % kLinePair, 0u);
+    pairs.emplace_back(begin / kLinePair, last / kLinePair);
+  }
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    for (std::size_t j = i + 1; j < pairs.size(); ++j) {
+      const bool overlap = pairs[i].first <= pairs[j].second && pairs[j].first <= pairs[i].second;
+      EXPECT_FALSE(overlap) << "buffers " << i << " and " << j << " share a line pair";
+    }
   }
 }
 
