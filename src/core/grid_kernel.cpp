@@ -188,6 +188,31 @@ class alignas(kLinePair) ThreadTeam {
   alignas(kLinePair) std::atomic<int> pending_{0};
 };
 
+void ThreadChoice::record(double seconds) {
+  ++done_;
+  double& sum = trial_ ? trial_s_ : kept_s_;
+  if (done_ > kWarmupSteps) sum += seconds;
+  if (!trial_) {
+    if (done_ < window_) return;
+    trial_ = true;  // the window is over: try the other choice
+    done_ = 0;
+    return;
+  }
+  if (done_ < kTrialSteps) return;
+  // Mean step times of the window and of the trial, warm-up steps left out.
+  const double kept = kept_s_ / (window_ - kWarmupSteps);
+  const double other = trial_s_ / (kTrialSteps - kWarmupSteps);
+  if (other < (1.0 - kMargin) * kept) {
+    team_ = !team_;
+    window_ = kMinWindow;
+  } else {
+    window_ = std::min(2 * window_, kMaxWindow);
+  }
+  trial_ = false;
+  done_ = 0;
+  kept_s_ = trial_s_ = 0.0;
+}
+
 GridKernel::GridKernel() = default;
 GridKernel::~GridKernel() = default;
 
@@ -324,6 +349,7 @@ void GridKernel::make_blocks(int threads) {
   if (threads != team_threads_) {
     team_.reset();
     team_threads_ = 1;
+    choice_ = ThreadChoice();
     if (threads > 1) {
       try {
         team_ = std::make_unique<ThreadTeam>(threads);
@@ -532,7 +558,12 @@ bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matri
   double* pp = x_prev.data();
   double* pv = v.data();
   const int nb = static_cast<int>(blocks_.size());
-  if (threads <= 1 || !team_) {
+  // With a team, ThreadChoice times every step and picks the team or this thread alone.
+  const bool timed = threads > 1 && team_;
+  const bool team = timed && choice_.team();
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point start = timed ? Clock::now() : Clock::time_point();
+  if (!team) {
     for (int b = 0; b < nb; ++b) prepare_block(blocks_[b], k, buffers_[b], px, pp);
     for (int b = 0; b < nb; ++b) {
       buffers_[b].finite = sweep_block(model, k, blocks_[b], buffers_[b], px, pp, pv);
@@ -566,6 +597,7 @@ bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matri
         },
         &phase);
   }
+  if (timed) choice_.record(std::chrono::duration<double>(Clock::now() - start).count());
   bool finite = true;
   for (const RowBuffers& buf : buffers_) finite = finite && buf.finite;
   return finite;
