@@ -130,6 +130,7 @@ class CentralDifference final : public Integrator {
             StepScratch& scratch) override {
     if (!scratch.fast_path) return central_difference_step(model, springs, params, state, scratch);
     const bool finite = grid_.step(model, params, state.x, state.x_prev, state.v);
+    scratch.fast_path_threads = grid_.last_step_threads();
     apply_prescribed(state, scratch, params.dt_s);
     state.time_s += params.dt_s;
     state.step += 1;

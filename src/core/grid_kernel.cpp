@@ -598,6 +598,7 @@ bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matri
         &phase);
   }
   if (timed) choice_.record(std::chrono::duration<double>(Clock::now() - start).count());
+  last_step_threads_ = team ? team_threads_ : 1;
   bool finite = true;
   for (const RowBuffers& buf : buffers_) finite = finite && buf.finite;
   return finite;

@@ -735,6 +735,8 @@ void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat)
   // Which step runs: the grid fast path of central difference (grid_kernel.h) or the general one.
   stat.add("step path", world_->fast_path_active() ? "grid fast path" : "general");
   stat.add("threads", world_->threads());
+  // Fewer than "threads" while the fast path measures one thread faster (grid_kernel.h).
+  stat.add("threads in use", world_->threads_in_use());
   stat.add("environment damping [1/s]", world_->environment_damping_per_s());
   stat.add("safety factor", world_->safety_factor());
   stat.add("last rejected tuning", tuning_->last_rejection());

@@ -195,6 +195,22 @@ bodies:
     EXPECT_EQ(w.state().v, one.state().v) << threads;
     EXPECT_EQ(w.state_hash(), one.state_hash()) << threads;
   }
+  EXPECT_EQ(one.threads_in_use(), 1);
+}
+
+TEST(FastPath, ReportsTheThreadsItsLastStepRanOn) {
+  World w(model_from_yaml(kHangingCloth));
+  ASSERT_TRUE(w.set_threads(2));
+  ASSERT_TRUE(w.fast_path_active());
+  w.step_n(10);  // the first window of ThreadChoice runs the team
+  EXPECT_EQ(w.threads_in_use(), 2);
+  // The general path does not choose: it reports the count it was given.
+  w.set_fast_path(false);
+  w.step_n(10);
+  EXPECT_EQ(w.threads_in_use(), 2);
+  ASSERT_TRUE(w.set_threads(1));
+  w.step_n(10);
+  EXPECT_EQ(w.threads_in_use(), 1);
 }
 
 // Runs `steps` steps of a ThreadChoice whose team steps take `team_s` and whose one-thread steps

@@ -127,6 +127,9 @@ class GridKernel {
   bool step(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
             Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v);
 
+  // Threads the last step ran on: the team's, or 1 while ThreadChoice finds one thread faster.
+  int last_step_threads() const { return last_step_threads_; }
+
   // Bytes held (parameters and row buffers), for the memory report.
   std::size_t bytes() const;
 
@@ -187,6 +190,7 @@ class GridKernel {
   std::unique_ptr<ThreadTeam> team_;  // team_threads_ - 1 workers; none for one thread
   int team_threads_ = 1;
   ThreadChoice choice_;  // team or one thread, by measurement (reset with the team)
+  int last_step_threads_ = 1;
  public:
   // Splits each body's rows into min(threads, rows) blocks, sizes their buffers and starts
   // threads - 1 workers. Allocates: called by CentralDifference::prepare (and when the thread

@@ -100,6 +100,9 @@ class World {
   bool fast_path_active() const {
     return integrator_->type() == IntegratorType::kCentralDifference && scratch_.fast_path;
   }
+  // Threads the last step ran on: threads(), except on the fast path while one thread is
+  // measured faster than its team (grid_kernel.h, ThreadChoice).
+  int threads_in_use() const { return fast_path_active() ? scratch_.fast_path_threads : threads_; }
 
   // --- time step ----------------------------------------------------------------------------
   double time_step_s() const { return dt_s_; }
