@@ -74,6 +74,7 @@ add_library(mass_spring_core
   src/core/settings.cpp
   src/core/stability.cpp
   src/core/state_file.cpp
+  src/core/thread_choice.cpp
   src/core/world.cpp)
 target_include_directories(mass_spring_core PUBLIC include)
 target_include_directories(mass_spring_core SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})

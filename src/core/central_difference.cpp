@@ -1,10 +1,12 @@
 #include "mass_spring_sim/core/central_difference.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/grid_kernel.h"
+#include "mass_spring_sim/core/thread_choice.h"
 
 namespace mass_spring_sim {
 
@@ -128,9 +130,9 @@ class CentralDifference final : public Integrator {
   }
   bool step(const Model& model, const Springs& springs, const StepParams& params, State& state,
             StepScratch& scratch) override {
-    if (!scratch.fast_path) return central_difference_step(model, springs, params, state, scratch);
+    if (!scratch.fast_path) return general_step(model, springs, params, state, scratch);
     const bool finite = grid_.step(model, params, state.x, state.x_prev, state.v);
-    scratch.fast_path_threads = grid_.last_step_threads();
+    scratch.threads_used = grid_.last_step_threads();
     apply_prescribed(state, scratch, params.dt_s);
     state.time_s += params.dt_s;
     state.step += 1;
@@ -138,7 +140,31 @@ class CentralDifference final : public Integrator {
   }
 
  private:
+  // The general path on params.threads OpenMP chunks or, while that is measured slower, on
+  // one (thread_choice.h; the chunks give the same bits on any count).
+  bool general_step(const Model& model, const Springs& springs, const StepParams& params,
+                    State& state, StepScratch& scratch) {
+    if (params.threads <= 1) {
+      scratch.threads_used = 1;
+      return central_difference_step(model, springs, params, state, scratch);
+    }
+    if (params.threads != general_threads_) {
+      general_choice_ = ThreadChoice();
+      general_threads_ = params.threads;
+    }
+    StepParams p = params;
+    if (!general_choice_.team()) p.threads = 1;
+    using Clock = std::chrono::steady_clock;
+    const Clock::time_point start = Clock::now();
+    const bool finite = central_difference_step(model, springs, p, state, scratch);
+    general_choice_.record(std::chrono::duration<double>(Clock::now() - start).count());
+    scratch.threads_used = p.threads;
+    return finite;
+  }
+
   GridKernel grid_;
+  ThreadChoice general_choice_;
+  int general_threads_ = 0;  // the thread count general_choice_ measures
 };
 
 }  // namespace

@@ -20,6 +20,7 @@
 
 #include "alloc_counter.h"
 #include "mass_spring_sim/core/grid_kernel.h"
+#include "mass_spring_sim/core/thread_choice.h"
 #include "test_util.h"
 
 namespace mass_spring_sim {
@@ -208,6 +209,11 @@ TEST(FastPath, ReportsTheThreadsItsLastStepRanOn) {
   w.set_fast_path(false);
   w.step_n(10);
   EXPECT_EQ(w.threads_in_use(), 2);
+  // The other integrators run on the calling thread, whatever the count.
+  w.set_integrator(IntegratorType::kRk4);
+  w.step_n(10);
+  EXPECT_EQ(w.threads_in_use(), 1);
+  w.set_integrator(IntegratorType::kCentralDifference);
   ASSERT_TRUE(w.set_threads(1));
   w.step_n(10);
   EXPECT_EQ(w.threads_in_use(), 1);

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "alloc_counter.h"
+#include "mass_spring_sim/core/thread_choice.h"
 #include "test_util.h"
 
 namespace mass_spring_sim {
@@ -253,6 +254,17 @@ bodies:
   EXPECT_EQ(one.state().x, two.state().x);
   EXPECT_EQ(one.state().v, two.state().v);
   EXPECT_FALSE(one.set_threads(0).ok);
+  // The general path (OpenMP chunks), past the first trial of its ThreadChoice (steps 1025-1088
+  // run on the other count), so that the steps mix both.
+  World general_one(model_from_yaml(scene)), general_two(model_from_yaml(scene));
+  general_one.set_fast_path(false);
+  general_two.set_fast_path(false);
+  ASSERT_TRUE(general_two.set_threads(2));
+  const int steps = ThreadChoice::kMinWindow + ThreadChoice::kTrialSteps + 112;
+  ASSERT_EQ(general_one.step_n(steps), steps);
+  ASSERT_EQ(general_two.step_n(steps), steps);
+  EXPECT_EQ(general_one.state().x, general_two.state().x);
+  EXPECT_EQ(general_one.state().v, general_two.state().v);
 }
 
 TEST(Ladder, EveryNameParses) {

@@ -24,7 +24,7 @@
 //   after one barrier, updates its rows in place. Every spring force is computed by the same
 //   code from the same inputs and every node sums its springs in the same order, so the result
 //   is bit-identical on any thread count. Whether a step runs on the threads or on the calling
-//   thread alone is measured and chosen as it runs (ThreadChoice), so that a thread count that
+//   thread alone is measured and chosen as it runs (thread_choice.h), so that a thread count that
 //   does not pay on this machine, at this moment, costs little.
 #pragma once
 
@@ -34,6 +34,7 @@
 #include <vector>
 
 #include "mass_spring_sim/core/model.h"
+#include "mass_spring_sim/core/thread_choice.h"
 
 namespace mass_spring_sim {
 
@@ -45,36 +46,6 @@ struct StepParams;
 // soon as another process wanted a core: the spinning thread held the core that the working
 // one needed.
 class ThreadTeam;
-
-// Whether the fast path's blocks run on the thread team or one after the other on the calling
-// thread (the same bits either way), chosen from measured step times. A lock-step team loses
-// whenever one of its threads loses its core, because every step waits for it: in the node,
-// whose output thread and subscribers share the two cores, two threads gave the 128^2 cloth a
-// real-time factor of 0.069 against 0.165 on one. The current choice runs for a window of steps,
-// then the other runs kTrialSteps; the faster by more than kMargin (mean step time, the first
-// kWarmupSteps of each run left out: caches move between cores) is kept. A trial that changes
-// nothing doubles the window up to kMaxWindow (the trials' cost falls to ~0.2 % of the steps);
-// a change sets it back to kMinWindow.
-class ThreadChoice {
- public:
-  static constexpr int kTrialSteps = 64, kWarmupSteps = 4;
-  static constexpr int kMinWindow = 1024, kMaxWindow = 32768;
-  static constexpr double kMargin = 0.05;
-
-  // Whether the next step runs on the team.
-  bool team() const { return trial_ ? !team_ : team_; }
-  // The step that team() chose took `seconds` (wall clock).
-  void record(double seconds);
-  // Steps in the current window (kMinWindow..kMaxWindow), for the tests.
-  int window() const { return window_; }
-
- private:
-  bool team_ = true;   // the current choice
-  bool trial_ = false;  // running the other one for kTrialSteps
-  int done_ = 0;        // steps of the current run (window or trial)
-  int window_ = kMinWindow;
-  double kept_s_ = 0.0, trial_s_ = 0.0;  // summed step times after the warm-up steps
-};
 
 // Bytes of the line pair that an x86 core moves between caches (a 64-byte line and the
 // adjacent-line prefetcher's partner).

@@ -37,7 +37,7 @@ struct StepScratch {
   // its general path only (empty on the grid fast path).
   Eigen::Matrix3Xd spring_force;
   bool fast_path = false;           // set by central difference's prepare: the grid fast path
-  int fast_path_threads = 1;        // threads the fast path's last step ran on (ThreadChoice)
+  int threads_used = 1;  // threads central difference's last step ran on (thread_choice.h)
   SpringIncidence incidence;        // springs of each node, for the gather (forces.h)
 };
 

@@ -100,9 +100,11 @@ class World {
   bool fast_path_active() const {
     return integrator_->type() == IntegratorType::kCentralDifference && scratch_.fast_path;
   }
-  // Threads the last step ran on: threads(), except on the fast path while one thread is
-  // measured faster than its team (grid_kernel.h, ThreadChoice).
-  int threads_in_use() const { return fast_path_active() ? scratch_.fast_path_threads : threads_; }
+  // Threads the last step ran on: threads(), or 1 while one thread is measured faster
+  // (thread_choice.h); always 1 for the other integrators, which run on the calling thread.
+  int threads_in_use() const {
+    return integrator_->type() == IntegratorType::kCentralDifference ? scratch_.threads_used : 1;
+  }
 
   // --- time step ----------------------------------------------------------------------------
   double time_step_s() const { return dt_s_; }
