@@ -118,6 +118,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_replay.cpp
     test/core/test_materials.cpp
     test/core/test_fast_path.cpp
+    test/core/test_thread_choice.cpp
     test/core/alloc_counter.cpp
     test/core/main.cpp)
   if(TARGET test_core)
