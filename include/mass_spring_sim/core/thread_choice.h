@@ -9,10 +9,11 @@ namespace mass_spring_sim {
 // measured step times. A lock-step team loses whenever one of its threads loses its core,
 // because every step waits for it: in the node, whose output thread and subscribers share the
 // two cores, two threads gave the 128^2 cloth a real-time factor of 0.069 against 0.165 on one.
-// The current choice runs for a window of steps, then the other runs kTrialSteps; the faster by more than kMargin (mean step time, the first
-// kWarmupSteps of each run left out: caches move between cores) is kept. A trial that changes
-// nothing doubles the window up to kMaxWindow (the trials' cost falls to ~0.2 % of the steps);
-// a change sets it back to kMinWindow.
+// The current choice runs for a window of steps, then the other runs kTrialSteps and is kept if
+// it was faster by more than kMargin (mean step times, the first kWarmupSteps of each run left
+// out: caches move between cores). A trial that changes nothing doubles the window up to
+// kMaxWindow (the trials' cost falls to ~0.2 % of the steps); a change sets it back to
+// kMinWindow.
 class ThreadChoice {
  public:
   static constexpr int kTrialSteps = 64, kWarmupSteps = 4;
