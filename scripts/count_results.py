@@ -10,8 +10,31 @@ case; so is a result file with no test case in it (a gtest filter that matched n
   count_results.py FOLDER [--build-failed RC] [--expect FILE...]
 """
 import os
+import re
 import sys
 import xml.etree.ElementTree as ET
+
+
+def reason(problem):
+    """What a failed case said, so that a CI log shows why without the XML: gtest puts it in the
+    'message' attribute; rosunit puts the message in the element's text, followed by the
+    traceback, of which only the innermost place is kept. At most 600 characters."""
+    text = (problem.get("message") or problem.text or "").strip()
+    lines = [l.strip() for l in text.splitlines() if l.strip()]
+    places = [l for l in lines if l.startswith('File "')]
+    said = []
+    for l in lines:
+        if l.startswith('File "'):
+            break
+        said.append(l)
+    out = " | ".join(said[:4])
+    if places:  # 'File "/a/b/test_x.py", line 48, in record' -> test_x.py:48
+        m = re.match(r'File "([^"]*)", line (\d+)', places[-1])
+        if m:
+            out += " (at %s:%s)" % (os.path.basename(m.group(1)), m.group(2))
+    if not out:
+        return ""
+    return ": " + (out[:600] + " ..." if len(out) > 600 else out)
 
 
 def main(folder, build_failed, expected):
@@ -42,9 +65,12 @@ def main(folder, build_failed, expected):
                 continue
             for case in tree.iter("testcase"):
                 label = "%s.%s" % (case.get("classname", "?"), case.get("name", "?"))
-                if case.find("failure") is not None or case.find("error") is not None:
+                problem = case.find("failure")
+                if problem is None:
+                    problem = case.find("error")
+                if problem is not None:
                     failed += 1
-                    failures.append(label + " (" + name + ")")
+                    failures.append(label + " (" + name + ")" + reason(problem))
                 elif wrapper:
                     continue
                 elif case.find("skipped") is not None or case.get("status") == "notrun":
