@@ -1,7 +1,6 @@
 #include "mass_spring_sim/core/central_difference.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 
 #include "mass_spring_sim/core/forces.h"
@@ -152,14 +151,12 @@ class CentralDifference final : public Integrator {
       general_choice_ = ThreadChoice();
       general_threads_ = params.threads;
     }
-    StepParams p = params;
-    if (!general_choice_.team()) p.threads = 1;
-    using Clock = std::chrono::steady_clock;
-    const Clock::time_point start = Clock::now();
-    const bool finite = central_difference_step(model, springs, p, state, scratch);
-    general_choice_.record(std::chrono::duration<double>(Clock::now() - start).count());
-    scratch.threads_used = p.threads;
-    return finite;
+    return general_choice_.timed([&](bool team) {
+      StepParams p = params;
+      if (!team) p.threads = 1;
+      scratch.threads_used = p.threads;
+      return central_difference_step(model, springs, p, state, scratch);
+    });
   }
 
   GridKernel grid_;

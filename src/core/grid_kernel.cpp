@@ -534,45 +534,44 @@ bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matri
   double* pv = v.data();
   const int nb = static_cast<int>(blocks_.size());
   // With a team, ThreadChoice times every step and picks the team or this thread alone.
-  const bool timed = threads > 1 && team_;
-  const bool team = timed && choice_.team();
-  using Clock = std::chrono::steady_clock;
-  const Clock::time_point start = timed ? Clock::now() : Clock::time_point();
-  if (!team) {
-    for (int b = 0; b < nb; ++b) prepare_block(blocks_[b], k, buffers_[b], px, pp);
-    for (int b = 0; b < nb; ++b) {
-      buffers_[b].finite = sweep_block(model, k, blocks_[b], buffers_[b], px, pp, pv);
+  const auto run = [&](bool team) {
+    if (!team) {
+      for (int b = 0; b < nb; ++b) prepare_block(blocks_[b], k, buffers_[b], px, pp);
+      for (int b = 0; b < nb; ++b) {
+        buffers_[b].finite = sweep_block(model, k, blocks_[b], buffers_[b], px, pp, pv);
+      }
+    } else {
+      // Phase 1 reads the boundary rows; run() returns when every block has read them, and only
+      // then does phase 2 update the rows in place. Block b runs on thread b % threads.
+      struct Phase {
+        GridKernel* self;
+        const Model* model;
+        const StepConstants* k;
+        double *px, *pp, *pv;
+        int threads, blocks;
+      } phase{this, &model, &k, px, pp, pv, threads, nb};
+      team_->run(
+          [](void* c, int t) {
+            const Phase& p = *static_cast<const Phase*>(c);
+            for (int b = t; b < p.blocks; b += p.threads) {
+              p.self->prepare_block(p.self->blocks_[b], *p.k, p.self->buffers_[b], p.px, p.pp);
+            }
+          },
+          &phase);
+      team_->run(
+          [](void* c, int t) {
+            const Phase& p = *static_cast<const Phase*>(c);
+            for (int b = t; b < p.blocks; b += p.threads) {
+              RowBuffers& buf = p.self->buffers_[b];
+              buf.finite = p.self->sweep_block(*p.model, *p.k, p.self->blocks_[b], buf, p.px, p.pp,
+                                               p.pv);
+            }
+          },
+          &phase);
     }
-  } else {
-    // Phase 1 reads the boundary rows; run() returns when every block has read them, and only
-    // then does phase 2 update the rows in place. Block b runs on thread b % threads.
-    struct Phase {
-      GridKernel* self;
-      const Model* model;
-      const StepConstants* k;
-      double *px, *pp, *pv;
-      int threads, blocks;
-    } phase{this, &model, &k, px, pp, pv, threads, nb};
-    team_->run(
-        [](void* c, int t) {
-          const Phase& p = *static_cast<const Phase*>(c);
-          for (int b = t; b < p.blocks; b += p.threads) {
-            p.self->prepare_block(p.self->blocks_[b], *p.k, p.self->buffers_[b], p.px, p.pp);
-          }
-        },
-        &phase);
-    team_->run(
-        [](void* c, int t) {
-          const Phase& p = *static_cast<const Phase*>(c);
-          for (int b = t; b < p.blocks; b += p.threads) {
-            RowBuffers& buf = p.self->buffers_[b];
-            buf.finite = p.self->sweep_block(*p.model, *p.k, p.self->blocks_[b], buf, p.px, p.pp,
-                                             p.pv);
-          }
-        },
-        &phase);
-  }
-  if (timed) choice_.record(std::chrono::duration<double>(Clock::now() - start).count());
+    return team;
+  };
+  const bool team = threads > 1 && team_ ? choice_.timed(run) : run(false);
   last_step_threads_ = team ? team_threads_ : 1;
   bool finite = true;
   for (const RowBuffers& buf : buffers_) finite = finite && buf.finite;

@@ -2,6 +2,8 @@
 // as the simulation runs (grid_kernel.cpp and central_difference.cpp use it).
 #pragma once
 
+#include <chrono>
+
 namespace mass_spring_sim {
 
 // Whether a central-difference step runs on its threads (the fast path's team, the general
@@ -24,6 +26,15 @@ class ThreadChoice {
   bool team() const { return trial_ ? !team_ : team_; }
   // The step that team() chose took `seconds` (wall clock).
   void record(double seconds);
+  // Runs step(team()), records its wall time and returns what it returned.
+  template <typename Step>
+  auto timed(Step&& step) {
+    using Clock = std::chrono::steady_clock;
+    const Clock::time_point start = Clock::now();
+    auto result = step(team());
+    record(std::chrono::duration<double>(Clock::now() - start).count());
+    return result;
+  }
   // Steps in the current window (kMinWindow..kMaxWindow), for the tests.
   int window() const { return window_; }
 
