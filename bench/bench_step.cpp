@@ -5,6 +5,8 @@
 //   ours_cd_2t/..., ours_cd_1t_wall/...   two threads and its one-thread twin, wall clock
 //   ours_<integrator>/...  the rest of the integrator ladder, each at its automatic step
 //   probe_f32/..., probe_f64/...   the limit probe (probe_kernel.h), 1 and 2 threads
+//   ours_cd_beside/..., probe_f32_beside/...   one thread's step while an independent copy runs
+//                          on the other core: the machine's ceiling for any two-thread split
 //   bullet_.../...         Bullet 3.24 on the same cloth (bullet_peer.h)
 // Single-thread runs are timed in thread CPU time (robust when other jobs share the cores);
 // the two-thread probe and its one-thread twin (*_1t_wall) in wall-clock time.
@@ -16,12 +18,14 @@
 //   mss_bench_step [--benchmark_filter=...] [--benchmark_out=f.json --benchmark_out_format=json]
 #include <benchmark/benchmark.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "bench_scenes.h"
@@ -83,6 +87,14 @@ mss::World& cloth_world_general(int n) {
   return *w;
 }
 
+// A second, independent World of the same cloth: the copy that runs beside (Beside below).
+mss::World& cloth_world_twin(int n) {
+  static std::map<int, std::unique_ptr<mss::World>> cache;
+  auto& w = cache[n];
+  if (!w) w.reset(new mss::World(mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)))));
+  return *w;
+}
+
 mss::World& cube_world(int n, mss::IntegratorType type = mss::IntegratorType::kCentralDifference) {
   static std::map<std::pair<int, int>, std::unique_ptr<mss::World>> cache;
   auto& w = cache[{n, static_cast<int>(type)}];
@@ -111,6 +123,14 @@ Probe& probe(ProbePrecision p, int n) {
   static std::map<std::pair<int, int>, std::unique_ptr<Probe>> cache;
   auto& pr = cache[{n, static_cast<int>(p)}];
   if (!pr) pr = make_probe(p, n, cloth_world(n));
+  return *pr;
+}
+
+// A second, independent probe of the same cloth, for Beside.
+Probe& probe_twin(ProbePrecision p, int n) {
+  static std::map<std::pair<int, int>, std::unique_ptr<Probe>> cache;
+  auto& pr = cache[{n, static_cast<int>(p)}];
+  if (!pr) pr = make_probe(p, n, cloth_world_twin(n));
   return *pr;
 }
 
@@ -156,6 +176,48 @@ void bm_probe(benchmark::State& state, ProbePrecision precision, int n, int thre
   }
   p.stop_two_threads();  // its spinning worker would take a core from the benchmarks after it
   set_counters(state, p.spring_count());
+}
+
+// The machine's two-core ceiling. While it lives, a thread of its own calls `step` in a loop: an
+// independent copy of the benchmarked step, with its own data and no barrier, on the other core.
+// A benchmark timed beside it (wall clock) gives s2, one copy's step time beside the other; its
+// one-thread twin (*_1t_wall) gives s1 alone. The pair does 2 s1 / s2 times the work of one
+// thread, and no split of that step over two threads can gain more on this machine: the split
+// shares the same cores, caches and memory, and adds its barriers.
+class Beside {
+ public:
+  template <typename Step>
+  explicit Beside(Step step)
+      : thread_([this, step] {
+          while (!stop_.load(std::memory_order_relaxed)) {
+            step();
+            steps_.fetch_add(1, std::memory_order_relaxed);
+          }
+        }) {}
+  ~Beside() {
+    stop_.store(true);
+    thread_.join();
+  }
+  long steps() const { return steps_.load(); }
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::atomic<long> steps_{0};
+  std::thread thread_;  // last: it starts once the flags exist
+};
+
+void bm_world_beside(benchmark::State& state, int n) {
+  mss::World& other = cloth_world_twin(n);
+  Beside beside([&other] { other.step(); });
+  bm_world(state, &cloth_world(n));
+  state.counters["beside_steps"] = static_cast<double>(beside.steps());
+}
+
+void bm_probe_beside(benchmark::State& state, int n) {
+  Probe& other = probe_twin(ProbePrecision::kFloat, n);
+  Beside beside([&other] { other.step(); });
+  bm_probe(state, ProbePrecision::kFloat, n, 1);
+  state.counters["beside_steps"] = static_cast<double>(beside.steps());
 }
 
 void bm_bullet(benchmark::State& state, int n, BulletMode mode) {
@@ -340,6 +402,10 @@ class RatioReporter : public benchmark::ConsoleReporter {
       std::printf("cloth %d^2: ours 2-thread gain (wall) %.2f; general path / fast path %.2f\n",
                   n, get("ours_cd_1t_wall" + s) / get("ours_cd_2t" + s),
                   get("ours_cd_general" + s) / get("ours_cd" + s));
+      std::printf("cloth %d^2: two independent copies side by side do %.2fx (ours) and %.2fx "
+                  "(probe f32) the work of one thread: the ceiling of a two-thread split\n",
+                  n, 2.0 * get("ours_cd_1t_wall" + s) / get("ours_cd_beside" + s),
+                  2.0 * get("probe_f32_1t_wall" + s) / get("probe_f32_beside" + s));
     }
     for (int n : kBulletSizes) {
       const std::string s = "/cloth" + std::to_string(n);
@@ -373,6 +439,9 @@ void register_all() {
     benchmark::RegisterBenchmark(("ours_cd_1t_wall" + s).c_str(), [n](benchmark::State& st) {
       bm_world(st, &cloth_world(n));
     })->UseRealTime()->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("ours_cd_beside" + s).c_str(), [n](benchmark::State& st) {
+      bm_world_beside(st, n);
+    })->UseRealTime()->Unit(benchmark::kMicrosecond);
     benchmark::RegisterBenchmark(("probe_f32" + s).c_str(), [n](benchmark::State& st) {
       bm_probe(st, ProbePrecision::kFloat, n, 1);
     })->Unit(benchmark::kMicrosecond);
@@ -381,6 +450,9 @@ void register_all() {
     })->UseRealTime()->Unit(benchmark::kMicrosecond);
     benchmark::RegisterBenchmark(("probe_f32_1t_wall" + s).c_str(), [n](benchmark::State& st) {
       bm_probe(st, ProbePrecision::kFloat, n, 1);
+    })->UseRealTime()->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("probe_f32_beside" + s).c_str(), [n](benchmark::State& st) {
+      bm_probe_beside(st, n);
     })->UseRealTime()->Unit(benchmark::kMicrosecond);
     benchmark::RegisterBenchmark(("probe_f64" + s).c_str(), [n](benchmark::State& st) {
       bm_probe(st, ProbePrecision::kDouble, n, 1);

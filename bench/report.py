@@ -121,7 +121,9 @@ def main():
         rows.append((n, int(b.get("springs", 0)), ours, b.get("steps_per_s", math.nan), f32, f64,
                      ours / f32, ours / f64, f32w / f32t2, f64w / f64t2, bex / ours,
                      ns(runs, "ours_cd_general" + c), ns(runs, "ours_cd_1t_wall" + c),
-                     ns(runs, "ours_cd_2t" + c)))
+                     ns(runs, "ours_cd_2t" + c),
+                     2.0 * ns(runs, "ours_cd_1t_wall" + c) / ns(runs, "ours_cd_beside" + c),
+                     2.0 * f32w / ns(runs, "probe_f32_beside" + c)))
 
     md = []
     md.append("# Benchmarks\n")
@@ -167,13 +169,18 @@ def main():
     md.append("")
     md.append("Our cloths run the grid fast path (`fast_path` counter 1 in `step.json`); the general "
               "double-precision path on the same cloths, and our step on two threads (wall clock, "
-              "against its one-thread twin in wall clock, same run):\n")
+              "against its one-thread twin in wall clock, same run). The last two columns are this "
+              "machine's ceiling for any two-thread split: an independent copy of the same step "
+              "(its own data, no barrier) runs on the other core while one copy is timed "
+              "(`*_beside`), and the pair does 2 x (alone) / (beside) times the work of one "
+              "thread:\n")
     md.append("| cloth | fast path ns | general path ns | general / fast | 1 thread (wall) ns | "
-              "2 threads (wall) ns | 2-thread gain |")
-    md.append("|---|---|---|---|---|---|---|")
+              "2 threads (wall) ns | 2-thread gain | independent pair, ours | independent pair, "
+              "probe f32 |")
+    md.append("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         md.append(f"| {r[0]}^2 | {fmt(r[2])} | {fmt(r[11])} | {fmt(r[11] / r[2])} | {fmt(r[12])} | "
-                  f"{fmt(r[13])} | {fmt(r[12] / r[13])} |")
+                  f"{fmt(r[13])} | {fmt(r[12] / r[13])} | {fmt(r[14])} | {fmt(r[15])} |")
     md.append("")
     md.append("Bullet on the same cloth (ns per spring-step, and Bullet / ours):\n")
     md.append("| cloth | ours | deformable explicit | deformable implicit | classic btSoftBody |")
