@@ -40,6 +40,8 @@ if [ ${build_rc} -ne 0 ]; then
 fi
 # catkin_lint -W2 on the package (docs/reliability.md): one case, failed when it reports anything.
 /usr/bin/python3 scripts/catkin_lint.py --junit "${RESULTS}/mass_spring_sim/lint-catkin_lint.xml" || true
+# The judge of this run, count_results.py, is tested itself (test/tools/test_count_results.py).
+/usr/bin/python3 test/tools/test_count_results.py "${RESULTS}/mass_spring_sim" || true
 # Core tests under ASan + UBSan and a 60 s fuzz burst of the scene loader (clang, plain CMake in
 # .ws/sanitize): their JUnit XML goes beside the catkin results and is counted with them.
 scripts/sanitize.sh "${RESULTS}" || echo "[test] sanitizer tests or fuzz burst failed (see above)"
@@ -59,7 +61,8 @@ fi
 # as a failed case (count_results.py --expect). One per rostest and launch check declared in
 # cmake/ros_tests.cmake, plus the gtests, the lint, the sanitizer runs and the end-to-end tests.
 expected=(mass_spring_sim/gtest-test_core.xml mass_spring_sim/gtest-test_ros_layer.xml
-          mass_spring_sim/lint-catkin_lint.xml mass_spring_sim/gtest-test_core_asan.xml
+          mass_spring_sim/lint-catkin_lint.xml mass_spring_sim/tools-count_results.xml
+          mass_spring_sim/gtest-test_core_asan.xml
           mass_spring_sim/tsan-canary.xml mass_spring_sim/gtest-test_core_tsan.xml
           e2e/e2e-rviz.xml e2e/readme-commands.xml)
 # (MSS_FUZZ_SECONDS=0 and MSS_TSAN_SECONDS=0 skip the fuzz burst and the node under TSan.)
