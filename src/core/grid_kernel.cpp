@@ -294,10 +294,7 @@ void GridKernel::make_blocks(int threads) {
     for (int t = 0; t < n; ++t) {
       Block blk;
       blk.body = static_cast<int>(b);
-      blk.row_begin = rows * t / n;
-      blk.row_end = rows * (t + 1) / n;
-      blk.first_slot = 0;
-      blk.tail_slot = blk.row_end < rows ? 2 : -1;
+      blk.thread = t;
       blocks_.push_back(blk);
     }
   }
@@ -321,6 +318,8 @@ void GridKernel::make_blocks(int threads) {
     buf.accel.assign(3 * cols, 0.0);
   }
   blocks_threads_ = threads;
+  if (threads != balance_.threads()) balance_.reset(threads);
+  split_rows();
   if (threads != team_threads_) {
     team_.reset();
     team_threads_ = 1;
@@ -335,6 +334,38 @@ void GridKernel::make_blocks(int threads) {
       }
     }
   }
+}
+
+void GridKernel::split_rows() {
+  for (std::size_t i = 0; i < blocks_.size();) {
+    // The blocks of one body are consecutive, block t on thread t.
+    const int body = blocks_[i].body;
+    const int rows = bodies_[body].rows;
+    std::size_t n = 0;
+    while (i + n < blocks_.size() && blocks_[i + n].body == body) ++n;
+    const int blocks = static_cast<int>(n);
+    for (int t = 0; t < blocks; ++t) {
+      Block& blk = blocks_[i + t];
+      // As many blocks as threads: the measured shares; fewer (a body of fewer rows): even.
+      if (blocks == balance_.threads()) {
+        blk.row_begin = balance_.first_row(t, rows);
+        blk.row_end = balance_.first_row(t + 1, rows);
+      } else {
+        blk.row_begin = rows * t / blocks;
+        blk.row_end = rows * (t + 1) / blocks;
+      }
+      blk.first_slot = 0;
+      blk.tail_slot = blk.row_end < rows ? 2 : -1;
+    }
+    i += n;
+  }
+}
+
+std::pair<int, int> GridKernel::block_rows(int t) const {
+  for (const Block& b : blocks_) {
+    if (b.body == 0 && b.thread == t) return {b.row_begin, b.row_end};
+  }
+  return {0, 0};
 }
 
 std::size_t GridKernel::bytes() const {
@@ -542,32 +573,44 @@ bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matri
       }
     } else {
       // Phase 1 reads the boundary rows; run() returns when every block has read them, and only
-      // then does phase 2 update the rows in place. Block b runs on thread b % threads.
+      // then does phase 2 update the rows in place. Block t of a body runs on thread t, its
+      // rows split by the threads' measured speeds (RowBalance, thread_choice.h).
       struct Phase {
         GridKernel* self;
         const Model* model;
         const StepConstants* k;
         double *px, *pp, *pv;
-        int threads, blocks;
-      } phase{this, &model, &k, px, pp, pv, threads, nb};
+        int blocks;
+      } phase{this, &model, &k, px, pp, pv, nb};
       team_->run(
           [](void* c, int t) {
             const Phase& p = *static_cast<const Phase*>(c);
-            for (int b = t; b < p.blocks; b += p.threads) {
-              p.self->prepare_block(p.self->blocks_[b], *p.k, p.self->buffers_[b], p.px, p.pp);
+            for (int b = 0; b < p.blocks; ++b) {
+              const Block& blk = p.self->blocks_[b];
+              if (blk.thread != t) continue;
+              p.self->prepare_block(blk, *p.k, p.self->buffers_[b], p.px, p.pp);
             }
           },
           &phase);
       team_->run(
           [](void* c, int t) {
             const Phase& p = *static_cast<const Phase*>(c);
-            for (int b = t; b < p.blocks; b += p.threads) {
+            using Clock = std::chrono::steady_clock;
+            const Clock::time_point start = Clock::now();
+            int rows = 0;
+            for (int b = 0; b < p.blocks; ++b) {
+              const Block& blk = p.self->blocks_[b];
+              if (blk.thread != t) continue;
               RowBuffers& buf = p.self->buffers_[b];
-              buf.finite = p.self->sweep_block(*p.model, *p.k, p.self->blocks_[b], buf, p.px, p.pp,
-                                               p.pv);
+              buf.finite = p.self->sweep_block(*p.model, *p.k, blk, buf, p.px, p.pp, p.pv);
+              rows += blk.row_end - blk.row_begin;
             }
+            p.self->balance_.record(
+                t, rows, std::chrono::duration<double>(Clock::now() - start).count());
           },
           &phase);
+      // Every thread's record is visible here (the barrier); the boundaries move between steps.
+      if (balance_.end_step()) split_rows();
     }
     return team;
   };

@@ -29,4 +29,54 @@ void ThreadChoice::record(double seconds) {
   kept_s_ = trial_s_ = 0.0;
 }
 
+void RowBalance::reset(int threads) {
+  threads_ = std::max(1, std::min(threads, kMaxThreads));
+  for (int t = 0; t < threads_; ++t) {
+    share_[t] = 1.0 / threads_;
+    slots_[t] = Slot();
+  }
+  steps_ = 0;
+}
+
+void RowBalance::record(int t, int rows, double seconds) {
+  slots_[t].seconds += seconds;
+  slots_[t].rows += rows;
+}
+
+bool RowBalance::end_step() {
+  if (++steps_ < kWindow) return false;
+  steps_ = 0;
+  // Speed of thread t over the window [rows / s]; a thread without a measurement keeps its share.
+  double speed[kMaxThreads];
+  double total = 0.0;
+  for (int t = 0; t < threads_; ++t) {
+    const Slot& s = slots_[t];
+    speed[t] = s.seconds > 0.0 && s.rows > 0 ? s.rows / s.seconds : 0.0;
+    total += speed[t];
+  }
+  bool measured = total > 0.0;
+  for (int t = 0; t < threads_; ++t) measured = measured && speed[t] > 0.0;
+  for (int t = 0; t < threads_; ++t) slots_[t] = Slot();
+  if (!measured) return false;
+  // share <- share + kSmoothing (speed / total speed - share); they still sum to 1.
+  for (int t = 0; t < threads_; ++t) {
+    share_[t] += kSmoothing * (speed[t] / total - share_[t]);
+  }
+  return true;
+}
+
+void RowBalance::set_shares(const double* shares) {
+  for (int t = 0; t < threads_; ++t) share_[t] = shares[t];
+}
+
+int RowBalance::first_row(int t, int rows) const {
+  if (t <= 0) return 0;
+  if (t >= threads_) return rows;
+  double cumulative = 0.0;
+  for (int u = 0; u < t; ++u) cumulative += share_[u];
+  const int r = static_cast<int>(cumulative * rows + 0.5);
+  // At least one row for each block before t and for each from t on.
+  return std::max(t, std::min(r, rows - (threads_ - t)));
+}
+
 }  // namespace mass_spring_sim

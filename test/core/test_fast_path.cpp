@@ -199,6 +199,52 @@ bodies:
   EXPECT_EQ(one.threads_in_use(), 1);
 }
 
+TEST(FastPath, BitIdenticalOnAnyRowSplit) {
+  // RowBalance moves the block boundaries between steps (thread_choice.h): a lopsided split, a
+  // move in the middle of the run and the moves the team's timings make give the same bits as
+  // one block on the calling thread.
+  const char* scene = R"(
+environment_damping: 0.1
+bodies:
+  - {name: c, type: cloth, rows: 23, cols: 17, mass: 0.1, stiffness: 300, damping: 0.02,
+     shear: {stiffness: 100}, pinned: [0, 16]})";
+  World w(model_from_yaml(scene));
+  ASSERT_TRUE(w.fast_path_active());
+  StepParams params;
+  params.dt_s = w.time_step_s();
+  params.environment_damping_per_s = 0.1;
+  params.spring_damping = true;
+  Eigen::Matrix3Xd x1 = w.state().x, p1 = w.state().x_prev, v1 = w.state().v;
+  Eigen::Matrix3Xd x3 = x1, p3 = p1, v3 = v1;
+  GridKernel one, three;
+  ASSERT_TRUE(one.build(w.model(), w.active_springs()));
+  ASSERT_TRUE(three.build(w.model(), w.active_springs()));
+  one.make_blocks(1);
+  three.make_blocks(3);
+  const double lopsided[3] = {0.1, 0.6, 0.3}, other[3] = {0.45, 0.1, 0.45};
+  three.set_row_shares(lopsided);
+  // 23 rows: round(2.3) = 2 and round(16.1) = 16.
+  EXPECT_EQ(three.block_rows(0), std::make_pair(0, 2));
+  EXPECT_EQ(three.block_rows(1), std::make_pair(2, 16));
+  EXPECT_EQ(three.block_rows(2), std::make_pair(16, 23));
+  params.threads = 1;
+  StepParams params3 = params;
+  params3.threads = 3;
+  // The team's own measurements move the boundaries too, every RowBalance::kWindow steps.
+  for (int i = 0; i < 400; ++i) {
+    if (i == 200) {
+      three.set_row_shares(other);
+      EXPECT_EQ(three.block_rows(1), std::make_pair(10, 13));  // round(10.35), round(12.65)
+    }
+    ASSERT_TRUE(one.step(w.model(), params, x1, p1, v1));
+    ASSERT_TRUE(three.step(w.model(), params3, x3, p3, v3));
+  }
+  EXPECT_GT((x1 - w.state().x).cwiseAbs().maxCoeff(), 1e-4);  // it moved
+  EXPECT_EQ(x3, x1);
+  EXPECT_EQ(p3, p1);
+  EXPECT_EQ(v3, v1);
+}
+
 TEST(FastPath, ReportsTheThreadsItsLastStepRanOn) {
   World w(model_from_yaml(kHangingCloth));
   ASSERT_TRUE(w.set_threads(2));

@@ -79,5 +79,60 @@ TEST(ThreadChoice, WarmupStepsAndSmallDifferencesChangeNothing) {
   EXPECT_EQ(c.window(), w);
 }
 
+// RowBalance: the rows of each thread's block follow the threads' measured speeds.
+
+// One window of steps in which thread t sweeps rows[t] rows in seconds[t] each step; returns
+// what end_step() said after the last step.
+bool window(RowBalance& b, const std::vector<int>& rows, const std::vector<double>& seconds) {
+  bool changed = false;
+  for (int i = 0; i < RowBalance::kWindow; ++i) {
+    for (std::size_t t = 0; t < rows.size(); ++t) {
+      b.record(static_cast<int>(t), rows[t], seconds[t]);
+    }
+    changed = b.end_step();
+    if (i + 1 < RowBalance::kWindow) {
+      EXPECT_FALSE(changed) << "step " << i;
+    }
+  }
+  return changed;
+}
+
+TEST(RowBalance, MovesEachShareHalfwayToItsThreadsSpeed) {
+  RowBalance b;
+  b.reset(2);
+  EXPECT_EQ(b.first_row(1, 128), 64);  // even to begin with
+  // Thread 1 takes 1.5x as long for the same rows: speeds 64 / 1 and 64 / 1.5 rows per second
+  // give shares 0.6 and 0.4; the first window moves them halfway, to 0.55 and 0.45.
+  ASSERT_TRUE(window(b, {64, 64}, {1.0, 1.5}));
+  EXPECT_DOUBLE_EQ(b.share(0), 0.55);
+  EXPECT_DOUBLE_EQ(b.share(1), 0.45);
+  EXPECT_EQ(b.first_row(0, 128), 0);
+  EXPECT_EQ(b.first_row(1, 128), 70);  // round(0.55 x 128 = 70.4)
+  EXPECT_EQ(b.first_row(2, 128), 128);
+  // With the new split (70 and 58 rows) the same speeds per row: 70 / (70 / 64) and
+  // 58 / (1.5 x 58 / 64) rows per second give 0.6 and 0.4 again; the shares go to 0.575.
+  ASSERT_TRUE(window(b, {70, 58}, {70.0 / 64.0, 1.5 * 58.0 / 64.0}));
+  EXPECT_DOUBLE_EQ(b.share(0), 0.575);
+  EXPECT_EQ(b.first_row(1, 128), 74);  // round(73.6)
+}
+
+TEST(RowBalance, KeepsOneRowPerBlockAndIgnoresAThreadWithoutMeasurements) {
+  RowBalance b;
+  b.reset(3);
+  const double lopsided[3] = {0.98, 0.01, 0.01};
+  b.set_shares(lopsided);
+  EXPECT_EQ(b.first_row(1, 10), 8);  // round(9.8) would leave one row for two blocks
+  EXPECT_EQ(b.first_row(2, 10), 9);
+  const double first_empty[3] = {0.001, 0.001, 0.998};
+  b.set_shares(first_empty);
+  EXPECT_EQ(b.first_row(1, 10), 1);
+  EXPECT_EQ(b.first_row(2, 10), 2);
+  // A window in which thread 2 swept nothing (the calling thread ran the step alone) changes
+  // nothing.
+  b.reset(3);
+  EXPECT_FALSE(window(b, {4, 3, 0}, {1.0, 1.0, 0.0}));
+  EXPECT_DOUBLE_EQ(b.share(2), 1.0 / 3.0);
+}
+
 }  // namespace
 }  // namespace mass_spring_sim

@@ -19,7 +19,8 @@
 //   positions stay double. Each force keeps a relative error ~1e-7 of itself; what that does to
 //   a trajectory is measured against the double path in test_fast_path.cpp and in
 //   docs/benchmarks.md.
-// - Threads: rows are split into contiguous blocks; each block first takes what it needs from
+// - Threads: rows are split into contiguous blocks, one per thread, sized by the threads'
+//   measured speeds (RowBalance in thread_choice.h); each block first takes what it needs from
 //   its neighbours' rows (copies of the boundary rows, the springs across the boundary), then,
 //   after one barrier, updates its rows in place. Every spring force is computed by the same
 //   code from the same inputs and every node sums its springs in the same order, so the result
@@ -33,6 +34,7 @@
 #include <cstdint>
 #include <memory>
 #include <new>
+#include <utility>
 #include <vector>
 
 #include "mass_spring_sim/core/model.h"
@@ -133,6 +135,7 @@ class GridKernel {
   };
   struct Block {
     int body = 0, row_begin = 0, row_end = 0;
+    int thread = 0;      // the team thread that runs it (block t of a body: thread t)
     int first_slot = 0;  // row buffer slot holding row_begin after prepare_block
     int tail_slot = -1;  // slot holding row_end (read before the barrier), -1 at the last row
   };
@@ -163,12 +166,23 @@ class GridKernel {
   std::unique_ptr<ThreadTeam> team_;  // team_threads_ - 1 workers; none for one thread
   int team_threads_ = 1;
   ThreadChoice choice_;  // team or one thread, by measurement (reset with the team)
+  RowBalance balance_;   // the rows of each thread's blocks, by measurement (reset with the team)
   int last_step_threads_ = 1;
  public:
   // Splits each body's rows into min(threads, rows) blocks, sizes their buffers and starts
   // threads - 1 workers. Allocates: called by CentralDifference::prepare (and when the thread
   // count changes).
   void make_blocks(int threads);
+  // Moves the block boundaries of every body to balance_'s shares (no allocation).
+  void split_rows();
+  // For the tests: the row shares of the team's threads, setting them (RowBalance::set_shares,
+  // then the blocks follow), and the rows [begin, end) of body 0's block t.
+  const RowBalance& row_balance() const { return balance_; }
+  void set_row_shares(const double* shares) {
+    balance_.set_shares(shares);
+    split_rows();
+  }
+  std::pair<int, int> block_rows(int t) const;
 };
 
 }  // namespace mass_spring_sim

@@ -1,8 +1,10 @@
-// Chooses between a step on several threads and one on the calling thread, by measuring both
-// as the simulation runs (grid_kernel.cpp and central_difference.cpp use it).
+// Chooses between a step on several threads and one on the calling thread, and splits a step's
+// rows among its threads, by measuring both as the simulation runs (grid_kernel.cpp and
+// central_difference.cpp use them).
 #pragma once
 
 #include <chrono>
+#include <cstddef>
 
 namespace mass_spring_sim {
 
@@ -44,6 +46,46 @@ class ThreadChoice {
   int done_ = 0;        // steps of the current run (window or trial)
   int window_ = kMinWindow;
   double kept_s_ = 0.0, trial_s_ = 0.0;  // summed step times after the warm-up steps
+};
+
+// How the fast path's rows are split among its threads: in proportion to each thread's measured
+// speed (rows per second of its sweeps). A lock-step step waits for its slowest thread, so an
+// even split runs at the speed of the slowest core, and cores differ: on the 2-core machine of
+// docs/benchmarks.md one thread steps the 128^2 cloth in 92.6 us on vCPU 0 and 103-115 us on
+// vCPU 1 (taskset -c 0 / -c 1), and in the node the output thread takes part of a core. Every
+// kWindow team steps each share moves halfway to its thread's measured speed over the window.
+// Any split gives the same bits: every node sums its springs in the same order on any thread.
+class RowBalance {
+ public:
+  static constexpr int kMaxThreads = 64;  // as forces.h
+  static constexpr int kWindow = 32;      // team steps between two updates of the shares
+  static constexpr double kSmoothing = 0.5;
+
+  // Even shares for `threads` threads; the measurements start again.
+  void reset(int threads);
+  // Thread t swept `rows` rows in `seconds` in this step. Called by thread t itself: each thread
+  // writes a slot of its own (a line pair, so the threads do not share cache lines).
+  void record(int t, int rows, double seconds);
+  // After a team step, on the calling thread, once every thread's record() is visible (the
+  // team's barrier orders them). True when the shares changed (every kWindow steps).
+  bool end_step();
+  // First row of thread t's block in a body of `rows` rows (t = threads gives rows): the
+  // rounded cumulative share, with at least one row per block (rows >= threads).
+  int first_row(int t, int rows) const;
+  double share(int t) const { return share_[t]; }
+  // Sets the shares (threads() values, positive, summing to 1), for the tests.
+  void set_shares(const double* shares);
+  int threads() const { return threads_; }
+
+ private:
+  struct alignas(128) Slot {
+    double seconds = 0.0;
+    long rows = 0;
+  };
+  Slot slots_[kMaxThreads];
+  double share_[kMaxThreads] = {1.0};
+  int threads_ = 1;
+  int steps_ = 0;
 };
 
 }  // namespace mass_spring_sim
