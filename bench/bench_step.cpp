@@ -18,7 +18,12 @@
 //   mss_bench_step [--benchmark_filter=...] [--benchmark_out=f.json --benchmark_out_format=json]
 #include <benchmark/benchmark.h>
 
+#include <pthread.h>
+#include <sched.h>
+
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -257,6 +262,51 @@ const char* verdict(bool ok, const char* yes, const char* no) {
   return ok ? yes : no;
 }
 
+// What a cache line costs to move between the two cores: one thread on cpu 0 and one on cpu 1
+// pass a counter back and forth (each waits for the other's store). A split step pays this for
+// every line of a boundary row and of the data the calling thread's checks read. Median ns of
+// 5 runs of 20 000 round trips; the calling thread's own affinity is restored afterwards.
+double core_round_trip_ns() {
+  cpu_set_t saved;
+  if (pthread_getaffinity_np(pthread_self(), sizeof saved, &saved) != 0) return std::nan("");
+  const auto pin = [](int cpu) {
+    cpu_set_t s;
+    CPU_ZERO(&s);
+    CPU_SET(cpu, &s);
+    return pthread_setaffinity_np(pthread_self(), sizeof s, &s) == 0;
+  };
+  std::vector<double> runs;
+  for (int run = 0; run < 5; ++run) {
+    alignas(128) std::atomic<long> ball{0};
+    const long n = 20000;
+    std::atomic<bool> ready{false};
+    std::thread other([&] {
+      pin(1);
+      ready.store(true);
+      for (long i = 0; i < n; ++i) {
+        while (ball.load(std::memory_order_acquire) != 2 * i + 1) {
+        }
+        ball.store(2 * i + 2, std::memory_order_release);
+      }
+    });
+    pin(0);
+    while (!ready.load()) {
+    }
+    const auto start = std::chrono::steady_clock::now();
+    for (long i = 0; i < n; ++i) {
+      ball.store(2 * i + 1, std::memory_order_release);
+      while (ball.load(std::memory_order_acquire) != 2 * i + 2) {
+      }
+    }
+    const auto end = std::chrono::steady_clock::now();
+    other.join();
+    runs.push_back(std::chrono::duration<double, std::nano>(end - start).count() / n);
+  }
+  pthread_setaffinity_np(pthread_self(), sizeof saved, &saved);
+  std::sort(runs.begin(), runs.end());
+  return runs[runs.size() / 2];
+}
+
 void run_checks() {
   std::printf("== checks (same physics; numbers are positions in m) ==\n");
   {
@@ -328,7 +378,8 @@ void run_checks() {
   for (int n : {128, 256, 512}) {
     // Our step on two threads against one: positions and velocities must be bitwise equal.
     // Enough steps for the pins' disturbance (one row per step at most) to cross the block
-    // boundary at row n / 2, so the springs across it carry more than the free fall.
+    // boundary near row n / 2 (RowBalance moves it), so the springs across it carry more than
+    // the free fall.
     const int steps = n / 2 + 100;
     mss::World w1 = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
     mss::World w2 = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
@@ -363,6 +414,8 @@ void run_checks() {
                   verdict(finite, "yes", "NO"), verdict(d >= 1e-4, "", "  <-- DOES NOT MOVE"));
     }
   }
+  std::printf("core-to-core round trip: %.0f ns (median of 5; one cache line passed from cpu 0 "
+              "to cpu 1 and back)\n", core_round_trip_ns());
   std::fflush(stdout);
 }
 

@@ -125,6 +125,11 @@ def main():
                      2.0 * ns(runs, "ours_cd_1t_wall" + c) / ns(runs, "ours_cd_beside" + c),
                      2.0 * f32w / ns(runs, "probe_f32_beside" + c)))
 
+    trip = [l for l in step_txt.splitlines() if l.startswith("core-to-core round trip:")]
+    round_trip = ("a cache line's round trip between the two cores took "
+                  + trip[0].split(":", 1)[1].split("(")[0].strip() + " in this run"
+                  if trip else "the core-to-core round trip was not measured in this run")
+
     md = []
     md.append("# Benchmarks\n")
     md.append("Written by `scripts/bench.sh` (do not edit by hand). One run of `mss_bench_step`: our "
@@ -173,7 +178,9 @@ def main():
               "machine's ceiling for any two-thread split: an independent copy of the same step "
               "(its own data, no barrier) runs on the other core while one copy is timed "
               "(`*_beside`), and the pair does 2 x (alone) / (beside) times the work of one "
-              "thread:\n")
+              "thread. What a split pays beyond that is moving data between the cores: "
+              + round_trip + ", paid for the lines of the rows at each block boundary and of the "
+              "data that the calling thread's blow-up checks read:\n")
     md.append("| cloth | fast path ns | general path ns | general / fast | 1 thread (wall) ns | "
               "2 threads (wall) ns | 2-thread gain | independent pair, ours | independent pair, "
               "probe f32 |")
