@@ -6,7 +6,7 @@
 //   ours_<integrator>/...  the rest of the integrator ladder, each at its automatic step
 //   probe_f32/..., probe_f64/...   the limit probe (probe_kernel.h), 1 and 2 threads
 //   ours_cd_beside/..., probe_f32_beside/...   one thread's step while an independent copy runs
-//                          on the other core: the machine's ceiling for any two-thread split
+//                          on the other core: what two cores give two copies of the work
 //   bullet_.../...         Bullet 3.24 on the same cloth (bullet_peer.h)
 // Single-thread runs are timed in thread CPU time (robust when other jobs share the cores);
 // the two-thread probe and its one-thread twin (*_1t_wall) in wall-clock time.
@@ -183,12 +183,13 @@ void bm_probe(benchmark::State& state, ProbePrecision precision, int n, int thre
   set_counters(state, p.spring_count());
 }
 
-// The machine's two-core ceiling. While it lives, a thread of its own calls `step` in a loop: an
+// What two cores give. While it lives, a thread of its own calls `step` in a loop: an
 // independent copy of the benchmarked step, with its own data and no barrier, on the other core.
 // A benchmark timed beside it (wall clock) gives s2, one copy's step time beside the other; its
 // one-thread twin (*_1t_wall) gives s1 alone. The pair does 2 s1 / s2 times the work of one
-// thread, and no split of that step over two threads can gain more on this machine: the split
-// shares the same cores, caches and memory, and adds its barriers.
+// thread. A split of one step over the two threads shares those cores, caches and memory and
+// adds its barriers and the moves of boundary rows between the cores, so it gains less, except
+// where halving the working set lets it fit the caches better (512^2).
 class Beside {
  public:
   template <typename Step>
@@ -456,7 +457,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
                   n, get("ours_cd_1t_wall" + s) / get("ours_cd_2t" + s),
                   get("ours_cd_general" + s) / get("ours_cd" + s));
       std::printf("cloth %d^2: two independent copies side by side do %.2fx (ours) and %.2fx "
-                  "(probe f32) the work of one thread: the ceiling of a two-thread split\n",
+                  "(probe f32) the work of one thread\n",
                   n, 2.0 * get("ours_cd_1t_wall" + s) / get("ours_cd_beside" + s),
                   2.0 * get("probe_f32_1t_wall" + s) / get("probe_f32_beside" + s));
     }

@@ -174,11 +174,13 @@ def main():
     md.append("")
     md.append("Our cloths run the grid fast path (`fast_path` counter 1 in `step.json`); the general "
               "double-precision path on the same cloths, and our step on two threads (wall clock, "
-              "against its one-thread twin in wall clock, same run). The last two columns are this "
-              "machine's ceiling for any two-thread split: an independent copy of the same step "
+              "against its one-thread twin in wall clock, same run). The last two columns say what "
+              "the two cores give two copies of the work: an independent copy of the same step "
               "(its own data, no barrier) runs on the other core while one copy is timed "
               "(`*_beside`), and the pair does 2 x (alone) / (beside) times the work of one "
-              "thread. What a split pays beyond that is moving data between the cores: "
+              "thread; a split of one step gains less (it adds barriers and moves data between the "
+              "cores) except where halving the working set fits the caches better. Moving data "
+              "between the cores is slow here: "
               + round_trip + ", paid for the lines of the rows at each block boundary and of the "
               "data that the calling thread's blow-up checks read:\n")
     md.append("| cloth | fast path ns | general path ns | general / fast | 1 thread (wall) ns | "
