@@ -3,6 +3,8 @@
 // whose layout depends on those flags crosses into the other files.
 #include "probe_kernel.h"
 
+#include "mass_spring_sim/core/line_vector.h"
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -106,10 +108,14 @@ class GridProbe final : public Probe {
   int node_count() const override { return n_; }
 
  private:
-  struct RowScratch {
+  // One per thread. Each thread swaps the headers of its buffers at every row and writes the
+  // buffers themselves: the struct and every buffer own whole line pairs (line_vector.h), so the
+  // two threads never write the same cache line (they did until the limit probe's two threads
+  // were compared with the independent pair of docs/benchmarks.md).
+  struct alignas(kLinePair) RowScratch {
     // Row buffers of spring force (x, y, z) for families H, V, D, A of the current row and
     // V, D, A of the row above, padded by one zero at each end for the diagonal families.
-    std::vector<T> cur[4][3], prev[3][3];
+    LineVector<T> cur[4][3], prev[3][3];
     void resize(int cols) {
       for (auto& f : cur)
         for (auto& c : f) c.assign(cols + 1, T(0));
@@ -156,7 +162,7 @@ class GridProbe final : public Probe {
   }
 
   // Spring rows V, D, A below row r into dst[3][3] (padded layout), zero for the last row.
-  void lower_rows(int r, std::vector<T> (*dst)[3]) const {
+  void lower_rows(int r, LineVector<T> (*dst)[3]) const {
     const int C = cols_;
     const int rs = r * C;
     if (r + 1 >= rows_) {
@@ -263,7 +269,9 @@ class GridProbe final : public Probe {
   T g_z_, dt2_, inv_dt_;
   RowScratch scratch_[2];
   std::thread worker_;
-  std::atomic<unsigned> go_{0}, done_{0};
+  // Written by the calling thread and by the worker: a line pair each.
+  alignas(kLinePair) std::atomic<unsigned> go_{0};
+  alignas(kLinePair) std::atomic<unsigned> done_{0};
   std::atomic<bool> stop_{false};
 };
 
