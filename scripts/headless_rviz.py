@@ -273,3 +273,12 @@ def write_junit(path, suite, cases):
             f.text = failure
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     ET.ElementTree(ts).write(path, encoding='utf-8', xml_declaration=True)
+
+
+def report_cases(path, suite, cases):
+    """Writes the cases to `path` (write_junit), prints 'N passed, N failed; results in PATH' and
+    returns the exit code: 1 if any failed."""
+    write_junit(path, suite, cases)
+    failed = sum(1 for c in cases if c[2])
+    print('%d passed, %d failed; results in %s' % (len(cases) - failed, failed, path))
+    return 1 if failed else 0

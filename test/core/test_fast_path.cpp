@@ -174,22 +174,24 @@ TEST(FastPath, EnergyBoundedWithoutDamping) {
   EXPECT_NEAR(mean[1] / mean[0], 1.0, 0.005);
 }
 
-TEST(FastPath, BitIdenticalOnAnyThreadCount) {
-  // Rows split in 1, 2, 3 and 5 blocks: every spring force is computed by the same code from the
-  // same inputs, every node sums in the same order.
-  const char* scene = R"(
+// 23 rows: blocks of uneven size on any thread count from 2 on (the tests of bits below).
+const char* kBlockCloth = R"(
 environment_damping: 0.1
 bodies:
   - {name: c, type: cloth, rows: 23, cols: 17, mass: 0.1, stiffness: 300, damping: 0.02,
      shear: {stiffness: 100}, pinned: [0, 16]})";
+
+TEST(FastPath, BitIdenticalOnAnyThreadCount) {
+  // Rows split in 1, 2, 3 and 5 blocks: every spring force is computed by the same code from the
+  // same inputs, every node sums in the same order.
   // 1200 steps: past the first trial of ThreadChoice (steps 1025-1088 run the other way), so the
   // steps mix the team and the calling thread alone.
   const int steps = ThreadChoice::kMinWindow + ThreadChoice::kTrialSteps + 112;
-  World one(model_from_yaml(scene));
+  World one(model_from_yaml(kBlockCloth));
   ASSERT_TRUE(one.fast_path_active());
   ASSERT_EQ(one.step_n(steps), steps);
   for (int threads : {2, 3, 5}) {
-    World w(model_from_yaml(scene));
+    World w(model_from_yaml(kBlockCloth));
     ASSERT_TRUE(w.set_threads(threads));
     ASSERT_EQ(w.step_n(steps), steps);
     EXPECT_EQ(w.state().x, one.state().x) << threads;
@@ -203,12 +205,7 @@ TEST(FastPath, BitIdenticalOnAnyRowSplit) {
   // RowBalance moves the block boundaries between steps (thread_choice.h): a lopsided split, a
   // move in the middle of the run and the moves the team's timings make give the same bits as
   // one block on the calling thread.
-  const char* scene = R"(
-environment_damping: 0.1
-bodies:
-  - {name: c, type: cloth, rows: 23, cols: 17, mass: 0.1, stiffness: 300, damping: 0.02,
-     shear: {stiffness: 100}, pinned: [0, 16]})";
-  World w(model_from_yaml(scene));
+  World w(model_from_yaml(kBlockCloth));
   ASSERT_TRUE(w.fast_path_active());
   StepParams params;
   params.dt_s = w.time_step_s();

@@ -25,7 +25,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, '..', '..'))
 sys.path.insert(0, os.path.join(ROOT, 'scripts'))
-import headless_rviz as hr  # noqa: E402  (write_junit only)
+import headless_rviz as hr  # noqa: E402  (report_cases only)
 
 BUILTINS = {'source', '.', 'export', 'cd', 'echo', 'set', 'unset'}
 PKG = 'mass_spring_sim'
@@ -238,11 +238,8 @@ def main():
             print('     ' + p)
     if not commands:
         cases.append(('README_has_sh_blocks', 0.0, 'no ```sh block found in README.md'))
-    path = os.path.join(os.path.abspath(out), 'readme-commands.xml')
-    hr.write_junit(path, 'readme_commands', cases)
-    failed = sum(1 for c in cases if c[2])
-    print('%d passed, %d failed; results in %s' % (len(cases) - failed, failed, path))
-    return 1 if failed else 0
+    return hr.report_cases(os.path.join(os.path.abspath(out), 'readme-commands.xml'),
+                           'readme_commands', cases)
 
 
 if __name__ == '__main__':

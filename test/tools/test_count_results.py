@@ -14,7 +14,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, os.path.join(ROOT, 'scripts'))
-import headless_rviz as hr  # noqa: E402  (write_junit only)
+import headless_rviz as hr  # noqa: E402  (report_cases only)
 
 COUNT = os.path.join(ROOT, 'scripts', 'count_results.py')
 
@@ -108,11 +108,8 @@ def main():
         print('%s %s' % ('FAIL' if failure else 'ok  ', name))
         if failure:
             print('     ' + failure.replace('\n', '\n     '))
-    path = os.path.join(os.path.abspath(out), 'tools-count_results.xml')
-    hr.write_junit(path, 'count_results', cases)
-    failed = sum(1 for c in cases if c[2])
-    print('%d passed, %d failed; results in %s' % (len(cases) - failed, failed, path))
-    return 1 if failed else 0
+    return hr.report_cases(os.path.join(os.path.abspath(out), 'tools-count_results.xml'),
+                           'count_results', cases)
 
 
 if __name__ == '__main__':
