@@ -336,6 +336,8 @@ void GridKernel::make_blocks(int threads) {
   }
 }
 
+static_assert(RowBalance::kMaxThreads == kMaxThreads, "a share for every thread of a step");
+
 void GridKernel::split_rows() {
   for (std::size_t i = 0; i < blocks_.size();) {
     // The blocks of one body are consecutive, block t on thread t.

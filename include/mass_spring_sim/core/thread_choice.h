@@ -4,7 +4,8 @@
 #pragma once
 
 #include <chrono>
-#include <cstddef>
+
+#include "mass_spring_sim/core/line_vector.h"
 
 namespace mass_spring_sim {
 
@@ -57,7 +58,7 @@ class ThreadChoice {
 // Any split gives the same bits: every node sums its springs in the same order on any thread.
 class RowBalance {
  public:
-  static constexpr int kMaxThreads = 64;  // as forces.h
+  static constexpr int kMaxThreads = 64;  // as forces.h (checked in grid_kernel.cpp)
   static constexpr int kWindow = 32;      // team steps between two updates of the shares
   static constexpr double kSmoothing = 0.5;
 
@@ -78,7 +79,7 @@ class RowBalance {
   int threads() const { return threads_; }
 
  private:
-  struct alignas(128) Slot {
+  struct alignas(kLinePair) Slot {
     double seconds = 0.0;
     long rows = 0;
   };
