@@ -146,9 +146,8 @@ class GridKernel {
   void make_blocks(int threads);
   // Moves the block boundaries of every body to balance_'s shares (no allocation).
   void split_rows();
-  // For the tests: the row shares of the team's threads, setting them (RowBalance::set_shares,
-  // then the blocks follow), and the rows [begin, end) of body 0's block t.
-  const RowBalance& row_balance() const { return balance_; }
+  // For the tests: setting the row shares of the team's threads (RowBalance::set_shares, then
+  // the blocks follow), and the rows [begin, end) of body 0's block t.
   void set_row_shares(const double* shares) {
     balance_.set_shares(shares);
     split_rows();
