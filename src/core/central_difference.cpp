@@ -137,6 +137,17 @@ class CentralDifference final : public Integrator {
     state.step += 1;
     return finite;
   }
+  // The fast path's team, when its last step ran there; the general path's OpenMP chunks have
+  // no fixed thread, so its passes stay on this thread.
+  int team_threads() const override { return grid_.active() ? grid_.last_step_threads() : 1; }
+  int node_thread(int node) const override { return grid_.active() ? grid_.node_thread(node) : 0; }
+  void run_on_team(void (*fn)(void*, int), void* context) override {
+    if (grid_.active()) {
+      grid_.run_on_team(fn, context);
+    } else {
+      fn(context, 0);
+    }
+  }
 
  private:
   // The general path on params.threads OpenMP chunks or, while that is measured slower, on

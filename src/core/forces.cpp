@@ -161,30 +161,66 @@ void spring_forces_per_spring(const Springs& springs, const Eigen::Matrix3Xd& x,
   });
 }
 
+namespace {
+
+// 1/2 k (l - l0)^2 [J] of springs [begin, end), and the largest strain |l - l0| / l0 (springs
+// with l0 > 0) into *strain. Spring s adds to partial sum s % kEnergyLanes, and the partial sums
+// are added in lane order at the end: kEnergyLanes independent additions (one add after another
+// left the loop waiting on the adder's latency, ~4 ns a spring), the same for any thread count.
+// One compiled body for diagnostics and the blow-up check (noinline, strain always): copies of
+// a loop can be compiled to other bits (GCC forms FMAs per loop body), and the check must have
+// diagnostics' bits.
+[[gnu::noinline]] double elastic_energy_range(const Springs& springs, const Eigen::Matrix3Xd& x,
+                                              int begin, int end, double* strain) {
+  const int* __restrict I = springs.i.data();
+  const int* __restrict J = springs.j.data();
+  const double* __restrict K = springs.stiffness.data();
+  const double* __restrict L0 = springs.rest_length.data();
+  const double* __restrict X = x.data();
+  double sum[kEnergyLanes] = {0.0};
+  double largest[kEnergyLanes] = {0.0};
+  const auto lane = [&](int s, int k) {
+    const int a = 3 * I[s], b = 3 * J[s];
+    const double rx = X[a] - X[b], ry = X[a + 1] - X[b + 1], rz = X[a + 2] - X[b + 2];
+    const double dl = std::sqrt(rx * rx + ry * ry + rz * rz) - L0[s];
+    sum[k] += 0.5 * K[s] * dl * dl;
+    // A select, not a branch: |dl| / 0 is computed and dropped for l0 = 0.
+    largest[k] = std::max(largest[k], L0[s] > 0.0 ? std::abs(dl) / L0[s] : 0.0);
+  };
+  int s = begin;
+  for (; s + kEnergyLanes <= end; s += kEnergyLanes) {
+    for (int k = 0; k < kEnergyLanes; ++k) lane(s + k, k);
+  }
+  for (int k = 0; s < end; ++s, ++k) lane(s, k);
+  double energy = 0.0;
+  for (int k = 0; k < kEnergyLanes; ++k) {
+    energy += sum[k];
+    *strain = std::max(*strain, largest[k]);
+  }
+  return energy;
+}
+
+}  // namespace
+
 void spring_energy_and_strain(const Springs& springs, const Eigen::Matrix3Xd& x,
                               double* elastic_energy_j, double* max_strain) {
   double energy = 0.0;
   double strain = 0.0;
-  for (int s = 0; s < springs.size(); ++s) {
-    const double l = (x.col(springs.i[s]) - x.col(springs.j[s])).norm();
-    const double dl = l - springs.rest_length[s];
-    energy += 0.5 * springs.stiffness[s] * dl * dl;
-    if (springs.rest_length[s] > 0.0) {
-      strain = std::max(strain, std::abs(dl) / springs.rest_length[s]);
-    }
+  for (int c = 0; c < energy_chunks(springs.size()); ++c) {
+    const int begin = c * kEnergyChunk;
+    const int end = std::min(springs.size(), begin + kEnergyChunk);
+    energy += elastic_energy_range(springs, x, begin, end, &strain);
   }
   *elastic_energy_j = energy;
   *max_strain = strain;
 }
 
-double spring_elastic_energy(const Springs& springs, const Eigen::Matrix3Xd& x) {
-  double energy = 0.0;
-  for (int s = 0; s < springs.size(); ++s) {
-    const double l = (x.col(springs.i[s]) - x.col(springs.j[s])).norm();
-    const double dl = l - springs.rest_length[s];
-    energy += 0.5 * springs.stiffness[s] * dl * dl;
-  }
-  return energy;
+double spring_elastic_energy_chunk(const Springs& springs, const Eigen::Matrix3Xd& x,
+                                   int chunk) {
+  const int begin = chunk * kEnergyChunk;
+  const int end = std::min(springs.size(), begin + kEnergyChunk);
+  double strain = 0.0;
+  return elastic_energy_range(springs, x, begin, end, &strain);
 }
 
 }  // namespace mass_spring_sim

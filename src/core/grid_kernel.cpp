@@ -370,6 +370,25 @@ std::pair<int, int> GridKernel::block_rows(int t) const {
   return {0, 0};
 }
 
+void GridKernel::run_on_team(void (*fn)(void*, int), void* context) {
+  if (last_step_threads_ > 1 && team_) {
+    team_->run(fn, context);
+  } else {
+    fn(context, 0);
+  }
+}
+
+int GridKernel::node_thread(int node) const {
+  if (last_step_threads_ <= 1) return 0;
+  for (const Block& b : blocks_) {
+    const GridBody& g = bodies_[b.body];
+    if (node >= g.first_node + b.row_begin * g.cols && node < g.first_node + b.row_end * g.cols) {
+      return b.thread;
+    }
+  }
+  return 0;
+}
+
 std::size_t GridKernel::bytes() const {
   std::size_t n = 0;
   for (const GridBody& g : bodies_) {

@@ -2,8 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <sstream>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/hash.h"
@@ -12,8 +16,9 @@ namespace mass_spring_sim {
 
 namespace {
 
-// Blow-up detection runs every kCheckEvery steps (a check costs about one force pass, so about
-// 3 % of the stepping). Two signs of an explicit scheme past its stability limit:
+// Blow-up detection runs every kCheckEvery steps (a kinetic-energy pass over the nodes, on the
+// threads of the last step: a 128^2 cloth, 19-27 us against 60-130 us a step, measured with a
+// scratch driver on 1 and 2 threads, so under 1 % of the stepping). Two signs of an explicit scheme past its stability limit:
 // - growth rate: the kinetic energy grows more than kGrowthFactor times in each of
 //   kGrowthChecks consecutive checks (64x in 96 steps). A passive system driven by gravity grows
 //   at most polynomially and never trips it.
@@ -24,10 +29,10 @@ namespace {
 //   the body) is blow-up, even when the geometric nonlinearity saturates the growth.
 constexpr int kCheckEvery = 32;
 // The energy-from-nowhere bound needs the elastic energy, a pass over every spring that costs
-// about two and a half steps of the grid fast path (a 128^2 cloth: ~250 us against ~110 us a
-// step), and it runs on one thread while the step runs on two. Only every kTotalEnergyEvery-th check
-// (every 128 steps) evaluates it: a gain that is slow is not urgent, and a fast one trips the
-// growth rate, which every check still tests (a kinetic-energy pass over the nodes).
+// about a step and a half (a 128^2 cloth: 115 us on 2 threads, 190 us on one), and a state that
+// passes it is copied as the snapshot (60-95 us). Only every kTotalEnergyEvery-th check (every
+// 128 steps) evaluates it: a gain that is slow is not urgent, and a fast one trips the growth
+// rate, which every check still tests.
 constexpr int kTotalEnergyEvery = 4;
 // Largest factor set_spring_scale() takes on a body's stiffness or damping. omega_max grows as
 // sqrt(k) and the damped limit (Eq. 9 with the correction) shrinks as 1/xi for large xi, so a
@@ -46,10 +51,70 @@ std::string node_name(const Model& model, int b, int node) {
   return s.str();
 }
 
+// Energies of the live nodes of chunk `chunk` (forces.h, kEnergyChunk): kinetic 1/2 m |v|^2 and
+// gravitational -m g . x [J], node n in partial sum n % kEnergyLanes, the partial sums added in
+// order (independent additions, as spring energies). One compiled body for the check and
+// diagnostics (noinline, both sums always): a variant with the kinetic sum alone was compiled
+// to other bits (GCC forms FMAs per loop body), and the check must have diagnostics' bits.
+struct NodeEnergies {
+  double kinetic_j = 0.0, gravitational_j = 0.0;
+};
+[[gnu::noinline]] NodeEnergies node_energies_chunk(const Model& model, const State& state,
+                                                   int chunk) {
+  const int begin = chunk * kEnergyChunk;
+  const int end = std::min(model.node_count(), begin + kEnergyChunk);
+  const double gx = model.settings.gravity_m_per_s2.x(), gy = model.settings.gravity_m_per_s2.y(),
+               gz = model.settings.gravity_m_per_s2.z();
+  const double* __restrict m = model.mass.data();
+  const std::uint8_t* __restrict alive = state.alive.data();
+  const double* __restrict X = state.x.data();
+  const double* __restrict V = state.v.data();
+  double kinetic[kEnergyLanes] = {0.0}, gravitational[kEnergyLanes] = {0.0};
+  const auto lane = [&](int n, int k) {
+    const double* v = V + 3 * n;
+    const double* p = X + 3 * n;
+    // A weight, not a branch (which kept GCC from vectorising): a cut node's mass counts 0, and
+    // its motion is finite (held where it was cut), so it adds exact zeros.
+    const double mass = alive[n] ? m[n] : 0.0;
+    kinetic[k] += 0.5 * mass * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    gravitational[k] -= mass * (gx * p[0] + gy * p[1] + gz * p[2]);
+  };
+  int n = begin;
+  for (; n + kEnergyLanes <= end; n += kEnergyLanes) {
+    for (int k = 0; k < kEnergyLanes; ++k) lane(n + k, k);
+  }
+  for (int k = 0; n < end; ++n, ++k) lane(n, k);
+  NodeEnergies e;
+  for (int k = 0; k < kEnergyLanes; ++k) {
+    e.kinetic_j += kinetic[k];
+    e.gravitational_j += gravitational[k];
+  }
+  return e;
+}
+
+// dst[0, n) = src[0, n). On x86 with streaming stores, which write around the caches: the
+// snapshot is read only on a roll-back, and a copy through the caches both read every line of it
+// from memory first and evicted the state that the next steps work on. The caller orders the
+// stores (stream_fence) before another thread may read dst.
+void copy_streaming(double* __restrict dst, const double* __restrict src, std::size_t n) {
+  std::size_t i = 0;
+#if defined(__SSE2__)
+  for (; i < n && reinterpret_cast<std::uintptr_t>(dst + i) % 16 != 0; ++i) dst[i] = src[i];
+  for (; i + 2 <= n; i += 2) _mm_stream_pd(dst + i, _mm_loadu_pd(src + i));
+#endif
+  for (; i < n; ++i) dst[i] = src[i];
+}
+
+void stream_fence() {
+#if defined(__SSE2__)
+  _mm_sfence();
+#endif
+}
+
 double kinetic_energy(const Model& model, const State& state) {
   double ke = 0.0;
-  for (int n = 0; n < model.node_count(); ++n) {
-    if (state.alive[n]) ke += 0.5 * model.mass[n] * state.v.col(n).squaredNorm();
+  for (int c = 0; c < energy_chunks(model.node_count()); ++c) {
+    ke += node_energies_chunk(model, state, c).kinetic_j;
   }
   return ke;
 }
@@ -78,6 +143,13 @@ World::World(Model model)
   active_.rest_length.reserve(model_.springs.size());
   active_index_.reserve(model_.springs.size());
   live_triangles_.reserve(model_.triangles.size());
+  // One slot per chunk of the check's passes, for the most springs there can be (no allocation
+  // when springs are cut).
+  chunk_kinetic_j_.assign(energy_chunks(n), 0.0);
+  chunk_gravitational_j_.assign(energy_chunks(n), 0.0);
+  node_chunk_thread_.assign(energy_chunks(n), 0);
+  chunk_elastic_j_.assign(energy_chunks(model_.spring_count()), 0.0);
+  spring_chunk_thread_.assign(energy_chunks(model_.spring_count()), 0);
   reset();
 }
 
@@ -269,7 +341,65 @@ int World::substeps_for(double outer_step_s) const {
 // ---------------------------------------------------------------------------------------------
 // Stepping
 
-void World::take_snapshot() { snapshot_ = state_; }
+void World::assign_chunk_threads(bool springs) {
+  for (int c = 0; c < energy_chunks(model_.node_count()); ++c) {
+    node_chunk_thread_[c] = integrator_->node_thread(c * kEnergyChunk);
+  }
+  if (!springs) return;
+  for (int c = 0; c < energy_chunks(active_.size()); ++c) {
+    spring_chunk_thread_[c] = integrator_->node_thread(active_.i[c * kEnergyChunk]);
+  }
+}
+
+void World::take_snapshot() {
+  // The 3 x N arrays are copied by node chunks on the threads of the last step, each chunk by
+  // the thread whose cache holds it: one thread reading them all moved every cache line across
+  // the cores, a few hundred microseconds at 128^2. Everything else by assignment, so that no
+  // field of State is ever left out: the big arrays are swapped out of both states first (a
+  // swap of Eigen's buffers, no allocation), then swapped back.
+  Eigen::Matrix3Xd State::*const kArrays[] = {&State::x, &State::x_prev, &State::v,
+                                              &State::target};
+  constexpr int kCount = sizeof(kArrays) / sizeof(kArrays[0]);
+  for (auto a : kArrays) {
+    if ((snapshot_.*a).cols() != (state_.*a).cols()) {  // the first snapshot of the world
+      snapshot_ = state_;
+      return;
+    }
+  }
+  Eigen::Matrix3Xd held[kCount][2];  // empty: no allocation
+  for (int i = 0; i < kCount; ++i) {
+    held[i][0].swap(state_.*kArrays[i]);
+    held[i][1].swap(snapshot_.*kArrays[i]);
+  }
+  snapshot_ = state_;
+  for (int i = 0; i < kCount; ++i) {
+    (state_.*kArrays[i]).swap(held[i][0]);
+    (snapshot_.*kArrays[i]).swap(held[i][1]);
+  }
+  assign_chunk_threads(false);
+  struct Copy {
+    World* w;
+    Eigen::Matrix3Xd State::*const* arrays;
+    int count;
+  } copy{this, kArrays, kCount};
+  integrator_->run_on_team(
+      [](void* context, int t) {
+        const Copy& p = *static_cast<const Copy*>(context);
+        World& w = *p.w;
+        const int nodes = w.model_.node_count();
+        for (int c = 0; c < energy_chunks(nodes); ++c) {
+          if (w.node_chunk_thread_[c] != t) continue;
+          const int begin = c * kEnergyChunk;
+          const int cols = std::min(nodes, begin + kEnergyChunk) - begin;
+          for (int i = 0; i < p.count; ++i) {
+            copy_streaming((w.snapshot_.*p.arrays[i]).data() + 3 * begin,
+                           (w.state_.*p.arrays[i]).data() + 3 * begin, 3 * std::size_t(cols));
+          }
+        }
+        stream_fence();  // before the team's barrier publishes the copy
+      },
+      &copy);
+}
 
 void World::roll_back() {
   state_ = snapshot_;
@@ -300,8 +430,45 @@ void World::take_energy_reference() {
                        mass * model_.settings.gravity_m_per_s2.norm() * size + kEnergyFloorJ;
 }
 
+World::EnergySums World::check_energy_sums(bool total) {
+  // Each chunk on the thread whose cache holds its nodes (springs: their first spring's node i),
+  // the chunks' sums added here in chunk order: the bits of diagnostics() on any thread count.
+  assign_chunk_threads(total);
+  struct Pass {
+    World* w;
+    bool total;
+  } pass{this, total};
+  integrator_->run_on_team(
+      [](void* context, int t) {
+        const Pass& p = *static_cast<const Pass*>(context);
+        World& w = *p.w;
+        for (int c = 0; c < energy_chunks(w.model_.node_count()); ++c) {
+          if (w.node_chunk_thread_[c] != t) continue;
+          const NodeEnergies e = node_energies_chunk(w.model_, w.state_, c);
+          w.chunk_kinetic_j_[c] = e.kinetic_j;
+          w.chunk_gravitational_j_[c] = e.gravitational_j;
+        }
+        if (!p.total) return;
+        for (int c = 0; c < energy_chunks(w.active_.size()); ++c) {
+          if (w.spring_chunk_thread_[c] != t) continue;
+          w.chunk_elastic_j_[c] = spring_elastic_energy_chunk(w.active_, w.state_.x, c);
+        }
+      },
+      &pass);
+  EnergySums e;
+  for (int c = 0; c < energy_chunks(model_.node_count()); ++c) {
+    e.kinetic_j += chunk_kinetic_j_[c];
+    e.gravitational_j += chunk_gravitational_j_[c];
+  }
+  if (total) {
+    for (int c = 0; c < energy_chunks(active_.size()); ++c) e.elastic_j += chunk_elastic_j_[c];
+  }
+  return e;
+}
+
 std::string World::check_energy(bool total) {
-  const double ke = kinetic_energy(model_, state_);
+  const EnergySums sums = check_energy_sums(total);
+  const double ke = sums.kinetic_j;
   if (last_check_energy_j_ > kEnergyFloorJ && ke > kGrowthFactor * last_check_energy_j_) {
     ++growth_checks_;
   } else {
@@ -323,7 +490,8 @@ std::string World::check_energy(bool total) {
     return {};
   }
   if (!total) return {};
-  const double gain = check_total_energy_j(ke) - reference_energy_j_;
+  // Diagnostics::total_energy_j() of the state, bit for bit: kinetic + (elastic + gravitational).
+  const double gain = (ke + (sums.elastic_j + sums.gravitational_j)) - reference_energy_j_;
   if (gain > kEnergyGainFactor * reference_scale_j_) {
     std::ostringstream m;
     m << "energy growth: total energy rose by " << gain << " J with nothing doing work (reference "
@@ -331,17 +499,6 @@ std::string World::check_energy(bool total) {
     return m.str();
   }
   return {};
-}
-
-double World::check_total_energy_j(double kinetic_energy_j) const {
-  // The sums of diagnostics(), in its order: kinetic + (elastic + gravitational).
-  double gravitational_j = 0.0;
-  for (int n = 0; n < model_.node_count(); ++n) {
-    if (state_.alive[n]) {
-      gravitational_j -= model_.mass[n] * model_.settings.gravity_m_per_s2.dot(state_.x.col(n));
-    }
-  }
-  return kinetic_energy_j + (spring_elastic_energy(active_, state_.x) + gravitational_j);
 }
 
 bool World::step() {
@@ -661,12 +818,15 @@ Diagnostics World::diagnostics() const {
   Diagnostics d;
   d.time_s = state_.time_s;
   d.steps = state_.step;
-  d.kinetic_energy_j = kinetic_energy(model_, state_);
+  for (int c = 0; c < energy_chunks(model_.node_count()); ++c) {
+    const NodeEnergies e = node_energies_chunk(model_, state_, c);
+    d.kinetic_energy_j += e.kinetic_j;
+    d.gravitational_energy_j += e.gravitational_j;
+  }
   spring_energy_and_strain(active_, state_.x, &d.elastic_energy_j, &d.max_strain);
   for (int n = 0; n < model_.node_count(); ++n) {
     if (!state_.alive[n]) continue;
     ++d.live_nodes;
-    d.gravitational_energy_j -= model_.mass[n] * model_.settings.gravity_m_per_s2.dot(state_.x.col(n));
     if (state_.pinned[n]) ++d.pinned_nodes;
     if (state_.grabbed[n]) ++d.grabbed_nodes;
   }

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "alloc_counter.h"
+#include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/grid_kernel.h"
 #include "mass_spring_sim/core/thread_choice.h"
 #include "test_util.h"
@@ -281,6 +282,65 @@ TEST(FastPath, RowBuffersOwnWholeLinePairs) {
       EXPECT_FALSE(overlap) << "buffers " << i << " and " << j << " share a line pair";
     }
   }
+}
+
+// 70 x 70 nodes: 3 node chunks and 10 spring chunks of the energy sums (forces.h, kEnergyChunk),
+// the last of each partial.
+const char* kChunkedCloth = R"(
+bodies:
+  - {name: c, type: cloth, rows: 70, cols: 70, size: [1, 1], origin: [0, 0, 1], mass: 0.2,
+     stiffness: 500, damping: 0.05, shear: {stiffness: 500, damping: 0.05}, pinned: [0, 69]})";
+
+TEST(FastPath, TeamCheckSumsAreDiagnosticsBitForBit) {
+  // The blow-up check sums its energies on the team (World::check_energy_sums): the same bits
+  // as diagnostics() on one thread, whichever thread summed which chunk.
+  World w(model_from_yaml(kChunkedCloth));
+  ASSERT_TRUE(w.set_threads(2));
+  ASSERT_TRUE(w.fast_path_active());
+  ASSERT_EQ(energy_chunks(w.model().node_count()), 3);
+  ASSERT_EQ(energy_chunks(w.active_springs().size()), 10);
+  ASSERT_EQ(w.step_n(300), 300);
+  ASSERT_EQ(w.threads_in_use(), 2);  // the first window of ThreadChoice runs the team
+  const Diagnostics d = w.diagnostics();
+  ASSERT_GT(d.kinetic_energy_j, 1e-3);  // falling and swinging: every sum is far from zero
+  const World::EnergySums all = w.check_energy_sums(true);
+  EXPECT_EQ(all.kinetic_j, d.kinetic_energy_j);
+  EXPECT_EQ(all.elastic_j, d.elastic_energy_j);
+  EXPECT_EQ(all.gravitational_j, d.gravitational_energy_j);
+  EXPECT_EQ(all.kinetic_j + (all.elastic_j + all.gravitational_j), d.total_energy_j());
+  const World::EnergySums kinetic = w.check_energy_sums(false);
+  EXPECT_EQ(kinetic.kinetic_j, d.kinetic_energy_j);
+  EXPECT_EQ(kinetic.gravitational_j, d.gravitational_energy_j);
+  EXPECT_EQ(kinetic.elastic_j, 0.0);
+}
+
+TEST(FastPath, TeamSnapshotRollsBackToTheStateOfOneThread) {
+  // The snapshot of a checked state is copied by chunks on the team (World::take_snapshot):
+  // after a blow-up the state rolled back to must be, in every field, the state a one-thread
+  // world has at that step.
+  World team(model_from_yaml(kChunkedCloth));
+  ASSERT_TRUE(team.set_threads(2));
+  ASSERT_EQ(team.step_n(256), 256);
+  ASSERT_EQ(team.threads_in_use(), 2);
+  ASSERT_TRUE(team.set_time_step(3.0 * team.critical_time_step_s()));
+  const int good = team.step_n(100000);
+  ASSERT_LT(good, 2000);
+  ASSERT_EQ(team.instability_events(), 1);
+  const std::int64_t back_to = team.state().step;
+  ASSERT_GE(back_to, 256);  // the snapshot of set_time_step or of a later check, on the team
+  EXPECT_NE(team.instability().reason.find("rolled back to step " + std::to_string(back_to)),
+            std::string::npos)
+      << team.instability().reason;
+  World one(model_from_yaml(kChunkedCloth));
+  ASSERT_EQ(one.step_n(256), 256);
+  ASSERT_TRUE(one.set_time_step(3.0 * one.critical_time_step_s()));
+  ASSERT_EQ(one.step_n(static_cast<int>(back_to - 256)), back_to - 256);
+  EXPECT_EQ(team.state().x, one.state().x);
+  EXPECT_EQ(team.state().x_prev, one.state().x_prev);
+  EXPECT_EQ(team.state().v, one.state().v);
+  EXPECT_EQ(team.state().target, one.state().target);
+  EXPECT_EQ(team.state().time_s, one.state().time_s);
+  EXPECT_EQ(team.state_hash(), one.state_hash());
 }
 
 TEST(FastPath, StepsAllocateNothing) {

@@ -65,14 +65,24 @@ void for_each_chunk(int threads, int n, Body&& body) {
       &body);
 }
 
+// Energies are summed in fixed chunks of kEnergyChunk springs or nodes, then the chunks' sums in
+// chunk order. The chunks do not depend on the
+// thread count, so a sum whose chunks ran on a team of threads (World's blow-up check, on the
+// fast path's threads) has the same bits as one summed by a single thread (diagnostics).
+constexpr int kEnergyChunk = 2048;
+// Within a chunk, term t goes to partial sum t % kEnergyLanes, the partial sums added in order:
+// independent additions instead of one chain, and one vector of doubles on AVX-512.
+constexpr int kEnergyLanes = 8;
+inline int energy_chunks(int count) { return (count + kEnergyChunk - 1) / kEnergyChunk; }
+
 // Elastic energy sum 1/2 k (l - l0)^2 [J] and the largest strain |l - l0| / l0 (springs with
 // l0 = 0 are left out of the strain).
 void spring_energy_and_strain(const Springs& springs, const Eigen::Matrix3Xd& x,
                               double* elastic_energy_j, double* max_strain);
 
-// The elastic energy alone, for the blow-up check (World::check_energy): the same terms summed
-// in the same order as spring_energy_and_strain, so bit-identical to its energy, without the
-// strain's division and maximum.
-double spring_elastic_energy(const Springs& springs, const Eigen::Matrix3Xd& x);
+// The elastic energy [J] of springs [chunk kEnergyChunk, (chunk + 1) kEnergyChunk), for the
+// blow-up check: the same terms in the same order as spring_energy_and_strain, whose energy
+// is the sum of these in chunk order, bit for bit.
+double spring_elastic_energy_chunk(const Springs& springs, const Eigen::Matrix3Xd& x, int chunk);
 
 }  // namespace mass_spring_sim

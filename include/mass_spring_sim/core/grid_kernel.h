@@ -75,6 +75,11 @@ class GridKernel {
 
   // Threads the last step ran on: the team's, or 1 while ThreadChoice finds one thread faster.
   int last_step_threads() const { return last_step_threads_; }
+  // For passes over the state between steps (Integrator::run_on_team): fn(context, t) for every
+  // t < last_step_threads(), t = 0 on this thread, returning when all have returned; and the
+  // thread whose block updated node n in the last step (0 for a node of no block).
+  void run_on_team(void (*fn)(void*, int), void* context);
+  int node_thread(int node) const;
 
   // Bytes held (parameters and row buffers), for the memory report.
   std::size_t bytes() const;

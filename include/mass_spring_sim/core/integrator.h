@@ -70,6 +70,14 @@ class Integrator {
   // One step of dt. Returns false if a position became non-finite.
   virtual bool step(const Model& model, const Springs& springs, const StepParams& params,
                     State& state, StepScratch& scratch) = 0;
+  // The threads of the last step, for passes over the state between steps (World's blow-up
+  // check and its snapshot): run_on_team(fn, context) calls fn(context, t) for every
+  // t < team_threads() (t = 0 on this thread) and returns when all have returned;
+  // node_thread(n) < team_threads() is the thread that updated node n in the last step, whose
+  // cache holds it. Which thread runs what must not change a result. Default: this thread.
+  virtual int team_threads() const { return 1; }
+  virtual int node_thread(int /*node*/) const { return 0; }
+  virtual void run_on_team(void (*fn)(void*, int), void* context) { fn(context, 0); }
 };
 
 std::unique_ptr<Integrator> make_integrator(IntegratorType type);

@@ -138,6 +138,13 @@ class World {
   // The blow-up check of step(), run now (step() runs it every 32 steps): a short run ends with
   // it. Returns false, rolled back and counted like step(), when the state is unstable.
   bool check_stability();
+  // The energies that the check sums [J], with the bits of diagnostics(): kinetic and
+  // gravitational, and with `total` elastic (0 without: a pass over the springs). Summed in chunks (forces.h, kEnergyChunk),
+  // each on the thread of the last step whose cache holds it (Integrator::run_on_team).
+  struct EnergySums {
+    double kinetic_j = 0.0, elastic_j = 0.0, gravitational_j = 0.0;
+  };
+  EnergySums check_energy_sums(bool total);
   const InstabilityReport& instability() const { return instability_; }
   int instability_events() const { return instability_events_; }
 
@@ -264,9 +271,11 @@ class World {
   // `total`: also the total-energy bound (a pass over the springs); step() asks for it on
   // every kTotalEnergyEvery-th check only.
   std::string check_energy(bool total = true);
-  // Diagnostics::total_energy_j() of the state, bit for bit, from the kinetic energy the check
-  // has already summed (no strain, no counts: it runs every 128 steps).
-  double check_total_energy_j(double kinetic_energy_j) const;
+  // The thread of each node chunk and, with `springs`, of each spring chunk of the active
+  // springs: the thread whose last step updated its (first) node.
+  void assign_chunk_threads(bool springs);
+  std::vector<double> chunk_kinetic_j_, chunk_gravitational_j_, chunk_elastic_j_;
+  std::vector<int> node_chunk_thread_, spring_chunk_thread_;
   void reset_energy_reference();
   void take_energy_reference();
   double last_check_energy_j_ = 0.0;
