@@ -299,6 +299,8 @@ void GridKernel::make_blocks(int threads) {
     }
   }
   buffers_.resize(blocks_.size());
+  prepared_ = std::make_unique<PreparedFlag[]>(blocks_.size());
+  team_steps_ = 0;
   for (std::size_t i = 0; i < blocks_.size(); ++i) {
     const int cols = bodies_[blocks_[i].body].cols;
     RowBuffers& buf = buffers_[i];
@@ -484,15 +486,32 @@ void GridKernel::prepare_block(const Block& b, const StepConstants& k, RowBuffer
   if (b.tail_slot >= 0) load_row(g, b.row_end, x, xp, k.damping, buf, b.tail_slot);
 }
 
+namespace {
+
+// Waits until a neighbour's flag reaches `step`: a short spin (the neighbour prepares a few rows
+// at the start of the same phase), yielding the core if the neighbour has lost its own.
+void wait_for(const std::atomic<std::uint64_t>* flag, std::uint64_t step) {
+  if (flag == nullptr) return;
+  for (int i = 1; flag->load(std::memory_order_acquire) < step; ++i) {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+    if (i % 4096 == 0) std::this_thread::yield();
+  }
+}
+
+}  // namespace
+
 bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const Block& b,
-                             RowBuffers& buf, double* x, double* xp, double* v) const {
+                             RowBuffers& buf, double* x, double* xp, double* v,
+                             const Neighbours& wait) const {
   const GridBody& g = bodies_[b.body];
   const int C = g.cols;
   int finite = 1;
   int cur = b.first_slot;
   for (int r = b.row_begin; r < b.row_end; ++r) {
     // Row r + 1 into the free slot (slots 0 and 1 alternate; slot 2 holds the tail row, read
-    // before the barrier because the next block updates it).
+    // by prepare_block because the next block updates it).
     int next = -1;
     if (r + 1 < g.rows) {
       if (r + 1 == b.row_end) {
@@ -514,6 +533,10 @@ bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const B
     // of H(r, c), V(r, c), D(r, c), A(r, c-1) (sign -). Then
     //   u_{t+dt} = [dt^2 (g + f / m) + 2 u_t - (1 - c dt/2) u_{t-dt}] / (1 + c dt/2)
     //   v_{t+dt} = (3 u_{t+dt} - 4 u_t + u_{t-dt}) / (2 dt).
+    // Row r is about to be overwritten: the neighbour that reads it (the block above reads
+    // the first row, the block below the last) must have read it.
+    if (r == b.row_begin) wait_for(wait.upper, wait.step);
+    if (r == b.row_end - 1) wait_for(wait.lower, wait.step);
     const int n0 = g.first_node + r * C;
     const double* __restrict inv_m = model.inv_mass.data() + n0;
     double* __restrict px = x + 3 * n0;
@@ -590,43 +613,52 @@ bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matri
     if (!team) {
       for (int b = 0; b < nb; ++b) prepare_block(blocks_[b], k, buffers_[b], px, pp);
       for (int b = 0; b < nb; ++b) {
-        buffers_[b].finite = sweep_block(model, k, blocks_[b], buffers_[b], px, pp, pv);
+        buffers_[b].finite = sweep_block(model, k, blocks_[b], buffers_[b], px, pp, pv, {});
       }
     } else {
-      // Phase 1 reads the boundary rows; run() returns when every block has read them, and only
-      // then does phase 2 update the rows in place. Block t of a body runs on thread t, its
-      // rows split by the threads' measured speeds (RowBalance, thread_choice.h).
+      // One phase: each thread first reads what its blocks need of the neighbours' rows
+      // (prepare_block) and says so (prepared_), then updates its rows in place; a block
+      // overwrites a row that a neighbour reads only after that neighbour's flag says it has
+      // read it. Block t of a body runs on thread t, its rows split by the threads' measured
+      // speeds (RowBalance, thread_choice.h).
       struct Phase {
         GridKernel* self;
         const Model* model;
         const StepConstants* k;
         double *px, *pp, *pv;
         int blocks;
-      } phase{this, &model, &k, px, pp, pv, nb};
+        std::uint64_t step;
+      } phase{this, &model, &k, px, pp, pv, nb, ++team_steps_};
       team_->run(
           [](void* c, int t) {
             const Phase& p = *static_cast<const Phase*>(c);
-            for (int b = 0; b < p.blocks; ++b) {
-              const Block& blk = p.self->blocks_[b];
-              if (blk.thread != t) continue;
-              p.self->prepare_block(blk, *p.k, p.self->buffers_[b], p.px, p.pp);
-            }
-          },
-          &phase);
-      team_->run(
-          [](void* c, int t) {
-            const Phase& p = *static_cast<const Phase*>(c);
+            GridKernel& self = *p.self;
             using Clock = std::chrono::steady_clock;
             const Clock::time_point start = Clock::now();
+            for (int b = 0; b < p.blocks; ++b) {
+              const Block& blk = self.blocks_[b];
+              if (blk.thread != t) continue;
+              self.prepare_block(blk, *p.k, self.buffers_[b], p.px, p.pp);
+              self.prepared_[b].step.store(p.step, std::memory_order_release);
+            }
             int rows = 0;
             for (int b = 0; b < p.blocks; ++b) {
-              const Block& blk = p.self->blocks_[b];
+              const Block& blk = self.blocks_[b];
               if (blk.thread != t) continue;
-              RowBuffers& buf = p.self->buffers_[b];
-              buf.finite = p.self->sweep_block(*p.model, *p.k, blk, buf, p.px, p.pp, p.pv);
+              // The blocks of one body are consecutive, in row order.
+              Neighbours wait;
+              wait.step = p.step;
+              if (b > 0 && self.blocks_[b - 1].body == blk.body) {
+                wait.upper = &self.prepared_[b - 1].step;
+              }
+              if (b + 1 < p.blocks && self.blocks_[b + 1].body == blk.body) {
+                wait.lower = &self.prepared_[b + 1].step;
+              }
+              RowBuffers& buf = self.buffers_[b];
+              buf.finite = self.sweep_block(*p.model, *p.k, blk, buf, p.px, p.pp, p.pv, wait);
               rows += blk.row_end - blk.row_begin;
             }
-            p.self->balance_.record(
+            self.balance_.record(
                 t, rows, std::chrono::duration<double>(Clock::now() - start).count());
           },
           &phase);

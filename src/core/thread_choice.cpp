@@ -72,11 +72,18 @@ void RowBalance::set_shares(const double* shares) {
 int RowBalance::first_row(int t, int rows) const {
   if (t <= 0) return 0;
   if (t >= threads_) return rows;
+  // Block by block: the rounded cumulative share, at least one row past the block before
+  // (a thread measured slow, e.g. one that lost its core, must not end with an empty block:
+  // the fast path's neighbour flags need every block to own a row), and at least one row left
+  // for each block from u on.
+  int begin = 0;
   double cumulative = 0.0;
-  for (int u = 0; u < t; ++u) cumulative += share_[u];
-  const int r = static_cast<int>(cumulative * rows + 0.5);
-  // At least one row for each block before t and for each from t on.
-  return std::max(t, std::min(r, rows - (threads_ - t)));
+  for (int u = 1; u <= t; ++u) {
+    cumulative += share_[u - 1];
+    const int r = static_cast<int>(cumulative * rows + 0.5);
+    begin = std::max(begin + 1, std::min(r, rows - (threads_ - u)));
+  }
+  return begin;
 }
 
 }  // namespace mass_spring_sim

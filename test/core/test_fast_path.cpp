@@ -219,7 +219,8 @@ TEST(FastPath, BitIdenticalOnAnyRowSplit) {
   ASSERT_TRUE(three.build(w.model(), w.active_springs()));
   one.make_blocks(1);
   three.make_blocks(3);
-  const double lopsided[3] = {0.1, 0.6, 0.3}, other[3] = {0.45, 0.1, 0.45};
+  const double lopsided[3] = {0.1, 0.6, 0.3}, other[3] = {0.45, 0.1, 0.45},
+               thin[3] = {0.48, 0.001, 0.519};
   three.set_row_shares(lopsided);
   // 23 rows: round(2.3) = 2 and round(16.1) = 16.
   EXPECT_EQ(three.block_rows(0), std::make_pair(0, 2));
@@ -233,6 +234,12 @@ TEST(FastPath, BitIdenticalOnAnyRowSplit) {
     if (i == 200) {
       three.set_row_shares(other);
       EXPECT_EQ(three.block_rows(1), std::make_pair(10, 13));  // round(10.35), round(12.65)
+    }
+    if (i == 300) {
+      // A thread measured very slow keeps one row: its block waits for both neighbours'
+      // flags before it writes that row (grid_kernel.cpp, step).
+      three.set_row_shares(thin);
+      EXPECT_EQ(three.block_rows(1), std::make_pair(11, 12));  // round(11.04), then one row
     }
     ASSERT_TRUE(one.step(w.model(), params, x1, p1, v1));
     ASSERT_TRUE(three.step(w.model(), params3, x3, p3, v3));

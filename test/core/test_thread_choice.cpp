@@ -127,6 +127,13 @@ TEST(RowBalance, KeepsOneRowPerBlockAndIgnoresAThreadWithoutMeasurements) {
   b.set_shares(first_empty);
   EXPECT_EQ(b.first_row(1, 10), 1);
   EXPECT_EQ(b.first_row(2, 10), 2);
+  // A thread in the middle measured slow: round(11.5) = round(11.52) = 12 would leave block 1
+  // empty, and the fast path's neighbour flags need a row in every block.
+  const double middle_slow[3] = {0.5, 0.001, 0.499};
+  b.set_shares(middle_slow);
+  EXPECT_EQ(b.first_row(1, 23), 12);
+  EXPECT_EQ(b.first_row(2, 23), 13);
+  EXPECT_EQ(b.first_row(3, 23), 23);
   // A window in which thread 2 swept nothing (the calling thread ran the step alone) changes
   // nothing.
   b.reset(3);

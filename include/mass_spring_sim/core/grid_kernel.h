@@ -21,8 +21,10 @@
 //   docs/benchmarks.md.
 // - Threads: rows are split into contiguous blocks, one per thread, sized by the threads'
 //   measured speeds (RowBalance in thread_choice.h); each block first takes what it needs from
-//   its neighbours' rows (copies of the boundary rows, the springs across the boundary), then,
-//   after one barrier, updates its rows in place. Every spring force is computed by the same
+//   its neighbours' rows (copies of the boundary rows, the springs across the boundary), then
+//   updates its rows in place, overwriting a row that a neighbour reads only once that
+//   neighbour has said it read it (a flag per block; one barrier a step, at its end; every
+//   block owns at least one row). Every spring force is computed by the same
 //   code from the same inputs and every node sums its springs in the same order, so the result
 //   is bit-identical on any thread count. Whether a step runs on the threads or on the calling
 //   thread alone is measured and chosen as it runs (thread_choice.h), so that a thread count that
@@ -30,6 +32,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -113,7 +116,7 @@ class GridKernel {
     int body = 0, row_begin = 0, row_end = 0;
     int thread = 0;      // the team thread that runs it (block t of a body: thread t)
     int first_slot = 0;  // row buffer slot holding row_begin after prepare_block
-    int tail_slot = -1;  // slot holding row_end (read before the barrier), -1 at the last row
+    int tail_slot = -1;  // slot holding row_end (read by prepare_block), -1 at the last row
   };
 
   // Constants of one step, from StepParams.
@@ -126,8 +129,15 @@ class GridKernel {
 
   void prepare_block(const Block& b, const StepConstants& k, RowBuffers& buf, const double* x,
                      const double* xp) const;
+  // The neighbours' flags of one team step (nullptr: no neighbour, or no team): the sweep
+  // waits for `upper` before it writes its first row and for `lower` before its last.
+  struct Neighbours {
+    const std::atomic<std::uint64_t>* upper = nullptr;
+    const std::atomic<std::uint64_t>* lower = nullptr;
+    std::uint64_t step = 0;
+  };
   bool sweep_block(const Model& model, const StepConstants& k, const Block& b, RowBuffers& buf,
-                   double* x, double* xp, double* v) const;
+                   double* x, double* xp, double* v, const Neighbours& wait) const;
   void load_row(const GridBody& g, int r, const double* x, const double* xp, bool damping,
                 RowBuffers& buf, int slot) const;
   // Forces of the springs V, D, A between rows r and r + 1 (slots of their node rows) into
@@ -138,6 +148,14 @@ class GridKernel {
   std::vector<GridBody> bodies_;
   std::vector<Block> blocks_;
   std::vector<RowBuffers> buffers_;   // one per block
+  // Per block, the team step whose prepare_block it has finished (its reads of the neighbours'
+  // rows), each on a line pair of its own: a neighbour updates the rows that it read only
+  // after this says so (step()). One barrier a step instead of two.
+  struct alignas(kLinePair) PreparedFlag {
+    std::atomic<std::uint64_t> step{0};
+  };
+  std::unique_ptr<PreparedFlag[]> prepared_;
+  std::uint64_t team_steps_ = 0;
   int blocks_threads_ = 0;            // thread count the blocks were made for
   std::unique_ptr<ThreadTeam> team_;  // team_threads_ - 1 workers; none for one thread
   int team_threads_ = 1;

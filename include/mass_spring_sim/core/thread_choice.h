@@ -71,7 +71,7 @@ class RowBalance {
   // team's barrier orders them). True when the shares changed (every kWindow steps).
   bool end_step();
   // First row of thread t's block in a body of `rows` rows (t = threads gives rows): the
-  // rounded cumulative share, with at least one row per block (rows >= threads).
+  // rounded cumulative share, with at least one row in every block (rows >= threads).
   int first_row(int t, int rows) const;
   double share(int t) const { return share_[t]; }
   // Sets the shares (threads() values, positive, summing to 1), for the tests.
