@@ -421,6 +421,44 @@ void run_checks() {
 }
 
 // ---------------------------------------------------------------------------------------------
+// The two-thread gain, interleaved: ours_cd_1t_wall and ours_cd_2t run seconds apart, and on this
+// machine the same one-thread step took 109, 122 and 132 us in three repetitions a few seconds
+// apart, so their ratio moves with whatever else the host runs. Here one round is a block of
+// steps on one thread, then the same number on two, timed in wall clock; both see the same
+// moment of the host, and the median of the rounds' ratios is the gain (p10 and p90 say how
+// much the rounds moved). Blocks of about 10 ms of one-thread steps, 41 rounds.
+struct InterleavedGain {
+  double median = std::nan(""), p10 = std::nan(""), p90 = std::nan("");
+  int rounds = 0, block_steps = 0;
+};
+
+InterleavedGain interleaved_gain(int n) {
+  using Clock = std::chrono::steady_clock;
+  mss::World& one = cloth_world(n);
+  mss::World& two = cloth_world_2t(n);
+  const auto time_steps = [](mss::World& w, int steps) {
+    const Clock::time_point start = Clock::now();
+    w.step_n(steps);
+    return std::chrono::duration<double>(Clock::now() - start).count() / steps;
+  };
+  time_steps(two, 16);  // the team awake and its rows balanced
+  InterleavedGain g;
+  g.block_steps = std::max(2, static_cast<int>(0.01 / time_steps(one, 16)));
+  g.rounds = 41;
+  std::vector<double> ratio;
+  for (int r = 0; r < g.rounds; ++r) {
+    const double t1 = time_steps(one, g.block_steps);
+    const double t2 = time_steps(two, g.block_steps);
+    ratio.push_back(t1 / t2);
+  }
+  std::sort(ratio.begin(), ratio.end());
+  g.median = ratio[ratio.size() / 2];
+  g.p10 = ratio[ratio.size() / 10];
+  g.p90 = ratio[ratio.size() - 1 - ratio.size() / 10];
+  return g;
+}
+
+// ---------------------------------------------------------------------------------------------
 // Ratios from this run.
 
 class RatioReporter : public benchmark::ConsoleReporter {
@@ -460,6 +498,13 @@ class RatioReporter : public benchmark::ConsoleReporter {
                   "(probe f32) the work of one thread\n",
                   n, 2.0 * get("ours_cd_1t_wall" + s) / get("ours_cd_beside" + s),
                   2.0 * get("probe_f32_1t_wall" + s) / get("probe_f32_beside" + s));
+    }
+    for (int n : kClothSizes) {
+      if (std::isnan(get("ours_cd_2t/cloth" + std::to_string(n)))) continue;  // filtered out
+      const InterleavedGain g = interleaved_gain(n);
+      std::printf("cloth %d^2: ours 2-thread gain, interleaved: median %.2f (p10 %.2f, p90 %.2f; "
+                  "%d rounds of %d steps on 1 thread, then on 2)\n",
+                  n, g.median, g.p10, g.p90, g.rounds, g.block_steps);
     }
     for (int n : kBulletSizes) {
       const std::string s = "/cloth" + std::to_string(n);

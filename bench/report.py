@@ -125,6 +125,14 @@ def main():
                      2.0 * ns(runs, "ours_cd_1t_wall" + c) / ns(runs, "ours_cd_beside" + c),
                      2.0 * f32w / ns(runs, "probe_f32_beside" + c)))
 
+    # The interleaved two-thread gain (bench_step.cpp, interleaved_gain): median, p10, p90.
+    interleaved = {}
+    for l in step_txt.splitlines():
+        m = re.match(r"cloth (\d+)\^2: ours 2-thread gain, interleaved: median ([\d.]+) "
+                     r"\(p10 ([\d.]+), p90 ([\d.]+)", l)
+        if m:
+            interleaved[int(m.group(1))] = tuple(float(m.group(k)) for k in (2, 3, 4))
+
     trip = [l for l in step_txt.splitlines() if l.startswith("core-to-core round trip:")]
     round_trip = ("a cache line's round trip between the two cores took "
                   + trip[0].split(":", 1)[1].split("(")[0].strip() + " in this run"
@@ -181,16 +189,23 @@ def main():
               "thread; a split of one step gains less (it adds barriers and moves data between the "
               "cores) except where halving the working set fits the caches better. Moving data "
               "between the cores is slow here: "
-              + round_trip + ", paid for the lines of the rows at each block boundary and of the "
-              "data that the calling thread's blow-up checks read:\n")
+              + round_trip + ", paid for the lines of the rows at each block boundary, read by "
+              "the neighbouring block and then overwritten by their owner:\n")
     md.append("| cloth | fast path ns | general path ns | general / fast | 1 thread (wall) ns | "
-              "2 threads (wall) ns | 2-thread gain | independent pair, ours | independent pair, "
-              "probe f32 |")
-    md.append("|---|---|---|---|---|---|---|---|---|")
+              "2 threads (wall) ns | 2-thread gain | 2-thread gain, interleaved (p10-p90) | "
+              "independent pair, ours | independent pair, probe f32 |")
+    md.append("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
+        gain = interleaved.get(r[0])
+        cell = f"{fmt(gain[0])} ({fmt(gain[1])}-{fmt(gain[2])})" if gain else "-"
         md.append(f"| {r[0]}^2 | {fmt(r[2])} | {fmt(r[11])} | {fmt(r[11] / r[2])} | {fmt(r[12])} | "
-                  f"{fmt(r[13])} | {fmt(r[12] / r[13])} | {fmt(r[14])} | {fmt(r[15])} |")
+                  f"{fmt(r[13])} | {fmt(r[12] / r[13])} | {cell} | {fmt(r[14])} | {fmt(r[15])} |")
     md.append("")
+    md.append("The 2-thread gain column divides two benchmarks that ran seconds apart; on a shared "
+              "host the one-thread step alone moved by 20 % between repetitions a few seconds "
+              "apart. The interleaved column alternates blocks of about 10 ms of steps on one "
+              "thread and on two, 41 rounds, and gives the median of the rounds' ratios (and its "
+              "10th-90th percentiles): both sides see the same moment of the host.\n")
     md.append("Bullet on the same cloth (ns per spring-step, and Bullet / ours):\n")
     md.append("| cloth | ours | deformable explicit | deformable implicit | classic btSoftBody |")
     md.append("|---|---|---|---|---|")
