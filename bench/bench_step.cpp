@@ -265,8 +265,9 @@ const char* verdict(bool ok, const char* yes, const char* no) {
 
 // What a cache line costs to move between the two cores: one thread on cpu 0 and one on cpu 1
 // pass a counter back and forth (each waits for the other's store). A split step pays this for
-// every line of a boundary row and of the data the calling thread's checks read. Median ns of
-// 5 runs of 20 000 round trips; the calling thread's own affinity is restored afterwards.
+// every line of a boundary row that a neighbouring block reads and its owner then overwrites.
+// Median ns of 5 runs of 20 000 round trips; the calling thread's own affinity is restored
+// afterwards.
 double core_round_trip_ns() {
   cpu_set_t saved;
   if (pthread_getaffinity_np(pthread_self(), sizeof saved, &saved) != 0) return std::nan("");
