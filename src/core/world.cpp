@@ -18,7 +18,8 @@ namespace {
 
 // Blow-up detection runs every kCheckEvery steps (a kinetic-energy pass over the nodes, on the
 // threads of the last step: a 128^2 cloth, 19-27 us against 60-130 us a step, measured with a
-// scratch driver on 1 and 2 threads, so under 1 % of the stepping). Two signs of an explicit scheme past its stability limit:
+// scratch driver on 1 and 2 threads, so under 1 % of the stepping). Two signs of an explicit
+// scheme past its stability limit:
 // - growth rate: the kinetic energy grows more than kGrowthFactor times in each of
 //   kGrowthChecks consecutive checks (64x in 96 steps). A passive system driven by gravity grows
 //   at most polynomially and never trips it.
