@@ -309,6 +309,39 @@ double core_round_trip_ns() {
   return runs[runs.size() / 2];
 }
 
+// One thread's step of the 128^2 cloth on each vCPU in turn (wall clock, median of 5 blocks of
+// 200 steps, the same world): a split step waits for its slower thread, and the two vCPUs of
+// this virtual machine have differed by up to 29 %, by the minute. The calling thread's own
+// affinity is restored afterwards.
+std::vector<double> step_us_per_cpu(int cpus) {
+  std::vector<double> us;
+  cpu_set_t saved;
+  if (pthread_getaffinity_np(pthread_self(), sizeof saved, &saved) != 0) return us;
+  mss::World w = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(128)));
+  w.step_n(100);
+  for (int cpu = 0; cpu < cpus; ++cpu) {
+    cpu_set_t s;
+    CPU_ZERO(&s);
+    CPU_SET(cpu, &s);
+    if (pthread_setaffinity_np(pthread_self(), sizeof s, &s) != 0) {
+      us.push_back(std::nan(""));
+      continue;
+    }
+    std::vector<double> blocks;
+    for (int b = 0; b < 5; ++b) {
+      const auto start = std::chrono::steady_clock::now();
+      w.step_n(200);
+      blocks.push_back(
+          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start)
+              .count() / 200);
+    }
+    std::sort(blocks.begin(), blocks.end());
+    us.push_back(blocks[blocks.size() / 2]);
+  }
+  pthread_setaffinity_np(pthread_self(), sizeof saved, &saved);
+  return us;
+}
+
 void run_checks() {
   std::printf("== checks (same physics; numbers are positions in m) ==\n");
   {
@@ -418,6 +451,12 @@ void run_checks() {
   }
   std::printf("core-to-core round trip: %.0f ns (median of 5; one cache line passed from cpu 0 "
               "to cpu 1 and back)\n", core_round_trip_ns());
+  const std::vector<double> per_cpu = step_us_per_cpu(2);
+  if (per_cpu.size() == 2) {
+    std::printf("one-thread step of the 128^2 cloth by vCPU: cpu 0 %.1f us, cpu 1 %.1f us (cpu 1 / "
+                "cpu 0 = %.2f; median of 5 blocks of 200 steps each)\n",
+                per_cpu[0], per_cpu[1], per_cpu[1] / per_cpu[0]);
+  }
   std::fflush(stdout);
 }
 

@@ -133,6 +133,11 @@ def main():
         if m:
             interleaved[int(m.group(1))] = tuple(float(m.group(k)) for k in (2, 3, 4))
 
+    by_cpu = re.search(r"one-thread step of the 128\^2 cloth by vCPU: cpu 0 ([\d.]+) us, "
+                       r"cpu 1 ([\d.]+) us", step_txt)
+    vcpus = (f"; one thread's step of the 128^2 cloth took {by_cpu.group(1)} us on vCPU 0 and "
+             f"{by_cpu.group(2)} us on vCPU 1 (a split waits for its slower thread; RowBalance "
+             "gives that one fewer rows)" if by_cpu else "")
     trip = [l for l in step_txt.splitlines() if l.startswith("core-to-core round trip:")]
     round_trip = ("a cache line's round trip between the two cores took "
                   + trip[0].split(":", 1)[1].split("(")[0].strip() + " in this run"
@@ -190,7 +195,7 @@ def main():
               "cores) except where halving the working set fits the caches better. Moving data "
               "between the cores is slow here: "
               + round_trip + ", paid for the lines of the rows at each block boundary, read by "
-              "the neighbouring block and then overwritten by their owner:\n")
+              "the neighbouring block and then overwritten by their owner" + vcpus + ":\n")
     md.append("| cloth | fast path ns | general path ns | general / fast | 1 thread (wall) ns | "
               "2 threads (wall) ns | 2-thread gain | 2-thread gain, interleaved (p10-p90) | "
               "independent pair, ours | independent pair, probe f32 |")
