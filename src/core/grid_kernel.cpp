@@ -84,6 +84,24 @@ void spring_row(int n, const double* __restrict xi0, const double* __restrict xi
   }
 }
 
+// About the time of a step's serial part (prescribed nodes, the blow-up check): long enough
+// that back-to-back steps never sleep, short enough that a thread that lost its core costs the
+// others little.
+constexpr std::chrono::microseconds kSpin{50};
+
+// Spins until ready() or for about kSpin; returns ready().
+template <typename Ready>
+bool spin_until(Ready ready) {
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 1;; ++i) {
+    if (ready()) return true;
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+    if (i % 64 == 0 && std::chrono::steady_clock::now() - start > kSpin) return ready();
+  }
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -125,23 +143,6 @@ class alignas(kLinePair) ThreadTeam {
   }
 
  private:
-  // About the time of a step's serial part (the blow-up check, prescribed nodes): long enough
-  // that back-to-back steps never sleep, short enough that a thread that lost its core costs
-  // the others little.
-  static constexpr std::chrono::microseconds kSpin{50};
-
-  template <typename Ready>
-  static bool spin_until(Ready ready) {
-    const auto start = std::chrono::steady_clock::now();
-    for (int i = 1;; ++i) {
-      if (ready()) return true;
-#if defined(__x86_64__) || defined(__i386__)
-      __builtin_ia32_pause();
-#endif
-      if (i % 64 == 0 && std::chrono::steady_clock::now() - start > kSpin) return ready();
-    }
-  }
-
   void stop() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -492,12 +493,8 @@ namespace {
 // at the start of the same phase), yielding the core if the neighbour has lost its own.
 void wait_for(const std::atomic<std::uint64_t>* flag, std::uint64_t step) {
   if (flag == nullptr) return;
-  for (int i = 1; flag->load(std::memory_order_acquire) < step; ++i) {
-#if defined(__x86_64__) || defined(__i386__)
-    __builtin_ia32_pause();
-#endif
-    if (i % 4096 == 0) std::this_thread::yield();
-  }
+  const auto ready = [&] { return flag->load(std::memory_order_acquire) >= step; };
+  while (!spin_until(ready)) std::this_thread::yield();
 }
 
 }  // namespace

@@ -112,12 +112,15 @@ void stream_fence() {
 #endif
 }
 
-double kinetic_energy(const Model& model, const State& state) {
-  double ke = 0.0;
+// The chunks' sums in chunk order (diagnostics() and the energy reference).
+NodeEnergies node_energies(const Model& model, const State& state) {
+  NodeEnergies e;
   for (int c = 0; c < energy_chunks(model.node_count()); ++c) {
-    ke += node_energies_chunk(model, state, c).kinetic_j;
+    const NodeEnergies chunk = node_energies_chunk(model, state, c);
+    e.kinetic_j += chunk.kinetic_j;
+    e.gravitational_j += chunk.gravitational_j;
   }
-  return ke;
+  return e;
 }
 
 }  // namespace
@@ -409,7 +412,7 @@ void World::roll_back() {
 
 void World::reset_energy_reference() {
   growth_checks_ = 0;
-  last_check_energy_j_ = kinetic_energy(model_, state_);
+  last_check_energy_j_ = node_energies(model_, state_).kinetic_j;
   take_energy_reference();
 }
 
@@ -819,11 +822,9 @@ Diagnostics World::diagnostics() const {
   Diagnostics d;
   d.time_s = state_.time_s;
   d.steps = state_.step;
-  for (int c = 0; c < energy_chunks(model_.node_count()); ++c) {
-    const NodeEnergies e = node_energies_chunk(model_, state_, c);
-    d.kinetic_energy_j += e.kinetic_j;
-    d.gravitational_energy_j += e.gravitational_j;
-  }
+  const NodeEnergies e = node_energies(model_, state_);
+  d.kinetic_energy_j = e.kinetic_j;
+  d.gravitational_energy_j = e.gravitational_j;
   spring_energy_and_strain(active_, state_.x, &d.elastic_energy_j, &d.max_strain);
   for (int n = 0; n < model_.node_count(); ++n) {
     if (!state_.alive[n]) continue;
