@@ -84,12 +84,19 @@ void spring_row(int n, const double* __restrict xi0, const double* __restrict xi
   }
 }
 
-// About the time of a step's serial part (prescribed nodes, the blow-up check): long enough
-// that back-to-back steps never sleep, short enough that a thread that lost its core costs the
-// others little.
+// How long a thread that waits for the team (the next phase, the last worker, a neighbour's
+// flag) keeps its core before it sleeps: kSpin spinning, about the time of a step's serial part
+// (prescribed nodes, the blow-up check), then up to kYield more in which it yields its core to
+// any thread that wants it after each look. The yielding part bridges a wake-up: waking a thread
+// that sleeps took longer here than kSpin (its vCPU halted), and once one thread had slept
+// through a phase, each phase after it found the other one asleep as well (two-thread steps of
+// the 128^2 cloth at 240-270 us instead of about 80, for seconds). Yielding rather than spinning
+// keeps it cheap for a thread that shares the vCPU: a team thread placed there (thread_choice.h)
+// or the node's output thread.
 constexpr std::chrono::microseconds kSpin{50};
+constexpr std::chrono::microseconds kYield{250};
 
-// Spins until ready() or for about kSpin; returns ready().
+// Waits until ready(), for about kSpin + kYield at most; returns ready().
 template <typename Ready>
 bool spin_until(Ready ready) {
   const auto start = std::chrono::steady_clock::now();
@@ -98,23 +105,29 @@ bool spin_until(Ready ready) {
 #if defined(__x86_64__) || defined(__i386__)
     __builtin_ia32_pause();
 #endif
-    if (i % 64 == 0 && std::chrono::steady_clock::now() - start > kSpin) return ready();
+    if (i % 64 == 0 && std::chrono::steady_clock::now() - start > kSpin) break;
   }
+  while (std::chrono::steady_clock::now() - start < kSpin + kYield) {
+    if (ready()) return true;
+    std::this_thread::yield();
+  }
+  return ready();
 }
 
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
 // ThreadTeam: run(fn, context) calls fn(context, t) for t = 0..size-1, t = 0 on the caller, and
-// returns when every call has returned. A worker that finds no work spins for up to kSpin,
-// then sleeps on wake_; the caller waits for the last worker the same way (done_). A phase is
+// returns when every call has returned. A worker that finds no work waits as spin_until says
+// (kSpin + kYield), then sleeps on wake_; the caller waits for the last worker the same way
+// (done_). A phase is
 // published by bumping generation_ under mutex_, so a worker that is about to sleep either sees
 // it or is already waiting when notified. No allocation in run().
 class alignas(kLinePair) ThreadTeam {
  public:
   // Throws std::system_error when the system refuses a thread; the ones already started are
   // stopped and joined first (a joinable std::thread destroyed would call std::terminate).
-  explicit ThreadTeam(int threads) {
+  explicit ThreadTeam(int threads) : room_(usable_cpus() >= threads) {
     workers_.reserve(static_cast<std::size_t>(threads));
     try {
       for (int t = 1; t < threads; ++t) workers_.emplace_back([this, t] { work(t); });
@@ -131,6 +144,7 @@ class alignas(kLinePair) ThreadTeam {
     fn_ = fn;
     context_ = context;
     pending_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
+    caller_cpu_ = room_ ? current_cpu() : -1;  // published with the phase
     {
       std::lock_guard<std::mutex> lock(mutex_);
       generation_.fetch_add(1, std::memory_order_release);
@@ -168,6 +182,9 @@ class alignas(kLinePair) ThreadTeam {
       }
       seen = g;
       if (stop_.load(std::memory_order_relaxed)) return;  // ordered by the acquire above
+      // Woken onto the caller's vCPU, this thread would take turns with it instead of working
+      // beside it (thread_choice.h): it moves to another one first.
+      if (caller_cpu_ >= 0 && current_cpu() == caller_cpu_) move_off_cpu(caller_cpu_);
       fn_(context_, t);
       if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
         std::lock_guard<std::mutex> lock(mutex_);
@@ -184,6 +201,8 @@ class alignas(kLinePair) ThreadTeam {
   std::atomic<bool> stop_{false};
   void (*fn_)(void*, int) = nullptr;
   void* context_ = nullptr;
+  int caller_cpu_ = -1;  // the caller's vCPU when it published the phase (-1: do not move)
+  const bool room_;      // a vCPU for every thread of the team: a worker may move
   // Written by the workers at the end of a phase, read by the caller's spin: another one (the
   // class is aligned, so nothing else on the heap shares it).
   alignas(kLinePair) std::atomic<int> pending_{0};

@@ -1,6 +1,11 @@
 #include "mass_spring_sim/core/thread_choice.h"
 
 #include <algorithm>
+#include <thread>
+
+#ifdef __linux__
+#include <sched.h>
+#endif
 
 namespace mass_spring_sim {
 
@@ -85,5 +90,33 @@ int RowBalance::first_row(int t, int rows) const {
   }
   return begin;
 }
+
+#ifdef __linux__
+int current_cpu() { return sched_getcpu(); }
+
+int usable_cpus() {
+  cpu_set_t mask;
+  if (sched_getaffinity(0, sizeof mask, &mask) != 0) return 1;
+  return std::max(1, CPU_COUNT(&mask));
+}
+
+bool move_off_cpu(int cpu) {
+  cpu_set_t mask;
+  if (cpu < 0 || cpu >= CPU_SETSIZE || sched_getaffinity(0, sizeof mask, &mask) != 0 ||
+      !CPU_ISSET(cpu, &mask) || CPU_COUNT(&mask) < 2 || sched_getcpu() != cpu) {
+    return false;
+  }
+  cpu_set_t elsewhere = mask;
+  CPU_CLR(cpu, &elsewhere);
+  if (sched_setaffinity(0, sizeof elsewhere, &elsewhere) != 0) return false;
+  const bool moved = sched_getcpu() != cpu;
+  sched_setaffinity(0, sizeof mask, &mask);
+  return moved;
+}
+#else
+int current_cpu() { return -1; }
+int usable_cpus() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
+bool move_off_cpu(int) { return false; }
+#endif
 
 }  // namespace mass_spring_sim

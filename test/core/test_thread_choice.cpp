@@ -1,8 +1,15 @@
 // ThreadChoice (thread_choice.h): which way of running a step it picks from measured step times,
 // when it tries the other way, and how its windows grow; step times are given, not measured.
+// RowBalance: the rows of each thread from measured speeds. move_off_cpu: a thread leaves a vCPU
+// and keeps its affinity mask.
 #include <gtest/gtest.h>
 
+#include <thread>
 #include <vector>
+
+#ifdef __linux__
+#include <sched.h>
+#endif
 
 #include "mass_spring_sim/core/thread_choice.h"
 
@@ -140,6 +147,43 @@ TEST(RowBalance, KeepsOneRowPerBlockAndIgnoresAThreadWithoutMeasurements) {
   EXPECT_FALSE(window(b, {4, 3, 0}, {1.0, 1.0, 0.0}));
   EXPECT_DOUBLE_EQ(b.share(2), 1.0 / 3.0);
 }
+
+#ifdef __linux__
+// Each case runs on a thread of its own, so that the test's thread keeps its own mask.
+TEST(CpuPlacement, MovesOffItsCpuAndKeepsItsMask) {
+  if (usable_cpus() < 2) GTEST_SKIP() << "one usable CPU: nowhere to move";
+  std::thread([] {
+    cpu_set_t before, after;
+    ASSERT_EQ(sched_getaffinity(0, sizeof before, &before), 0);
+    // The thread may migrate between reading its CPU and moving; a few tries make it certain.
+    bool moved = false;
+    for (int i = 0; i < 10 && !moved; ++i) moved = move_off_cpu(current_cpu());
+    EXPECT_TRUE(moved);
+    ASSERT_EQ(sched_getaffinity(0, sizeof after, &after), 0);
+    EXPECT_TRUE(CPU_EQUAL(&before, &after));
+  }).join();
+}
+
+TEST(CpuPlacement, StaysWithOneCpuAndRefusesACpuItIsNotOn) {
+  std::thread([] {
+    const int here = current_cpu();
+    ASSERT_GE(here, 0);
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(here, &one);
+    ASSERT_EQ(sched_setaffinity(0, sizeof one, &one), 0);
+    EXPECT_EQ(usable_cpus(), 1);
+    EXPECT_FALSE(move_off_cpu(here));  // no other CPU in its mask
+    EXPECT_EQ(current_cpu(), here);
+    EXPECT_FALSE(move_off_cpu(here + 1));  // not on it, not even allowed there
+    EXPECT_FALSE(move_off_cpu(-1));
+    EXPECT_FALSE(move_off_cpu(CPU_SETSIZE));
+    cpu_set_t after;
+    ASSERT_EQ(sched_getaffinity(0, sizeof after, &after), 0);
+    EXPECT_TRUE(CPU_EQUAL(&one, &after));
+  }).join();
+}
+#endif
 
 }  // namespace
 }  // namespace mass_spring_sim

@@ -49,7 +49,8 @@ namespace mass_spring_sim {
 struct StepParams;
 
 // The fast path's own threads (grid_kernel.cpp): workers that wait for the next phase by
-// spinning for a bounded time (about 50 us) and then sleep on a condition variable. OpenMP's
+// spinning, then yielding, for a bounded time (about 300 us) and then sleep on a condition
+// variable, and that move off their caller's vCPU when woken onto it (thread_choice.h). OpenMP's
 // default wait (libgomp spins for milliseconds) made two threads 10-100x slower than one as
 // soon as another process wanted a core: the spinning thread held the core that the working
 // one needed.

@@ -89,4 +89,20 @@ class RowBalance {
   int steps_ = 0;
 };
 
+// Where a team's threads run. The kernel wakes a sleeping thread on the vCPU of the thread that
+// woke it when it judges that cheaper, and a team whose threads then take turns (one sleeps while
+// the other works) stays so: on the 2-vCPU machine of docs/benchmarks.md, after other work had
+// put both to sleep, two-thread steps of the 128^2 cloth took 240-270 us for seconds instead of
+// about 80 us. A worker that finds itself on its caller's vCPU moves off it (grid_kernel.cpp).
+// Linux; elsewhere current_cpu() is -1 and nothing moves.
+//
+// The vCPU this thread runs on now, or -1 if unknown.
+int current_cpu();
+// CPUs this thread may run on (its affinity mask), at least 1.
+int usable_cpus();
+// If this thread runs on `cpu` and may run elsewhere, moves it to another of its CPUs (the kernel
+// migrates it as its mask excludes `cpu`) and gives it back its mask, which leaves it where it
+// now is. True if it moved. Two system calls; for a worker that found itself beside its caller.
+bool move_off_cpu(int cpu);
+
 }  // namespace mass_spring_sim
