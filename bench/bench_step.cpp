@@ -16,6 +16,7 @@
 // springs; items processed = springs x steps.
 //
 //   mss_bench_step [--benchmark_filter=...] [--benchmark_out=f.json --benchmark_out_format=json]
+//                  [--no_checks] [--rounds_out=rounds.csv]
 #include <benchmark/benchmark.h>
 
 #include <pthread.h>
@@ -263,27 +264,41 @@ const char* verdict(bool ok, const char* yes, const char* no) {
   return ok ? yes : no;
 }
 
+// Pins the calling thread to one vCPU while it lives, then gives it back the affinity it had.
+class PinnedTo {
+ public:
+  explicit PinnedTo(int cpu) {
+    restore_ = pthread_getaffinity_np(pthread_self(), sizeof saved_, &saved_) == 0;
+    cpu_set_t s;
+    CPU_ZERO(&s);
+    CPU_SET(cpu, &s);
+    ok_ = pthread_setaffinity_np(pthread_self(), sizeof s, &s) == 0;
+  }
+  ~PinnedTo() {
+    if (restore_) pthread_setaffinity_np(pthread_self(), sizeof saved_, &saved_);
+  }
+  PinnedTo(const PinnedTo&) = delete;
+  PinnedTo& operator=(const PinnedTo&) = delete;
+  bool ok() const { return ok_; }
+
+ private:
+  cpu_set_t saved_;
+  bool restore_ = false, ok_ = false;
+};
+
 // What a cache line costs to move between the two cores: one thread on cpu 0 and one on cpu 1
 // pass a counter back and forth (each waits for the other's store). A split step pays this for
 // every line of a boundary row that a neighbouring block reads and its owner then overwrites.
 // Median ns of 5 runs of 20 000 round trips; the calling thread's own affinity is restored
 // afterwards.
 double core_round_trip_ns() {
-  cpu_set_t saved;
-  if (pthread_getaffinity_np(pthread_self(), sizeof saved, &saved) != 0) return std::nan("");
-  const auto pin = [](int cpu) {
-    cpu_set_t s;
-    CPU_ZERO(&s);
-    CPU_SET(cpu, &s);
-    return pthread_setaffinity_np(pthread_self(), sizeof s, &s) == 0;
-  };
   std::vector<double> runs;
   for (int run = 0; run < 5; ++run) {
     alignas(128) std::atomic<long> ball{0};
     const long n = 20000;
     std::atomic<bool> ready{false};
     std::thread other([&] {
-      pin(1);
+      const PinnedTo on_1(1);
       ready.store(true);
       for (long i = 0; i < n; ++i) {
         while (ball.load(std::memory_order_acquire) != 2 * i + 1) {
@@ -291,7 +306,7 @@ double core_round_trip_ns() {
         ball.store(2 * i + 2, std::memory_order_release);
       }
     });
-    pin(0);
+    const PinnedTo on_0(0);
     while (!ready.load()) {
     }
     const auto start = std::chrono::steady_clock::now();
@@ -304,7 +319,6 @@ double core_round_trip_ns() {
     other.join();
     runs.push_back(std::chrono::duration<double, std::nano>(end - start).count() / n);
   }
-  pthread_setaffinity_np(pthread_self(), sizeof saved, &saved);
   std::sort(runs.begin(), runs.end());
   return runs[runs.size() / 2];
 }
@@ -315,15 +329,11 @@ double core_round_trip_ns() {
 // affinity is restored afterwards.
 std::vector<double> step_us_per_cpu(int cpus) {
   std::vector<double> us;
-  cpu_set_t saved;
-  if (pthread_getaffinity_np(pthread_self(), sizeof saved, &saved) != 0) return us;
   mss::World w = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(128)));
   w.step_n(100);
   for (int cpu = 0; cpu < cpus; ++cpu) {
-    cpu_set_t s;
-    CPU_ZERO(&s);
-    CPU_SET(cpu, &s);
-    if (pthread_setaffinity_np(pthread_self(), sizeof s, &s) != 0) {
+    const PinnedTo on(cpu);
+    if (!on.ok()) {
       us.push_back(std::nan(""));
       continue;
     }
@@ -338,7 +348,6 @@ std::vector<double> step_us_per_cpu(int cpus) {
     std::sort(blocks.begin(), blocks.end());
     us.push_back(blocks[blocks.size() / 2]);
   }
-  pthread_setaffinity_np(pthread_self(), sizeof saved, &saved);
   return us;
 }
 
@@ -467,34 +476,130 @@ void run_checks() {
 // steps on one thread, then the same number on two, timed in wall clock; both see the same
 // moment of the host, and the median of the rounds' ratios is the gain (p10 and p90 say how
 // much the rounds moved). Blocks of about 10 ms of one-thread steps, 41 rounds.
+//
+// Which vCPU the one thread lands on matters as much: the two differ by up to a third, by the
+// minute. So each round also steps one thread pinned to vCPU 0 and one pinned to vCPU 1 (each a
+// world of its own and a thread of its own, so that no cache moves with a pin). With t0 and t1 their step times, two
+// threads that split the rows perfectly, with no barrier and no data to pass, would step in
+// 1 / (1 / t0 + 1 / t1): over the faster vCPU, a gain of at most 1 + min(t0, t1) / max(t0, t1)
+// (2 for equal vCPUs). Both vCPUs busy at once can be slower than each alone (shared caches,
+// memory, the host), so each round also steps the two pinned worlds at the same time, one on
+// each vCPU (p0, p1: each one's step time while the other runs): the pair bound is
+// min(t0, t1) (1 / p0 + 1 / p1), what two cores give two copies of the work over the faster
+// one alone, with no barrier and nothing passed between them. The measured gain over the faster
+// vCPU, divided by the pair bound, is how much of what the machine gave at that moment the split
+// kept; the rest is ours (barriers, boundary rows, the serial part of a step).
 struct InterleavedGain {
-  double median = std::nan(""), p10 = std::nan(""), p90 = std::nan("");
+  struct Spread {
+    double median = std::nan(""), p10 = std::nan(""), p90 = std::nan("");
+  };
+  Spread gain;         // one thread, unpinned, over two
+  Spread gain_faster;  // one thread on the faster vCPU of the round, over two
+  Spread bound;        // 1 + t_fast / t_slow of the round
+  Spread pair_bound;   // t_fast (1 / p0 + 1 / p1) of the round
+  Spread kept;         // gain_faster / pair_bound
+  double us_cpu0 = std::nan(""), us_cpu1 = std::nan(""), us_two = std::nan("");  // medians
+  double us_pair0 = std::nan(""), us_pair1 = std::nan("");
   int rounds = 0, block_steps = 0;
 };
+
+// --rounds_out=FILE: every round's step times [us], as CSV (report.py plots them).
+std::FILE* g_rounds = nullptr;
+
+InterleavedGain::Spread spread(std::vector<double> v) {
+  InterleavedGain::Spread s;
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  s.median = v[v.size() / 2];
+  s.p10 = v[v.size() / 10];
+  s.p90 = v[v.size() - 1 - v.size() / 10];
+  return s;
+}
+
+// A third world of the cloth, for the steps pinned to vCPU 1 (the twin takes vCPU 0).
+mss::World& cloth_world_cpu1(int n) {
+  static std::map<int, std::unique_ptr<mss::World>> cache;
+  auto& w = cache[n];
+  if (!w) w.reset(new mss::World(mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)))));
+  return *w;
+}
 
 InterleavedGain interleaved_gain(int n) {
   using Clock = std::chrono::steady_clock;
   mss::World& one = cloth_world(n);
   mss::World& two = cloth_world_2t(n);
+  mss::World* on_cpu[2] = {&cloth_world_twin(n), &cloth_world_cpu1(n)};
   const auto time_steps = [](mss::World& w, int steps) {
     const Clock::time_point start = Clock::now();
     w.step_n(steps);
     return std::chrono::duration<double>(Clock::now() - start).count() / steps;
   };
+  // On a thread of its own, so that this thread (and the team it leads) stays where it was.
+  const auto time_on = [&](int cpu, int steps) {
+    double t = std::nan("");
+    std::thread([&] {
+      const PinnedTo pin(cpu);
+      if (pin.ok()) t = time_steps(*on_cpu[cpu], steps);
+    }).join();
+    return t;
+  };
+  // Both pinned worlds at once, each on its own thread and vCPU, started together.
+  const auto time_pair = [&](int steps, double* p) {
+    std::atomic<int> ready{0};
+    const auto body = [&](int cpu) {
+      const PinnedTo pin(cpu);
+      ready.fetch_add(1);
+      while (ready.load() < 2) {
+      }
+      p[cpu] = pin.ok() ? time_steps(*on_cpu[cpu], steps) : std::nan("");
+    };
+    std::thread a(body, 0), b(body, 1);
+    a.join();
+    b.join();
+  };
   time_steps(two, 16);  // the team awake and its rows balanced
   InterleavedGain g;
   g.block_steps = std::max(2, static_cast<int>(0.01 / time_steps(one, 16)));
+  for (int cpu = 0; cpu < 2; ++cpu) time_on(cpu, 16);  // their caches warm on their vCPU
   g.rounds = 41;
-  std::vector<double> ratio;
+  std::vector<double> gain, gain_faster, bound, pair_bound, kept, t0s, t1s, t2s, p0s, p1s;
   for (int r = 0; r < g.rounds; ++r) {
     const double t1 = time_steps(one, g.block_steps);
     const double t2 = time_steps(two, g.block_steps);
-    ratio.push_back(t1 / t2);
+    const double c0 = time_on(0, g.block_steps);
+    const double c1 = time_on(1, g.block_steps);
+    double p[2];
+    time_pair(g.block_steps, p);
+    gain.push_back(t1 / t2);
+    if (g_rounds != nullptr) {
+      std::fprintf(g_rounds, "%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", n, r, t1 * 1e6, t2 * 1e6,
+                   c0 * 1e6, c1 * 1e6, p[0] * 1e6, p[1] * 1e6);
+    }
+    t2s.push_back(t2 * 1e6);
+    if (std::isnan(c0) || std::isnan(c1) || std::isnan(p[0]) || std::isnan(p[1])) {
+      continue;  // no pinning here: no per-vCPU figures
+    }
+    const double fast = std::min(c0, c1), slow = std::max(c0, c1);
+    const double pair = fast * (1.0 / p[0] + 1.0 / p[1]);
+    gain_faster.push_back(fast / t2);
+    bound.push_back(1.0 + fast / slow);
+    pair_bound.push_back(pair);
+    kept.push_back(fast / t2 / pair);
+    t0s.push_back(c0 * 1e6);
+    t1s.push_back(c1 * 1e6);
+    p0s.push_back(p[0] * 1e6);
+    p1s.push_back(p[1] * 1e6);
   }
-  std::sort(ratio.begin(), ratio.end());
-  g.median = ratio[ratio.size() / 2];
-  g.p10 = ratio[ratio.size() / 10];
-  g.p90 = ratio[ratio.size() - 1 - ratio.size() / 10];
+  g.gain = spread(gain);
+  g.gain_faster = spread(gain_faster);
+  g.bound = spread(bound);
+  g.pair_bound = spread(pair_bound);
+  g.kept = spread(kept);
+  g.us_pair0 = spread(p0s).median;
+  g.us_pair1 = spread(p1s).median;
+  g.us_cpu0 = spread(t0s).median;
+  g.us_cpu1 = spread(t1s).median;
+  g.us_two = spread(t2s).median;
   return g;
 }
 
@@ -544,7 +649,16 @@ class RatioReporter : public benchmark::ConsoleReporter {
       const InterleavedGain g = interleaved_gain(n);
       std::printf("cloth %d^2: ours 2-thread gain, interleaved: median %.2f (p10 %.2f, p90 %.2f; "
                   "%d rounds of %d steps on 1 thread, then on 2)\n",
-                  n, g.median, g.p10, g.p90, g.rounds, g.block_steps);
+                  n, g.gain.median, g.gain.p10, g.gain.p90, g.rounds, g.block_steps);
+      std::printf("cloth %d^2: ours 2-thread gain over the faster vCPU, interleaved: median %.2f "
+                  "(p10 %.2f, p90 %.2f); the vCPUs alone allow %.2f (p10 %.2f, p90 %.2f), "
+                  "both busy %.2f (p10 %.2f, p90 %.2f); kept %.2f (p10 %.2f, p90 %.2f); "
+                  "medians: 1 thread on cpu 0 %.1f us, on cpu 1 %.1f us, both busy %.1f / %.1f "
+                  "us, 2 threads %.1f us\n",
+                  n, g.gain_faster.median, g.gain_faster.p10, g.gain_faster.p90, g.bound.median,
+                  g.bound.p10, g.bound.p90, g.pair_bound.median, g.pair_bound.p10,
+                  g.pair_bound.p90, g.kept.median, g.kept.p10, g.kept.p90, g.us_cpu0, g.us_cpu1,
+                  g.us_pair0, g.us_pair1, g.us_two);
     }
     for (int n : kBulletSizes) {
       const std::string s = "/cloth" + std::to_string(n);
@@ -642,8 +756,18 @@ int main(int argc, char** argv) {
   bool checks = true;
   std::vector<char*> args;
   for (int i = 0; i < argc; ++i) {
-    if (std::string(argv[i]) == "--no_checks") {
+    const std::string arg = argv[i];
+    const std::string rounds_out = "--rounds_out=";
+    if (arg == "--no_checks") {
       checks = false;
+    } else if (arg.compare(0, rounds_out.size(), rounds_out) == 0) {
+      g_rounds = std::fopen(arg.c_str() + rounds_out.size(), "w");
+      if (g_rounds == nullptr) {
+        std::fprintf(stderr, "mss_bench_step: cannot write %s\n", arg.c_str() + rounds_out.size());
+        return 1;
+      }
+      std::fprintf(g_rounds, "cloth,round,one_thread_us,two_threads_us,cpu0_us,cpu1_us,"
+                             "pair_cpu0_us,pair_cpu1_us\n");
     } else {
       args.push_back(argv[i]);
     }
@@ -657,6 +781,7 @@ int main(int argc, char** argv) {
   benchmark::RunSpecifiedBenchmarks(&reporter);
   reporter.print_ratios();
   benchmark::Shutdown();
+  if (g_rounds != nullptr) std::fclose(g_rounds);
   if (g_failed_checks > 0) {
     std::fprintf(stderr, "mss_bench_step: %d check(s) failed (NO / OFF / DOES NOT MOVE above)\n",
                  g_failed_checks);

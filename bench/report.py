@@ -1,11 +1,12 @@
 #!/usr/bin/python3
-"""Writes docs/benchmarks.md and docs/bench_ns_per_spring.png from one run of the benchmarks.
+"""Writes docs/benchmarks.md, docs/bench_ns_per_spring.png and docs/bench_rounds.png (with the
+memory plot) from one run of the benchmarks.
 
    bench/report.py --results DIR --docs DIR --commands FILE
 
 DIR holds what scripts/bench.sh wrote: step.json (Google Benchmark JSON of mss_bench_step),
-step.txt (its console output, with the checks and the ratios), alloc.txt, memory.txt,
-machine.txt. The ratios are recomputed here from step.json, i.e. from the same run.
+step.txt (its console output, with the checks and the ratios), rounds.csv (its interleaved
+rounds, --rounds_out), alloc.txt, memory.txt, machine.txt. The ratios are recomputed here from step.json, i.e. from the same run.
 """
 import argparse
 import json
@@ -96,6 +97,44 @@ def plot_memory(curve, path, title):
     plt.close(fig)
 
 
+def load_rounds(path):
+    """mss_bench_step --rounds_out: {cloth: [row, ...]}, each row a dict of floats."""
+    if not os.path.exists(path):
+        return {}
+    import csv
+    out = {}
+    with open(path) as f:
+        for r in csv.DictReader(f):
+            out.setdefault(int(r["cloth"]), []).append({k: float(v) for k, v in r.items()})
+    return out
+
+
+def plot_rounds(rounds, sizes, path, title):
+    """Step time of every interleaved round: one thread unpinned and on each vCPU, two threads,
+    and what two threads would take at the speeds of the two vCPUs busy at once."""
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(sizes), figsize=(5.0 * len(sizes), 4.2), squeeze=False)
+    for ax, n in zip(axes[0], sizes):
+        rs = rounds[n]
+        x = [r["round"] for r in rs]
+        ax.plot(x, [r["one_thread_us"] for r in rs], ".-", color="0.6", label="1 thread, unpinned")
+        ax.plot(x, [r["cpu0_us"] for r in rs], "v-", ms=3, label="1 thread on vCPU 0")
+        ax.plot(x, [r["cpu1_us"] for r in rs], "^-", ms=3, label="1 thread on vCPU 1")
+        ax.plot(x, [1.0 / (1.0 / r["pair_cpu0_us"] + 1.0 / r["pair_cpu1_us"]) for r in rs], "k:",
+                label="2 threads at the vCPUs' speeds, both busy (no barrier)")
+        ax.plot(x, [r["two_threads_us"] for r in rs], "D-", ms=3, label="2 threads (ours)")
+        ax.set_xlabel("round (about 10 ms of steps per line)")
+        ax.set_ylabel("us per step")
+        ax.set_ylim(bottom=0)
+        ax.set_title(f"cloth {n}^2")
+        ax.grid(True, alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--results", required=True)
@@ -132,6 +171,19 @@ def main():
                      r"\(p10 ([\d.]+), p90 ([\d.]+)", l)
         if m:
             interleaved[int(m.group(1))] = tuple(float(m.group(k)) for k in (2, 3, 4))
+
+    # The same rounds against the faster vCPU (pinned), the bound the two vCPUs allow and the
+    # share of it kept: median (p10, p90) each.
+    against_faster = {}
+    num = r"([\d.]+) \(p10 ([\d.]+), p90 ([\d.]+)\)"
+    for l in step_txt.splitlines():
+        m = re.match(r"cloth (\d+)\^2: ours 2-thread gain over the faster vCPU, interleaved: median "
+                     + num + r"; the vCPUs alone allow " + num + r", both busy " + num + r"; kept "
+                     + num, l)
+        if m:
+            v = [float(m.group(k)) for k in range(2, 14)]
+            against_faster[int(m.group(1))] = [tuple(v[i:i + 3]) for i in (0, 3, 6, 9)]
+    rounds = load_rounds(os.path.join(a.results, "rounds.csv"))
 
     by_cpu = re.search(r"one-thread step of the 128\^2 cloth by vCPU: cpu 0 ([\d.]+) us, "
                        r"cpu 1 ([\d.]+) us", step_txt)
@@ -211,6 +263,26 @@ def main():
               "apart. The interleaved column alternates blocks of about 10 ms of steps on one "
               "thread and on two, 41 rounds, and gives the median of the rounds' ratios (and its "
               "10th-90th percentiles): both sides see the same moment of the host.\n")
+    if against_faster:
+        md.append("Which vCPU the one thread lands on matters as much, so every round also steps one "
+                  "thread pinned to vCPU 0, one pinned to vCPU 1, and both at once (each its own "
+                  "copy of the cloth, no barrier). Against the faster vCPU of each round, the gain "
+                  "is the conservative one; the two vCPUs' own speeds bound it (alone: 1 + t_fast / "
+                  "t_slow; both busy: t_fast (1 / p0 + 1 / p1), with p0, p1 their step times while "
+                  "the other one runs); kept is the gain over that second bound, i.e. how much of "
+                  "what the machine gave at that moment the split of one step keeps (medians of the "
+                  "rounds, 10th-90th percentile):\n")
+        md.append("| cloth | 2-thread gain over the faster vCPU | vCPUs alone allow | both busy allow "
+                  "| kept |")
+        md.append("|---|---|---|---|---|")
+        for n in sizes:
+            if n not in against_faster:
+                continue
+            md.append(f"| {n}^2 | " + " | ".join(f"{fmt(c[0])} ({fmt(c[1])}-{fmt(c[2])})"
+                                                   for c in against_faster[n]) + " |")
+        md.append("")
+        if rounds:
+            md.append("Every round's step times are plotted at the end (`bench_rounds.png`).\n")
     md.append("Bullet on the same cloth (ns per spring-step, and Bullet / ours):\n")
     md.append("| cloth | ours | deformable explicit | deformable implicit | classic btSoftBody |")
     md.append("|---|---|---|---|---|")
@@ -304,6 +376,11 @@ def main():
         fig.savefig(os.path.join(a.docs, "bench_ns_per_spring.png"), dpi=110)
         md.append("## Plot\n")
         md.append("![ns per spring-step against the number of springs](bench_ns_per_spring.png)\n")
+        plotted = [n for n in (128, 256) if n in rounds]
+        if plotted:
+            plot_rounds(rounds, plotted, os.path.join(a.docs, "bench_rounds.png"),
+                        f"Interleaved rounds, commit {machine.get('commit', '')[:10]}")
+            md.append("![step time of every interleaved round](bench_rounds.png)\n")
         if curve:
             plot_memory(curve, os.path.join(a.docs, "bench_memory.png"),
                         f"Peak memory of the cloth, commit {machine.get('commit', '')[:10]}")

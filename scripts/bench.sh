@@ -2,7 +2,8 @@
 # Builds the package (scripts/setup.sh) and runs the benchmarks once: our World::step, the limit
 # probe and Bullet in one process (mss_bench_step), the allocation count (mss_bench_alloc) and
 # the peak memory of a 10^6-spring cloth and its growth from 10^3 springs (mss_bench_memory).
-# Writes docs/benchmarks.md, docs/bench_ns_per_spring.png and docs/bench_memory.png; the raw results stay in .ws/bench/. Benchmarks are not tests:
+# Writes docs/benchmarks.md, docs/bench_ns_per_spring.png, docs/bench_rounds.png and
+# docs/bench_memory.png; the raw results stay in .ws/bench/. Benchmarks are not tests:
 # scripts/test.sh never runs them.
 #
 #   scripts/bench.sh                       build + run everything (a few minutes)
@@ -49,7 +50,8 @@ commit="${MSS_BENCH_COMMIT:-${commit}}"
 } > "${OUT}/machine.txt"
 
 STEP_CMD=(mss_bench_step --benchmark_min_time="${MIN_TIME}" --benchmark_out=step.json
-          --benchmark_out_format=json --benchmark_counters_tabular=true "$@")
+          --benchmark_out_format=json --benchmark_counters_tabular=true --rounds_out=rounds.csv
+          "$@")
 echo "[bench] ${STEP_CMD[*]}"
 (cd "${OUT}" && "${BIN}/${STEP_CMD[0]}" "${STEP_CMD[@]:1}") | tee "${OUT}/step.txt"
 echo "[bench] mss_bench_alloc 1000"
@@ -71,4 +73,4 @@ mss_bench_memory 500 100
 for rows in ${MEMORY_ROWS}; do mss_bench_memory \$rows 10; done
 CMDS
 python3 bench/report.py --results "${OUT}" --docs docs --commands "${OUT}/commands.txt"
-echo "[bench] wrote docs/benchmarks.md and docs/bench_ns_per_spring.png"
+echo "[bench] wrote docs/benchmarks.md, docs/bench_ns_per_spring.png, docs/bench_rounds.png and docs/bench_memory.png"
