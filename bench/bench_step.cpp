@@ -475,7 +475,8 @@ void run_checks() {
 // apart, so their ratio moves with whatever else the host runs. Here one round is a block of
 // steps on one thread, then the same number on two, timed in wall clock; both see the same
 // moment of the host, and the median of the rounds' ratios is the gain (p10 and p90 say how
-// much the rounds moved). Blocks of about 10 ms of one-thread steps, 41 rounds.
+// much the rounds moved). Blocks of about 10 ms of one-thread steps (8 steps at least), 41
+// rounds.
 //
 // Which vCPU the one thread lands on matters as much: the two differ by up to a third, by the
 // minute. So each round also steps one thread pinned to vCPU 0 and one pinned to vCPU 1 (each a
@@ -559,7 +560,8 @@ InterleavedGain interleaved_gain(int n) {
   };
   time_steps(two, 16);  // the team awake and its rows balanced
   InterleavedGain g;
-  g.block_steps = std::max(2, static_cast<int>(0.01 / time_steps(one, 16)));
+  // At least 8 steps: on 512^2 (3-4 ms a step) blocks of 2 steps gave ratios from 0.8 to 1.8.
+  g.block_steps = std::max(8, static_cast<int>(0.01 / time_steps(one, 16)));
   for (int cpu = 0; cpu < 2; ++cpu) time_on(cpu, 16);  // their caches warm on their vCPU
   g.rounds = 41;
   std::vector<double> gain, gain_faster, bound, pair_bound, kept, t0s, t1s, t2s, p0s, p1s;

@@ -6,7 +6,8 @@ memory plot) from one run of the benchmarks.
 
 DIR holds what scripts/bench.sh wrote: step.json (Google Benchmark JSON of mss_bench_step),
 step.txt (its console output, with the checks and the ratios), rounds.csv (its interleaved
-rounds, --rounds_out), alloc.txt, memory.txt, machine.txt. The ratios are recomputed here from step.json, i.e. from the same run.
+rounds, --rounds_out), alloc.txt, memory.txt, machine.txt. The ratios are recomputed here from
+step.json, i.e. from the same run.
 """
 import argparse
 import json
@@ -123,7 +124,7 @@ def plot_rounds(rounds, sizes, path, title):
         ax.plot(x, [1.0 / (1.0 / r["pair_cpu0_us"] + 1.0 / r["pair_cpu1_us"]) for r in rs], "k:",
                 label="2 threads at the vCPUs' speeds, both busy (no barrier)")
         ax.plot(x, [r["two_threads_us"] for r in rs], "D-", ms=3, label="2 threads (ours)")
-        ax.set_xlabel("round (about 10 ms of steps per line)")
+        ax.set_xlabel("round (each point: a block of about 10 ms of steps, at least 8)")
         ax.set_ylabel("us per step")
         ax.set_ylim(bottom=0)
         ax.set_title(f"cloth {n}^2")
@@ -260,8 +261,8 @@ def main():
     md.append("")
     md.append("The 2-thread gain column divides two benchmarks that ran seconds apart; on a shared "
               "host the one-thread step alone moved by 20 % between repetitions a few seconds "
-              "apart. The interleaved column alternates blocks of about 10 ms of steps on one "
-              "thread and on two, 41 rounds, and gives the median of the rounds' ratios (and its "
+              "apart. The interleaved column alternates blocks of about 10 ms of steps (at least "
+              "8) on one thread and on two, 41 rounds, and gives the median of the rounds' ratios (and its "
               "10th-90th percentiles): both sides see the same moment of the host.\n")
     if against_faster:
         md.append("Which vCPU the one thread lands on matters as much, so every round also steps one "

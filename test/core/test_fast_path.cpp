@@ -2,8 +2,10 @@
 // forces stay within stated tolerances of the double-precision general path over trajectories
 // (positions and energy), that it follows pins, grabs and cuts as the general path does, that
 // it conserves energy like the scheme should, that its results are bit-identical on any
-// thread count, that the threads' row buffers share no cache line, and that a system refusing
-// its threads costs speed, not a crash.
+// thread count and any row split, that the threads' row buffers share no cache line, that the
+// blow-up checks summed on the team have the bits of diagnostics() and roll back to the state
+// of one thread, that steps allocate nothing, and that a system refusing its threads costs
+// speed, not a crash.
 #include <gtest/gtest.h>
 
 #include <sys/resource.h>
