@@ -87,12 +87,12 @@ void spring_row(int n, const double* __restrict xi0, const double* __restrict xi
 // How long a thread that waits for the team (the next phase, the last worker, a neighbour's
 // flag) keeps its core before it sleeps: kSpin spinning, about the time of a step's serial part
 // (prescribed nodes, the blow-up check), then up to kYield more in which it yields its core to
-// any thread that wants it after each look. The yielding part bridges a wake-up: waking a thread
-// that sleeps took longer here than kSpin (its vCPU halted), and once one thread had slept
-// through a phase, each phase after it found the other one asleep as well (two-thread steps of
-// the 128^2 cloth at 240-270 us instead of about 80, for seconds). Yielding rather than spinning
-// keeps it cheap for a thread that shares the vCPU: a team thread placed there (thread_choice.h)
-// or the node's output thread.
+// any thread that wants it after each look. The yielding part bridges a late wake-up: with
+// kSpin alone, once one thread had slept through a phase, the phases after it kept finding one
+// of the two asleep (two-thread steps of the 128^2 cloth at 240-270 us instead of about 80, for
+// seconds, with the worker moved off the caller's vCPU as below); with it, that did not recur.
+// Yielding rather than spinning keeps it cheap for a thread that shares the vCPU: a team thread
+// placed there (thread_choice.h) or the node's output thread.
 constexpr std::chrono::microseconds kSpin{50};
 constexpr std::chrono::microseconds kYield{250};
 
@@ -120,9 +120,8 @@ bool spin_until(Ready ready) {
 // ThreadTeam: run(fn, context) calls fn(context, t) for t = 0..size-1, t = 0 on the caller, and
 // returns when every call has returned. A worker that finds no work waits as spin_until says
 // (kSpin + kYield), then sleeps on wake_; the caller waits for the last worker the same way
-// (done_). A phase is
-// published by bumping generation_ under mutex_, so a worker that is about to sleep either sees
-// it or is already waiting when notified. No allocation in run().
+// (done_). A phase is published by bumping generation_ under mutex_, so a worker that is about
+// to sleep either sees it or is already waiting when notified. No allocation in run().
 class alignas(kLinePair) ThreadTeam {
  public:
   // Throws std::system_error when the system refuses a thread; the ones already started are
