@@ -480,8 +480,9 @@ void run_checks() {
 //
 // Which vCPU the one thread lands on matters as much: the two differ by up to a third, by the
 // minute. So each round also steps one thread pinned to vCPU 0 and one pinned to vCPU 1 (each a
-// world of its own and a thread of its own, so that no cache moves with a pin). With t0 and t1 their step times, two
-// threads that split the rows perfectly, with no barrier and no data to pass, would step in
+// world of its own and a thread of its own, so that no cache moves with a pin). With t0 and t1
+// their step times, two threads that split the rows perfectly, with no barrier and no data to
+// pass, would step in
 // 1 / (1 / t0 + 1 / t1): over the faster vCPU, a gain of at most 1 + min(t0, t1) / max(t0, t1)
 // (2 for equal vCPUs). Both vCPUs busy at once can be slower than each alone (shared caches,
 // memory, the host), so each round also steps the two pinned worlds at the same time, one on
