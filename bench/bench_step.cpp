@@ -93,10 +93,11 @@ mss::World& cloth_world_general(int n) {
   return *w;
 }
 
-// A second, independent World of the same cloth: the copy that runs beside (Beside below).
-mss::World& cloth_world_twin(int n) {
-  static std::map<int, std::unique_ptr<mss::World>> cache;
-  auto& w = cache[n];
+// Further independent Worlds of the same cloth: copy 0 runs beside (Beside below), and in the
+// interleaved rounds copy 0 is pinned to vCPU 0 and copy 1 to vCPU 1.
+mss::World& cloth_world_twin(int n, int copy = 0) {
+  static std::map<std::pair<int, int>, std::unique_ptr<mss::World>> cache;
+  auto& w = cache[{n, copy}];
   if (!w) w.reset(new mss::World(mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)))));
   return *w;
 }
@@ -518,19 +519,11 @@ InterleavedGain::Spread spread(std::vector<double> v) {
   return s;
 }
 
-// A third world of the cloth, for the steps pinned to vCPU 1 (the twin takes vCPU 0).
-mss::World& cloth_world_cpu1(int n) {
-  static std::map<int, std::unique_ptr<mss::World>> cache;
-  auto& w = cache[n];
-  if (!w) w.reset(new mss::World(mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)))));
-  return *w;
-}
-
 InterleavedGain interleaved_gain(int n) {
   using Clock = std::chrono::steady_clock;
   mss::World& one = cloth_world(n);
   mss::World& two = cloth_world_2t(n);
-  mss::World* on_cpu[2] = {&cloth_world_twin(n), &cloth_world_cpu1(n)};
+  mss::World* on_cpu[2] = {&cloth_world_twin(n, 0), &cloth_world_twin(n, 1)};
   const auto time_steps = [](mss::World& w, int steps) {
     const Clock::time_point start = Clock::now();
     w.step_n(steps);
