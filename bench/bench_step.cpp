@@ -148,24 +148,31 @@ BulletCloth& bullet(int n, BulletMode mode) {
   return *b;
 }
 
-void set_counters(benchmark::State& state, long springs) {
-  state.SetItemsProcessed(state.iterations() * springs);
+// `steps` steps in all (default: one an iteration).
+void set_counters(benchmark::State& state, long springs, long steps = -1) {
+  if (steps < 0) steps = static_cast<long>(state.iterations());
+  state.SetItemsProcessed(steps * springs);
   state.counters["springs"] = static_cast<double>(springs);
   // Rate of (springs x steps / 1e9), inverted: seconds / (springs x steps) x 1e9 = ns.
   state.counters["ns_per_spring_step"] = benchmark::Counter(
-      static_cast<double>(springs) * static_cast<double>(state.iterations()) / 1e9,
+      static_cast<double>(springs) * static_cast<double>(steps) / 1e9,
       benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["steps_per_s"] =
-      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+      benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
 }
 
+// As the node steps (World::step_n up to each blow-up check): an iteration is the steps up to
+// the next check, 32 once in step.
 void bm_world(benchmark::State& state, mss::World* w) {
   const int events_before = w->instability_events();
+  long steps = 0;
   for (auto _ : state) {
-    w->step();
+    const int n = w->steps_to_check();
+    w->step_n(n);
+    steps += n;
     benchmark::ClobberMemory();
   }
-  set_counters(state, w->active_springs().size());
+  set_counters(state, w->active_springs().size(), steps);
   state.counters["instability_events"] = w->instability_events() - events_before;
   state.counters["dt_s"] = w->time_step_s();
   state.counters["fast_path"] = w->fast_path_active() ? 1.0 : 0.0;

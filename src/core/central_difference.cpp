@@ -130,12 +130,30 @@ class CentralDifference final : public Integrator {
   bool step(const Model& model, const Springs& springs, const StepParams& params, State& state,
             StepScratch& scratch) override {
     if (!scratch.fast_path) return general_step(model, springs, params, state, scratch);
-    const bool finite = grid_.step(model, params, state.x, state.x_prev, state.v);
+    return step_n(model, springs, params, state, scratch, 1) == 1;
+  }
+  // On the grid fast path, the batch is one phase of its team (GridKernel::step_n), each thread
+  // putting the prescribed nodes of its rows at their targets after each step.
+  int step_n(const Model& model, const Springs& springs, const StepParams& params, State& state,
+             StepScratch& scratch, int steps) override {
+    if (!scratch.fast_path) return Integrator::step_n(model, springs, params, state, scratch, steps);
+    struct Context {
+      State* state;
+      const StepScratch* scratch;
+      double dt_s;
+    } context{&state, &scratch, params.dt_s};
+    GridKernel::Prescribe prescribe;
+    prescribe.fn = [](void* c, int begin, int end) {
+      const Context& p = *static_cast<const Context*>(c);
+      apply_prescribed(*p.state, *p.scratch, p.dt_s, begin, end);
+    };
+    prescribe.context = &context;
+    const int finite_steps =
+        grid_.step_n(model, params, state.x, state.x_prev, state.v, steps, prescribe);
     scratch.threads_used = grid_.last_step_threads();
-    apply_prescribed(state, scratch, params.dt_s);
-    state.time_s += params.dt_s;
-    state.step += 1;
-    return finite;
+    for (int k = 0; k < steps; ++k) state.time_s += params.dt_s;  // the bits of `steps` steps
+    state.step += steps;
+    return finite_steps;
   }
   // The fast path's team, when its last step ran there; the general path's OpenMP chunks have
   // no fixed thread, so its passes stay on this thread.

@@ -318,7 +318,7 @@ void GridKernel::make_blocks(int threads) {
     }
   }
   buffers_.resize(blocks_.size());
-  prepared_ = std::make_unique<PreparedFlag[]>(blocks_.size());
+  flags_ = std::make_unique<BlockFlags[]>(blocks_.size());
   team_steps_ = 0;
   for (std::size_t i = 0; i < blocks_.size(); ++i) {
     const int cols = bodies_[blocks_[i].body].cols;
@@ -607,6 +607,12 @@ bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const B
 
 bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
                       Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v) {
+  return step_n(model, params, x, x_prev, v, 1, Prescribe()) == 1;
+}
+
+int GridKernel::step_n(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
+                       Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v, int steps,
+                       const Prescribe& prescribe) {
   const int threads = std::max(1, std::min(params.threads, kMaxThreads));
   if (threads != blocks_threads_) make_blocks(threads);  // World prepares on a thread change
   StepConstants k;
@@ -623,70 +629,117 @@ bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matri
   double* pp = x_prev.data();
   double* pv = v.data();
   const int nb = static_cast<int>(blocks_.size());
-  // With a team, ThreadChoice times every step and picks the team or this thread alone.
-  const auto run = [&](bool team) {
+  // `n` steps on the team or on this thread; returns the steps before the first non-finite one.
+  const auto run = [&](bool team, int n) {
+    for (RowBuffers& buf : buffers_) buf.finite_steps = n;
     if (!team) {
-      for (int b = 0; b < nb; ++b) prepare_block(blocks_[b], k, buffers_[b], px, pp);
-      for (int b = 0; b < nb; ++b) {
-        buffers_[b].finite = sweep_block(model, k, blocks_[b], buffers_[b], px, pp, pv, {});
+      for (int j = 0; j < n; ++j) {
+        for (int b = 0; b < nb; ++b) prepare_block(blocks_[b], k, buffers_[b], px, pp);
+        for (int b = 0; b < nb; ++b) {
+          RowBuffers& buf = buffers_[b];
+          const bool finite = sweep_block(model, k, blocks_[b], buf, px, pp, pv, {});
+          if (!finite && buf.finite_steps == n) buf.finite_steps = j;
+        }
+        if (prescribe.fn) prescribe.fn(prescribe.context, 0, model.node_count());
       }
     } else {
-      // One phase: each thread first reads what its blocks need of the neighbours' rows
-      // (prepare_block) and says so (prepared_), then updates its rows in place; a block
-      // overwrites a row that a neighbour reads only after that neighbour's flag says it has
-      // read it. Block t of a body runs on thread t, its rows split by the threads' measured
-      // speeds (RowBalance, thread_choice.h).
+      // One phase for the n steps. In each, a thread first reads what its blocks need of the
+      // neighbours' rows (prepare_block) once those neighbours have updated them in the step
+      // before (`updated`), and says so (`prepared`); then it updates its rows in place, a row
+      // that a neighbour reads only after that neighbour's `prepared` says it has read it, puts
+      // its prescribed nodes at their targets and says so (`updated`). Block t of a body runs on
+      // thread t, its rows split by the threads' measured speeds (RowBalance, thread_choice.h).
       struct Phase {
         GridKernel* self;
         const Model* model;
         const StepConstants* k;
+        const Prescribe* prescribe;
         double *px, *pp, *pv;
-        int blocks;
-        std::uint64_t step;
-      } phase{this, &model, &k, px, pp, pv, nb, ++team_steps_};
+        int blocks, steps;
+        std::uint64_t first_step;  // team step of the batch's first step (flags count on)
+      } phase{this, &model, &k, &prescribe, px, pp, pv, nb, n, team_steps_ + 1};
+      team_steps_ += static_cast<std::uint64_t>(n);
       team_->run(
           [](void* c, int t) {
             const Phase& p = *static_cast<const Phase*>(c);
             GridKernel& self = *p.self;
             using Clock = std::chrono::steady_clock;
             const Clock::time_point start = Clock::now();
-            for (int b = 0; b < p.blocks; ++b) {
-              const Block& blk = self.blocks_[b];
-              if (blk.thread != t) continue;
-              self.prepare_block(blk, *p.k, self.buffers_[b], p.px, p.pp);
-              self.prepared_[b].step.store(p.step, std::memory_order_release);
-            }
+            // The blocks of one body are consecutive, in row order: the neighbours of block b
+            // are b - 1 and b + 1 of the same body.
+            const auto upper = [&](int b) {
+              return b > 0 && self.blocks_[b - 1].body == self.blocks_[b].body ? &self.flags_[b - 1]
+                                                                             : nullptr;
+            };
+            const auto lower = [&](int b) {
+              return b + 1 < p.blocks && self.blocks_[b + 1].body == self.blocks_[b].body
+                         ? &self.flags_[b + 1]
+                         : nullptr;
+            };
             int rows = 0;
-            for (int b = 0; b < p.blocks; ++b) {
-              const Block& blk = self.blocks_[b];
-              if (blk.thread != t) continue;
-              // The blocks of one body are consecutive, in row order.
-              Neighbours wait;
-              wait.step = p.step;
-              if (b > 0 && self.blocks_[b - 1].body == blk.body) {
-                wait.upper = &self.prepared_[b - 1].step;
+            for (int j = 0; j < p.steps; ++j) {
+              const std::uint64_t step = p.first_step + static_cast<std::uint64_t>(j);
+              for (int b = 0; b < p.blocks; ++b) {
+                const Block& blk = self.blocks_[b];
+                if (blk.thread != t) continue;
+                // The first step's rows were updated before the phase began.
+                if (j > 0) {
+                  if (const BlockFlags* f = upper(b)) wait_for(&f->updated, step - 1);
+                  if (const BlockFlags* f = lower(b)) wait_for(&f->updated, step - 1);
+                }
+                self.prepare_block(blk, *p.k, self.buffers_[b], p.px, p.pp);
+                self.flags_[b].prepared.store(step, std::memory_order_release);
               }
-              if (b + 1 < p.blocks && self.blocks_[b + 1].body == blk.body) {
-                wait.lower = &self.prepared_[b + 1].step;
+              for (int b = 0; b < p.blocks; ++b) {
+                const Block& blk = self.blocks_[b];
+                if (blk.thread != t) continue;
+                Neighbours wait;
+                wait.step = step;
+                if (const BlockFlags* f = upper(b)) wait.upper = &f->prepared;
+                if (const BlockFlags* f = lower(b)) wait.lower = &f->prepared;
+                RowBuffers& buf = self.buffers_[b];
+                const bool finite =
+                    self.sweep_block(*p.model, *p.k, blk, buf, p.px, p.pp, p.pv, wait);
+                if (!finite && buf.finite_steps == p.steps) buf.finite_steps = j;
+                if (p.prescribe->fn) {
+                  const GridBody& g = self.bodies_[blk.body];
+                  p.prescribe->fn(p.prescribe->context, g.first_node + blk.row_begin * g.cols,
+                                  g.first_node + blk.row_end * g.cols);
+                }
+                self.flags_[b].updated.store(step, std::memory_order_release);
+                rows += blk.row_end - blk.row_begin;
               }
-              RowBuffers& buf = self.buffers_[b];
-              buf.finite = self.sweep_block(*p.model, *p.k, blk, buf, p.px, p.pp, p.pv, wait);
-              rows += blk.row_end - blk.row_begin;
             }
             self.balance_.record(
                 t, rows, std::chrono::duration<double>(Clock::now() - start).count());
           },
           &phase);
-      // Every thread's record is visible here (the barrier); the boundaries move between steps.
-      if (balance_.end_step()) split_rows();
+      // Every thread's record is visible here (the barrier); the boundaries move between
+      // batches.
+      if (balance_.end_step(n)) split_rows();
     }
-    return team;
+    int finite_steps = n;
+    for (const RowBuffers& buf : buffers_) finite_steps = std::min(finite_steps, buf.finite_steps);
+    return finite_steps;
   };
-  const bool team = threads > 1 && team_ ? choice_.timed(run) : run(false);
-  last_step_threads_ = team ? team_threads_ : 1;
-  bool finite = true;
-  for (const RowBuffers& buf : buffers_) finite = finite && buf.finite;
-  return finite;
+  // With a team, ThreadChoice times every batch and picks the team or this thread alone; a
+  // batch never spans two of its choices.
+  int done = 0, finite_steps = steps;
+  while (done < steps) {
+    int n = steps - done;
+    int good = 0;
+    if (threads > 1 && team_) {
+      n = std::min(n, choice_.steps_left());
+      last_step_threads_ = choice_.team() ? team_threads_ : 1;
+      good = choice_.timed_n(run, n);
+    } else {
+      last_step_threads_ = 1;
+      good = run(false, n);
+    }
+    if (good < n && finite_steps == steps) finite_steps = done + good;
+    done += n;
+  }
+  return finite_steps;
 }
 
 }  // namespace mass_spring_sim

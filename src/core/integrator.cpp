@@ -1,5 +1,6 @@
 #include "mass_spring_sim/core/integrator.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "mass_spring_sim/core/forces.h"
@@ -41,8 +42,17 @@ void accelerations(const Model& model, const Springs& springs, const StepParams&
 }
 
 void apply_prescribed(State& state, const StepScratch& scratch, double dt_s) {
+  apply_prescribed(state, scratch, dt_s, 0, static_cast<int>(state.alive.size()));
+}
+
+void apply_prescribed(State& state, const StepScratch& scratch, double dt_s, int begin_node,
+                      int end_node) {
   const double inv_dt = 1.0 / dt_s;
-  for (int n : scratch.fixed_nodes) {
+  // fixed_nodes is in ascending order (World::rebuild_fixed_nodes).
+  const auto first = std::lower_bound(scratch.fixed_nodes.begin(), scratch.fixed_nodes.end(),
+                                      begin_node);
+  for (auto it = first; it != scratch.fixed_nodes.end() && *it < end_node; ++it) {
+    const int n = *it;
     if (state.alive[n] && (state.pinned[n] || state.grabbed[n])) {
       // Prescribed displacement: u_{t+dt} = target (a still pin has target = u_t).
       state.x.col(n) = state.target.col(n);

@@ -9,10 +9,17 @@
 
 namespace mass_spring_sim {
 
-void ThreadChoice::record(double seconds) {
-  ++done_;
+int ThreadChoice::steps_left() const {
+  if (done_ < kWarmupSteps) return kWarmupSteps - done_;
+  return (trial_ ? kTrialSteps : window_) - done_;
+}
+
+void ThreadChoice::record(double seconds, int steps) {
+  // A batch lies wholly in the warm-up or wholly after it (steps_left()).
+  const bool measured = done_ >= kWarmupSteps;
+  done_ += steps;
   double& sum = trial_ ? trial_s_ : kept_s_;
-  if (done_ > kWarmupSteps) sum += seconds;
+  if (measured) sum += seconds;
   if (!trial_) {
     if (done_ < window_) return;
     trial_ = true;  // the window is over: try the other choice
@@ -48,8 +55,9 @@ void RowBalance::record(int t, int rows, double seconds) {
   slots_[t].rows += rows;
 }
 
-bool RowBalance::end_step() {
-  if (++steps_ < kWindow) return false;
+bool RowBalance::end_step(int steps) {
+  steps_ += steps;
+  if (steps_ < kWindow) return false;
   steps_ = 0;
   // Speed of thread t over the window [rows / s]; a thread without a measurement keeps its share.
   double speed[kMaxThreads];

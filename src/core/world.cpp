@@ -506,7 +506,10 @@ std::string World::check_energy(bool total) {
 }
 
 bool World::step() {
-  const bool finite = integrator_->step(model_, active_, step_params(), state_, scratch_);
+  return finish_step(integrator_->step(model_, active_, step_params(), state_, scratch_));
+}
+
+bool World::finish_step(bool finite) {
   // Only what the scene declares: no pass at all without obstacles or tear strains.
   if (finite && !model_.obstacles.empty()) apply_contact();
   if (finite && model_.has_tearing) check_tearing();
@@ -548,9 +551,41 @@ void World::report_instability(const std::string& reason) {
   roll_back();
 }
 
+int World::steps_to_check() const {
+  return kCheckEvery - static_cast<int>(state_.step % kCheckEvery);
+}
+
 int World::step_n(int n) {
-  for (int k = 0; k < n; ++k) {
-    if (!step()) return k;
+  // Nothing runs between two steps but the prescribed nodes unless the scene has contact or
+  // tearing: then the steps up to the next check are one batch of the integrator, and the
+  // check follows its last step as it follows that step in step().
+  const bool batches = model_.obstacles.empty() && !model_.has_tearing;
+  int k = 0;
+  while (k < n) {
+    if (!batches) {
+      if (!step()) return k;
+      ++k;
+      continue;
+    }
+    const int m = std::min(n - k, steps_to_check());
+    const std::int64_t first = state_.step;
+    const double t0 = state_.time_s;
+    const StepParams params = step_params();
+    const int good = integrator_->step_n(model_, active_, params, state_, scratch_, m);
+    if (good < m) {
+      // Step `good` + 1 of the batch was the first non-finite one: reported at that step and
+      // time, as step() reports it, and rolled back. The fast path's team ran on to the end of
+      // the batch; the time is summed step by step, as the steps sum it.
+      if (state_.step != first + good + 1) {
+        state_.step = first + good + 1;
+        state_.time_s = t0;
+        for (int j = 0; j <= good; ++j) state_.time_s += params.dt_s;
+      }
+      finish_step(false);
+      return k + good;
+    }
+    k += m;
+    if (!finish_step(true)) return k - 1;
   }
   return n;
 }

@@ -212,16 +212,19 @@ bool SimulationNode::outer_step() {
   }
   last_substeps_ = n;
   const double t0 = world_->state().time_s;
-  // One substep at a time, so that a shutdown request (SIGINT) ends even an outer step of many
-  // thousands of substeps within one substep; the outer step is then left unfinished.
+  // The substeps in pieces up to the next blow-up check (at most 32 steps, one batch of the
+  // world: World::step_n), so that a shutdown request (SIGINT) ends even an outer step of many
+  // thousands of substeps within a piece; the outer step is then left unfinished.
   int good = 0;
   bool unstable = false;
   while (good < n && !shutdown_requested()) {
-    if (!world_->step()) {
+    const int piece = std::min(n - good, world_->steps_to_check());
+    const int done = world_->step_n(piece);
+    good += done;
+    if (done < piece) {
       unstable = true;
       break;
     }
-    ++good;
   }
   const double advanced = world_->state().time_s - t0;
   if (advanced > 0.0 && std::isfinite(advanced)) clock_s_ += advanced;

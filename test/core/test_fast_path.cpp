@@ -252,6 +252,93 @@ TEST(FastPath, BitIdenticalOnAnyRowSplit) {
   EXPECT_EQ(v3, v1);
 }
 
+// The world of BatchesAreTheBitsOfSingleSteps after its scripted run: a cut, a grab of a node
+// in the last rows, a pin moved, the grab moved; stepped one step() at a time or in step_n.
+World scripted_run(int threads, bool batches) {
+  World w(model_from_yaml(kHangingCloth));
+  EXPECT_TRUE(w.set_threads(threads));
+  EXPECT_TRUE(w.fast_path_active());
+  const auto advance = [&](int n) {
+    if (batches) {
+      EXPECT_EQ(w.step_n(n), n);
+    } else {
+      for (int k = 0; k < n; ++k) EXPECT_TRUE(w.step());
+    }
+  };
+  advance(37);  // a step count that leaves the next batches short of a check
+  int removed = 0;
+  EXPECT_TRUE(w.cut("c", {500, 501}, &removed));
+  EXPECT_TRUE(w.grab("c", 1000, w.state().x.col(1000) + Eigen::Vector3d(0.0, 0.05, 0.02)));
+  EXPECT_TRUE(w.pin("c", {0}, true, {w.state().x.col(0) + Eigen::Vector3d(-0.02, 0.0, 0.01)}));
+  advance(100);
+  EXPECT_TRUE(w.grab("c", 1000, w.state().x.col(1000) + Eigen::Vector3d(0.03, 0.0, 0.0)));
+  advance(163);
+  return w;
+}
+
+TEST(FastPath, BatchesAreTheBitsOfSingleSteps) {
+  // World::step_n runs the steps up to each blow-up check as one phase of the team
+  // (GridKernel::step_n): the threads wait for their neighbours' rows only, and each puts the
+  // prescribed nodes of its rows at their targets after each step. The same bits as one step()
+  // at a time on one thread, on 1, 2 and 3 threads, with pins, grabs and cuts.
+  const World reference = scripted_run(1, false);
+  EXPECT_GT(max_displacement(reference), 0.01);  // it moved
+  for (int threads : {1, 2, 3}) {
+    for (bool batches : {false, true}) {
+      const World w = scripted_run(threads, batches);
+      EXPECT_EQ(w.state().step, 300) << threads << batches;
+      EXPECT_EQ(w.state().time_s, reference.state().time_s) << threads << batches;
+      EXPECT_EQ(w.state().x, reference.state().x) << threads << batches;
+      EXPECT_EQ(w.state().x_prev, reference.state().x_prev) << threads << batches;
+      EXPECT_EQ(w.state().v, reference.state().v) << threads << batches;
+      EXPECT_EQ(w.state_hash(), reference.state_hash()) << threads << batches;
+      EXPECT_EQ(w.instability_events(), 0);
+    }
+  }
+}
+
+TEST(FastPath, ABatchReportsItsFirstNonFiniteStepAsSingleStepsDo) {
+  // A time step a million times the critical one: the positions overflow to infinity within
+  // a batch, before any energy check can see the growth. The team runs on to the end of the
+  // batch; the world must report the step and time of the first non-finite step, as step()
+  // does, and roll back to the same state.
+  const auto blow_up = [](int threads, bool batches) {
+    World w(model_from_yaml(kHangingCloth));
+    EXPECT_TRUE(w.set_threads(threads));
+    EXPECT_EQ(w.step_n(40), 40);
+    EXPECT_TRUE(w.set_time_step(1e6 * w.critical_time_step_s()));
+    int good = 0;
+    if (batches) {
+      good = w.step_n(1000);
+    } else {
+      while (good < 1000 && w.step()) ++good;
+    }
+    return std::make_pair(good, std::move(w));
+  };
+  const auto [good, reference] = blow_up(1, false);
+  ASSERT_LT(good, 1000);
+  ASSERT_EQ(reference.instability_events(), 1);
+  // Not at a check (a multiple of 32 steps): the first non-finite position stopped it.
+  const std::int64_t failed_at = reference.instability().step;
+  EXPECT_EQ(failed_at, 40 + good + 1);
+  EXPECT_NE(failed_at % 32, 0) << failed_at;
+  EXPECT_EQ(reference.instability().reason.rfind("non-finite position at step " +
+                                                     std::to_string(failed_at),
+                                                 0),
+            0u)
+      << reference.instability().reason;
+  for (int threads : {1, 2}) {
+    const auto [g, w] = blow_up(threads, true);
+    EXPECT_EQ(g, good) << threads;
+    EXPECT_EQ(w.instability_events(), 1) << threads;
+    EXPECT_EQ(w.instability().step, failed_at) << threads;
+    EXPECT_EQ(w.instability().time_s, reference.instability().time_s) << threads;
+    EXPECT_EQ(w.instability().reason, reference.instability().reason) << threads;
+    EXPECT_EQ(w.state_hash(), reference.state_hash()) << threads;  // the same roll-back
+    EXPECT_TRUE(w.state().x.allFinite());
+  }
+}
+
 TEST(FastPath, ReportsTheThreadsItsLastStepRanOn) {
   World w(model_from_yaml(kHangingCloth));
   ASSERT_TRUE(w.set_threads(2));

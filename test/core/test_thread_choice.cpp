@@ -4,6 +4,7 @@
 // and keeps its affinity mask.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <thread>
 #include <vector>
 
@@ -86,6 +87,39 @@ TEST(ThreadChoice, WarmupStepsAndSmallDifferencesChangeNothing) {
   EXPECT_EQ(c.window(), w);
 }
 
+TEST(ThreadChoice, BatchesStopAtTheWarmupAndAtEveryChangeOfChoice) {
+  // World::step_n runs up to 32 steps as one timed batch (GridKernel::step_n); steps_left()
+  // cuts it where the warm-up ends and where the window or the trial ends.
+  ThreadChoice c;
+  const int w = ThreadChoice::kMinWindow, t = ThreadChoice::kTrialSteps,
+            warm = ThreadChoice::kWarmupSteps;
+  EXPECT_EQ(c.steps_left(), warm);
+  c.record(1e3 * warm, warm);  // a slow warm-up batch: not counted
+  EXPECT_EQ(c.steps_left(), w - warm);
+  int done = warm;
+  while (done < w) {  // the window in batches of at most 32 steps, 1.0 s a step
+    const int n = std::min(32, c.steps_left());
+    ASSERT_TRUE(c.team());
+    c.record(1.0 * n, n);
+    done += n;
+  }
+  EXPECT_EQ(done, w);  // no batch ran past the window's end
+  EXPECT_FALSE(c.team());  // the trial
+  EXPECT_EQ(c.steps_left(), warm);
+  c.record(1e3 * warm, warm);
+  EXPECT_EQ(c.steps_left(), t - warm);
+  // The trial's measured steps 0.9 s each, in batches of 32 and the rest: 10 % faster, so it
+  // switches, as in WarmupStepsAndSmallDifferencesChangeNothing with single steps.
+  for (int left = t - warm; left > 0;) {
+    const int n = std::min(32, c.steps_left());
+    c.record(0.9 * n, n);
+    left -= n;
+  }
+  EXPECT_FALSE(c.team());
+  EXPECT_EQ(c.window(), w);
+  EXPECT_EQ(c.steps_left(), warm);
+}
+
 // RowBalance: the rows of each thread's block follow the threads' measured speeds.
 
 // One window of steps in which thread t sweeps rows[t] rows in seconds[t] each step; returns
@@ -121,6 +155,22 @@ TEST(RowBalance, MovesEachShareHalfwayToItsThreadsSpeed) {
   ASSERT_TRUE(window(b, {70, 58}, {70.0 / 64.0, 1.5 * 58.0 / 64.0}));
   EXPECT_DOUBLE_EQ(b.share(0), 0.575);
   EXPECT_EQ(b.first_row(1, 128), 74);  // round(73.6)
+}
+
+TEST(RowBalance, ABatchOfStepsCountsAsItsSteps) {
+  // A batch of team steps (GridKernel::step_n) records rows x steps and its time once per
+  // thread: half a window changes nothing, the other half completes it.
+  RowBalance b;
+  b.reset(2);
+  const int half = RowBalance::kWindow / 2;
+  b.record(0, 64 * half, 1.0 * half);
+  b.record(1, 64 * half, 1.5 * half);
+  EXPECT_FALSE(b.end_step(half));
+  b.record(0, 64 * half, 1.0 * half);
+  b.record(1, 64 * half, 1.5 * half);
+  ASSERT_TRUE(b.end_step(half));
+  EXPECT_DOUBLE_EQ(b.share(0), 0.55);  // as MovesEachShareHalfwayToItsThreadsSpeed
+  EXPECT_DOUBLE_EQ(b.share(1), 0.45);
 }
 
 TEST(RowBalance, KeepsOneRowPerBlockAndIgnoresAThreadWithoutMeasurements) {

@@ -23,12 +23,14 @@
 //   measured speeds (RowBalance in thread_choice.h); each block first takes what it needs from
 //   its neighbours' rows (copies of the boundary rows, the springs across the boundary), then
 //   updates its rows in place, overwriting a row that a neighbour reads only once that
-//   neighbour has said it read it (a flag per block; one barrier a step, at its end; every
-//   block owns at least one row). Every spring force is computed by the same
-//   code from the same inputs and every node sums its springs in the same order, so the result
-//   is bit-identical on any thread count. Whether a step runs on the threads or on the calling
-//   thread alone is measured and chosen as it runs (thread_choice.h), so that a thread count that
-//   does not pay on this machine, at this moment, costs little.
+//   neighbour has said it read it (flags per block; every block owns at least one row). The
+//   steps between two blow-up checks run as one batch (step_n): a block starts its next step
+//   once its neighbours have updated the rows it reads, with no barrier between the steps.
+//   Every spring force is computed by the same code from the same inputs and every node sums
+//   its springs in the same order, so the result is bit-identical on any thread count. Whether
+//   a batch runs on the threads or on the calling thread alone is measured and chosen as it
+//   runs (thread_choice.h), so that a thread count that does not pay on this machine, at this
+//   moment, costs little.
 #pragma once
 
 #include <Eigen/Core>
@@ -77,6 +79,22 @@ class GridKernel {
   bool step(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
             Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v);
 
+  // What a batch of steps does with the prescribed nodes after each step: fn(context, begin,
+  // end) puts the prescribed nodes among the nodes [begin, end) at their targets
+  // (apply_prescribed). Called for the nodes of each block by the thread that updated them.
+  struct Prescribe {
+    void (*fn)(void* context, int begin_node, int end_node) = nullptr;
+    void* context = nullptr;
+  };
+  // `steps` steps as step(), each followed by `prescribe`. On the team, a batch is one phase:
+  // the threads wait for their neighbours' blocks only (the rows they read), with no barrier
+  // and nothing on the calling thread between the steps. The same bits as `steps` calls of
+  // step(), each followed by apply_prescribed. Returns how many steps ended with every position
+  // finite before the first that did not (`steps` if all did); it runs all `steps` either way.
+  int step_n(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
+             Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v, int steps,
+             const Prescribe& prescribe);
+
   // Threads the last step ran on: the team's, or 1 while ThreadChoice finds one thread faster.
   int last_step_threads() const { return last_step_threads_; }
   // For passes over the state between steps (Integrator::run_on_team): fn(context, t) for every
@@ -107,7 +125,7 @@ class GridKernel {
     LineVector<float> cur[4][3];   // [family][component] springs of row r [N], 1 + cols
     LineVector<float> prev[3][3];  // V, D, A of row r-1 [N], 1 + cols
     LineVector<double> accel;      // dt^2 (g + f / m) of row r [m], (x, y, z) per node, 3 cols
-    bool finite = true;            // every new position of the block's last sweep finite
+    int finite_steps = 0;  // steps of the last batch before the block's first non-finite sweep
   };
   struct GridBody {
     int first_node = 0, rows = 0, cols = 0;
@@ -149,13 +167,16 @@ class GridKernel {
   std::vector<GridBody> bodies_;
   std::vector<Block> blocks_;
   std::vector<RowBuffers> buffers_;   // one per block
-  // Per block, the team step whose prepare_block it has finished (its reads of the neighbours'
-  // rows), each on a line pair of its own: a neighbour updates the rows that it read only
-  // after this says so (step()). One barrier a step instead of two.
-  struct alignas(kLinePair) PreparedFlag {
-    std::atomic<std::uint64_t> step{0};
+  // Per block, on a line pair of its own (written by the block's thread only): the team step
+  // whose prepare_block it has finished (its reads of the neighbours' rows), and the last team
+  // step whose rows (prescribed nodes included) it has updated. A neighbour updates the rows
+  // that this block read only after `prepared` says so, and reads this block's rows for its
+  // next step of a batch only after `updated` says so (step_n()).
+  struct alignas(kLinePair) BlockFlags {
+    std::atomic<std::uint64_t> prepared{0};
+    std::atomic<std::uint64_t> updated{0};
   };
-  std::unique_ptr<PreparedFlag[]> prepared_;
+  std::unique_ptr<BlockFlags[]> flags_;
   std::uint64_t team_steps_ = 0;
   int blocks_threads_ = 0;            // thread count the blocks were made for
   std::unique_ptr<ThreadTeam> team_;  // team_threads_ - 1 workers; none for one thread

@@ -70,6 +70,19 @@ class Integrator {
   // One step of dt. Returns false if a position became non-finite.
   virtual bool step(const Model& model, const Springs& springs, const StepParams& params,
                     State& state, StepScratch& scratch) = 0;
+  // `steps` steps of dt with nothing between them but the prescribed nodes (World::step_n runs
+  // the steps between two blow-up checks so when the scene has no contact and no tearing).
+  // Returns how many steps ended with every position finite before the first that did not
+  // (`steps` if all did). At a non-finite step a method may stop (the default: step() in a
+  // loop) or run on to the end of the batch (the grid fast path, whose team does not stop
+  // in the middle); the World rolls back either way, and the state is then not used.
+  virtual int step_n(const Model& model, const Springs& springs, const StepParams& params,
+                     State& state, StepScratch& scratch, int steps) {
+    for (int k = 0; k < steps; ++k) {
+      if (!step(model, springs, params, state, scratch)) return k;
+    }
+    return steps;
+  }
   // The threads of the last step, for passes over the state between steps (World's blow-up
   // check and its snapshot): run_on_team(fn, context) calls fn(context, t) for every
   // t < team_threads() (t = 0 on this thread) and returns when all have returned;
@@ -92,6 +105,10 @@ void accelerations(const Model& model, const Springs& springs, const StepParams&
 // Puts the prescribed nodes at their targets after a step (x_prev must hold u_t): a pinned or
 // grabbed node gets u_{t+dt} = target and v = (target - u_t)/dt, a cut node stays where it was.
 void apply_prescribed(State& state, const StepScratch& scratch, double dt_s);
+// The same for the prescribed nodes n in [begin_node, end_node) only (the grid fast path's
+// threads, each over the nodes of its rows).
+void apply_prescribed(State& state, const StepScratch& scratch, double dt_s, int begin_node,
+                      int end_node);
 // True if every entry is finite (a reduction the compiler vectorises).
 bool all_finite(const Eigen::Matrix3Xd& m);
 

@@ -27,15 +27,28 @@ class ThreadChoice {
 
   // Whether the next step runs on the team.
   bool team() const { return trial_ ? !team_ : team_; }
-  // The step that team() chose took `seconds` (wall clock).
-  void record(double seconds);
-  // Runs step(team()), records its wall time and returns what it returned.
+  // How many steps may run as one timed batch with the choice of team(): up to the end of the
+  // current run's warm-up steps, then up to the end of the run (window or trial), so that a batch
+  // is either all warm-up or all measured and never spans two choices.
+  int steps_left() const;
+  // The `steps` steps (1 <= steps <= steps_left()) that team() chose took `seconds` (wall clock).
+  void record(double seconds, int steps = 1);
+  // Runs step(team()), records its wall time and returns what it returned; step_n(team(), n)
+  // runs n <= steps_left() steps as one batch.
   template <typename Step>
   auto timed(Step&& step) {
     using Clock = std::chrono::steady_clock;
     const Clock::time_point start = Clock::now();
     auto result = step(team());
     record(std::chrono::duration<double>(Clock::now() - start).count());
+    return result;
+  }
+  template <typename StepN>
+  auto timed_n(StepN&& step_n, int steps) {
+    using Clock = std::chrono::steady_clock;
+    const Clock::time_point start = Clock::now();
+    auto result = step_n(team(), steps);
+    record(std::chrono::duration<double>(Clock::now() - start).count(), steps);
     return result;
   }
   // Steps in the current window (kMinWindow..kMaxWindow), for the tests.
@@ -64,12 +77,13 @@ class RowBalance {
 
   // Even shares for `threads` threads; the measurements start again.
   void reset(int threads);
-  // Thread t swept `rows` rows in `seconds` in this step. Called by thread t itself: each thread
+  // Thread t swept `rows` rows in `seconds` in this step (or batch of steps: rows x steps). Called by thread t itself: each thread
   // writes a slot of its own (a line pair, so the threads do not share cache lines).
   void record(int t, int rows, double seconds);
-  // After a team step, on the calling thread, once every thread's record() is visible (the
-  // team's barrier orders them). True when the shares changed (every kWindow steps).
-  bool end_step();
+  // After a team step (or a batch of `steps` team steps), on the calling thread, once every
+  // thread's record() is visible (the team's barrier orders them). True when the shares changed
+  // (once kWindow steps have run since the last change).
+  bool end_step(int steps = 1);
   // First row of thread t's block in a body of `rows` rows (t = threads gives rows): the
   // rounded cumulative share, with at least one row in every block (rows >= threads).
   int first_row(int t, int rows) const;

@@ -126,8 +126,15 @@ class World {
   // One step. Returns false when the step was unstable: the state is rolled back to the last
   // good one, the event is counted and reported (instability()), and nothing NaN is kept.
   bool step();
-  // `n` steps; stops early on instability. Returns the number of good steps taken.
+  // `n` steps; stops early on instability. Returns the number of good steps taken. The same
+  // bits, events and reports as `n` calls of step(). Without contact and tearing in the scene,
+  // the steps up to each blow-up check run as one batch (Integrator::step_n): the grid fast
+  // path's team then runs them without a barrier between the steps.
   int step_n(int n);
+  // Steps from now up to and including the next blow-up check (1..32): a step_n() of at most
+  // this many runs as one batch. For a caller that steps in pieces (the node, which looks for a
+  // shutdown request between them).
+  int steps_to_check() const;
   // After step() returned false (state rolled back): recovers with smaller steps. The critical
   // step is re-estimated at the rolled-back state (a large stretch raises omega_max), the step
   // becomes automatic and is halved (down to 1/64 of the automatic step) until reset().
@@ -234,6 +241,8 @@ class World {
   void restart_scheme();
   void take_snapshot();
   void roll_back();
+  // What step() does after the integrator's step: contact, tearing, the blow-up checks.
+  bool finish_step(bool finite);
   // Counts and describes a detected blow-up, then rolls back.
   void report_instability(const std::string& reason);
   StepParams step_params() const;
