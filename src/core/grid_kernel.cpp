@@ -677,6 +677,10 @@ int GridKernel::step_n(const Model& model, const StepParams& params, Eigen::Matr
                          : nullptr;
             };
             int rows = 0;
+            // Time spent waiting for a neighbour's previous step, left out of what RowBalance
+            // sees: with it, every thread of a batch measured the time of the slowest one, and
+            // the shares stopped following the threads' speeds.
+            Clock::duration waited{0};
             for (int j = 0; j < p.steps; ++j) {
               const std::uint64_t step = p.first_step + static_cast<std::uint64_t>(j);
               for (int b = 0; b < p.blocks; ++b) {
@@ -684,8 +688,10 @@ int GridKernel::step_n(const Model& model, const StepParams& params, Eigen::Matr
                 if (blk.thread != t) continue;
                 // The first step's rows were updated before the phase began.
                 if (j > 0) {
+                  const Clock::time_point before = Clock::now();
                   if (const BlockFlags* f = upper(b)) wait_for(&f->updated, step - 1);
                   if (const BlockFlags* f = lower(b)) wait_for(&f->updated, step - 1);
+                  waited += Clock::now() - before;
                 }
                 self.prepare_block(blk, *p.k, self.buffers_[b], p.px, p.pp);
                 self.flags_[b].prepared.store(step, std::memory_order_release);
@@ -711,7 +717,7 @@ int GridKernel::step_n(const Model& model, const StepParams& params, Eigen::Matr
               }
             }
             self.balance_.record(
-                t, rows, std::chrono::duration<double>(Clock::now() - start).count());
+                t, rows, std::chrono::duration<double>(Clock::now() - start - waited).count());
           },
           &phase);
       // Every thread's record is visible here (the barrier); the boundaries move between
