@@ -8,6 +8,7 @@
 #include <mutex>
 #include <system_error>
 #include <thread>
+#include <type_traits>
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
@@ -323,20 +324,38 @@ void GridKernel::make_blocks(int threads) {
   for (std::size_t i = 0; i < blocks_.size(); ++i) {
     const int cols = bodies_[blocks_[i].body].cols;
     RowBuffers& buf = buffers_[i];
-    for (int slot = 0; slot < 3; ++slot) {
-      for (int c = 0; c < 3; ++c) {
-        buf.x[slot][c].assign(padded(cols), 0.0);
-        buf.w[slot][c].assign(padded(cols), 0.0f);
-      }
-    }
+    // The buffers one after the other in one zeroed arena, each at an odd number of line pairs
+    // from the next (RowBuffers in grid_kernel.h): consecutive ones then start at distinct
+    // addresses modulo 4 kB, up to 32 of them.
+    const auto stride = [](std::size_t values, std::size_t size) {
+      std::size_t pairs = (values * size + kLinePair - 1) / kLinePair;
+      if (pairs % 2 == 0) ++pairs;
+      return pairs * kLinePair;
+    };
+    const std::size_t xs = stride(padded(cols), sizeof(double));
+    const std::size_t fs = stride(padded(cols), sizeof(float));
+    const std::size_t as = stride(3 * cols, sizeof(double));
+    const std::size_t bytes = 9 * xs + (9 + 12 + 9) * fs + as;
+    buf.arena.assign(bytes / sizeof(double), 0.0);
+    char* next = reinterpret_cast<char*>(buf.arena.data());
+    const auto carve = [&next](auto& span, std::size_t values, std::size_t step) {
+      using T = std::remove_reference_t<decltype(*span.p)>;
+      span.p = reinterpret_cast<T*>(next);
+      span.n = static_cast<int>(values);
+      next += step;
+    };
+    for (auto& slot : buf.x)
+      for (auto& c : slot) carve(c, padded(cols), xs);
+    for (auto& slot : buf.w)
+      for (auto& c : slot) carve(c, padded(cols), fs);
     // Entry c + 1 holds column c. Entry 0 stays zero; entry cols of H, D and A (whose last
     // column has no spring) is the zero force of an empty slot; entries past cols are the
     // padding of whole vectors (kLanes), never read.
     for (auto& f : buf.cur)
-      for (auto& c : f) c.assign(padded(cols), 0.0f);
+      for (auto& c : f) carve(c, padded(cols), fs);
     for (auto& f : buf.prev)
-      for (auto& c : f) c.assign(padded(cols), 0.0f);
-    buf.accel.assign(3 * cols, 0.0);
+      for (auto& c : f) carve(c, padded(cols), fs);
+    carve(buf.accel, 3 * cols, as);
   }
   blocks_threads_ = threads;
   if (threads != balance_.threads()) balance_.reset(threads);
@@ -415,11 +434,7 @@ std::size_t GridKernel::bytes() const {
   for (const GridBody& g : bodies_) {
     n += kFamilies * (2 * sizeof(float) + sizeof(double)) * (g.rows * g.cols + kLanes);
   }
-  for (std::size_t i = 0; i < buffers_.size(); ++i) {
-    const std::size_t cols = bodies_[blocks_[i].body].cols;
-    n += 9 * padded(cols) * (sizeof(double) + sizeof(float)) + 21 * padded(cols) * sizeof(float) +
-         3 * cols * sizeof(double);
-  }
+  for (const RowBuffers& buf : buffers_) n += buf.arena.size() * sizeof(double);
   return n;
 }
 
@@ -453,9 +468,9 @@ namespace {
 // A family's spring row from node-row slots: end i at column s + ci of row buffer `a`, end j
 // at column s + cj of row buffer `b`; output at entry s + 1 of `out`. Runs n rounded up to
 // whole vectors (kLanes).
-template <bool kDamping, typename Buffers, typename Params>
+template <bool kDamping, typename Buffers, typename Params, typename Span>
 void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const Params& p,
-                int param_offset, float inv_dt, LineVector<float>* out) {
+                int param_offset, float inv_dt, Span* out) {
   spring_row<kDamping>(
       whole_lanes(n), buf.x[a][0].data() + ci, buf.x[a][1].data() + ci, buf.x[a][2].data() + ci,
       buf.x[b][0].data() + cj, buf.x[b][1].data() + cj, buf.x[b][2].data() + cj,
@@ -469,7 +484,7 @@ void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const P
 
 void GridKernel::lower_springs(const GridBody& g, int r, const StepConstants& k,
                                const RowBuffers& buf, int slot_r, int slot_next,
-                               LineVector<float> (*out)[3]) const {
+                               RowSpan<float> (*out)[3]) const {
   const int C = g.cols;
   if (r + 1 >= g.rows) {
     for (int f = 0; f < 3; ++f)

@@ -114,17 +114,32 @@ class GridKernel {
     std::vector<float> k, d;  // N/m, N s/m; shape rows x cols, then padding (grid_kernel.cpp)
     std::vector<double> l0;   // m; double, so that l^2 - l0^2 keeps the small strains' bits
   };
+  // n values of a block's arena (RowBuffers).
+  template <typename T>
+  struct RowSpan {
+    T* p = nullptr;
+    int n = 0;
+    T* data() const { return p; }
+    T* begin() const { return p; }
+    T* end() const { return p + n; }
+  };
   // Row buffers of one block of rows (one per thread): node rows as structure of arrays, the
   // spring forces of the current row and of the row above, each padded by one slot at each end.
-  // The struct and every buffer in it own whole 128-byte line pairs (LineVector), so that no
-  // line holds data of two blocks (see LineAllocator).
+  // All of them lie one after the other in one arena of whole 128-byte line pairs (LineVector),
+  // so that no line holds data of two blocks (see LineAllocator), each on its own line pairs
+  // and at a distance from the next that is an odd number of line pairs. The loops read and
+  // write up to 18 of them at once; as separate allocations (2 kB apart for the 128^2 cloth)
+  // every other one started at the same address modulo 4 kB. Measured on the 128^2 cloth, two
+  // threads: in one period the worker's rows took 1.05 us each with separate allocations and
+  // 0.71 us with the arena (runs alternated); in others the two layouts gave the same times.
   struct alignas(kLinePair) RowBuffers {
+    LineVector<double> arena;
     // Each padded past cols to whole vectors (grid_kernel.cpp, kLanes).
-    LineVector<double> x[3][3];  // [slot][component]: x, y, z of a node row [m], cols
-    LineVector<float> w[3][3];   // [slot][component]: x - x_prev of that row [m], cols
-    LineVector<float> cur[4][3];   // [family][component] springs of row r [N], 1 + cols
-    LineVector<float> prev[3][3];  // V, D, A of row r-1 [N], 1 + cols
-    LineVector<double> accel;      // dt^2 (g + f / m) of row r [m], (x, y, z) per node, 3 cols
+    RowSpan<double> x[3][3];  // [slot][component]: x, y, z of a node row [m], cols
+    RowSpan<float> w[3][3];   // [slot][component]: x - x_prev of that row [m], cols
+    RowSpan<float> cur[4][3];   // [family][component] springs of row r [N], 1 + cols
+    RowSpan<float> prev[3][3];  // V, D, A of row r-1 [N], 1 + cols
+    RowSpan<double> accel;      // dt^2 (g + f / m) of row r [m], (x, y, z) per node, 3 cols
     int finite_steps = 0;  // steps of the last batch before the block's first non-finite sweep
   };
   struct GridBody {
@@ -162,7 +177,7 @@ class GridKernel {
   // Forces of the springs V, D, A between rows r and r + 1 (slots of their node rows) into
   // out[family - 1][component] at column + 1; zero when r is the last row.
   void lower_springs(const GridBody& g, int r, const StepConstants& k, const RowBuffers& buf,
-                     int slot_r, int slot_next, LineVector<float> (*out)[3]) const;
+                     int slot_r, int slot_next, RowSpan<float> (*out)[3]) const;
 
   std::vector<GridBody> bodies_;
   std::vector<Block> blocks_;
