@@ -163,17 +163,26 @@ void set_counters(benchmark::State& state, long springs, long steps = -1) {
 
 // As the node steps (World::step_n up to each blow-up check): an iteration is the steps up to
 // the next check, 32 once in step.
+// A world that blows up at its automatic step fails the benchmark: rolled back over and over,
+// it would be timed doing a fraction of the work (velocity Verlet on the 128^2 cloth did, at
+// "8.55 ns", until its critical step took its predictor damping into account).
 void bm_world(benchmark::State& state, mss::World* w) {
   const int events_before = w->instability_events();
   long steps = 0;
   for (auto _ : state) {
     const int n = w->steps_to_check();
-    w->step_n(n);
-    steps += n;
+    const int good = w->step_n(n);
+    steps += good < n ? good + 1 : n;  // the unstable step ran too
     benchmark::ClobberMemory();
   }
   set_counters(state, w->active_springs().size(), steps);
-  state.counters["instability_events"] = w->instability_events() - events_before;
+  const int events = w->instability_events() - events_before;
+  state.counters["instability_events"] = events;
+  if (events > 0) {
+    state.SkipWithError(("unstable at its automatic step: " + std::to_string(events) +
+                         " instability events")
+                            .c_str());
+  }
   state.counters["dt_s"] = w->time_step_s();
   state.counters["fast_path"] = w->fast_path_active() ? 1.0 : 0.0;
 }

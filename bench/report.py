@@ -16,14 +16,21 @@ import os
 import re
 
 
+# Benchmarks that failed (SkipWithError), by name: their message instead of a figure.
+FAILED = {}
+
+
 def load_runs(path):
     with open(path) as f:
         data = json.load(f)
     runs = {}
     for b in data["benchmarks"]:
-        if b.get("run_type", "iteration") != "iteration" or b.get("error_occurred"):
-            continue
         name = b["name"].replace("/real_time", "")
+        if b.get("error_occurred"):
+            FAILED[name] = b.get("error_message", "failed")
+            continue
+        if b.get("run_type", "iteration") != "iteration":
+            continue
         runs[name] = b
     return data.get("context", {}), runs
 
@@ -307,9 +314,10 @@ def main():
         cells = []
         for integ in ["cd", "symplectic_euler", "velocity_verlet", "rk4", "implicit_euler",
                       "projective_dynamics"]:
-            b = runs.get(f"ours_{integ}/{scene}")
+            name = f"ours_{integ}/{scene}"
+            b = runs.get(name)
             cells.append(f"{fmt(b['ns_per_spring_step'])} ns, dt {b['dt_s'] * 1e6:.3g} us"
-                         if b else "-")
+                         if b else FAILED.get(name, "-"))
         md.append(f"| {scene} | " + " | ".join(cells) + " |")
     md.append("")
     md.append("ns per spring-step at each method's own automatic time step (dt); simulated time per "

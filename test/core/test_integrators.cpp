@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <utility>
 
 #include "alloc_counter.h"
 #include "mass_spring_sim/core/thread_choice.h"
@@ -155,6 +156,57 @@ TEST(Ladder, MeasuredStabilityLimitsMatchTheory) {
                                 ? std::numeric_limits<double>::infinity()
                                 : 2.0 / omega;
     EXPECT_EQ(w.critical_time_step_s(), expected) << integrator_name(t);
+  }
+}
+
+// One node of 0.01 kg on a 100 N/m spring from a pin (omega = 100 rad/s), with spring damping
+// d = 2 xi sqrt(k m), started 1e-7 m off its rest length. True if `steps` steps at
+// dt = omega_dt / omega stay within 1e-5 m.
+bool damped_spring_stable(IntegratorType type, double xi, double omega_dt, int steps) {
+  std::ostringstream s;
+  s << "gravity: [0, 0, 0]\nmax_time_step: 10\nbodies:\n  - name: s\n    type: custom\n"
+    << "    nodes: [[0, 0, 0, 0.01], [0.1000001, 0, 0, 0.01]]\n"
+    << "    springs: [[0, 1, 100, " << 2.0 * xi * std::sqrt(100.0 * 0.01) << ", 0.1]]\n"
+    << "    pinned: [0]\n";
+  World w(model_from_yaml(s.str()));
+  w.set_integrator(type);
+  EXPECT_TRUE(w.set_time_step(omega_dt / 100.0));
+  for (int n = 0; n < steps; ++n) {
+    if (!w.step()) return false;
+    if (std::abs(w.state().x(0, 1) - 0.1) > 1e-5) return false;
+  }
+  return true;
+}
+
+TEST(Ladder, DampedStabilityLimitsMatchTheoryAndTheCriticalStep) {
+  // The largest stable omega dt of a damped spring, by bisection, against each method's bound
+  // and its critical step: 2 (sqrt(1 + xi^2) - xi) for central difference (lagged damping) and
+  // symplectic Euler; 2 (sqrt(1 + 4 xi^2) - 2 xi) for velocity Verlet, whose predictor velocity
+  // in the damping doubles its effect. With the central-difference bound velocity Verlet blew
+  // up at its automatic step on the 128^2 benchmark cloth (top-mode xi about 0.9).
+  for (double xi : {0.3, 0.9, 3.0}) {
+    const double lagged = 2.0 * (std::sqrt(1.0 + xi * xi) - xi);
+    const double predicted = 2.0 * (std::sqrt(1.0 + 4.0 * xi * xi) - 2.0 * xi);
+    const std::pair<IntegratorType, double> cases[] = {
+        {IntegratorType::kCentralDifference, lagged},
+        {IntegratorType::kSymplecticEuler, lagged},
+        {IntegratorType::kVelocityVerlet, predicted}};
+    for (const auto& [type, bound] : cases) {
+      double lo = 0.01, hi = 4.0;
+      for (int it = 0; it < 30; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (damped_spring_stable(type, xi, mid, 3000) ? lo : hi) = mid;
+      }
+      EXPECT_NEAR(lo / bound, 1.0, 0.02) << integrator_name(type) << " xi " << xi;
+      std::ostringstream s;
+      s << "bodies: [{name: s, type: custom, nodes: [[0, 0, 0, 0.01], [0.1, 0, 0, 0.01]], "
+        << "springs: [[0, 1, 100, " << 2.0 * xi * std::sqrt(100.0 * 0.01) << ", 0.1]], "
+        << "pinned: [0]}]";
+      World w(model_from_yaml(s.str()));
+      w.set_integrator(type);
+      EXPECT_NEAR(w.critical_time_step_s() * 100.0 / bound, 1.0, 1e-9)
+          << integrator_name(type) << " xi " << xi;
+    }
   }
 }
 

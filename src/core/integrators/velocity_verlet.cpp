@@ -4,7 +4,12 @@
 // Second order, symplectic without damping; the same positions as central difference, with a
 // second-order velocity. With velocity-dependent forces a_{t+dt} needs v_{t+dt}: we use the
 // predictor v* = v_t + dt a_t in the damping (explicit), which keeps the method second order.
-// Stability: omega dt <= 2 undamped; we use 2 (sqrt(1+xi^2) - xi) as for the lagged damping.
+// Stability: omega dt <= 2 undamped. With damping ratio xi the predictor doubles the damping's
+// effect: the step of u'' = -omega^2 u - 2 xi omega u' (the state u, v, a) has a spectral radius
+// <= 1 up to omega dt = 2 (sqrt(1 + (2 xi)^2) - 2 xi), the lagged-damping bound of central
+// difference with 2 xi for xi (0.52 for xi = 0.9, against 0.89 there; found numerically from the
+// eigenvalues and measured in test_integrators.cpp). With the central-difference bound, the
+// 128^2 benchmark cloth (top-mode xi about 0.9) blew up at its automatic step.
 // Cost: one force pass per step and one stored acceleration field (3N doubles).
 // Source: Swope, Andersen, Berens and Wilson, J. Chem. Phys. 76 (1982) 637.
 #include <cmath>
@@ -20,7 +25,7 @@ class VelocityVerlet final : public Integrator {
   IntegratorType type() const override { return IntegratorType::kVelocityVerlet; }
   bool explicit_environment_damping() const override { return true; }
   double stable_omega_dt(double xi) const override {
-    return 2.0 * (std::sqrt(1.0 + xi * xi) - xi);
+    return 2.0 * (std::sqrt(1.0 + 4.0 * xi * xi) - 2.0 * xi);
   }
   void prepare(const Model& model, const Springs& springs, const StepParams& p, const State& s,
                StepScratch& scratch) override {
