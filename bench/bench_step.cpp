@@ -161,11 +161,11 @@ void set_counters(benchmark::State& state, long springs, long steps = -1) {
       benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
 }
 
-// As the node steps (World::step_n up to each blow-up check): an iteration is the steps up to
-// the next check, 32 once in step.
-// A world that blows up at its automatic step fails the benchmark: rolled back over and over,
-// it would be timed doing a fraction of the work (velocity Verlet on the 128^2 cloth did, at
-// "8.55 ns", until its critical step took its predictor damping into account).
+// Steps as the node does (World::step_n up to each blow-up check): an iteration runs the steps
+// up to the next check, 32 after the first. A world that blows up at its automatic step fails
+// the benchmark: rolled back over and over, it would be timed doing a fraction of the work
+// (velocity Verlet on the 128^2 cloth was, at "8.55 ns", until its critical step took its
+// predictor damping into account).
 void bm_world(benchmark::State& state, mss::World* w) {
   const int events_before = w->instability_events();
   long steps = 0;

@@ -136,7 +136,9 @@ class CentralDifference final : public Integrator {
   // putting the prescribed nodes of its rows at their targets after each step.
   int step_n(const Model& model, const Springs& springs, const StepParams& params, State& state,
              StepScratch& scratch, int steps) override {
-    if (!scratch.fast_path) return Integrator::step_n(model, springs, params, state, scratch, steps);
+    if (!scratch.fast_path) {
+      return Integrator::step_n(model, springs, params, state, scratch, steps);
+    }
     struct Context {
       State* state;
       const StepScratch* scratch;

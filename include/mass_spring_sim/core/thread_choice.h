@@ -77,8 +77,9 @@ class RowBalance {
 
   // Even shares for `threads` threads; the measurements start again.
   void reset(int threads);
-  // Thread t swept `rows` rows in `seconds` in this step (or batch of steps: rows x steps). Called by thread t itself: each thread
-  // writes a slot of its own (a line pair, so the threads do not share cache lines).
+  // Thread t swept `rows` rows in `seconds` in this step (in a batch of steps: rows x steps).
+  // Called by thread t itself: each thread writes a slot of its own (a line pair, so the
+  // threads do not share cache lines).
   void record(int t, int rows, double seconds);
   // After a team step (or a batch of `steps` team steps), on the calling thread, once every
   // thread's record() is visible (the team's barrier orders them). True when the shares changed
