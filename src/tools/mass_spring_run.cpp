@@ -1,4 +1,5 @@
 // mass_spring_run: runs a scene without ROS and prints one JSON object on stdout.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -102,13 +103,19 @@ int main(int argc, char** argv) {
   auto last_report = t0;
   bool blew_up = false;
   long long done = 0;
-  for (; done < steps; ++done) {
-    if (!world.step()) {
+  // In pieces up to the next blow-up check (World::step_n runs each as one batch) or the next
+  // trajectory row, whichever comes first.
+  while (done < steps) {
+    long long piece = std::min<long long>(steps - done, world.steps_to_check());
+    if (trajectory.is_open()) piece = std::min<long long>(piece, opt.every - done % opt.every);
+    const int good = world.step_n(static_cast<int>(piece));
+    done += good;
+    if (good < piece) {
       blew_up = true;
       break;
     }
-    if (trajectory.is_open() && (done + 1) % opt.every == 0) write_rows(trajectory, world);
-    if (!opt.quiet && (done & 1023) == 0) {
+    if (trajectory.is_open() && done % opt.every == 0) write_rows(trajectory, world);
+    if (!opt.quiet) {
       const auto now = std::chrono::steady_clock::now();
       if (now - last_report > std::chrono::seconds(2)) {
         last_report = now;
