@@ -517,6 +517,7 @@ struct InterleavedGain {
   Spread bound;        // 1 + t_fast / t_slow of the round
   Spread pair_bound;   // t_fast (1 / p0 + 1 / p1) of the round
   Spread kept;         // gain_faster / pair_bound
+  Spread batched;      // two threads: World::step_n's batches / one step() at a time
   double us_cpu0 = std::nan(""), us_cpu1 = std::nan(""), us_two = std::nan("");  // medians
   double us_pair0 = std::nan(""), us_pair1 = std::nan("");
   int rounds = 0, block_steps = 0;
@@ -543,6 +544,13 @@ InterleavedGain interleaved_gain(int n) {
   const auto time_steps = [](mss::World& w, int steps) {
     const Clock::time_point start = Clock::now();
     w.step_n(steps);
+    return std::chrono::duration<double>(Clock::now() - start).count() / steps;
+  };
+  // One step() at a time: a phase of the team and the caller's checks for every step, as before
+  // the batches of World::step_n (the same bits).
+  const auto time_single_steps = [](mss::World& w, int steps) {
+    const Clock::time_point start = Clock::now();
+    for (int k = 0; k < steps; ++k) w.step();
     return std::chrono::duration<double>(Clock::now() - start).count() / steps;
   };
   // On a thread of its own, so that this thread (and the team it leads) stays where it was.
@@ -574,18 +582,21 @@ InterleavedGain interleaved_gain(int n) {
   g.block_steps = std::max(8, static_cast<int>(0.01 / time_steps(one, 16)));
   for (int cpu = 0; cpu < 2; ++cpu) time_on(cpu, 16);  // their caches warm on their vCPU
   g.rounds = 41;
-  std::vector<double> gain, gain_faster, bound, pair_bound, kept, t0s, t1s, t2s, p0s, p1s;
+  std::vector<double> gain, gain_faster, bound, pair_bound, kept, t0s, t1s, t2s, p0s, p1s,
+      batched;
   for (int r = 0; r < g.rounds; ++r) {
     const double t1 = time_steps(one, g.block_steps);
     const double t2 = time_steps(two, g.block_steps);
+    const double t2_single = time_single_steps(two, g.block_steps);
+    batched.push_back(t2 / t2_single);
     const double c0 = time_on(0, g.block_steps);
     const double c1 = time_on(1, g.block_steps);
     double p[2];
     time_pair(g.block_steps, p);
     gain.push_back(t1 / t2);
     if (g_rounds != nullptr) {
-      std::fprintf(g_rounds, "%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", n, r, t1 * 1e6, t2 * 1e6,
-                   c0 * 1e6, c1 * 1e6, p[0] * 1e6, p[1] * 1e6);
+      std::fprintf(g_rounds, "%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", n, r, t1 * 1e6,
+                   t2 * 1e6, c0 * 1e6, c1 * 1e6, p[0] * 1e6, p[1] * 1e6, t2_single * 1e6);
     }
     t2s.push_back(t2 * 1e6);
     if (std::isnan(c0) || std::isnan(c1) || std::isnan(p[0]) || std::isnan(p[1])) {
@@ -603,6 +614,7 @@ InterleavedGain interleaved_gain(int n) {
     p1s.push_back(p[1] * 1e6);
   }
   g.gain = spread(gain);
+  g.batched = spread(batched);
   g.gain_faster = spread(gain_faster);
   g.bound = spread(bound);
   g.pair_bound = spread(pair_bound);
@@ -662,6 +674,9 @@ class RatioReporter : public benchmark::ConsoleReporter {
       std::printf("cloth %d^2: ours 2-thread gain, interleaved: median %.2f (p10 %.2f, p90 %.2f; "
                   "%d rounds of %d steps on 1 thread, then on 2)\n",
                   n, g.gain.median, g.gain.p10, g.gain.p90, g.rounds, g.block_steps);
+      std::printf("cloth %d^2: ours 2 threads, batches of steps (World::step_n) / one step() at "
+                  "a time, interleaved: median %.3f (p10 %.3f, p90 %.3f)\n",
+                  n, g.batched.median, g.batched.p10, g.batched.p90);
       std::printf("cloth %d^2: ours 2-thread gain over the faster vCPU, interleaved: median %.2f "
                   "(p10 %.2f, p90 %.2f); the vCPUs alone allow %.2f (p10 %.2f, p90 %.2f), "
                   "both busy %.2f (p10 %.2f, p90 %.2f); kept %.2f (p10 %.2f, p90 %.2f); "
@@ -779,7 +794,7 @@ int main(int argc, char** argv) {
         return 1;
       }
       std::fprintf(g_rounds, "cloth,round,one_thread_us,two_threads_us,cpu0_us,cpu1_us,"
-                             "pair_cpu0_us,pair_cpu1_us\n");
+                             "pair_cpu0_us,pair_cpu1_us,two_threads_single_steps_us\n");
     } else {
       args.push_back(argv[i]);
     }

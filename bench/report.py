@@ -291,6 +291,23 @@ def main():
         md.append("")
         if rounds:
             md.append("Every round's step times are plotted at the end (`bench_rounds.png`).\n")
+        batch_rows = []
+        for n in sizes:
+            rows = [r for r in rounds.get(n, []) if "two_threads_single_steps_us" in r]
+            if rows:
+                q = sorted(r["two_threads_us"] / r["two_threads_single_steps_us"] for r in rows)
+                batch_rows.append(f"| {n}^2 | {fmt(q[len(q) // 2], 3)} ({fmt(q[len(q) // 10], 3)}-"
+                                  f"{fmt(q[len(q) - 1 - len(q) // 10], 3)}) |")
+        if batch_rows:
+            md.append("The same rounds also step the two-thread world one `step()` at a time (a phase "
+                      "of the team and the caller's checks for every step) right after its batches "
+                      "of `World::step_n` (the steps up to each blow-up check in one phase): time of "
+                      "the batches over that of single steps, median of the rounds (10th-90th "
+                      "percentile); below 1 means the batches are faster:\n")
+            md.append("| cloth | 2 threads: batches / single steps |")
+            md.append("|---|---|")
+            md.extend(batch_rows)
+            md.append("")
     md.append("Bullet on the same cloth (ns per spring-step, and Bullet / ours):\n")
     md.append("| cloth | ours | deformable explicit | deformable implicit | classic btSoftBody |")
     md.append("|---|---|---|---|---|")
