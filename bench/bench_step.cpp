@@ -586,8 +586,17 @@ InterleavedGain interleaved_gain(int n) {
       batched;
   for (int r = 0; r < g.rounds; ++r) {
     const double t1 = time_steps(one, g.block_steps);
-    const double t2 = time_steps(two, g.block_steps);
-    const double t2_single = time_single_steps(two, g.block_steps);
+    // The block after the one-thread block finds the team asleep and its caches cold: batches
+    // and single steps take turns at coming first (measured: the second block was up to a
+    // third faster, whichever it was).
+    double t2 = 0.0, t2_single = 0.0;
+    if (r % 2 == 0) {
+      t2 = time_steps(two, g.block_steps);
+      t2_single = time_single_steps(two, g.block_steps);
+    } else {
+      t2_single = time_single_steps(two, g.block_steps);
+      t2 = time_steps(two, g.block_steps);
+    }
     batched.push_back(t2 / t2_single);
     const double c0 = time_on(0, g.block_steps);
     const double c1 = time_on(1, g.block_steps);
