@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <string>
 #include <utility>
 
 #include "alloc_counter.h"
@@ -160,15 +161,21 @@ TEST(Ladder, MeasuredStabilityLimitsMatchTheory) {
 }
 
 // One node of 0.01 kg on a 100 N/m spring from a pin (omega = 100 rad/s), with spring damping
-// d = 2 xi sqrt(k m), started 1e-7 m off its rest length. True if `steps` steps at
-// dt = omega_dt / omega stay within 1e-5 m.
-bool damped_spring_stable(IntegratorType type, double xi, double omega_dt, int steps) {
+// d = 2 xi sqrt(k m), `stretch` m off its rest length of 0.1 m.
+std::string damped_spring(double xi, double stretch) {
   std::ostringstream s;
+  s.precision(17);  // the 1e-7 m of the stretch
   s << "gravity: [0, 0, 0]\nmax_time_step: 10\nbodies:\n  - name: s\n    type: custom\n"
-    << "    nodes: [[0, 0, 0, 0.01], [0.1000001, 0, 0, 0.01]]\n"
+    << "    nodes: [[0, 0, 0, 0.01], [" << 0.1 + stretch << ", 0, 0, 0.01]]\n"
     << "    springs: [[0, 1, 100, " << 2.0 * xi * std::sqrt(100.0 * 0.01) << ", 0.1]]\n"
     << "    pinned: [0]\n";
-  World w(model_from_yaml(s.str()));
+  return s.str();
+}
+
+// damped_spring started 1e-7 m off its rest length: true if `steps` steps at
+// dt = omega_dt / omega stay within 1e-5 m.
+bool damped_spring_stable(IntegratorType type, double xi, double omega_dt, int steps) {
+  World w(model_from_yaml(damped_spring(xi, 1e-7)));
   w.set_integrator(type);
   EXPECT_TRUE(w.set_time_step(omega_dt / 100.0));
   for (int n = 0; n < steps; ++n) {
@@ -198,11 +205,7 @@ TEST(Ladder, DampedStabilityLimitsMatchTheoryAndTheCriticalStep) {
         (damped_spring_stable(type, xi, mid, 3000) ? lo : hi) = mid;
       }
       EXPECT_NEAR(lo / bound, 1.0, 0.02) << integrator_name(type) << " xi " << xi;
-      std::ostringstream s;
-      s << "bodies: [{name: s, type: custom, nodes: [[0, 0, 0, 0.01], [0.1, 0, 0, 0.01]], "
-        << "springs: [[0, 1, 100, " << 2.0 * xi * std::sqrt(100.0 * 0.01) << ", 0.1]], "
-        << "pinned: [0]}]";
-      World w(model_from_yaml(s.str()));
+      World w(model_from_yaml(damped_spring(xi, 0.0)));
       w.set_integrator(type);
       EXPECT_NEAR(w.critical_time_step_s() * 100.0 / bound, 1.0, 1e-9)
           << integrator_name(type) << " xi " << xi;

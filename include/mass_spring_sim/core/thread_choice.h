@@ -37,11 +37,7 @@ class ThreadChoice {
   // runs n <= steps_left() steps as one batch.
   template <typename Step>
   auto timed(Step&& step) {
-    using Clock = std::chrono::steady_clock;
-    const Clock::time_point start = Clock::now();
-    auto result = step(team());
-    record(std::chrono::duration<double>(Clock::now() - start).count());
-    return result;
+    return timed_n([&step](bool team, int) { return step(team); }, 1);
   }
   template <typename StepN>
   auto timed_n(StepN&& step_n, int steps) {
