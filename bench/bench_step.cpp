@@ -508,6 +508,11 @@ void run_checks() {
 // one alone, with no barrier and nothing passed between them. The measured gain over the faster
 // vCPU, divided by the pair bound, is how much of what the machine gave at that moment the split
 // kept; the rest is ours (barriers, boundary rows, the serial part of a step).
+//
+// What a split of one step can keep on this machine is measured too: each round also steps the
+// limit probe (float) on one thread and split into its two row blocks (a spin barrier a step),
+// and "ours / probe" is our gain over the probe's gain in the same round: above 1, our split
+// keeps more of the second core than the leanest split of the same cloth did at that moment.
 struct InterleavedGain {
   struct Spread {
     double median = std::nan(""), p10 = std::nan(""), p90 = std::nan("");
@@ -518,6 +523,8 @@ struct InterleavedGain {
   Spread pair_bound;   // t_fast (1 / p0 + 1 / p1) of the round
   Spread kept;         // gain_faster / pair_bound
   Spread batched;      // two threads: World::step_n's batches / one step() at a time
+  Spread probe_gain;   // the limit probe (float): one thread over its split of one step
+  Spread over_probe;   // gain / probe_gain of the round: our split against the lean one
   double us_cpu0 = std::nan(""), us_cpu1 = std::nan(""), us_two = std::nan("");  // medians
   double us_pair0 = std::nan(""), us_pair1 = std::nan("");
   int rounds = 0, block_steps = 0;
@@ -576,6 +583,20 @@ InterleavedGain interleaved_gain(int n) {
     a.join();
     b.join();
   };
+  // The limit probe's own split of one step (two row blocks, a spin barrier a step; its worker
+  // is started before and stopped after its block, untimed, so it spins only while timed, and
+  // runs on the other vCPU than its caller).
+  Probe& lean = probe(ProbePrecision::kFloat, n);
+  const auto time_probe = [&](int steps, bool split) {
+    // The caller stays on its vCPU and the probe's worker starts on the other one.
+    const PinnedTo stay(sched_getcpu());
+    if (split) lean.step_two_threads();  // its worker started
+    const Clock::time_point start = Clock::now();
+    for (int k = 0; k < steps; ++k) split ? lean.step_two_threads() : lean.step();
+    const double t = std::chrono::duration<double>(Clock::now() - start).count() / steps;
+    lean.stop_two_threads();
+    return t;
+  };
   time_steps(two, 16);  // the team awake and its rows balanced
   InterleavedGain g;
   // At least 8 steps: on 512^2 (3-4 ms a step) blocks of 2 steps gave ratios from 0.8 to 1.8.
@@ -583,7 +604,7 @@ InterleavedGain interleaved_gain(int n) {
   for (int cpu = 0; cpu < 2; ++cpu) time_on(cpu, 16);  // their caches warm on their vCPU
   g.rounds = 41;
   std::vector<double> gain, gain_faster, bound, pair_bound, kept, t0s, t1s, t2s, p0s, p1s,
-      batched;
+      batched, probe_gain, over_probe;
   for (int r = 0; r < g.rounds; ++r) {
     const double t1 = time_steps(one, g.block_steps);
     // The block after the one-thread block finds the team asleep and its caches cold: batches
@@ -602,10 +623,16 @@ InterleavedGain interleaved_gain(int n) {
     const double c1 = time_on(1, g.block_steps);
     double p[2];
     time_pair(g.block_steps, p);
+    // The probe's split right after its one-thread block, as ours comes right after ours.
+    const double q1 = time_probe(g.block_steps, false);
+    const double q2 = time_probe(g.block_steps, true);
     gain.push_back(t1 / t2);
+    probe_gain.push_back(q1 / q2);
+    over_probe.push_back((t1 / t2) / (q1 / q2));
     if (g_rounds != nullptr) {
-      std::fprintf(g_rounds, "%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", n, r, t1 * 1e6,
-                   t2 * 1e6, c0 * 1e6, c1 * 1e6, p[0] * 1e6, p[1] * 1e6, t2_single * 1e6);
+      std::fprintf(g_rounds, "%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", n, r,
+                   t1 * 1e6, t2 * 1e6, c0 * 1e6, c1 * 1e6, p[0] * 1e6, p[1] * 1e6,
+                   t2_single * 1e6, q1 * 1e6, q2 * 1e6);
     }
     t2s.push_back(t2 * 1e6);
     if (std::isnan(c0) || std::isnan(c1) || std::isnan(p[0]) || std::isnan(p[1])) {
@@ -624,6 +651,8 @@ InterleavedGain interleaved_gain(int n) {
   }
   g.gain = spread(gain);
   g.batched = spread(batched);
+  g.probe_gain = spread(probe_gain);
+  g.over_probe = spread(over_probe);
   g.gain_faster = spread(gain_faster);
   g.bound = spread(bound);
   g.pair_bound = spread(pair_bound);
@@ -683,6 +712,10 @@ class RatioReporter : public benchmark::ConsoleReporter {
       std::printf("cloth %d^2: ours 2-thread gain, interleaved: median %.2f (p10 %.2f, p90 %.2f; "
                   "%d rounds of %d steps on 1 thread, then on 2)\n",
                   n, g.gain.median, g.gain.p10, g.gain.p90, g.rounds, g.block_steps);
+      std::printf("cloth %d^2: limit probe f32 2-thread gain, interleaved: median %.2f (p10 %.2f, "
+                  "p90 %.2f); ours / probe, the same rounds: median %.2f (p10 %.2f, p90 %.2f)\n",
+                  n, g.probe_gain.median, g.probe_gain.p10, g.probe_gain.p90,
+                  g.over_probe.median, g.over_probe.p10, g.over_probe.p90);
       std::printf("cloth %d^2: ours 2 threads, batches of steps (World::step_n) / one step() at "
                   "a time, interleaved: median %.3f (p10 %.3f, p90 %.3f)\n",
                   n, g.batched.median, g.batched.p10, g.batched.p90);
@@ -803,7 +836,8 @@ int main(int argc, char** argv) {
         return 1;
       }
       std::fprintf(g_rounds, "cloth,round,one_thread_us,two_threads_us,cpu0_us,cpu1_us,"
-                             "pair_cpu0_us,pair_cpu1_us,two_threads_single_steps_us\n");
+                             "pair_cpu0_us,pair_cpu1_us,two_threads_single_steps_us,"
+                             "probe_one_thread_us,probe_two_threads_us\n");
     } else {
       args.push_back(argv[i]);
     }

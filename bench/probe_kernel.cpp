@@ -5,6 +5,9 @@
 
 #include "mass_spring_sim/core/line_vector.h"
 
+#include <sched.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -234,7 +237,18 @@ class GridProbe final : public Probe {
     stop_.store(false, std::memory_order_relaxed);
     // A restarted worker must not take the phases of its predecessor for new ones.
     const unsigned start = go_.load(std::memory_order_relaxed);
-    worker_ = std::thread([this, start] {
+    const int caller_cpu = sched_getcpu();
+    worker_ = std::thread([this, start, caller_cpu] {
+      // Off the caller's vCPU: a new thread often starts on its creator's, and two spinning
+      // threads on one vCPU take turns (the split measured 0.77x one thread on 64^2 that way).
+      // Its inherited mask may be the caller's pinned vCPU alone: every online vCPU but that.
+      const long online = sysconf(_SC_NPROCESSORS_ONLN);
+      cpu_set_t cpus;
+      CPU_ZERO(&cpus);
+      for (int c = 0; c < online && c < CPU_SETSIZE; ++c) {
+        if (c != caller_cpu) CPU_SET(c, &cpus);
+      }
+      if (caller_cpu >= 0 && CPU_COUNT(&cpus) > 0) sched_setaffinity(0, sizeof cpus, &cpus);
       unsigned seen = start;
       for (;;) {
         unsigned g;

@@ -131,6 +131,9 @@ def plot_rounds(rounds, sizes, path, title):
         ax.plot(x, [1.0 / (1.0 / r["pair_cpu0_us"] + 1.0 / r["pair_cpu1_us"]) for r in rs], "k:",
                 label="2 threads at the vCPUs' speeds, both busy (no barrier)")
         ax.plot(x, [r["two_threads_us"] for r in rs], "D-", ms=3, label="2 threads (ours)")
+        if "probe_two_threads_us" in rs[0]:
+            ax.plot(x, [r["probe_two_threads_us"] for r in rs], "s--", ms=3, color="0.35",
+                    label="2 threads (limit probe f32, its own split)")
         ax.set_xlabel("round (each point: a block of about 10 ms of steps, at least 8)")
         ax.set_ylabel("us per step")
         ax.set_ylim(bottom=0)
@@ -298,6 +301,29 @@ def main():
                 q = sorted(r["two_threads_us"] / r["two_threads_single_steps_us"] for r in rows)
                 batch_rows.append(f"| {n}^2 | {fmt(q[len(q) // 2], 3)} ({fmt(q[len(q) // 10], 3)}-"
                                   f"{fmt(q[len(q) - 1 - len(q) // 10], 3)}) |")
+        probe_rows = []
+        for n in sizes:
+            rows = [r for r in rounds.get(n, []) if "probe_two_threads_us" in r]
+            if rows:
+                def spread(v):
+                    q = sorted(v)
+                    return (f"{fmt(q[len(q) // 2])} ({fmt(q[len(q) // 10])}-"
+                            f"{fmt(q[len(q) - 1 - len(q) // 10])})")
+                ours = [r["one_thread_us"] / r["two_threads_us"] for r in rows]
+                lean = [r["probe_one_thread_us"] / r["probe_two_threads_us"] for r in rows]
+                probe_rows.append(f"| {n}^2 | {spread(ours)} | {spread(lean)} | "
+                                  f"{spread([o / p for o, p in zip(ours, lean)])} |")
+        if probe_rows:
+            md.append("What a split of one step can keep here: the same rounds also step the limit "
+                      "probe (float) on one thread and split into its two row blocks (a spin "
+                      "barrier a step), right after its own one-thread block as ours. Two-thread "
+                      "gain over one unpinned thread, ours and the probe's, and their ratio per "
+                      "round, median of the rounds (10th-90th percentile); above 1 means our split "
+                      "kept more of the second core than the leanest split of the same cloth:\n")
+            md.append("| cloth | ours | limit probe f32 | ours / probe |")
+            md.append("|---|---|---|---|")
+            md.extend(probe_rows)
+            md.append("")
         if batch_rows:
             md.append("The same rounds also step the two-thread world one `step()` at a time (a phase "
                       "of the team and the caller's checks for every step) right after its batches "
