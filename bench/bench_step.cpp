@@ -214,8 +214,7 @@ class Beside {
   explicit Beside(Step step)
       : thread_([this, step] {
           while (!stop_.load(std::memory_order_relaxed)) {
-            step();
-            steps_.fetch_add(1, std::memory_order_relaxed);
+            steps_.fetch_add(step(), std::memory_order_relaxed);  // step() returns its steps
           }
         }) {}
   ~Beside() {
@@ -232,14 +231,18 @@ class Beside {
 
 void bm_world_beside(benchmark::State& state, int n) {
   mss::World& other = cloth_world_twin(n);
-  Beside beside([&other] { other.step(); });
+  // In pieces up to each blow-up check, as bm_world steps the timed copy.
+  Beside beside([&other] { return other.step_n(other.steps_to_check()); });
   bm_world(state, &cloth_world(n));
   state.counters["beside_steps"] = static_cast<double>(beside.steps());
 }
 
 void bm_probe_beside(benchmark::State& state, int n) {
   Probe& other = probe_twin(ProbePrecision::kFloat, n);
-  Beside beside([&other] { other.step(); });
+  Beside beside([&other] {
+    other.step();
+    return 1;
+  });
   bm_probe(state, ProbePrecision::kFloat, n, 1);
   state.counters["beside_steps"] = static_cast<double>(beside.steps());
 }
