@@ -571,7 +571,6 @@ bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const B
     const double* __restrict inv_m = model.inv_mass.data() + n0;
     double* __restrict px = x + 3 * n0;
     double* __restrict pp = xp + 3 * n0;
-    double* __restrict pv = v + 3 * n0;
     const float* __restrict H[3] = {buf.cur[kH][0].data(), buf.cur[kH][1].data(),
                                     buf.cur[kH][2].data()};
     const float* __restrict V[3] = {buf.cur[kV][0].data(), buf.cur[kV][1].data(),
@@ -604,15 +603,29 @@ bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const B
         step_accel[3 * c + comp] = dt2 * (g[comp] + static_cast<double>(f) * m_inv);
       }
     }
-    for (int e = 0; e < 3 * C; ++e) {
-      const double x_now = px[e];
-      const double x_old = pp[e];
-      const double x_new = (step_accel[e] + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
-      pv[e] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
-      pp[e] = x_now;
-      px[e] = x_new;
-      // |x| <= max is false for NaN and infinity: an AND reduction that vectorises.
-      finite &= std::fabs(x_new) <= 1e300;
+    if (v != nullptr) {
+      double* __restrict pv = v + 3 * n0;
+      for (int e = 0; e < 3 * C; ++e) {
+        const double x_now = px[e];
+        const double x_old = pp[e];
+        const double x_new =
+            (step_accel[e] + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
+        pv[e] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
+        pp[e] = x_now;
+        px[e] = x_new;
+        // |x| <= max is false for NaN and infinity: an AND reduction that vectorises.
+        finite &= std::fabs(x_new) <= 1e300;
+      }
+    } else {  // the same positions; v is left for the batch's last step
+      for (int e = 0; e < 3 * C; ++e) {
+        const double x_now = px[e];
+        const double x_old = pp[e];
+        const double x_new =
+            (step_accel[e] + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
+        pp[e] = x_now;
+        px[e] = x_new;
+        finite &= std::fabs(x_new) <= 1e300;
+      }
     }
     for (int f = 0; f < 3; ++f) std::swap(buf.prev[f], buf.cur[f + 1]);
     cur = next;
@@ -652,7 +665,8 @@ int GridKernel::step_n(const Model& model, const StepParams& params, Eigen::Matr
         for (int b = 0; b < nb; ++b) prepare_block(blocks_[b], k, buffers_[b], px, pp);
         for (int b = 0; b < nb; ++b) {
           RowBuffers& buf = buffers_[b];
-          const bool finite = sweep_block(model, k, blocks_[b], buf, px, pp, pv, {});
+          const bool finite =
+              sweep_block(model, k, blocks_[b], buf, px, pp, j + 1 == n ? pv : nullptr, {});
           if (!finite && buf.finite_steps == n) buf.finite_steps = j;
         }
         if (prescribe.fn) prescribe.fn(prescribe.context, 0, model.node_count());
@@ -719,8 +733,8 @@ int GridKernel::step_n(const Model& model, const StepParams& params, Eigen::Matr
                 if (const BlockFlags* f = upper(b)) wait.upper = &f->prepared;
                 if (const BlockFlags* f = lower(b)) wait.lower = &f->prepared;
                 RowBuffers& buf = self.buffers_[b];
-                const bool finite =
-                    self.sweep_block(*p.model, *p.k, blk, buf, p.px, p.pp, p.pv, wait);
+                const bool finite = self.sweep_block(*p.model, *p.k, blk, buf, p.px, p.pp,
+                                                     j + 1 == p.steps ? p.pv : nullptr, wait);
                 if (!finite && buf.finite_steps == p.steps) buf.finite_steps = j;
                 if (p.prescribe->fn) {
                   const GridBody& g = self.bodies_[blk.body];

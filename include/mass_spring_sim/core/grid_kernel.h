@@ -91,6 +91,9 @@ class GridKernel {
   // and nothing on the calling thread between the steps. The same bits as `steps` calls of
   // step(), each followed by apply_prescribed. Returns how many steps ended with every position
   // finite before the first that did not (`steps` if all did); it runs all `steps` either way.
+  // v is written by the batch's last step only (the prescribed nodes' by `prescribe` at every
+  // step): no step reads it, and its 24 bytes a node (written, so also read for ownership) were
+  // about a sixth of the bytes a step moves per node (about 190 read and written besides).
   int step_n(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
              Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v, int steps,
              const Prescribe& prescribe);
@@ -170,6 +173,7 @@ class GridKernel {
     const std::atomic<std::uint64_t>* lower = nullptr;
     std::uint64_t step = 0;
   };
+  // v == nullptr: positions only, v left as it was (a step of a batch before its last).
   bool sweep_block(const Model& model, const StepConstants& k, const Block& b, RowBuffers& buf,
                    double* x, double* xp, double* v, const Neighbours& wait) const;
   void load_row(const GridBody& g, int r, const double* x, const double* xp, bool damping,
