@@ -1,6 +1,7 @@
 #include "mass_spring_sim/core/grid_kernel.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -40,14 +41,14 @@ int padded(int cols) { return whole_lanes(cols) + kLanes; }
 // with l = sqrt(|r|^2) in float: the stretch, hence the elastic force, keeps a relative error of
 // ~1e-7 of itself (not of l, which would be k l 6e-8 of noise at rest). Direction, damping and
 // the sums are float.
-template <bool kDamping>
+template <bool kDamping, bool kUniform>
 void spring_row(int n, const double* __restrict xi0, const double* __restrict xi1,
                 const double* __restrict xi2, const double* __restrict xj0,
                 const double* __restrict xj1, const double* __restrict xj2,
                 const float* __restrict wi0, const float* __restrict wi1,
                 const float* __restrict wi2, const float* __restrict wj0,
                 const float* __restrict wj1, const float* __restrict wj2,
-                const float* __restrict k, const float* __restrict d,
+                const float* __restrict k, const float* __restrict d, float k_all, float d_all,
                 const double* __restrict l0, float inv_dt, float* __restrict f0,
                 float* __restrict f1, float* __restrict f2) {
   for (int s = 0; s < n; ++s) {
@@ -62,7 +63,8 @@ void spring_row(int n, const double* __restrict xi0, const double* __restrict xi
     const float l2 = static_cast<float>(l2d);
     // No direction below kMinSpringLength: no force. A 0/1 factor and a max, not a branch, so
     // that the loop stays branch-free and vectorises.
-    const float has_direction = l2 >= kMinLength2 ? 1.0f : 0.0f;
+    // A family of one stiffness and damping (kUniform) marks a slot without a spring by l0 = 0.
+    const float has_direction = l2 >= kMinLength2 && (!kUniform || l0[s] > 0.0) ? 1.0f : 0.0f;
     const float l = std::sqrt(std::max(l2, kMinLength2));
     const float sum = l + static_cast<float>(l0[s]);  // l + l0 > 0: l >= kMinSpringLength
     // One division for both 1 / l and 1 / (l + l0): q = 1 / (l (l + l0)). A square root and a
@@ -71,12 +73,12 @@ void spring_row(int n, const double* __restrict xi0, const double* __restrict xi
     const float q = 1.0f / (l * sum);
     const float inv_l = sum * q;
     // Eq. 1: k (l - l0) = k (l^2 - l0^2) / (l + l0), positive in tension.
-    float magnitude = k[s] * (stretch2 * (l * q));
+    float magnitude = (kUniform ? k_all : k[s]) * (stretch2 * (l * q));
     if (kDamping) {  // Eq. 2: d ((v_i - v_j) . e), v = (x - x_prev) / dt
       const float vx = wi0[s] - wj0[s];
       const float vy = wi1[s] - wj1[s];
       const float vz = wi2[s] - wj2[s];
-      magnitude += d[s] * inv_dt * (vx * rx + vy * ry + vz * rz) * inv_l;
+      magnitude += (kUniform ? d_all : d[s]) * inv_dt * (vx * rx + vy * ry + vz * rz) * inv_l;
     }
     const float scale = has_direction * magnitude * inv_l;
     f0[s] = scale * rx;
@@ -259,6 +261,8 @@ bool GridKernel::build(const Model& model, const Springs& active) {
     for (const GridBody& g : bodies_) slots = std::max<std::size_t>(slots, g.rows * g.cols);
     taken[f].assign(slots, 0);
   }
+  // Whether a family of a body has had a spring yet (its first gives k_all and d_all).
+  std::vector<std::array<bool, kFamilies>> seen(bodies_.size(), std::array<bool, kFamilies>{});
   // Slots are filled body by body; `taken` is reset between bodies (springs are grouped by body).
   int current_body = -1;
   for (int s = 0; s < active.size(); ++s) {
@@ -298,9 +302,26 @@ bool GridKernel::build(const Model& model, const Springs& active) {
       return false;
     }
     taken[family][slot] = 1;
-    g.family[family].k[slot] = static_cast<float>(active.stiffness[s]);
-    g.family[family].d[slot] = static_cast<float>(active.damping[s]);
-    g.family[family].l0[slot] = active.rest_length[s];
+    Params& p = g.family[family];
+    p.k[slot] = static_cast<float>(active.stiffness[s]);
+    p.d[slot] = static_cast<float>(active.damping[s]);
+    p.l0[slot] = active.rest_length[s];
+    if (!seen[gb][family]) {
+      seen[gb][family] = true;
+      p.k_all = p.k[slot];
+      p.d_all = p.d[slot];
+    }
+    p.uniform = p.uniform && p.k[slot] == p.k_all && p.d[slot] == p.d_all && p.l0[slot] > 0.0;
+  }
+  // A family whose springs all have one stiffness and one damping (the builder's cloths) keeps
+  // those two values instead of a row-major array each: 32 of the about 190 bytes a step moves
+  // per node. Its empty slots are those with l0 = 0, so every spring of it must have l0 > 0.
+  for (GridBody& g : bodies_) {
+    for (Params& p : g.family) {
+      if (!p.uniform) continue;
+      std::vector<float>().swap(p.k);
+      std::vector<float>().swap(p.d);
+    }
   }
   return true;
 }
@@ -432,7 +453,9 @@ int GridKernel::node_thread(int node) const {
 std::size_t GridKernel::bytes() const {
   std::size_t n = 0;
   for (const GridBody& g : bodies_) {
-    n += kFamilies * (2 * sizeof(float) + sizeof(double)) * (g.rows * g.cols + kLanes);
+    for (const Params& p : g.family) {
+      n += (p.k.size() + p.d.size()) * sizeof(float) + p.l0.size() * sizeof(double);
+    }
   }
   for (const RowBuffers& buf : buffers_) n += buf.arena.size() * sizeof(double);
   return n;
@@ -471,13 +494,22 @@ namespace {
 template <bool kDamping, typename Buffers, typename Params, typename Span>
 void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const Params& p,
                 int param_offset, float inv_dt, Span* out) {
-  spring_row<kDamping>(
-      whole_lanes(n), buf.x[a][0].data() + ci, buf.x[a][1].data() + ci, buf.x[a][2].data() + ci,
-      buf.x[b][0].data() + cj, buf.x[b][1].data() + cj, buf.x[b][2].data() + cj,
-      buf.w[a][0].data() + ci, buf.w[a][1].data() + ci, buf.w[a][2].data() + ci,
-      buf.w[b][0].data() + cj, buf.w[b][1].data() + cj, buf.w[b][2].data() + cj,
-      p.k.data() + param_offset, p.d.data() + param_offset, p.l0.data() + param_offset, inv_dt,
-      out[0].data() + 1, out[1].data() + 1, out[2].data() + 1);
+  const auto row = [&](auto uniform) {
+    spring_row<kDamping, decltype(uniform)::value>(
+        whole_lanes(n), buf.x[a][0].data() + ci, buf.x[a][1].data() + ci,
+        buf.x[a][2].data() + ci, buf.x[b][0].data() + cj, buf.x[b][1].data() + cj,
+        buf.x[b][2].data() + cj, buf.w[a][0].data() + ci, buf.w[a][1].data() + ci,
+        buf.w[a][2].data() + ci, buf.w[b][0].data() + cj, buf.w[b][1].data() + cj,
+        buf.w[b][2].data() + cj, p.k.data() + (p.uniform ? 0 : param_offset),
+        p.d.data() + (p.uniform ? 0 : param_offset), p.k_all, p.d_all,
+        p.l0.data() + param_offset, inv_dt, out[0].data() + 1, out[1].data() + 1,
+        out[2].data() + 1);
+  };
+  if (p.uniform) {
+    row(std::true_type{});
+  } else {
+    row(std::false_type{});
+  }
 }
 
 }  // namespace

@@ -143,6 +143,36 @@ bodies:
   EXPECT_LT((d.state().v - f.state().v).cwiseAbs().maxCoeff(), 1e-4);
 }
 
+TEST(FastPath, SpringsOfTheirOwnStiffnessAndDampingAsTheDoublePath) {
+  // The builder's cloths give every spring of a family one stiffness and one damping, and the
+  // fast path then keeps just those two values per family (grid_kernel.h); a family whose
+  // springs differ keeps an array of each. Here every 7th spring is stiffer and every 5th more
+  // damped: the fast path must follow the double path as closely as on a uniform cloth (were
+  // the differing springs given the family's first values, the paths would part by far more).
+  const char* scene = R"(
+environment_damping: 0.5
+bodies:
+  - {name: c, type: cloth, rows: 12, cols: 10, mass: 0.1, stiffness: 300, damping: 0.02,
+     shear: {stiffness: 100, damping: 0.01}, pinned: [0, 9]})";
+  Model m = model_from_yaml(scene);
+  for (int s = 0; s < m.springs.size(); s += 7) m.springs.stiffness[s] *= 2.5;
+  for (int s = 0; s < m.springs.size(); s += 5) m.springs.damping[s] *= 4.0;
+  World d(m), f(m), uniform(model_from_yaml(scene));
+  d.set_fast_path(false);
+  ASSERT_TRUE(f.fast_path_active());
+  ASSERT_TRUE(uniform.fast_path_active());
+  ASSERT_EQ(d.time_step_s(), f.time_step_s());
+  ASSERT_TRUE(uniform.set_time_step(f.time_step_s()));
+  for (World* w : {&d, &f, &uniform}) ASSERT_EQ(w->step_n(300), 300);
+  // Measured: the paths 9.4e-10 m apart, the uniform cloth 7.3e-3 m away from the fast path.
+  const double paths = (d.state().x - f.state().x).cwiseAbs().maxCoeff();
+  const double springs = (uniform.state().x - f.state().x).cwiseAbs().maxCoeff();
+  std::printf("  springs of their own k and d, 300 steps: fast path %.3g m from the double path, "
+              "%.3g m from the uniform cloth\n", paths, springs);
+  EXPECT_LT(paths, 1e-7);
+  EXPECT_GT(springs, 1e-3);
+}
+
 TEST(FastPath, EnergyBoundedWithoutDamping) {
   // Energy.BoundedWithoutDamping (test_physics.cpp) on the fast path: the same free cloth
   // stretched 10 %, undamped, at 0.3 of the critical step for 120 000 steps. The float

@@ -7,7 +7,10 @@
 // What makes it fast (the layout of the limit probe, bench/probe_kernel.h):
 // - No index arrays: the grid gives both ends of every spring by offset. Per-spring k, d and l0
 //   are stored per family at the index of the spring's first node, shape rows x cols (slots of
-//   missing springs, e.g. cut or torn ones, hold k = d = l0 = 0 and give no force).
+//   missing springs, e.g. cut or torn ones, hold k = d = l0 = 0 and give no force). A family
+//   whose springs share one k and one d (the builder's cloths) keeps just those two values, and
+//   its missing springs are the slots with l0 = 0: what a scene does not vary costs no memory
+//   traffic.
 // - Row sweep: the nodes of row r+1 are copied once into per-component row buffers (structure
 //   of arrays), the spring forces of row r and of the rows r/r+1 go to small row buffers (in L1),
 //   and each node of row r gathers its eight springs with fixed signs and is updated by Eq. 11
@@ -116,6 +119,10 @@ class GridKernel {
   struct Params {
     std::vector<float> k, d;  // N/m, N s/m; shape rows x cols, then padding (grid_kernel.cpp)
     std::vector<double> l0;   // m; double, so that l^2 - l0^2 keeps the small strains' bits
+    // Every spring of the family has stiffness k_all [N/m] and damping d_all [N s/m]: then k
+    // and d are empty, and l0 = 0 marks a slot without a spring (build()).
+    bool uniform = true;
+    float k_all = 0.0f, d_all = 0.0f;
   };
   // n values of a block's arena (RowBuffers).
   template <typename T>
