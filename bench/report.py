@@ -294,21 +294,22 @@ def main():
         md.append("")
         if rounds:
             md.append("Every round's step times are plotted at the end (`bench_rounds.png`).\n")
+        def spread(v, digits=2):
+            """Median of the rounds (10th-90th percentile), as bench_step.cpp's spread()."""
+            q = sorted(v)
+            return (f"{fmt(q[len(q) // 2], digits)} ({fmt(q[len(q) // 10], digits)}-"
+                    f"{fmt(q[len(q) - 1 - len(q) // 10], digits)})")
         batch_rows = []
         for n in sizes:
             rows = [r for r in rounds.get(n, []) if "two_threads_single_steps_us" in r]
             if rows:
-                q = sorted(r["two_threads_us"] / r["two_threads_single_steps_us"] for r in rows)
-                batch_rows.append(f"| {n}^2 | {fmt(q[len(q) // 2], 3)} ({fmt(q[len(q) // 10], 3)}-"
-                                  f"{fmt(q[len(q) - 1 - len(q) // 10], 3)}) |")
+                batch_rows.append(f"| {n}^2 | " + spread([r["two_threads_us"] /
+                                                          r["two_threads_single_steps_us"]
+                                                          for r in rows], 3) + " |")
         probe_rows = []
         for n in sizes:
             rows = [r for r in rounds.get(n, []) if "probe_two_threads_us" in r]
             if rows:
-                def spread(v):
-                    q = sorted(v)
-                    return (f"{fmt(q[len(q) // 2])} ({fmt(q[len(q) // 10])}-"
-                            f"{fmt(q[len(q) - 1 - len(q) // 10])})")
                 ours = [r["one_thread_us"] / r["two_threads_us"] for r in rows]
                 lean = [r["probe_one_thread_us"] / r["probe_two_threads_us"] for r in rows]
                 probe_rows.append(f"| {n}^2 | {spread(ours)} | {spread(lean)} | "

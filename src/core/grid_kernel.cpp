@@ -635,29 +635,27 @@ bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const B
         step_accel[3 * c + comp] = dt2 * (g[comp] + static_cast<double>(f) * m_inv);
       }
     }
-    if (v != nullptr) {
-      double* __restrict pv = v + 3 * n0;
+    // One loop compiled twice: with v, and without it (v left for the batch's last step).
+    const auto update = [&](auto write_v) {
+      double* __restrict pv = decltype(write_v)::value ? v + 3 * n0 : nullptr;
       for (int e = 0; e < 3 * C; ++e) {
         const double x_now = px[e];
         const double x_old = pp[e];
         const double x_new =
             (step_accel[e] + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
-        pv[e] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
+        if constexpr (decltype(write_v)::value) {
+          pv[e] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
+        }
         pp[e] = x_now;
         px[e] = x_new;
         // |x| <= max is false for NaN and infinity: an AND reduction that vectorises.
         finite &= std::fabs(x_new) <= 1e300;
       }
-    } else {  // the same positions; v is left for the batch's last step
-      for (int e = 0; e < 3 * C; ++e) {
-        const double x_now = px[e];
-        const double x_old = pp[e];
-        const double x_new =
-            (step_accel[e] + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
-        pp[e] = x_now;
-        px[e] = x_new;
-        finite &= std::fabs(x_new) <= 1e300;
-      }
+    };
+    if (v != nullptr) {
+      update(std::true_type{});
+    } else {
+      update(std::false_type{});
     }
     for (int f = 0; f < 3; ++f) std::swap(buf.prev[f], buf.cur[f + 1]);
     cur = next;
