@@ -41,7 +41,9 @@ int padded(int cols) { return whole_lanes(cols) + kLanes; }
 // with l = sqrt(|r|^2) in float: the stretch, hence the elastic force, keeps a relative error of
 // ~1e-7 of itself (not of l, which would be k l 6e-8 of noise at rest). Direction, damping and
 // the sums are float.
-template <bool kDamping, bool kUniform>
+// Rest lengths come as l0[s] (kOffsetL0 false) or as l0_base + l0_offset[s] (true), which is
+// the same double (build()).
+template <bool kDamping, bool kUniform, bool kOffsetL0>
 void spring_row(int n, const double* __restrict xi0, const double* __restrict xi1,
                 const double* __restrict xi2, const double* __restrict xj0,
                 const double* __restrict xj1, const double* __restrict xj2,
@@ -49,24 +51,28 @@ void spring_row(int n, const double* __restrict xi0, const double* __restrict xi
                 const float* __restrict wi2, const float* __restrict wj0,
                 const float* __restrict wj1, const float* __restrict wj2,
                 const float* __restrict k, const float* __restrict d, float k_all, float d_all,
-                const double* __restrict l0, float inv_dt, float* __restrict f0,
+                const double* __restrict l0, const float* __restrict l0_offset,
+                double l0_base, double l0_present, float inv_dt, float* __restrict f0,
                 float* __restrict f1, float* __restrict f2) {
   for (int s = 0; s < n; ++s) {
     const double rxd = xi0[s] - xj0[s];
     const double ryd = xi1[s] - xj1[s];
     const double rzd = xi2[s] - xj2[s];
     const double l2d = rxd * rxd + ryd * ryd + rzd * rzd;
-    const float stretch2 = static_cast<float>(l2d - l0[s] * l0[s]);  // l^2 - l0^2 [m^2]
+    const double rest = kOffsetL0 ? l0_base + static_cast<double>(l0_offset[s]) : l0[s];  // m
+    const float stretch2 = static_cast<float>(l2d - rest * rest);  // l^2 - l0^2 [m^2]
     const float rx = static_cast<float>(rxd);
     const float ry = static_cast<float>(ryd);
     const float rz = static_cast<float>(rzd);
     const float l2 = static_cast<float>(l2d);
     // No direction below kMinSpringLength: no force. A 0/1 factor and a max, not a branch, so
     // that the loop stays branch-free and vectorises.
-    // A family of one stiffness and damping (kUniform) marks a slot without a spring by l0 = 0.
-    const float has_direction = l2 >= kMinLength2 && (!kUniform || l0[s] > 0.0) ? 1.0f : 0.0f;
+    // A family of one stiffness and damping (kUniform) marks a slot without a spring by a
+    // rest length at most l0_present (Params).
+    const float has_direction =
+        l2 >= kMinLength2 && (!kUniform || rest > l0_present) ? 1.0f : 0.0f;
     const float l = std::sqrt(std::max(l2, kMinLength2));
-    const float sum = l + static_cast<float>(l0[s]);  // l + l0 > 0: l >= kMinSpringLength
+    const float sum = l + static_cast<float>(rest);  // l + l0 > 0: l >= kMinSpringLength
     // One division for both 1 / l and 1 / (l + l0): q = 1 / (l (l + l0)). A square root and a
     // division per spring is what the divider takes per 16 lanes; a second division cost a
     // quarter of the loop.
@@ -221,6 +227,47 @@ void GridKernel::clear() {
   // team_ stays: its threads are kept for the next build with the same thread count.
 }
 
+// Rest lengths as l0_base + l0_offset[s] (a double and a float per slot) when that gives every
+// spring's l0 back bit for bit: 4 bytes a spring instead of 8. It does on the builder's cloths,
+// whose rest lengths within a family differ by a few units in the last place (they are the
+// initial distances of nodes spaced by one dx), so that l0 - l0_base has a few bits and a float
+// holds it exactly. Otherwise (rest lengths of any other spread) the family keeps the doubles.
+// On entry, l0 < 0 marks a slot without a spring. An empty slot gets a rest length in
+// [0, l0_present]: 0 with the doubles, at most 2^-24 l0_base with offsets, and every spring of
+// a uniform family must then be longer than l0_present = l0_base / 2.
+void GridKernel::encode_rest_lengths(Params& p) {
+  double base = -1.0;
+  for (double l : p.l0) {
+    if (l > 0.0) {
+      base = l;
+      break;
+    }
+  }
+  // The empty slot's offset: -base rounded toward zero, so that base + empty >= 0.
+  float empty = -static_cast<float>(base);
+  if (-static_cast<double>(empty) > base) empty = std::nextafter(empty, 0.0f);
+  bool exact = base > 0.0 && base + static_cast<double>(empty) <= 0.5 * base;
+  for (std::size_t s = 0; exact && s < p.l0.size(); ++s) {
+    const double l = p.l0[s];
+    if (l < 0.0) continue;
+    const float offset = static_cast<float>(l - base);
+    exact = base + static_cast<double>(offset) == l && (!p.uniform || l > 0.5 * base);
+  }
+  if (!exact) {
+    for (double& l : p.l0) l = std::max(l, 0.0);
+    p.l0_base = 0.0;
+    p.l0_present = 0.0;
+    return;
+  }
+  p.l0_offset.resize(p.l0.size());
+  for (std::size_t s = 0; s < p.l0.size(); ++s) {
+    p.l0_offset[s] = p.l0[s] < 0.0 ? empty : static_cast<float>(p.l0[s] - base);
+  }
+  p.l0_base = base;
+  p.l0_present = 0.5 * base;
+  std::vector<double>().swap(p.l0);
+}
+
 bool GridKernel::build(const Model& model, const Springs& active) {
   clear();
   // Every body with nodes must be a cloth on the builder's grid (node (r, c) = r cols + c):
@@ -242,7 +289,12 @@ bool GridKernel::build(const Model& model, const Springs& active) {
     for (Params& p : g.family) {
       p.k.assign(rows * cols + kLanes, 0.0f);
       p.d.assign(rows * cols + kLanes, 0.0f);
-      p.l0.assign(rows * cols + kLanes, 0.0);
+      p.l0.assign(rows * cols + kLanes, -1.0);  // -1: no spring (yet)
+    }
+    g.uniform_mass = true;
+    g.inv_mass_all = model.inv_mass[body.first_node];
+    for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
+      g.uniform_mass = g.uniform_mass && model.inv_mass[n] == g.inv_mass_all;
     }
     grid_of_body[b] = static_cast<int>(bodies_.size());
     bodies_.push_back(std::move(g));
@@ -314,10 +366,12 @@ bool GridKernel::build(const Model& model, const Springs& active) {
     p.uniform = p.uniform && p.k[slot] == p.k_all && p.d[slot] == p.d_all && p.l0[slot] > 0.0;
   }
   // A family whose springs all have one stiffness and one damping (the builder's cloths) keeps
-  // those two values instead of a row-major array each: 32 of the about 190 bytes a step moves
-  // per node. Its empty slots are those with l0 = 0, so every spring of it must have l0 > 0.
+  // those two values instead of a row-major array each: 32 of the about 190 bytes a step moved
+  // per node. Its empty slots are those with a rest length at most l0_present, so every spring
+  // of it must have l0 > 0 (and more, encode_rest_lengths).
   for (GridBody& g : bodies_) {
     for (Params& p : g.family) {
+      encode_rest_lengths(p);
       if (!p.uniform) continue;
       std::vector<float>().swap(p.k);
       std::vector<float>().swap(p.d);
@@ -454,7 +508,8 @@ std::size_t GridKernel::bytes() const {
   std::size_t n = 0;
   for (const GridBody& g : bodies_) {
     for (const Params& p : g.family) {
-      n += (p.k.size() + p.d.size()) * sizeof(float) + p.l0.size() * sizeof(double);
+      n += (p.k.size() + p.d.size() + p.l0_offset.size()) * sizeof(float) +
+           p.l0.size() * sizeof(double);
     }
   }
   for (const RowBuffers& buf : buffers_) n += buf.arena.size() * sizeof(double);
@@ -494,21 +549,27 @@ namespace {
 template <bool kDamping, typename Buffers, typename Params, typename Span>
 void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const Params& p,
                 int param_offset, float inv_dt, Span* out) {
-  const auto row = [&](auto uniform) {
-    spring_row<kDamping, decltype(uniform)::value>(
+  const auto row = [&](auto uniform, auto offset_l0) {
+    spring_row<kDamping, decltype(uniform)::value, decltype(offset_l0)::value>(
         whole_lanes(n), buf.x[a][0].data() + ci, buf.x[a][1].data() + ci,
         buf.x[a][2].data() + ci, buf.x[b][0].data() + cj, buf.x[b][1].data() + cj,
         buf.x[b][2].data() + cj, buf.w[a][0].data() + ci, buf.w[a][1].data() + ci,
         buf.w[a][2].data() + ci, buf.w[b][0].data() + cj, buf.w[b][1].data() + cj,
         buf.w[b][2].data() + cj, p.k.data() + (p.uniform ? 0 : param_offset),
         p.d.data() + (p.uniform ? 0 : param_offset), p.k_all, p.d_all,
-        p.l0.data() + param_offset, inv_dt, out[0].data() + 1, out[1].data() + 1,
-        out[2].data() + 1);
+        p.l0.data() + (p.l0.empty() ? 0 : param_offset),
+        p.l0_offset.data() + (p.l0_offset.empty() ? 0 : param_offset), p.l0_base, p.l0_present,
+        inv_dt, out[0].data() + 1, out[1].data() + 1, out[2].data() + 1);
   };
-  if (p.uniform) {
-    row(std::true_type{});
+  const bool offset = p.l0.empty();
+  if (p.uniform && offset) {
+    row(std::true_type{}, std::true_type{});
+  } else if (p.uniform) {
+    row(std::true_type{}, std::false_type{});
+  } else if (offset) {
+    row(std::false_type{}, std::true_type{});
   } else {
-    row(std::false_type{});
+    row(std::false_type{}, std::false_type{});
   }
 }
 
@@ -600,7 +661,7 @@ bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const B
     if (r == b.row_begin) wait_for(wait.upper, wait.step);
     if (r == b.row_end - 1) wait_for(wait.lower, wait.step);
     const int n0 = g.first_node + r * C;
-    const double* __restrict inv_m = model.inv_mass.data() + n0;
+    const double* __restrict inv_m = g.uniform_mass ? nullptr : model.inv_mass.data() + n0;
     double* __restrict px = x + 3 * n0;
     double* __restrict pp = xp + 3 * n0;
     const float* __restrict H[3] = {buf.cur[kH][0].data(), buf.cur[kH][1].data(),
@@ -617,7 +678,7 @@ bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const B
                                      buf.prev[1][2].data()};
     const float* __restrict Ap[3] = {buf.prev[2][0].data(), buf.prev[2][1].data(),
                                      buf.prev[2][2].data()};
-    const double g[3] = {k.g[0], k.g[1], k.g[2]};
+    const double gravity[3] = {k.g[0], k.g[1], k.g[2]};
     const double dt2 = k.dt2, prev_factor = k.prev_factor, inv_denominator = k.inv_denominator,
                  half_inv_dt = k.half_inv_dt;
     // Two passes over the row. The first gathers the springs of each node (row buffers, unit
@@ -626,14 +687,22 @@ bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const B
     // unit-stride loop. Only the first pass interleaves (one array of doubles); a single pass
     // that read and wrote the three state arrays as (x, y, z) groups spent more on shuffles
     // than on arithmetic.
+    // A body of one node mass (the builder's) reads no 1/m per node.
     double* __restrict step_accel = buf.accel.data();
-    for (int c = 0; c < C; ++c) {
-      const double m_inv = inv_m[c];
-      for (int comp = 0; comp < 3; ++comp) {
-        const float f = (H[comp][c] - H[comp][c + 1]) + (Vp[comp][c + 1] - V[comp][c + 1]) +
-                        (Dp[comp][c] - D[comp][c + 1]) + (Ap[comp][c + 1] - A[comp][c]);
-        step_accel[3 * c + comp] = dt2 * (g[comp] + static_cast<double>(f) * m_inv);
+    const auto gather = [&](auto uniform_mass) {
+      for (int c = 0; c < C; ++c) {
+        const double m_inv = decltype(uniform_mass)::value ? g.inv_mass_all : inv_m[c];
+        for (int comp = 0; comp < 3; ++comp) {
+          const float f = (H[comp][c] - H[comp][c + 1]) + (Vp[comp][c + 1] - V[comp][c + 1]) +
+                          (Dp[comp][c] - D[comp][c + 1]) + (Ap[comp][c + 1] - A[comp][c]);
+          step_accel[3 * c + comp] = dt2 * (gravity[comp] + static_cast<double>(f) * m_inv);
+        }
       }
+    };
+    if (g.uniform_mass) {
+      gather(std::true_type{});
+    } else {
+      gather(std::false_type{});
     }
     // One loop compiled twice: with v, and without it (v left for the batch's last step).
     const auto update = [&](auto write_v) {

@@ -143,34 +143,72 @@ bodies:
   EXPECT_LT((d.state().v - f.state().v).cwiseAbs().maxCoeff(), 1e-4);
 }
 
+// A 12 x 10 cloth with damped edge and shear springs, pinned at two corners, for the tests of
+// springs and nodes of their own (the builder's scene, then changed in the model).
+const char* kOwnCloth = R"(
+environment_damping: 0.5
+bodies:
+  - {name: c, type: cloth, rows: 12, cols: 10, mass: 0.1, stiffness: 300, damping: 0.02,
+     shear: {stiffness: 100, damping: 0.01}, pinned: [0, 9]})";
+
+// A model of kOwnCloth with springs or nodes changed, 300 steps on the double path and on the
+// fast path, and the builder's kOwnCloth on the fast path at the same step: how far (max |dx|,
+// m) the fast path is from the double path, and from the builder's cloth.
+std::pair<double, double> own_against_double_path(const Model& m) {
+  World d(m), f(m), builder(model_from_yaml(kOwnCloth));
+  d.set_fast_path(false);
+  EXPECT_TRUE(f.fast_path_active());
+  EXPECT_TRUE(builder.fast_path_active());
+  EXPECT_TRUE(d.set_time_step(f.time_step_s()));
+  EXPECT_TRUE(builder.set_time_step(f.time_step_s()));
+  for (World* w : {&d, &f, &builder}) EXPECT_EQ(w->step_n(300), 300);
+  return {(d.state().x - f.state().x).cwiseAbs().maxCoeff(),
+          (builder.state().x - f.state().x).cwiseAbs().maxCoeff()};
+}
+
 TEST(FastPath, SpringsOfTheirOwnStiffnessAndDampingAsTheDoublePath) {
   // The builder's cloths give every spring of a family one stiffness and one damping, and the
   // fast path then keeps just those two values per family (grid_kernel.h); a family whose
   // springs differ keeps an array of each. Here every 7th spring is stiffer and every 5th more
   // damped: the fast path must follow the double path as closely as on a uniform cloth (were
   // the differing springs given the family's first values, the paths would part by far more).
-  const char* scene = R"(
-environment_damping: 0.5
-bodies:
-  - {name: c, type: cloth, rows: 12, cols: 10, mass: 0.1, stiffness: 300, damping: 0.02,
-     shear: {stiffness: 100, damping: 0.01}, pinned: [0, 9]})";
-  Model m = model_from_yaml(scene);
+  Model m = model_from_yaml(kOwnCloth);
   for (int s = 0; s < m.springs.size(); s += 7) m.springs.stiffness[s] *= 2.5;
   for (int s = 0; s < m.springs.size(); s += 5) m.springs.damping[s] *= 4.0;
-  World d(m), f(m), uniform(model_from_yaml(scene));
-  d.set_fast_path(false);
-  ASSERT_TRUE(f.fast_path_active());
-  ASSERT_TRUE(uniform.fast_path_active());
-  ASSERT_EQ(d.time_step_s(), f.time_step_s());
-  ASSERT_TRUE(uniform.set_time_step(f.time_step_s()));
-  for (World* w : {&d, &f, &uniform}) ASSERT_EQ(w->step_n(300), 300);
+  const auto [paths, springs] = own_against_double_path(m);
   // Measured: the paths 9.4e-10 m apart, the uniform cloth 7.3e-3 m away from the fast path.
-  const double paths = (d.state().x - f.state().x).cwiseAbs().maxCoeff();
-  const double springs = (uniform.state().x - f.state().x).cwiseAbs().maxCoeff();
   std::printf("  springs of their own k and d, 300 steps: fast path %.3g m from the double path, "
               "%.3g m from the uniform cloth\n", paths, springs);
   EXPECT_LT(paths, 1e-7);
   EXPECT_GT(springs, 1e-3);
+}
+
+TEST(FastPath, RestLengthsAndMassesOfTheirOwnAsTheDoublePath) {
+  // The builder's rest lengths differ within a family by a few units in the last place, and the
+  // fast path keeps them as one double plus a float offset per spring, the same doubles in half
+  // the bytes; its node masses are all equal, and it keeps one 1/m (grid_kernel.h). Here every
+  // 3rd spring is 0.1 % longer at rest (offsets no float holds: every family keeps doubles) and
+  // every 4th node twice as heavy: the fast path must follow the double path as closely as on
+  // the builder's cloth, and be far from that cloth.
+  const Model builder = model_from_yaml(kOwnCloth);
+  Model m = builder;
+  for (int s = 0; s < m.springs.size(); s += 3) m.springs.rest_length[s] *= 1.001;
+  for (int n = 0; n < m.node_count(); n += 4) {
+    m.mass[n] *= 2.0;
+    m.inv_mass[n] = 1.0 / m.mass[n];
+  }
+  const auto [paths, own] = own_against_double_path(m);
+  // Measured: the paths 2.1e-9 m apart, the builder's cloth 6.9e-3 m away from the fast path.
+  std::printf("  rest lengths and masses of their own, 300 steps: fast path %.3g m from the double "
+              "path, %.3g m from the builder's cloth\n", paths, own);
+  EXPECT_LT(paths, 1e-7);
+  EXPECT_GT(own, 1e-3);
+  // Where the offsets hold every rest length, each family keeps 4 bytes a slot instead of 8:
+  // 4 families x (rows x cols + 16 slots of padding) x 4 bytes fewer than with doubles.
+  GridKernel offsets, doubles;
+  ASSERT_TRUE(offsets.build(builder, builder.springs));
+  ASSERT_TRUE(doubles.build(m, m.springs));
+  EXPECT_EQ(doubles.bytes() - offsets.bytes(), 4u * (12 * 10 + 16) * 4);
 }
 
 TEST(FastPath, EnergyBoundedWithoutDamping) {

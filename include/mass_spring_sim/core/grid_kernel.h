@@ -7,10 +7,13 @@
 // What makes it fast (the layout of the limit probe, bench/probe_kernel.h):
 // - No index arrays: the grid gives both ends of every spring by offset. Per-spring k, d and l0
 //   are stored per family at the index of the spring's first node, shape rows x cols (slots of
-//   missing springs, e.g. cut or torn ones, hold k = d = l0 = 0 and give no force). A family
-//   whose springs share one k and one d (the builder's cloths) keeps just those two values, and
-//   its missing springs are the slots with l0 = 0: what a scene does not vary costs no memory
-//   traffic.
+//   missing springs, e.g. cut or torn ones, hold k = d = 0 and give no force). A family whose
+//   springs share one k and one d (the builder's cloths) keeps just those two values, and its
+//   missing springs are the slots with (almost) no rest length; rest lengths that differ by a
+//   few units in the last place (the builder's) are one double and a float offset per slot,
+//   and a body of one node mass keeps one 1/m: what a scene does not vary costs no memory
+//   traffic (a step of the builder's cloth moves 112 bytes a node: x and x_prev read and
+//   written, 96, and 16 of rest lengths read; v at the end of a batch only).
 // - Row sweep: the nodes of row r+1 are copied once into per-component row buffers (structure
 //   of arrays), the spring forces of row r and of the rows r/r+1 go to small row buffers (in L1),
 //   and each node of row r gathers its eight springs with fixed signs and is updated by Eq. 11
@@ -96,7 +99,8 @@ class GridKernel {
   // finite before the first that did not (`steps` if all did); it runs all `steps` either way.
   // v is written by the batch's last step only (the prescribed nodes' by `prescribe` at every
   // step): no step reads it, and its 24 bytes a node (written, so also read for ownership) were
-  // about a sixth of the bytes a step moves per node (about 190 read and written besides).
+  // about a sixth of the bytes a step moved per node when this was written (about 190 read and
+  // written besides; 112 since, see above).
   int step_n(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
              Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v, int steps,
              const Prescribe& prescribe);
@@ -118,12 +122,19 @@ class GridKernel {
   enum Family { kH = 0, kV = 1, kD = 2, kA = 3, kFamilies = 4 };
   struct Params {
     std::vector<float> k, d;  // N/m, N s/m; shape rows x cols, then padding (grid_kernel.cpp)
-    std::vector<double> l0;   // m; double, so that l^2 - l0^2 keeps the small strains' bits
+    // Rest lengths [m] in double, so that l^2 - l0^2 keeps the small strains' bits: either
+    // l0, or (l0 empty) l0_base + l0_offset, the same doubles in half the bytes where the
+    // offsets are exact as floats (encode_rest_lengths).
+    std::vector<double> l0;
+    std::vector<float> l0_offset;
+    double l0_base = 0.0;
     // Every spring of the family has stiffness k_all [N/m] and damping d_all [N s/m]: then k
-    // and d are empty, and l0 = 0 marks a slot without a spring (build()).
+    // and d are empty, and a rest length <= l0_present [m] marks a slot without a spring.
     bool uniform = true;
     float k_all = 0.0f, d_all = 0.0f;
+    double l0_present = 0.0;
   };
+  static void encode_rest_lengths(Params& p);
   // n values of a block's arena (RowBuffers).
   template <typename T>
   struct RowSpan {
@@ -155,6 +166,10 @@ class GridKernel {
   struct GridBody {
     int first_node = 0, rows = 0, cols = 0;
     Params family[kFamilies];
+    // Every node has 1/m = inv_mass_all [1/kg] (the builder's cloths): the gather reads no
+    // per-node mass, 8 bytes a node.
+    bool uniform_mass = false;
+    double inv_mass_all = 0.0;
   };
   struct Block {
     int body = 0, row_begin = 0, row_end = 0;
