@@ -41,7 +41,9 @@ int main(int argc, char** argv) {
   report("after build");
   for (int k = 0; k < steps; ++k) w.step();
   report("after steps");
-  // Lower bound from the arrays alone. Per spring: the model's i, j (int), k, d, l0, tear
+  // What the general path's arrays take, for comparison (not a bound: the grid fast path,
+  // which this cloth takes, allocates no per-spring forces, 24 MB here, and has arrays of its
+  // own, GridKernel::bytes()). Per spring: the model's i, j (int), k, d, l0, tear
   // length (double) and family (byte); the active copy's i, j, k, d, l0 and model index; the
   // per-spring force of the gather (3 doubles); two incidence entries (int); alive flags in the
   // state and the snapshot. Per node: x, x_prev, v, target (3 doubles each) in the state and the
@@ -49,7 +51,7 @@ int main(int argc, char** argv) {
   const double s = w.model().spring_count(), n = w.model().node_count();
   const double per_spring = (2 * 4 + 4 * 8 + 1) + (2 * 4 + 3 * 8 + 4) + 3 * 8 + 2 * 4 + 2;
   const double per_node = 2 * 4 * 24 + 2 * 24 + 24 + 2 * 8 + 4 + 4 + 8;
-  std::printf("arrays alone: about %.1f MB (springs %.1f MB at %.0f B each, nodes %.1f MB at %.0f B each)\n",
+  std::printf("general path arrays: about %.1f MB (springs %.1f MB at %.0f B each, nodes %.1f MB at %.0f B each)\n",
               (s * per_spring + n * per_node) / 1048576.0, s * per_spring / 1048576.0, per_spring,
               n * per_node / 1048576.0, per_node);
   return 0;

@@ -232,41 +232,70 @@ void GridKernel::clear() {
 // whose rest lengths within a family differ by a few units in the last place (they are the
 // initial distances of nodes spaced by one dx), so that l0 - l0_base has a few bits and a float
 // holds it exactly. Otherwise (rest lengths of any other spread) the family keeps the doubles.
-// On entry, l0 < 0 marks a slot without a spring. An empty slot gets a rest length in
-// [0, l0_present]: 0 with the doubles, at most 2^-24 l0_base with offsets, and every spring of
-// a uniform family must then be longer than l0_present = l0_base / 2.
-void GridKernel::encode_rest_lengths(Params& p) {
-  double base = -1.0;
-  for (double l : p.l0) {
-    if (l > 0.0) {
-      base = l;
-      break;
+// An empty slot gets a rest length in [0, l0_present]: 0 with the doubles, at most 2^-24
+// l0_base with offsets, and every spring of a uniform family must then be longer than
+// l0_present = l0_base / 2. What build() learns of a family in its first pass over the springs,
+// before it allocates:
+struct GridKernel::FamilyScan {
+  bool any = false;            // the family has a spring
+  float k_all = 0.0f, d_all = 0.0f;
+  bool uniform = true;         // every spring has k_all, d_all and l0 > 0
+  double base = 0.0;           // the first spring's l0 [m]
+  bool offsets_exact = true;   // base + float(l0 - base) == l0 for every spring
+  bool above_half = true;      // l0 > base / 2 for every spring
+
+  void add(float k, float d, double l0) {
+    if (!any) {
+      any = true;
+      k_all = k;
+      d_all = d;
+      base = l0;
     }
+    uniform = uniform && k == k_all && d == d_all && l0 > 0.0;
+    offsets_exact = offsets_exact && base + static_cast<double>(static_cast<float>(l0 - base)) == l0;
+    above_half = above_half && l0 > 0.5 * base;
   }
   // The empty slot's offset: -base rounded toward zero, so that base + empty >= 0.
-  float empty = -static_cast<float>(base);
-  if (-static_cast<double>(empty) > base) empty = std::nextafter(empty, 0.0f);
-  bool exact = base > 0.0 && base + static_cast<double>(empty) <= 0.5 * base;
-  for (std::size_t s = 0; exact && s < p.l0.size(); ++s) {
-    const double l = p.l0[s];
-    if (l < 0.0) continue;
-    const float offset = static_cast<float>(l - base);
-    exact = base + static_cast<double>(offset) == l && (!p.uniform || l > 0.5 * base);
+  float empty_offset() const {
+    float empty = -static_cast<float>(base);
+    if (-static_cast<double>(empty) > base) empty = std::nextafter(empty, 0.0f);
+    return empty;
   }
-  if (!exact) {
-    for (double& l : p.l0) l = std::max(l, 0.0);
-    p.l0_base = 0.0;
-    p.l0_present = 0.0;
-    return;
+  bool offsets() const {
+    return any && base > 0.0 && offsets_exact && (!uniform || above_half) &&
+           base + static_cast<double>(empty_offset()) <= 0.5 * base;
   }
-  p.l0_offset.resize(p.l0.size());
-  for (std::size_t s = 0; s < p.l0.size(); ++s) {
-    p.l0_offset[s] = p.l0[s] < 0.0 ? empty : static_cast<float>(p.l0[s] - base);
+  // Sizes the family's arrays for `slots` slots, every slot empty.
+  void allocate(std::size_t slots, Params& p) const {
+    p.none = !any;
+    if (p.none) return;
+    p.uniform = uniform;
+    p.k_all = k_all;
+    p.d_all = d_all;
+    if (!uniform) {
+      p.k.assign(slots, 0.0f);
+      p.d.assign(slots, 0.0f);
+    }
+    if (offsets()) {
+      p.l0_base = base;
+      p.l0_present = 0.5 * base;
+      p.l0_offset.assign(slots, empty_offset());
+    } else {
+      p.l0.assign(slots, 0.0);
+    }
   }
-  p.l0_base = base;
-  p.l0_present = 0.5 * base;
-  std::vector<double>().swap(p.l0);
-}
+  static void set(Params& p, int slot, float k, float d, double l0) {
+    if (!p.uniform) {
+      p.k[slot] = k;
+      p.d[slot] = d;
+    }
+    if (p.l0.empty()) {
+      p.l0_offset[slot] = static_cast<float>(l0 - p.l0_base);
+    } else {
+      p.l0[slot] = l0;
+    }
+  }
+};
 
 bool GridKernel::build(const Model& model, const Springs& active) {
   clear();
@@ -286,11 +315,6 @@ bool GridKernel::build(const Model& model, const Springs& active) {
     g.first_node = body.first_node;
     g.rows = rows;
     g.cols = cols;
-    for (Params& p : g.family) {
-      p.k.assign(rows * cols + kLanes, 0.0f);
-      p.d.assign(rows * cols + kLanes, 0.0f);
-      p.l0.assign(rows * cols + kLanes, -1.0);  // -1: no spring (yet)
-    }
     g.uniform_mass = true;
     g.inv_mass_all = model.inv_mass[body.first_node];
     for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
@@ -307,75 +331,76 @@ bool GridKernel::build(const Model& model, const Springs& active) {
       body_of_node[n] = grid_of_body[b];
     }
   }
+  // Spring s: its grid body, family and slot; false if it is no grid spring.
+  struct Place {
+    int body = -1, family = -1, slot = -1;
+  };
+  const auto place = [&](int s, Place& out) {
+    const int gb = body_of_node[active.i[s]];
+    if (gb < 0 || body_of_node[active.j[s]] != gb) return false;
+    const GridBody& g = bodies_[gb];
+    int a = active.i[s] - g.first_node, b = active.j[s] - g.first_node;
+    if (a > b) std::swap(a, b);  // the force of a spring does not depend on its orientation
+    const int ra = a / g.cols, ca = a % g.cols, rb = b / g.cols, cb = b % g.cols;
+    out.body = gb;
+    if (rb == ra && cb == ca + 1) {
+      out.family = kH;
+      out.slot = a;
+    } else if (rb == ra + 1 && cb == ca) {
+      out.family = kV;
+      out.slot = a;
+    } else if (rb == ra + 1 && cb == ca + 1) {
+      out.family = kD;
+      out.slot = a;
+    } else if (rb == ra + 1 && cb == ca - 1) {
+      out.family = kA;  // stored at the cell's corner (ra, ca - 1)
+      out.slot = a - 1;
+    } else {
+      return false;
+    }
+    return true;
+  };
+  // First pass: every spring a grid spring, at most one per slot, and what each family needs.
   std::vector<std::uint8_t> taken[kFamilies];
   for (int f = 0; f < kFamilies; ++f) {
     std::size_t slots = 0;
     for (const GridBody& g : bodies_) slots = std::max<std::size_t>(slots, g.rows * g.cols);
     taken[f].assign(slots, 0);
   }
-  // Whether a family of a body has had a spring yet (its first gives k_all and d_all).
-  std::vector<std::array<bool, kFamilies>> seen(bodies_.size(), std::array<bool, kFamilies>{});
-  // Slots are filled body by body; `taken` is reset between bodies (springs are grouped by body).
+  std::vector<std::array<FamilyScan, kFamilies>> scan(bodies_.size());
+  // Slots are marked body by body; `taken` is reset between bodies (springs are grouped by body).
   int current_body = -1;
   for (int s = 0; s < active.size(); ++s) {
-    const int gb = body_of_node[active.i[s]];
-    if (gb < 0 || body_of_node[active.j[s]] != gb) {
+    Place at;
+    if (!place(s, at) || at.body < current_body) {  // or springs of a body not contiguous
       clear();
       return false;
     }
-    if (gb != current_body) {
-      if (gb < current_body) {  // springs of one body not contiguous: not the builder's order
-        clear();
-        return false;
-      }
+    if (at.body != current_body) {
       for (auto& t : taken) std::fill(t.begin(), t.end(), 0);
-      current_body = gb;
+      current_body = at.body;
     }
-    GridBody& g = bodies_[gb];
-    int a = active.i[s] - g.first_node, b = active.j[s] - g.first_node;
-    if (a > b) std::swap(a, b);  // the force of a spring does not depend on its orientation
-    const int ra = a / g.cols, ca = a % g.cols, rb = b / g.cols, cb = b % g.cols;
-    int family = -1, slot = -1;
-    if (rb == ra && cb == ca + 1) {
-      family = kH;
-      slot = a;
-    } else if (rb == ra + 1 && cb == ca) {
-      family = kV;
-      slot = a;
-    } else if (rb == ra + 1 && cb == ca + 1) {
-      family = kD;
-      slot = a;
-    } else if (rb == ra + 1 && cb == ca - 1) {
-      family = kA;  // stored at the cell's corner (ra, ca - 1)
-      slot = a - 1;
-    }
-    if (family < 0 || taken[family][slot]) {
+    if (taken[at.family][at.slot]) {
       clear();
       return false;
     }
-    taken[family][slot] = 1;
-    Params& p = g.family[family];
-    p.k[slot] = static_cast<float>(active.stiffness[s]);
-    p.d[slot] = static_cast<float>(active.damping[s]);
-    p.l0[slot] = active.rest_length[s];
-    if (!seen[gb][family]) {
-      seen[gb][family] = true;
-      p.k_all = p.k[slot];
-      p.d_all = p.d[slot];
-    }
-    p.uniform = p.uniform && p.k[slot] == p.k_all && p.d[slot] == p.d_all && p.l0[slot] > 0.0;
+    taken[at.family][at.slot] = 1;
+    scan[at.body][at.family].add(static_cast<float>(active.stiffness[s]),
+                                 static_cast<float>(active.damping[s]), active.rest_length[s]);
   }
-  // A family whose springs all have one stiffness and one damping (the builder's cloths) keeps
-  // those two values instead of a row-major array each: 32 of the about 190 bytes a step moved
-  // per node. Its empty slots are those with a rest length at most l0_present, so every spring
-  // of it must have l0 > 0 (and more, encode_rest_lengths).
-  for (GridBody& g : bodies_) {
-    for (Params& p : g.family) {
-      encode_rest_lengths(p);
-      if (!p.uniform) continue;
-      std::vector<float>().swap(p.k);
-      std::vector<float>().swap(p.d);
-    }
+  // Second pass: only the arrays each family needs (a uniform family keeps k_all and d_all:
+  // 32 of the about 190 bytes a step moved per node; rest lengths as offsets: 16 more), then
+  // its springs.
+  for (std::size_t gb = 0; gb < bodies_.size(); ++gb) {
+    GridBody& g = bodies_[gb];
+    for (int f = 0; f < kFamilies; ++f) scan[gb][f].allocate(g.rows * g.cols + kLanes, g.family[f]);
+  }
+  for (int s = 0; s < active.size(); ++s) {
+    Place at;
+    place(s, at);
+    FamilyScan::set(bodies_[at.body].family[at.family], at.slot,
+                    static_cast<float>(active.stiffness[s]), static_cast<float>(active.damping[s]),
+                    active.rest_length[s]);
   }
   return true;
 }
@@ -562,7 +587,9 @@ void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const P
         inv_dt, out[0].data() + 1, out[1].data() + 1, out[2].data() + 1);
   };
   const bool offset = p.l0.empty();
-  if (p.uniform && offset) {
+  if (p.none) {
+    for (int c = 0; c < 3; ++c) std::fill(out[c].begin(), out[c].end(), 0.0f);
+  } else if (p.uniform && offset) {
     row(std::true_type{}, std::true_type{});
   } else if (p.uniform) {
     row(std::true_type{}, std::false_type{});

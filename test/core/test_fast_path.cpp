@@ -211,6 +211,32 @@ TEST(FastPath, RestLengthsAndMassesOfTheirOwnAsTheDoublePath) {
   EXPECT_EQ(doubles.bytes() - offsets.bytes(), 4u * (12 * 10 + 16) * 4);
 }
 
+TEST(FastPath, SpringFamiliesASceneDoesNotDeclareCostNothing) {
+  // A cloth of edge springs only: the diagonal families have no spring, and the fast path
+  // stores and reads nothing for them (grid_kernel.h, Params::none), yet follows the double
+  // path as closely as with them.
+  const char* edges = R"(
+environment_damping: 0.5
+bodies:
+  - {name: c, type: cloth, rows: 12, cols: 10, mass: 0.1, stiffness: 300, damping: 0.02,
+     pinned: [0, 9]})";
+  World d = world(edges, false), f = world(edges, true);
+  for (World* w : {&d, &f}) ASSERT_EQ(w->step_n(300), 300);
+  const double paths = (d.state().x - f.state().x).cwiseAbs().maxCoeff();
+  // Measured: 1.6e-9 m apart, of moves up to 0.46 m.
+  std::printf("  edges only, 300 steps: fast path %.3g m from the double path, moved %.3g m\n",
+              paths, max_displacement(f));
+  EXPECT_LT(paths, 1e-7);
+  EXPECT_GT(max_displacement(f), 1e-2);
+  // Edges and shear: four families of rows x cols + 16 offsets (4 bytes each); edges: two.
+  const Model shear_cloth = model_from_yaml(kOwnCloth), edge_cloth = model_from_yaml(edges);
+  GridKernel both, edge_only;
+  ASSERT_TRUE(both.build(shear_cloth, shear_cloth.springs));
+  ASSERT_TRUE(edge_only.build(edge_cloth, edge_cloth.springs));
+  EXPECT_EQ(both.bytes(), 4u * (12 * 10 + 16) * 4);
+  EXPECT_EQ(edge_only.bytes(), 2u * (12 * 10 + 16) * 4);
+}
+
 TEST(FastPath, EnergyBoundedWithoutDamping) {
   // Energy.BoundedWithoutDamping (test_physics.cpp) on the fast path: the same free cloth
   // stretched 10 %, undamped, at 0.3 of the critical step for 120 000 steps. The float

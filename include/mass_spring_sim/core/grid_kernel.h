@@ -124,7 +124,7 @@ class GridKernel {
     std::vector<float> k, d;  // N/m, N s/m; shape rows x cols, then padding (grid_kernel.cpp)
     // Rest lengths [m] in double, so that l^2 - l0^2 keeps the small strains' bits: either
     // l0, or (l0 empty) l0_base + l0_offset, the same doubles in half the bytes where the
-    // offsets are exact as floats (encode_rest_lengths).
+    // offsets are exact as floats (FamilyScan in grid_kernel.cpp).
     std::vector<double> l0;
     std::vector<float> l0_offset;
     double l0_base = 0.0;
@@ -133,8 +133,11 @@ class GridKernel {
     bool uniform = true;
     float k_all = 0.0f, d_all = 0.0f;
     double l0_present = 0.0;
+    // The family has no spring (e.g. no shear declared): its forces are zero and nothing is
+    // stored or read for it.
+    bool none = true;
   };
-  static void encode_rest_lengths(Params& p);
+  struct FamilyScan;  // build()'s first pass over a family's springs (grid_kernel.cpp)
   // n values of a block's arena (RowBuffers).
   template <typename T>
   struct RowSpan {
