@@ -2,10 +2,10 @@
 // forces stay within stated tolerances of the double-precision general path over trajectories
 // (positions and energy), that it follows pins, grabs and cuts as the general path does, that
 // it conserves energy like the scheme should, that its results are bit-identical on any
-// thread count and any row split, that the threads' row buffers share no cache line, that the
-// blow-up checks summed on the team have the bits of diagnostics() and roll back to the state
-// of one thread, that steps allocate nothing, and that a system refusing its threads costs
-// speed, not a crash.
+// thread count and any row split, that the threads' row buffers share no cache line and their
+// arenas no page, that the blow-up checks summed on the team have the bits of diagnostics()
+// and roll back to the state of one thread, that steps allocate nothing, and that a system
+// refusing its threads costs speed, not a crash.
 #include <gtest/gtest.h>
 
 #include <sys/resource.h>
@@ -453,25 +453,34 @@ TEST(FastPath, ReportsTheThreadsItsLastStepRanOn) {
   EXPECT_EQ(w.threads_in_use(), 1);
 }
 
-TEST(FastPath, RowBuffersOwnWholeLinePairs) {
-  // The threads' row buffers (LineVector) must never share a cache line: each starts on a
-  // kLinePair boundary and owns whole pairs, so the next allocation starts past its last pair.
-  // Sizes that are not multiples of a pair (1, 33 and 145 floats: 4, 132 and 580 bytes).
-  std::vector<LineVector<float>> buffers;
-  for (int i = 0; i < 30; ++i) buffers.emplace_back(i % 3 == 0 ? 1 : i % 3 == 1 ? 33 : 145);
-  std::vector<std::pair<std::uintptr_t, std::uintptr_t>> pairs;  // [first pair, last pair]
-  for (const LineVector<float>& b : buffers) {
+// Buffers of `Vector` (floats) of sizes 1, 33 and 145 and more in turn: whether each starts on a
+// `unit` boundary and no two share a unit (the next allocation starts past its last one).
+template <typename Vector>
+void expect_whole_units(std::size_t unit, int count) {
+  std::vector<Vector> buffers;
+  for (int i = 0; i < count; ++i) buffers.emplace_back(i % 3 == 0 ? 1 : i % 3 == 1 ? 33 : 145 + i);
+  std::vector<std::pair<std::uintptr_t, std::uintptr_t>> units;  // [first unit, last unit]
+  for (const Vector& b : buffers) {
     const auto begin = reinterpret_cast<std::uintptr_t>(b.data());
     const auto last = begin + b.size() * sizeof(float) - 1;
-    EXPECT_EQ(begin % kLinePair, 0u);
-    pairs.emplace_back(begin / kLinePair, last / kLinePair);
+    EXPECT_EQ(begin % unit, 0u);
+    units.emplace_back(begin / unit, last / unit);
   }
-  for (std::size_t i = 0; i < pairs.size(); ++i) {
-    for (std::size_t j = i + 1; j < pairs.size(); ++j) {
-      const bool overlap = pairs[i].first <= pairs[j].second && pairs[j].first <= pairs[i].second;
-      EXPECT_FALSE(overlap) << "buffers " << i << " and " << j << " share a line pair";
+  for (std::size_t i = 0; i < units.size(); ++i) {
+    for (std::size_t j = i + 1; j < units.size(); ++j) {
+      const bool overlap = units[i].first <= units[j].second && units[j].first <= units[i].second;
+      EXPECT_FALSE(overlap) << "buffers " << i << " and " << j << " share a unit of " << unit;
     }
   }
+}
+
+TEST(FastPath, RowBuffersOwnWholeLinePairsAndPages) {
+  // Buffers that different threads write must never share a cache line: a LineVector starts on
+  // a kLinePair boundary and owns whole pairs; the row buffers' arenas (PageVector) own whole
+  // pages, so that no thread's prefetcher runs into another's. Sizes that are not multiples of
+  // a pair (1, 33 and 145 floats and up: 4, 132 and 580 bytes and up).
+  expect_whole_units<LineVector<float>>(kLinePair, 30);
+  expect_whole_units<PageVector<float>>(kPage, 12);
 }
 
 // 70 x 70 nodes: 3 node chunks and 10 spring chunks of the energy sums (forces.h, kEnergyChunk),

@@ -149,15 +149,16 @@ class GridKernel {
   };
   // Row buffers of one block of rows (one per thread): node rows as structure of arrays, the
   // spring forces of the current row and of the row above, each padded by one slot at each end.
-  // All of them lie one after the other in one arena of whole 128-byte line pairs (LineVector),
-  // so that no line holds data of two blocks (see LineAllocator), each on its own line pairs
-  // and at a distance from the next that is an odd number of line pairs. The loops read and
+  // All of them lie one after the other in one arena of whole 4 kB pages (PageVector), so that
+  // no line holds data of two blocks and no prefetch runs from one block's arena into another's
+  // (line_vector.h), each on its own line pairs and at a distance from the next that is an odd
+  // number of line pairs. The loops read and
   // write up to 18 of them at once; as separate allocations (2 kB apart for the 128^2 cloth)
   // every other one started at the same address modulo 4 kB. Measured on the 128^2 cloth, two
   // threads: in one period the worker's rows took 1.05 us each with separate allocations and
   // 0.71 us with the arena (runs alternated); in others the two layouts gave the same times.
   struct alignas(kLinePair) RowBuffers {
-    LineVector<double> arena;
+    PageVector<double> arena;
     // Each padded past cols to whole vectors (grid_kernel.cpp, kLanes).
     RowSpan<double> x[3][3];  // [slot][component]: x, y, z of a node row [m], cols
     RowSpan<float> w[3][3];   // [slot][component]: x - x_prev of that row [m], cols

@@ -12,31 +12,44 @@ namespace mass_spring_sim {
 // adjacent-line prefetcher's partner).
 constexpr std::size_t kLinePair = 128;
 
-// Gives every buffer whole, kLinePair-aligned line pairs. Blocks on different threads write
-// their row buffers at every row; with plain vectors the heap put the end of one block's buffer
-// (or the thread team's flags, which the other thread spins on) in the same line as the start of
-// another's. That line went back and forth between the cores: each half of the 128^2 cloth took
-// about 2x as long as alone, and two threads were no faster than one (measured 110-125 us
-// against 127-135 us a step).
-template <typename T>
-struct LineAllocator {
+// Gives every buffer whole, aligned units of kAlign bytes: line pairs (LineVector) or pages
+// (PageVector). Blocks on different threads write their row buffers at every row; with plain
+// vectors the heap put the end of one block's buffer (or the thread team's flags, which the
+// other thread spins on) in the same line as the start of another's. That line went back and
+// forth between the cores: each half of the 128^2 cloth took about 2x as long as alone, and two
+// threads were no faster than one (measured 110-125 us against 127-135 us a step).
+template <typename T, std::size_t kAlign>
+struct AlignedAllocator {
   using value_type = T;
-  LineAllocator() = default;
   template <typename U>
-  LineAllocator(const LineAllocator<U>&) noexcept {}  // NOLINT: rebinding is implicit
+  struct rebind {
+    using other = AlignedAllocator<U, kAlign>;
+  };
+  AlignedAllocator() = default;
+  template <typename U>
+  AlignedAllocator(const AlignedAllocator<U, kAlign>&) noexcept {}  // NOLINT: implicit rebind
   T* allocate(std::size_t n) {
-    const std::size_t bytes = (n * sizeof(T) + kLinePair - 1) / kLinePair * kLinePair;
-    return static_cast<T*>(::operator new(bytes, std::align_val_t{kLinePair}));
+    const std::size_t bytes = (n * sizeof(T) + kAlign - 1) / kAlign * kAlign;
+    return static_cast<T*>(::operator new(bytes, std::align_val_t{kAlign}));
   }
-  void deallocate(T* p, std::size_t) noexcept {
-    ::operator delete(p, std::align_val_t{kLinePair});
-  }
+  void deallocate(T* p, std::size_t) noexcept { ::operator delete(p, std::align_val_t{kAlign}); }
   template <typename U>
-  bool operator==(const LineAllocator<U>&) const noexcept { return true; }
+  bool operator==(const AlignedAllocator<U, kAlign>&) const noexcept { return true; }
   template <typename U>
-  bool operator!=(const LineAllocator<U>&) const noexcept { return false; }
+  bool operator!=(const AlignedAllocator<U, kAlign>&) const noexcept { return false; }
 };
 template <typename T>
+using LineAllocator = AlignedAllocator<T, kLinePair>;
+template <typename T>
 using LineVector = std::vector<T, LineAllocator<T>>;
+
+// Bytes of a page: the hardware prefetchers do not cross one.
+constexpr std::size_t kPage = 4096;
+// Whole pages: a thread that streams to the end of its buffer then prefetches nothing of
+// another thread's. With the two threads' row buffers in line pairs side by side (the heap put
+// the second 128 bytes past the end of the first), two threads stepped the 128^2 cloth 12-16 %
+// slower (51-53 against 44-45 us a step, alternated runs) than with them a megabyte apart.
+template <typename T>
+using PageVector = std::vector<T, AlignedAllocator<T, kPage>>;
 
 }  // namespace mass_spring_sim
