@@ -422,41 +422,12 @@ void GridKernel::make_blocks(int threads) {
   flags_ = std::make_unique<BlockFlags[]>(blocks_.size());
   team_steps_ = 0;
   for (std::size_t i = 0; i < blocks_.size(); ++i) {
-    const int cols = bodies_[blocks_[i].body].cols;
-    RowBuffers& buf = buffers_[i];
-    // The buffers one after the other in one zeroed arena, each at an odd number of line pairs
-    // from the next (RowBuffers in grid_kernel.h): consecutive ones then start at distinct
-    // addresses modulo 4 kB, up to 32 of them.
-    const auto stride = [](std::size_t values, std::size_t size) {
-      std::size_t pairs = (values * size + kLinePair - 1) / kLinePair;
-      if (pairs % 2 == 0) ++pairs;
-      return pairs * kLinePair;
-    };
-    const std::size_t xs = stride(padded(cols), sizeof(double));
-    const std::size_t fs = stride(padded(cols), sizeof(float));
-    const std::size_t as = stride(3 * cols, sizeof(double));
-    const std::size_t bytes = 9 * xs + (9 + 12 + 9) * fs + as;
-    buf.arena.assign(bytes / sizeof(double), 0.0);
-    char* next = reinterpret_cast<char*>(buf.arena.data());
-    const auto carve = [&next](auto& span, std::size_t values, std::size_t step) {
-      using T = std::remove_reference_t<decltype(*span.p)>;
-      span.p = reinterpret_cast<T*>(next);
-      span.n = static_cast<int>(values);
-      next += step;
-    };
-    for (auto& slot : buf.x)
-      for (auto& c : slot) carve(c, padded(cols), xs);
-    for (auto& slot : buf.w)
-      for (auto& c : slot) carve(c, padded(cols), fs);
-    // Entry c + 1 holds column c. Entry 0 stays zero; entry cols of H, D and A (whose last
-    // column has no spring) is the zero force of an empty slot; entries past cols are the
-    // padding of whole vectors (kLanes), never read.
-    for (auto& f : buf.cur)
-      for (auto& c : f) carve(c, padded(cols), fs);
-    for (auto& f : buf.prev)
-      for (auto& c : f) carve(c, padded(cols), fs);
-    carve(buf.accel, 3 * cols, as);
+    size_row_buffers(bodies_[blocks_[i].body].cols, buffers_[i]);
   }
+  for (GridBody& g : bodies_) {
+    g.wave_levels = g.rows * g.cols >= kWaveNodes ? kWaveLevels : 1;
+  }
+  size_wave_buffers();
   blocks_threads_ = threads;
   if (threads != balance_.threads()) balance_.reset(threads);
   split_rows();
@@ -474,6 +445,64 @@ void GridKernel::make_blocks(int threads) {
       }
     }
   }
+}
+
+void GridKernel::set_wave_levels(int levels) {
+  for (GridBody& g : bodies_) g.wave_levels = std::max(1, std::min(levels, kMaxWaveLevels));
+  size_wave_buffers();
+}
+
+void GridKernel::size_wave_buffers() {
+  int total = 0;
+  bool waves = false;
+  for (GridBody& g : bodies_) {
+    g.wave_first = total;
+    total += g.wave_levels;
+    waves = waves || g.wave_levels > 1;
+  }
+  wave_buffers_.clear();
+  if (!waves) return;
+  wave_buffers_.resize(static_cast<std::size_t>(total));
+  for (const GridBody& g : bodies_) {
+    for (int level = 0; level < g.wave_levels; ++level) {
+      size_row_buffers(g.cols, wave_buffers_[g.wave_first + level]);
+    }
+  }
+}
+
+void GridKernel::size_row_buffers(int cols, RowBuffers& buf) {
+  // The buffers one after the other in one zeroed arena, each at an odd number of line pairs
+  // from the next (RowBuffers in grid_kernel.h): consecutive ones then start at distinct
+  // addresses modulo 4 kB, up to 32 of them.
+  const auto stride = [](std::size_t values, std::size_t size) {
+    std::size_t pairs = (values * size + kLinePair - 1) / kLinePair;
+    if (pairs % 2 == 0) ++pairs;
+    return pairs * kLinePair;
+  };
+  const std::size_t xs = stride(padded(cols), sizeof(double));
+  const std::size_t fs = stride(padded(cols), sizeof(float));
+  const std::size_t as = stride(3 * cols, sizeof(double));
+  const std::size_t bytes = 9 * xs + (9 + 12 + 9) * fs + as;
+  buf.arena.assign(bytes / sizeof(double), 0.0);
+  char* next = reinterpret_cast<char*>(buf.arena.data());
+  const auto carve = [&next](auto& span, std::size_t values, std::size_t step) {
+    using T = std::remove_reference_t<decltype(*span.p)>;
+    span.p = reinterpret_cast<T*>(next);
+    span.n = static_cast<int>(values);
+    next += step;
+  };
+  for (auto& slot : buf.x)
+    for (auto& c : slot) carve(c, padded(cols), xs);
+  for (auto& slot : buf.w)
+    for (auto& c : slot) carve(c, padded(cols), fs);
+  // Entry c + 1 holds column c. Entry 0 stays zero; entry cols of H, D and A (whose last
+  // column has no spring) is the zero force of an empty slot; entries past cols are the
+  // padding of whole vectors (kLanes), never read.
+  for (auto& f : buf.cur)
+    for (auto& c : f) carve(c, padded(cols), fs);
+  for (auto& f : buf.prev)
+    for (auto& c : f) carve(c, padded(cols), fs);
+  carve(buf.accel, 3 * cols, as);
 }
 
 static_assert(RowBalance::kMaxThreads == kMaxThreads, "a share for every thread of a step");
@@ -538,6 +567,7 @@ std::size_t GridKernel::bytes() const {
     }
   }
   for (const RowBuffers& buf : buffers_) n += buf.arena.size() * sizeof(double);
+  for (const RowBuffers& buf : wave_buffers_) n += buf.arena.size() * sizeof(double);
   return n;
 }
 
@@ -655,11 +685,18 @@ void wait_for(const std::atomic<std::uint64_t>* flag, std::uint64_t step) {
 bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const Block& b,
                              RowBuffers& buf, double* x, double* xp, double* v,
                              const Neighbours& wait) const {
+  int cur = b.first_slot;
+  return sweep_rows(model, k, b, buf, x, xp, v, wait, b.row_begin, b.row_end, cur);
+}
+
+bool GridKernel::sweep_rows(const Model& model, const StepConstants& k, const Block& b,
+                            RowBuffers& buf, double* x, double* xp, double* v,
+                            const Neighbours& wait, int row_begin, int row_end,
+                            int& cur) const {
   const GridBody& g = bodies_[b.body];
   const int C = g.cols;
   int finite = 1;
-  int cur = b.first_slot;
-  for (int r = b.row_begin; r < b.row_end; ++r) {
+  for (int r = row_begin; r < row_end; ++r) {
     // Row r + 1 into the free slot (slots 0 and 1 alternate; slot 2 holds the tail row, read
     // by prepare_block because the next block updates it).
     int next = -1;
@@ -759,6 +796,48 @@ bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const B
   return finite != 0;
 }
 
+int GridKernel::run_waves(const Model& model, const StepConstants& k, double* x, double* xp,
+                          double* v, int n, const Prescribe& prescribe) {
+  // Each body on its own (no spring joins two): its wave_levels steps at a time, step s0 + L
+  // sweeping row pos - L at position pos, in the order L = 0, 1, ... Row r of step s0 + L reads
+  // row r + 1 as step s0 + L - 1 left it (updated just before, at the same position) and
+  // overwrites row r, which step s0 + L - 1 no longer needs (it keeps what it read of a row in
+  // its own row buffers). Every row of every step is computed from the same inputs by the same
+  // code as in single steps: the same bits.
+  int finite_steps = n;
+  for (int gb = 0; gb < static_cast<int>(bodies_.size()); ++gb) {
+    const GridBody& g = bodies_[gb];
+    Block whole;
+    whole.body = gb;
+    whole.row_begin = 0;
+    whole.row_end = g.rows;
+    int cur[kMaxWaveLevels] = {};
+    for (int s0 = 0; s0 < n; s0 += g.wave_levels) {
+      const int levels = std::min(g.wave_levels, n - s0);
+      for (int pos = 0; pos < g.rows + levels - 1; ++pos) {
+        for (int level = 0; level < levels; ++level) {
+          const int r = pos - level;
+          if (r < 0 || r >= g.rows) continue;
+          RowBuffers& buf = wave_buffers_[g.wave_first + level];
+          if (r == 0) {
+            prepare_block(whole, k, buf, x, xp);
+            cur[level] = whole.first_slot;
+          }
+          const int step = s0 + level;
+          const bool finite = sweep_rows(model, k, whole, buf, x, xp, step + 1 == n ? v : nullptr,
+                                         {}, r, r + 1, cur[level]);
+          if (!finite) finite_steps = std::min(finite_steps, step);
+          if (prescribe.fn) {
+            prescribe.fn(prescribe.context, g.first_node + r * g.cols,
+                         g.first_node + (r + 1) * g.cols);
+          }
+        }
+      }
+    }
+  }
+  return finite_steps;
+}
+
 bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
                       Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v) {
   return step_n(model, params, x, x_prev, v, 1, Prescribe()) == 1;
@@ -785,6 +864,9 @@ int GridKernel::step_n(const Model& model, const StepParams& params, Eigen::Matr
   const int nb = static_cast<int>(blocks_.size());
   // `n` steps on the team or on this thread; returns the steps before the first non-finite one.
   const auto run = [&](bool team, int n) {
+    if (!team && n > 1 && !wave_buffers_.empty()) {
+      return run_waves(model, k, px, pp, pv, n, prescribe);
+    }
     for (RowBuffers& buf : buffers_) buf.finite_steps = n;
     if (!team) {
       for (int j = 0; j < n; ++j) {

@@ -348,8 +348,15 @@ TEST(FastPath, BitIdenticalOnAnyRowSplit) {
 
 // The world of BatchesAreTheBitsOfSingleSteps after its scripted run: a cut, a grab of a node
 // in the last rows, a pin moved, the grab moved; stepped one step() at a time or in step_n.
-World scripted_run(int threads, bool batches) {
-  World w(model_from_yaml(kHangingCloth));
+// kHangingCloth at 128 x 128 nodes: a body whose batches on one thread sweep several steps
+// together (GridKernel::run_waves).
+const char* kWaveCloth = R"(
+bodies:
+  - {name: c, type: cloth, rows: 128, cols: 128, size: [1, 1], origin: [0, 0, 1], mass: 0.2,
+     stiffness: 500, damping: 0.05, shear: {stiffness: 500, damping: 0.05}, pinned: [0, 127]})";
+
+World scripted_run(const char* scene, int threads, bool batches) {
+  World w(model_from_yaml(scene));
   EXPECT_TRUE(w.set_threads(threads));
   EXPECT_TRUE(w.fast_path_active());
   const auto advance = [&](int n) {
@@ -373,22 +380,114 @@ World scripted_run(int threads, bool batches) {
 TEST(FastPath, BatchesAreTheBitsOfSingleSteps) {
   // World::step_n runs the steps up to each blow-up check as one phase of the team
   // (GridKernel::step_n): the threads wait for their neighbours' rows only, and each puts the
-  // prescribed nodes of its rows at their targets after each step. The same bits as one step()
-  // at a time on one thread, on 1, 2 and 3 threads, with pins, grabs and cuts.
-  const World reference = scripted_run(1, false);
-  EXPECT_GT(max_displacement(reference), 0.01);  // it moved
-  for (int threads : {1, 2, 3}) {
-    for (bool batches : {false, true}) {
-      const World w = scripted_run(threads, batches);
-      EXPECT_EQ(w.state().step, 300) << threads << batches;
-      EXPECT_EQ(w.state().time_s, reference.state().time_s) << threads << batches;
-      EXPECT_EQ(w.state().x, reference.state().x) << threads << batches;
-      EXPECT_EQ(w.state().x_prev, reference.state().x_prev) << threads << batches;
-      EXPECT_EQ(w.state().v, reference.state().v) << threads << batches;
-      EXPECT_EQ(w.state_hash(), reference.state_hash()) << threads << batches;
-      EXPECT_EQ(w.instability_events(), 0);
+  // prescribed nodes of its rows at their targets after each step; on one thread, a body of
+  // 128^2 nodes sweeps several steps together (run_waves). The same bits as one step() at a
+  // time on one thread, on 1, 2 and 3 threads, with pins, grabs and cuts.
+  for (const char* scene : {kHangingCloth, kWaveCloth}) {
+    const World reference = scripted_run(scene, 1, false);
+    EXPECT_GT(max_displacement(reference), 0.01);  // it moved
+    for (int threads : {1, 2, 3}) {
+      for (bool batches : {false, true}) {
+        const World w = scripted_run(scene, threads, batches);
+        EXPECT_EQ(w.state().step, 300) << threads << batches;
+        EXPECT_EQ(w.state().time_s, reference.state().time_s) << threads << batches;
+        EXPECT_EQ(w.state().x, reference.state().x) << threads << batches;
+        EXPECT_EQ(w.state().x_prev, reference.state().x_prev) << threads << batches;
+        EXPECT_EQ(w.state().v, reference.state().v) << threads << batches;
+        EXPECT_EQ(w.state_hash(), reference.state_hash()) << threads << batches;
+        EXPECT_EQ(w.instability_events(), 0);
+      }
     }
   }
+}
+
+// Pins for GridKernel::step_n: puts `nodes` at `at` after each step (a Prescribe).
+struct TestPins {
+  double* x = nullptr;
+  std::vector<int> nodes;
+  std::vector<Eigen::Vector3d> at;
+  GridKernel::Prescribe prescribe() {
+    GridKernel::Prescribe p;
+    p.context = this;
+    p.fn = [](void* c, int begin, int end) {
+      TestPins& pins = *static_cast<TestPins*>(c);
+      for (std::size_t i = 0; i < pins.nodes.size(); ++i) {
+        const int n = pins.nodes[i];
+        if (n < begin || n >= end) continue;
+        for (int d = 0; d < 3; ++d) pins.x[3 * n + d] = pins.at[i][d];
+      }
+    };
+    return p;
+  }
+};
+
+TEST(FastPath, WavesOfStepsAreTheBitsOfSingleSteps) {
+  // A batch on one thread sweeps several steps of a large body together, in one pass over its
+  // rows (GridKernel::run_waves). On a small cloth with waves forced, 2 to 8 steps a wave, in
+  // batches of 37 steps (not a multiple of any): the same bits as single steps, with pins put
+  // at their targets after each step (one moved off its place) and springs cut out.
+  World w(model_from_yaml(kBlockCloth));
+  int removed = 0;
+  ASSERT_TRUE(w.cut("c", {200}, &removed));
+  ASSERT_TRUE(w.fast_path_active());
+  StepParams params;
+  params.dt_s = w.time_step_s();
+  params.environment_damping_per_s = 0.1;
+  params.spring_damping = true;
+  params.threads = 1;
+  const auto run = [&](int levels, int batch, Eigen::Matrix3Xd& x, Eigen::Matrix3Xd& p,
+                       Eigen::Matrix3Xd& v) {
+    x = w.state().x;
+    p = w.state().x_prev;
+    v = w.state().v;
+    TestPins pins;
+    pins.x = x.data();
+    pins.nodes = {0, 16};
+    pins.at = {x.col(0) + Eigen::Vector3d(0.01, 0.0, 0.02), x.col(16)};
+    GridKernel kernel;
+    EXPECT_TRUE(kernel.build(w.model(), w.active_springs()));
+    kernel.make_blocks(1);
+    EXPECT_EQ(kernel.wave_levels(0), 1);  // 23 x 17 nodes: below the size of its own choice
+    kernel.set_wave_levels(levels);
+    EXPECT_EQ(kernel.wave_levels(0), levels);
+    for (int done = 0; done < 148; done += batch) {
+      EXPECT_EQ(kernel.step_n(w.model(), params, x, p, v, batch, pins.prescribe()), batch);
+    }
+  };
+  Eigen::Matrix3Xd x1, p1, v1;
+  run(1, 1, x1, p1, v1);
+  EXPECT_GT((x1 - w.state().x).cwiseAbs().maxCoeff(), 1e-3);  // it moved
+  for (int levels : {2, 3, 4, 8}) {
+    Eigen::Matrix3Xd x, p, v;
+    run(levels, 37, x, p, v);
+    EXPECT_EQ(x, x1) << levels;
+    EXPECT_EQ(p, p1) << levels;
+    EXPECT_EQ(v, v1) << levels;
+  }
+  // The first non-finite step of a batch in waves, as single steps find it: a step a million
+  // times the critical one overflows within a few steps.
+  params.dt_s = 1e6 * w.critical_time_step_s();
+  const auto first_bad = [&](int levels, bool batch) {
+    Eigen::Matrix3Xd x = w.state().x, p = w.state().x_prev, v = w.state().v;
+    GridKernel kernel;
+    EXPECT_TRUE(kernel.build(w.model(), w.active_springs()));
+    kernel.make_blocks(1);
+    kernel.set_wave_levels(levels);
+    if (batch) return kernel.step_n(w.model(), params, x, p, v, 64, GridKernel::Prescribe());
+    int good = 0;
+    while (good < 64 && kernel.step(w.model(), params, x, p, v)) ++good;
+    return good;
+  };
+  const int good = first_bad(1, false);
+  ASSERT_GT(good, 1);
+  ASSERT_LT(good, 64);
+  for (int levels : {3, 4}) EXPECT_EQ(first_bad(levels, true), good) << levels;
+  // The size rule: a 128^2 cloth sweeps 4 steps together, the 23 x 17 one 1 (above).
+  const Model big = model_from_yaml(kWaveCloth);
+  GridKernel kernel;
+  ASSERT_TRUE(kernel.build(big, big.springs));
+  kernel.make_blocks(1);
+  EXPECT_EQ(kernel.wave_levels(0), 4);
 }
 
 TEST(FastPath, ABatchReportsItsFirstNonFiniteStepAsSingleStepsDo) {

@@ -25,6 +25,12 @@
 //   positions stay double. Each force keeps a relative error ~1e-7 of itself; what that does to
 //   a trajectory is measured against the double path in test_fast_path.cpp and in
 //   docs/benchmarks.md.
+// - Waves (one thread, bodies of kWaveNodes nodes and more): a batch sweeps kWaveLevels steps
+//   in one pass over the rows, step s0 + L one row behind step s0 + L - 1, each with its own
+//   row buffers (run_waves). A row is then read from memory once per wave instead of once per
+//   step: on the 256^2 and 512^2 cloths, whose state outgrows the caches, one thread stepped
+//   20-30 % faster in alternated runs; below 128^2 (in cache anyway) waves were slower. The
+//   same bits as single steps.
 // - Threads: rows are split into contiguous blocks, one per thread, sized by the threads'
 //   measured speeds (RowBalance in thread_choice.h); each block first takes what it needs from
 //   its neighbours' rows (copies of the boundary rows, the springs across the boundary), then
@@ -174,6 +180,8 @@ class GridKernel {
     // per-node mass, 8 bytes a node.
     bool uniform_mass = false;
     double inv_mass_all = 0.0;
+    // Steps a batch on one thread sweeps together (run_waves), and their first row buffers.
+    int wave_levels = 1, wave_first = 0;
   };
   struct Block {
     int body = 0, row_begin = 0, row_end = 0;
@@ -202,6 +210,17 @@ class GridKernel {
   // v == nullptr: positions only, v left as it was (a step of a batch before its last).
   bool sweep_block(const Model& model, const StepConstants& k, const Block& b, RowBuffers& buf,
                    double* x, double* xp, double* v, const Neighbours& wait) const;
+  // Rows [row_begin, row_end) of block b's sweep; `cur` is the slot of row row_begin, and the
+  // slot of row row_end on return.
+  bool sweep_rows(const Model& model, const StepConstants& k, const Block& b, RowBuffers& buf,
+                  double* x, double* xp, double* v, const Neighbours& wait, int row_begin,
+                  int row_end, int& cur) const;
+  // n steps of every body on this thread, the body's wave_levels at a time in one pass over
+  // the rows (grid_kernel.cpp); returns the steps before the first non-finite one.
+  int run_waves(const Model& model, const StepConstants& k, double* x, double* xp, double* v,
+                int n, const Prescribe& prescribe);
+  static void size_row_buffers(int cols, RowBuffers& buf);
+  void size_wave_buffers();
   void load_row(const GridBody& g, int r, const double* x, const double* xp, bool damping,
                 RowBuffers& buf, int slot) const;
   // Forces of the springs V, D, A between rows r and r + 1 (slots of their node rows) into
@@ -212,6 +231,10 @@ class GridKernel {
   std::vector<GridBody> bodies_;
   std::vector<Block> blocks_;
   std::vector<RowBuffers> buffers_;   // one per block
+  // Steps of a batch on one thread swept together (run_waves) on a body of at least kWaveNodes
+  // nodes, and their row buffers: step L of a wave of body g at g.wave_first + L.
+  static constexpr int kWaveLevels = 4, kMaxWaveLevels = 8, kWaveNodes = 128 * 128;
+  std::vector<RowBuffers> wave_buffers_;
   // Per block, on a line pair of its own (written by the block's thread only): the team step
   // whose prepare_block it has finished (its reads of the neighbours' rows), and the last team
   // step whose rows (prescribed nodes included) it has updated. A neighbour updates the rows
@@ -243,6 +266,10 @@ class GridKernel {
     split_rows();
   }
   std::pair<int, int> block_rows(int t) const;
+  // For the tests: the steps a batch on one thread sweeps together, on every body (1 to
+  // kMaxWaveLevels; make_blocks chooses by the body's size), and body b's.
+  void set_wave_levels(int levels);
+  int wave_levels(int body) const { return bodies_[body].wave_levels; }
 };
 
 }  // namespace mass_spring_sim
