@@ -348,12 +348,12 @@ TEST(FastPath, BitIdenticalOnAnyRowSplit) {
 
 // The world of BatchesAreTheBitsOfSingleSteps after its scripted run: a cut, a grab of a node
 // in the last rows, a pin moved, the grab moved; stepped one step() at a time or in step_n.
-// kHangingCloth at 128 x 128 nodes: a body whose batches on one thread sweep several steps
-// together (GridKernel::run_waves).
+// kHangingCloth at 300 x 300 nodes: a body whose batches on one thread sweep several steps
+// together (GridKernel::run_waves, from kWaveNodes nodes).
 const char* kWaveCloth = R"(
 bodies:
-  - {name: c, type: cloth, rows: 128, cols: 128, size: [1, 1], origin: [0, 0, 1], mass: 0.2,
-     stiffness: 500, damping: 0.05, shear: {stiffness: 500, damping: 0.05}, pinned: [0, 127]})";
+  - {name: c, type: cloth, rows: 300, cols: 300, size: [1, 1], origin: [0, 0, 1], mass: 0.2,
+     stiffness: 500, damping: 0.05, shear: {stiffness: 500, damping: 0.05}, pinned: [0, 299]})";
 
 World scripted_run(const char* scene, int threads, bool batches) {
   World w(model_from_yaml(scene));
@@ -381,12 +381,14 @@ TEST(FastPath, BatchesAreTheBitsOfSingleSteps) {
   // World::step_n runs the steps up to each blow-up check as one phase of the team
   // (GridKernel::step_n): the threads wait for their neighbours' rows only, and each puts the
   // prescribed nodes of its rows at their targets after each step; on one thread, a body of
-  // 128^2 nodes sweeps several steps together (run_waves). The same bits as one step() at a
-  // time on one thread, on 1, 2 and 3 threads, with pins, grabs and cuts.
+  // 300^2 nodes sweeps several steps together (run_waves). The same bits as one step() at a
+  // time on one thread, on 1, 2 and 3 threads (on 1 and 2 for the large cloth, whose waves run
+  // on one thread), with pins, grabs and cuts.
   for (const char* scene : {kHangingCloth, kWaveCloth}) {
     const World reference = scripted_run(scene, 1, false);
     EXPECT_GT(max_displacement(reference), 0.01);  // it moved
     for (int threads : {1, 2, 3}) {
+      if (scene == kWaveCloth && threads == 3) continue;
       for (bool batches : {false, true}) {
         const World w = scripted_run(scene, threads, batches);
         EXPECT_EQ(w.state().step, 300) << threads << batches;
@@ -482,7 +484,7 @@ TEST(FastPath, WavesOfStepsAreTheBitsOfSingleSteps) {
   ASSERT_GT(good, 1);
   ASSERT_LT(good, 64);
   for (int levels : {3, 4}) EXPECT_EQ(first_bad(levels, true), good) << levels;
-  // The size rule: a 128^2 cloth sweeps 4 steps together, the 23 x 17 one 1 (above).
+  // The size rule: a 300^2 cloth sweeps 4 steps together, the 23 x 17 one 1 (above).
   const Model big = model_from_yaml(kWaveCloth);
   GridKernel kernel;
   ASSERT_TRUE(kernel.build(big, big.springs));

@@ -28,9 +28,9 @@
 // - Waves (one thread, bodies of kWaveNodes nodes and more): a batch sweeps kWaveLevels steps
 //   in one pass over the rows, step s0 + L one row behind step s0 + L - 1, each with its own
 //   row buffers (run_waves). A row is then read from memory once per wave instead of once per
-//   step: on the 256^2 and 512^2 cloths, whose state outgrows the caches, one thread stepped
-//   20-30 % faster in alternated runs; below 128^2 (in cache anyway) waves were slower. The
-//   same bits as single steps.
+//   step. Alternated runs pinned to one vCPU: the 512^2 cloth (17 MB of state) stepped 27-35 %
+//   faster, 362^2 3-4 %; 256^2 (4 MB) -5 to +4 %, 128^2 2-8 % slower (in cache anyway, and
+//   four sets of row buffers crowd the L1). The same bits as single steps.
 // - Threads: rows are split into contiguous blocks, one per thread, sized by the threads'
 //   measured speeds (RowBalance in thread_choice.h); each block first takes what it needs from
 //   its neighbours' rows (copies of the boundary rows, the springs across the boundary), then
@@ -233,7 +233,7 @@ class GridKernel {
   std::vector<RowBuffers> buffers_;   // one per block
   // Steps of a batch on one thread swept together (run_waves) on a body of at least kWaveNodes
   // nodes, and their row buffers: step L of a wave of body g at g.wave_first + L.
-  static constexpr int kWaveLevels = 4, kMaxWaveLevels = 8, kWaveNodes = 128 * 128;
+  static constexpr int kWaveLevels = 4, kMaxWaveLevels = 8, kWaveNodes = 300 * 300;
   std::vector<RowBuffers> wave_buffers_;
   // Per block, on a line pair of its own (written by the block's thread only): the team step
   // whose prepare_block it has finished (its reads of the neighbours' rows), and the last team
