@@ -389,7 +389,7 @@ bool GridKernel::build(const Model& model, const Springs& active) {
                                  static_cast<float>(active.damping[s]), active.rest_length[s]);
   }
   // Second pass: only the arrays each family needs (a uniform family keeps k_all and d_all:
-  // 32 of the about 190 bytes a step moved per node; rest lengths as offsets: 16 more), then
+  // 32 of the 168 bytes a step moved per node then; rest lengths as offsets: 16 more), then
   // its springs.
   for (std::size_t gb = 0; gb < bodies_.size(); ++gb) {
     GridBody& g = bodies_[gb];

@@ -105,8 +105,7 @@ class GridKernel {
   // finite before the first that did not (`steps` if all did); it runs all `steps` either way.
   // v is written by the batch's last step only (the prescribed nodes' by `prescribe` at every
   // step): no step reads it, and its 24 bytes a node (written, so also read for ownership) were
-  // about a sixth of the bytes a step moved per node when this was written (about 190 read and
-  // written besides; 112 since, see above).
+  // written besides the 168 bytes a step then moved per node (112 since, see above).
   int step_n(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
              Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v, int steps,
              const Prescribe& prescribe);
@@ -158,9 +157,9 @@ class GridKernel {
   // All of them lie one after the other in one arena of whole 4 kB pages (PageVector), so that
   // no line holds data of two blocks and no prefetch runs from one block's arena into another's
   // (line_vector.h), each on its own line pairs and at a distance from the next that is an odd
-  // number of line pairs. The loops read and
-  // write up to 18 of them at once; as separate allocations (2 kB apart for the 128^2 cloth)
-  // every other one started at the same address modulo 4 kB. Measured on the 128^2 cloth, two
+  // number of line pairs. The loops read and write up to 18 of them at once; as separate
+  // allocations (2 kB apart for the 128^2 cloth) every other one started at the same address
+  // modulo 4 kB. Measured on the 128^2 cloth, two
   // threads: in one period the worker's rows took 1.05 us each with separate allocations and
   // 0.71 us with the arena (runs alternated); in others the two layouts gave the same times.
   struct alignas(kLinePair) RowBuffers {
