@@ -492,6 +492,91 @@ TEST(FastPath, WavesOfStepsAreTheBitsOfSingleSteps) {
   EXPECT_EQ(kernel.wave_levels(0), 4);
 }
 
+TEST(FastPath, TeamWavesAreTheBitsOfSingleSteps) {
+  // On two threads, a body sweeps in waves too (GridKernel::run_team_waves): the upper block
+  // down, the lower block up, each reading the other's row beside their boundary at the end of
+  // every pass. Waves forced on the small cloth, 1 to 8 steps a pass (1: single steps with the
+  // lower block going up), batches of 37, boundaries anywhere (blocks of one row included), a
+  // pin moved, springs cut: the same bits as single steps on one thread.
+  World w(model_from_yaml(kBlockCloth));
+  int removed = 0;
+  ASSERT_TRUE(w.cut("c", {200}, &removed));
+  ASSERT_TRUE(w.fast_path_active());
+  StepParams params;
+  params.dt_s = w.time_step_s();
+  params.environment_damping_per_s = 0.1;
+  params.spring_damping = true;
+  const auto run = [&](int threads, int levels, const double* shares, int batch,
+                       Eigen::Matrix3Xd& x, Eigen::Matrix3Xd& p, Eigen::Matrix3Xd& v) {
+    x = w.state().x;
+    p = w.state().x_prev;
+    v = w.state().v;
+    TestPins pins;
+    pins.x = x.data();
+    pins.nodes = {0, 16, 390};  // 390: the last row, in the lower block
+    pins.at = {x.col(0) + Eigen::Vector3d(0.01, 0.0, 0.02), x.col(16),
+               x.col(390) + Eigen::Vector3d(0.0, 0.02, 0.0)};
+    GridKernel kernel;
+    EXPECT_TRUE(kernel.build(w.model(), w.active_springs()));
+    kernel.make_blocks(threads);
+    EXPECT_FALSE(kernel.team_waves());  // 23 x 17 nodes: no waves of their own choice
+    kernel.set_wave_levels(levels);
+    EXPECT_EQ(kernel.team_waves(), threads == 2 && levels > 1);
+    if (shares != nullptr) kernel.set_row_shares(shares);
+    StepParams with = params;
+    with.threads = threads;
+    int team_batches = 0;
+    for (int done = 0; done < 148; done += batch) {
+      EXPECT_EQ(kernel.step_n(w.model(), with, x, p, v, batch, pins.prescribe()), batch);
+      team_batches += kernel.last_step_threads() == threads;
+    }
+    return team_batches;
+  };
+  Eigen::Matrix3Xd x1, p1, v1;
+  run(1, 1, nullptr, 1, x1, p1, v1);
+  EXPECT_GT((x1 - w.state().x).cwiseAbs().maxCoeff(), 1e-3);  // it moved
+  // 23 rows: 12 + 11, 5 + 18, 22 + 1, 1 + 22.
+  const double even[2] = {0.5, 0.5}, lopsided[2] = {0.2, 0.8}, low_thin[2] = {0.999, 0.001},
+               high_thin[2] = {0.001, 0.999};
+  for (int levels : {2, 4, 8}) {
+    for (const double* shares : {even, lopsided, low_thin, high_thin}) {
+      Eigen::Matrix3Xd x, p, v;
+      // Every batch on the team: ThreadChoice's first trial of one thread comes after 1024.
+      EXPECT_EQ(run(2, levels, shares, 37, x, p, v), 4) << levels << " " << shares[0];
+      EXPECT_EQ(x, x1) << levels << " " << shares[0];
+      EXPECT_EQ(p, p1) << levels << " " << shares[0];
+      EXPECT_EQ(v, v1) << levels << " " << shares[0];
+    }
+  }
+  // The first non-finite step of a batch in team waves, as single steps find it.
+  params.dt_s = 1e6 * w.critical_time_step_s();
+  const auto first_bad = [&](int threads, int levels, bool batch) {
+    Eigen::Matrix3Xd x = w.state().x, p = w.state().x_prev, v = w.state().v;
+    GridKernel kernel;
+    EXPECT_TRUE(kernel.build(w.model(), w.active_springs()));
+    kernel.make_blocks(threads);
+    kernel.set_wave_levels(levels);
+    StepParams with = params;
+    with.threads = threads;
+    if (batch) return kernel.step_n(w.model(), with, x, p, v, 64, GridKernel::Prescribe());
+    int good = 0;
+    while (good < 64 && kernel.step(w.model(), with, x, p, v)) ++good;
+    return good;
+  };
+  const int good = first_bad(1, 1, false);
+  ASSERT_GT(good, 1);
+  ASSERT_LT(good, 64);
+  for (int levels : {3, 4}) EXPECT_EQ(first_bad(2, levels, true), good) << levels;
+  // The size rule: a 300^2 cloth on two threads sweeps in team waves, on three it does not.
+  const Model big = model_from_yaml(kWaveCloth);
+  GridKernel kernel;
+  ASSERT_TRUE(kernel.build(big, big.springs));
+  kernel.make_blocks(2);
+  EXPECT_TRUE(kernel.team_waves());
+  kernel.make_blocks(3);
+  EXPECT_FALSE(kernel.team_waves());
+}
+
 TEST(FastPath, ABatchReportsItsFirstNonFiniteStepAsSingleStepsDo) {
   // A time step a million times the critical one: the positions overflow to infinity within
   // a batch, before any energy check can see the growth. The team runs on to the end of the
