@@ -62,6 +62,7 @@ add_library(mass_spring_core
   src/core/forces.cpp
   src/core/grid_kernel.cpp
   src/core/integrator.cpp
+  src/core/lattice_kernel.cpp
   src/core/integrators/implicit_euler.cpp
   src/core/integrators/projective_dynamics.cpp
   src/core/integrators/rk4.cpp
@@ -118,6 +119,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_replay.cpp
     test/core/test_materials.cpp
     test/core/test_fast_path.cpp
+    test/core/test_lattice_path.cpp
     test/core/test_thread_choice.cpp
     test/core/alloc_counter.cpp
     test/core/main.cpp)

@@ -5,6 +5,7 @@
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/grid_kernel.h"
+#include "mass_spring_sim/core/lattice_kernel.h"
 #include "mass_spring_sim/core/thread_choice.h"
 
 namespace mass_spring_sim {
@@ -108,13 +109,16 @@ class CentralDifference final : public Integrator {
   double stable_omega_dt(double xi) const override {
     return 2.0 * (std::sqrt(1.0 + xi * xi) - xi);
   }
-  // The grid fast path when the scene allows it (grid_kernel.h), else the general gather path
-  // with its per-spring force buffer.
+  // The grid fast path when the scene allows it (cloths, grid_kernel.h), else the lattice fast
+  // path (cubes, lattice_kernel.h), else the general gather path with its per-spring force
+  // buffer.
   void prepare(const Model& model, const Springs& springs, const StepParams& params,
                const State&, StepScratch& scratch) override {
-    scratch.fast_path = params.fast_path && grid_.build(model, springs);
+    lattice_.clear();
+    scratch.fast_path =
+        params.fast_path && (grid_.build(model, springs) || lattice_.build(model, springs));
     if (scratch.fast_path) {
-      grid_.make_blocks(params.threads);
+      if (grid_.active()) grid_.make_blocks(params.threads);
       scratch.spring_force.resize(3, 0);
     } else {
       grid_.clear();
@@ -133,7 +137,8 @@ class CentralDifference final : public Integrator {
     return step_n(model, springs, params, state, scratch, 1) == 1;
   }
   // On the grid fast path, the batch is one phase of its team (GridKernel::step_n), each thread
-  // putting the prescribed nodes of its rows at their targets after each step.
+  // putting the prescribed nodes of its rows at their targets after each step; on the lattice
+  // fast path, steps on this thread, the prescribed nodes put at theirs after each.
   int step_n(const Model& model, const Springs& springs, const StepParams& params, State& state,
              StepScratch& scratch, int steps) override {
     if (!scratch.fast_path) {
@@ -150,9 +155,15 @@ class CentralDifference final : public Integrator {
       apply_prescribed(*p.state, *p.scratch, p.dt_s, begin, end);
     };
     prescribe.context = &context;
-    const int finite_steps =
-        grid_.step_n(model, params, state.x, state.x_prev, state.v, steps, prescribe);
-    scratch.threads_used = grid_.last_step_threads();
+    int finite_steps = 0;
+    if (grid_.active()) {
+      finite_steps = grid_.step_n(model, params, state.x, state.x_prev, state.v, steps, prescribe);
+      scratch.threads_used = grid_.last_step_threads();
+    } else {
+      finite_steps =
+          lattice_.step_n(model, params, state.x, state.x_prev, state.v, steps, prescribe);
+      scratch.threads_used = 1;
+    }
     for (int k = 0; k < steps; ++k) state.time_s += params.dt_s;  // the bits of `steps` steps
     state.step += steps;
     return finite_steps;
@@ -191,6 +202,7 @@ class CentralDifference final : public Integrator {
   }
 
   GridKernel grid_;
+  LatticeKernel lattice_;
   ThreadChoice general_choice_;
   int general_threads_ = 0;  // the thread count general_choice_ measures
 };

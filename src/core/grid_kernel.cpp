@@ -13,85 +13,13 @@
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
+#include "mass_spring_sim/core/spring_row.h"
 
 namespace mass_spring_sim {
 
+using namespace detail;  // NOLINT: the spring rows (spring_row.h)
+
 namespace {
-
-// kMinSpringLength^2 in float: below it a spring has no direction and gives no force.
-constexpr float kMinLength2 = static_cast<float>(kMinSpringLength * kMinSpringLength);
-
-// Spring rows are computed in whole vectors of kLanes floats (AVX-512: 16): a row of 127
-// springs left 15 to GCC's scalar remainder loop, which took a fifth of the force time. The
-// springs past the end of a row read the padding of the row buffers (zero) and parameters that
-// are zero (the empty last-column slots) or belong to the next row, and write entries past
-// `cols` of the force rows, which the gather never reads. Row buffers and parameter arrays
-// carry kLanes slots of padding for it.
-constexpr int kLanes = 16;
-int whole_lanes(int n) { return (n + kLanes - 1) / kLanes * kLanes; }
-int padded(int cols) { return whole_lanes(cols) + kLanes; }
-
-// One row of springs s = 0..n-1 of a family: end i of spring s is entry s of the row buffers
-// (xi, wi), end j entry s of (xj, wj) (the caller offsets the pointers). Eqs. 1-2 with the
-// lagged velocity (x - x_prev) / dt, as forces.h: r = x_i - x_j, l = |r|,
-//   F = [k (l - l0) + d ((v_i - v_j) . e)] e,   e = r / l,   the force on j [N].
-// Precision: r = x_i - x_j and |r|^2 - l0^2 are formed in double (no cancellation however far
-// the body has moved, however small the strain), then the stretch is
-//   l - l0 = (|r|^2 - l0^2) / (l + l0)
-// with l = sqrt(|r|^2) in float: the stretch, hence the elastic force, keeps a relative error of
-// ~1e-7 of itself (not of l, which would be k l 6e-8 of noise at rest). Direction, damping and
-// the sums are float.
-// Rest lengths come as l0[s] (kOffsetL0 false) or as l0_base + l0_offset[s] (true), which is
-// the same double (build()).
-template <bool kDamping, bool kUniform, bool kOffsetL0>
-void spring_row(int n, const double* __restrict xi0, const double* __restrict xi1,
-                const double* __restrict xi2, const double* __restrict xj0,
-                const double* __restrict xj1, const double* __restrict xj2,
-                const float* __restrict wi0, const float* __restrict wi1,
-                const float* __restrict wi2, const float* __restrict wj0,
-                const float* __restrict wj1, const float* __restrict wj2,
-                const float* __restrict k, const float* __restrict d, float k_all, float d_all,
-                const double* __restrict l0, const float* __restrict l0_offset,
-                double l0_base, double l0_present, float inv_dt, float* __restrict f0,
-                float* __restrict f1, float* __restrict f2) {
-  for (int s = 0; s < n; ++s) {
-    const double rxd = xi0[s] - xj0[s];
-    const double ryd = xi1[s] - xj1[s];
-    const double rzd = xi2[s] - xj2[s];
-    const double l2d = rxd * rxd + ryd * ryd + rzd * rzd;
-    const double rest = kOffsetL0 ? l0_base + static_cast<double>(l0_offset[s]) : l0[s];  // m
-    const float stretch2 = static_cast<float>(l2d - rest * rest);  // l^2 - l0^2 [m^2]
-    const float rx = static_cast<float>(rxd);
-    const float ry = static_cast<float>(ryd);
-    const float rz = static_cast<float>(rzd);
-    const float l2 = static_cast<float>(l2d);
-    // No direction below kMinSpringLength: no force. A 0/1 factor and a max, not a branch, so
-    // that the loop stays branch-free and vectorises.
-    // A family of one stiffness and damping (kUniform) marks a slot without a spring by a
-    // rest length at most l0_present (Params).
-    const float has_direction =
-        l2 >= kMinLength2 && (!kUniform || rest > l0_present) ? 1.0f : 0.0f;
-    const float l = std::sqrt(std::max(l2, kMinLength2));
-    const float sum = l + static_cast<float>(rest);  // l + l0 > 0: l >= kMinSpringLength
-    // One division for both 1 / l and 1 / (l + l0): q = 1 / (l (l + l0)). A square root and a
-    // division per spring is what the divider takes per 16 lanes; a second division cost a
-    // quarter of the loop.
-    const float q = 1.0f / (l * sum);
-    const float inv_l = sum * q;
-    // Eq. 1: k (l - l0) = k (l^2 - l0^2) / (l + l0), positive in tension.
-    float magnitude = (kUniform ? k_all : k[s]) * (stretch2 * (l * q));
-    if (kDamping) {  // Eq. 2: d ((v_i - v_j) . e), v = (x - x_prev) / dt
-      const float vx = wi0[s] - wj0[s];
-      const float vy = wi1[s] - wj1[s];
-      const float vz = wi2[s] - wj2[s];
-      magnitude += (kUniform ? d_all : d[s]) * inv_dt * (vx * rx + vy * ry + vz * rz) * inv_l;
-    }
-    const float scale = has_direction * magnitude * inv_l;
-    f0[s] = scale * rx;
-    f1[s] = scale * ry;
-    f2[s] = scale * rz;
-  }
-}
 
 // How long a thread that waits for the team (the next phase, the last worker, a neighbour's
 // flag) keeps its core before it sleeps: kSpin spinning, about the time of a step's serial part
@@ -229,76 +157,6 @@ void GridKernel::clear() {
   blocks_threads_ = 0;
   // team_ stays: its threads are kept for the next build with the same thread count.
 }
-
-// Rest lengths as l0_base + l0_offset[s] (a double and a float per slot) when that gives every
-// spring's l0 back bit for bit: 4 bytes a spring instead of 8. It does on the builder's cloths,
-// whose rest lengths within a family differ by a few units in the last place (they are the
-// initial distances of nodes spaced by one dx), so that l0 - l0_base has a few bits and a float
-// holds it exactly. Otherwise (rest lengths of any other spread) the family keeps the doubles.
-// An empty slot gets a rest length in [0, l0_present]: 0 with the doubles, at most 2^-24
-// l0_base with offsets, and every spring of a uniform family must then be longer than
-// l0_present = l0_base / 2. What build() learns of a family in its first pass over the springs,
-// before it allocates:
-struct GridKernel::FamilyScan {
-  bool any = false;            // the family has a spring
-  float k_all = 0.0f, d_all = 0.0f;
-  bool uniform = true;         // every spring has k_all, d_all and l0 > 0
-  double base = 0.0;           // the first spring's l0 [m]
-  bool offsets_exact = true;   // base + float(l0 - base) == l0 for every spring
-  bool above_half = true;      // l0 > base / 2 for every spring
-
-  void add(float k, float d, double l0) {
-    if (!any) {
-      any = true;
-      k_all = k;
-      d_all = d;
-      base = l0;
-    }
-    uniform = uniform && k == k_all && d == d_all && l0 > 0.0;
-    offsets_exact = offsets_exact && base + static_cast<double>(static_cast<float>(l0 - base)) == l0;
-    above_half = above_half && l0 > 0.5 * base;
-  }
-  // The empty slot's offset: -base rounded toward zero, so that base + empty >= 0.
-  float empty_offset() const {
-    float empty = -static_cast<float>(base);
-    if (-static_cast<double>(empty) > base) empty = std::nextafter(empty, 0.0f);
-    return empty;
-  }
-  bool offsets() const {
-    return any && base > 0.0 && offsets_exact && (!uniform || above_half) &&
-           base + static_cast<double>(empty_offset()) <= 0.5 * base;
-  }
-  // Sizes the family's arrays for `slots` slots, every slot empty.
-  void allocate(std::size_t slots, Params& p) const {
-    p.none = !any;
-    if (p.none) return;
-    p.uniform = uniform;
-    p.k_all = k_all;
-    p.d_all = d_all;
-    if (!uniform) {
-      p.k.assign(slots, 0.0f);
-      p.d.assign(slots, 0.0f);
-    }
-    if (offsets()) {
-      p.l0_base = base;
-      p.l0_present = 0.5 * base;
-      p.l0_offset.assign(slots, empty_offset());
-    } else {
-      p.l0.assign(slots, 0.0);
-    }
-  }
-  static void set(Params& p, int slot, float k, float d, double l0) {
-    if (!p.uniform) {
-      p.k[slot] = k;
-      p.d[slot] = d;
-    }
-    if (p.l0.empty()) {
-      p.l0_offset[slot] = static_cast<float>(l0 - p.l0_base);
-    } else {
-      p.l0[slot] = l0;
-    }
-  }
-};
 
 bool GridKernel::build(const Model& model, const Springs& active) {
   clear();
@@ -623,33 +481,23 @@ namespace {
 // A family's spring row from node-row slots: end i at column s + ci of row buffer `a`, end j
 // at column s + cj of row buffer `b`; output at entry s + 1 of `out`. Runs n rounded up to
 // whole vectors (kLanes).
-template <bool kDamping, typename Buffers, typename Params, typename Span>
-void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const Params& p,
+template <bool kDamping, typename Buffers, typename Span>
+void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const FamilyParams& p,
                 int param_offset, float inv_dt, Span* out) {
-  const auto row = [&](auto uniform, auto offset_l0) {
-    spring_row<kDamping, decltype(uniform)::value, decltype(offset_l0)::value>(
-        whole_lanes(n), buf.x[a][0].data() + ci, buf.x[a][1].data() + ci,
-        buf.x[a][2].data() + ci, buf.x[b][0].data() + cj, buf.x[b][1].data() + cj,
-        buf.x[b][2].data() + cj, buf.w[a][0].data() + ci, buf.w[a][1].data() + ci,
-        buf.w[a][2].data() + ci, buf.w[b][0].data() + cj, buf.w[b][1].data() + cj,
-        buf.w[b][2].data() + cj, p.k.data() + (p.uniform ? 0 : param_offset),
-        p.d.data() + (p.uniform ? 0 : param_offset), p.k_all, p.d_all,
-        p.l0.data() + (p.l0.empty() ? 0 : param_offset),
-        p.l0_offset.data() + (p.l0_offset.empty() ? 0 : param_offset), p.l0_base, p.l0_present,
-        inv_dt, out[0].data() + 1, out[1].data() + 1, out[2].data() + 1);
-  };
-  const bool offset = p.l0.empty();
   if (p.none) {
     for (int c = 0; c < 3; ++c) std::fill(out[c].begin(), out[c].end(), 0.0f);
-  } else if (p.uniform && offset) {
-    row(std::true_type{}, std::true_type{});
-  } else if (p.uniform) {
-    row(std::true_type{}, std::false_type{});
-  } else if (offset) {
-    row(std::false_type{}, std::true_type{});
-  } else {
-    row(std::false_type{}, std::false_type{});
+    return;
   }
+  const double* const xi[3] = {buf.x[a][0].data() + ci, buf.x[a][1].data() + ci,
+                               buf.x[a][2].data() + ci};
+  const double* const xj[3] = {buf.x[b][0].data() + cj, buf.x[b][1].data() + cj,
+                               buf.x[b][2].data() + cj};
+  const float* const wi[3] = {buf.w[a][0].data() + ci, buf.w[a][1].data() + ci,
+                              buf.w[a][2].data() + ci};
+  const float* const wj[3] = {buf.w[b][0].data() + cj, buf.w[b][1].data() + cj,
+                              buf.w[b][2].data() + cj};
+  float* const f[3] = {out[0].data() + 1, out[1].data() + 1, out[2].data() + 1};
+  family_springs<kDamping>(n, xi, xj, wi, wj, p, param_offset, inv_dt, f);
 }
 
 }  // namespace
@@ -817,27 +665,13 @@ bool GridKernel::sweep_rows(const Model& model, const StepConstants& k, const Bl
     } else {
       gather(std::false_type{});
     }
-    // One loop compiled twice: with v, and without it (v left for the batch's last step).
-    const auto update = [&](auto write_v) {
-      double* __restrict pv = decltype(write_v)::value ? v + 3 * n0 : nullptr;
-      for (int e = 0; e < 3 * C; ++e) {
-        const double x_now = px[e];
-        const double x_old = pp[e];
-        const double x_new =
-            (step_accel[e] + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
-        if constexpr (decltype(write_v)::value) {
-          pv[e] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
-        }
-        pp[e] = x_now;
-        px[e] = x_new;
-        // |x| <= max is false for NaN and infinity: an AND reduction that vectorises.
-        finite &= std::fabs(x_new) <= 1e300;
-      }
-    };
+    // With v, or without it (v left for the batch's last step).
     if (v != nullptr) {
-      update(std::true_type{});
+      finite &= central_difference_update<true>(3 * C, step_accel, px, pp, v + 3 * n0,
+                                                prev_factor, inv_denominator, half_inv_dt);
     } else {
-      update(std::false_type{});
+      finite &= central_difference_update<false>(3 * C, step_accel, px, pp, nullptr,
+                                                 prev_factor, inv_denominator, half_inv_dt);
     }
     // Going down, row r's V, D, A are row r + 1's upper springs (prev); going up, row r's
     // upper springs are row r - 1's V, D, A: the same swap.

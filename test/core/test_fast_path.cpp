@@ -58,7 +58,8 @@ TEST(FastPath, TakenOnlyForEdgeAndShearCloths) {
   EXPECT_FALSE(World(model_from_yaml("fast_path: false\n" + cloth + "}]")).fast_path_active());
   EXPECT_FALSE(World(model_from_yaml(
       "bodies: [{name: r, type: rope, nodes: 5, node_mass: 0.1, stiffness: 10}]")).fast_path_active());
-  EXPECT_FALSE(World(model_from_yaml(
+  // A cube takes the lattice fast path (test_lattice_path.cpp).
+  EXPECT_TRUE(World(model_from_yaml(
       "bodies: [{name: b, type: cube, cells: [2, 2, 2], size: [0.1, 0.1, 0.1], mass: 1,"
       " stiffness: 100}]")).fast_path_active());
   // A cloth beside a rope: the rope's nodes are not on a grid, so neither body takes it.

@@ -57,6 +57,7 @@
 
 #include "mass_spring_sim/core/line_vector.h"
 #include "mass_spring_sim/core/model.h"
+#include "mass_spring_sim/core/spring_row.h"
 #include "mass_spring_sim/core/thread_choice.h"
 
 namespace mass_spring_sim {
@@ -126,24 +127,7 @@ class GridKernel {
   // Spring families by grid offset of their ends (i at (r, c), j at (r + dr, c + dc)):
   // kH (0, 1), kV (1, 0), kD (1, 1), kA (1, -1); A is stored at (r, c - 1), the cell's corner.
   enum Family { kH = 0, kV = 1, kD = 2, kA = 3, kFamilies = 4 };
-  struct Params {
-    std::vector<float> k, d;  // N/m, N s/m; shape rows x cols, then padding (grid_kernel.cpp)
-    // Rest lengths [m] in double, so that l^2 - l0^2 keeps the small strains' bits: either
-    // l0, or (l0 empty) l0_base + l0_offset, the same doubles in half the bytes where the
-    // offsets are exact as floats (FamilyScan in grid_kernel.cpp).
-    std::vector<double> l0;
-    std::vector<float> l0_offset;
-    double l0_base = 0.0;
-    // Every spring of the family has stiffness k_all [N/m] and damping d_all [N s/m]: then k
-    // and d are empty, and a rest length <= l0_present [m] marks a slot without a spring.
-    bool uniform = true;
-    float k_all = 0.0f, d_all = 0.0f;
-    double l0_present = 0.0;
-    // The family has no spring (e.g. no shear declared): its forces are zero and nothing is
-    // stored or read for it.
-    bool none = true;
-  };
-  struct FamilyScan;  // build()'s first pass over a family's springs (grid_kernel.cpp)
+  using Params = FamilyParams;
   // n values of a block's arena (RowBuffers).
   template <typename T>
   struct RowSpan {

@@ -1,0 +1,352 @@
+#include "mass_spring_sim/core/lattice_kernel.h"
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <type_traits>
+
+#include "mass_spring_sim/core/integrator.h"
+
+namespace mass_spring_sim {
+
+using namespace detail;  // NOLINT: the spring rows (spring_row.h)
+
+struct LatticeKernel::StepConstants {
+  double dt2 = 0.0, prev_factor = 1.0, inv_denominator = 1.0, half_inv_dt = 0.0;
+  double g[3] = {0.0, 0.0, 0.0};
+  float inv_dt = 0.0f;
+  bool damping = false;
+};
+
+void LatticeKernel::clear() {
+  bodies_.clear();
+  buffers_.clear();
+}
+
+int LatticeKernel::families(int body) const { return bodies_[body].present_count; }
+
+bool LatticeKernel::build(const Model& model, const Springs& active) {
+  clear();
+  std::vector<int> lattice_of_body(model.bodies.size(), -1);
+  for (std::size_t b = 0; b < model.bodies.size(); ++b) {
+    const Body& body = model.bodies[b];
+    if (body.node_count == 0) continue;
+    const int nx1 = body.grid[0], ny1 = body.grid[1], nz1 = body.grid[2];
+    if (body.type != BodyType::kCube || nx1 < 2 || ny1 < 2 || nz1 < 2 ||
+        nx1 * ny1 * nz1 != body.node_count) {
+      clear();
+      return false;
+    }
+    LatticeBody g;
+    g.first_node = body.first_node;
+    g.nx1 = nx1;
+    g.ny1 = ny1;
+    g.planes = nz1;
+    g.plane = nx1 * ny1;
+    // In-plane (di, dj): (1, 0), (0, 1), (1, 1), (-1, 1); across, (di, dj) in {-1, 0, 1}^2 in
+    // the order f = kInPlane + 3 (dj + 1) + (di + 1).
+    g.offset[0] = 1;
+    g.offset[1] = nx1;
+    g.offset[2] = nx1 + 1;
+    g.offset[3] = nx1 - 1;
+    for (int dj = -1; dj <= 1; ++dj)
+      for (int di = -1; di <= 1; ++di) g.offset[kInPlane + 3 * (dj + 1) + (di + 1)] = di + dj * nx1;
+    g.uniform_mass = true;
+    g.inv_mass_all = model.inv_mass[body.first_node];
+    for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
+      g.uniform_mass = g.uniform_mass && model.inv_mass[n] == g.inv_mass_all;
+    }
+    lattice_of_body[b] = static_cast<int>(bodies_.size());
+    bodies_.push_back(g);
+  }
+  if (bodies_.empty()) return false;
+  std::vector<int> body_of_node(model.node_count(), -1);
+  for (std::size_t b = 0; b < model.bodies.size(); ++b) {
+    const Body& body = model.bodies[b];
+    for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
+      body_of_node[n] = lattice_of_body[b];
+    }
+  }
+  // Spring s: its body, family and slot (its first node); false if it is no lattice spring.
+  struct Place {
+    int body = -1, family = -1, slot = -1;
+  };
+  const auto place = [&](int s, Place& out) {
+    const int lb = body_of_node[active.i[s]];
+    if (lb < 0 || body_of_node[active.j[s]] != lb) return false;
+    const LatticeBody& g = bodies_[lb];
+    int a = active.i[s] - g.first_node, b = active.j[s] - g.first_node;
+    if (a > b) std::swap(a, b);  // the force of a spring does not depend on its orientation
+    const int ia = a % g.nx1, ja = (a / g.nx1) % g.ny1, ka = a / g.plane;
+    const int di = b % g.nx1 - ia, dj = (b / g.nx1) % g.ny1 - ja, dk = b / g.plane - ka;
+    out.body = lb;
+    out.slot = a;
+    if (dk == 0) {  // a < b: dj > 0, or dj = 0 and di > 0
+      if (dj == 0 && di == 1) {
+        out.family = 0;
+      } else if (dj == 1 && di >= -1 && di <= 1) {
+        out.family = di == 0 ? 1 : di == 1 ? 2 : 3;
+      } else {
+        return false;
+      }
+    } else if (dk == 1 && di >= -1 && di <= 1 && dj >= -1 && dj <= 1) {
+      out.family = kInPlane + 3 * (dj + 1) + (di + 1);
+    } else {
+      return false;
+    }
+    return true;
+  };
+  // First pass: every spring a lattice spring, at most one per slot, and what each family
+  // needs (FamilyScan); springs are grouped by body.
+  std::size_t slots = 0;
+  for (const LatticeBody& g : bodies_) slots = std::max<std::size_t>(slots, g.plane * g.planes);
+  std::vector<std::uint8_t> taken[kFamilies];
+  for (auto& t : taken) t.assign(slots, 0);
+  std::vector<std::array<FamilyScan, kFamilies>> scan(bodies_.size());
+  int current_body = -1;
+  for (int s = 0; s < active.size(); ++s) {
+    Place at;
+    if (!place(s, at) || at.body < current_body) {
+      clear();
+      return false;
+    }
+    if (at.body != current_body) {
+      for (auto& t : taken) std::fill(t.begin(), t.end(), 0);
+      current_body = at.body;
+    }
+    if (taken[at.family][at.slot]) {
+      clear();
+      return false;
+    }
+    taken[at.family][at.slot] = 1;
+    scan[at.body][at.family].add(static_cast<float>(active.stiffness[s]),
+                                 static_cast<float>(active.damping[s]), active.rest_length[s]);
+  }
+  // Second pass: the arrays each family needs, then its springs; the plane buffers.
+  buffers_.resize(bodies_.size());
+  for (std::size_t lb = 0; lb < bodies_.size(); ++lb) {
+    LatticeBody& g = bodies_[lb];
+    for (int f = 0; f < kFamilies; ++f) {
+      scan[lb][f].allocate(static_cast<std::size_t>(g.plane) * g.planes + kLanes, g.family[f]);
+      if (!g.family[f].none) g.present[g.present_count++] = f;
+    }
+  }
+  for (int s = 0; s < active.size(); ++s) {
+    Place at;
+    place(s, at);
+    FamilyScan::set(bodies_[at.body].family[at.family], at.slot,
+                    static_cast<float>(active.stiffness[s]), static_cast<float>(active.damping[s]),
+                    active.rest_length[s]);
+  }
+  for (std::size_t lb = 0; lb < bodies_.size(); ++lb) {
+    const LatticeBody& g = bodies_[lb];
+    Buffers& buf = buffers_[lb];
+    // Reads reach nx1 + 1 entries before and after a plane (the offsets), and spring rows run
+    // in whole vectors past its end: pad by whole vectors.
+    buf.pad = whole_lanes(g.nx1 + 1);
+    const std::size_t span = static_cast<std::size_t>(whole_lanes(g.plane) + 2 * buf.pad);
+    // x slots, accel (3 entries a node), sums; then the floats.
+    const std::size_t doubles = (6 + 3 + 3) * span;
+    const std::size_t floats = (6 + 3 * (kInPlane + 2 * kAcross)) * span;
+    buf.arena.assign(doubles + (floats + 1) / 2, 0.0);
+    double* next_d = buf.arena.data();
+    float* next_f = reinterpret_cast<float*>(buf.arena.data() + doubles);
+    const auto carve_d = [&](Span<double>& s) {
+      s.p = next_d + buf.pad;
+      s.n = g.plane;
+      next_d += span;
+    };
+    const auto carve_f = [&](Span<float>& s) {
+      s.p = next_f + buf.pad;
+      s.n = g.plane;
+      next_f += span;
+    };
+    for (auto& slot : buf.x)
+      for (auto& c : slot) carve_d(c);
+    buf.accel.p = next_d;
+    buf.accel.n = 3 * g.plane;
+    next_d += 3 * span;
+    for (auto& c : buf.sum) carve_d(c);
+    for (auto& slot : buf.w)
+      for (auto& c : slot) carve_f(c);
+    for (auto& f : buf.in)
+      for (auto& c : f) carve_f(c);
+    for (auto& f : buf.cur)
+      for (auto& c : f) carve_f(c);
+    for (auto& f : buf.prev)
+      for (auto& c : f) carve_f(c);
+  }
+  return true;
+}
+
+std::size_t LatticeKernel::bytes() const {
+  std::size_t n = 0;
+  for (const LatticeBody& g : bodies_) {
+    for (const FamilyParams& p : g.family) {
+      n += (p.k.size() + p.d.size() + p.l0_offset.size()) * sizeof(float) +
+           p.l0.size() * sizeof(double);
+    }
+  }
+  for (const Buffers& buf : buffers_) n += buf.arena.size() * sizeof(double);
+  return n;
+}
+
+void LatticeKernel::load_plane(const LatticeBody& g, int k, const double* x, const double* xp,
+                               bool damping, Buffers& buf, int slot) const {
+  const int P = g.plane;
+  const double* __restrict px = x + 3 * (g.first_node + k * P);
+  const double* __restrict pp = xp + 3 * (g.first_node + k * P);
+  double* __restrict X = buf.x[slot][0].p;
+  double* __restrict Y = buf.x[slot][1].p;
+  double* __restrict Z = buf.x[slot][2].p;
+  for (int c = 0; c < P; ++c) {
+    X[c] = px[3 * c];
+    Y[c] = px[3 * c + 1];
+    Z[c] = px[3 * c + 2];
+  }
+  if (!damping) return;
+  // Lagged displacement u_t - u_{t-dt} per node [m]: small, so float keeps ~7 digits of it.
+  float* __restrict WX = buf.w[slot][0].p;
+  float* __restrict WY = buf.w[slot][1].p;
+  float* __restrict WZ = buf.w[slot][2].p;
+  for (int c = 0; c < P; ++c) {
+    WX[c] = static_cast<float>(px[3 * c] - pp[3 * c]);
+    WY[c] = static_cast<float>(px[3 * c + 1] - pp[3 * c + 1]);
+    WZ[c] = static_cast<float>(px[3 * c + 2] - pp[3 * c + 2]);
+  }
+}
+
+namespace {
+
+// The row of family p from slot param_offset: end i at entry s of slot a's plane, end j at entry
+// s + dj of slot b's plane, the force on j to out.
+template <bool kDamping, typename Buffers, typename Span>
+void lattice_springs(int n, const Buffers& buf, int a, int b, int dj, const FamilyParams& p,
+                     int param_offset, float inv_dt, const Span (&out)[3]) {
+  const double* const xi[3] = {buf.x[a][0].p, buf.x[a][1].p, buf.x[a][2].p};
+  const double* const xj[3] = {buf.x[b][0].p + dj, buf.x[b][1].p + dj, buf.x[b][2].p + dj};
+  const float* const wi[3] = {buf.w[a][0].p, buf.w[a][1].p, buf.w[a][2].p};
+  const float* const wj[3] = {buf.w[b][0].p + dj, buf.w[b][1].p + dj, buf.w[b][2].p + dj};
+  float* const f[3] = {out[0].p, out[1].p, out[2].p};
+  family_springs<kDamping>(n, xi, xj, wi, wj, p, param_offset, inv_dt, f);
+}
+
+}  // namespace
+
+int LatticeKernel::sweep(const Model& model, const StepConstants& c, const LatticeBody& g,
+                         Buffers& buf, double* x, double* xp, double* v) const {
+  const int P = g.plane;
+  const int lanes = whole_lanes(P);
+  int finite = 1;
+  int cur = 0;
+  load_plane(g, 0, x, xp, c.damping, buf, cur);
+  for (int f = 0; f < kAcross; ++f) {
+    for (auto& s : buf.prev[f]) std::fill(s.p, s.p + lanes, 0.0f);  // no plane below plane 0
+  }
+  for (int k = 0; k < g.planes; ++k) {
+    const int next = 1 - cur;
+    const bool above = k + 1 < g.planes;
+    if (above) load_plane(g, k + 1, x, xp, c.damping, buf, next);
+    // Springs within plane k and from plane k to k + 1 (none above the last plane). A spring
+    // row runs in whole vectors past the plane's end, with the next plane's parameters there.
+    // The gather reads an across family of offset d < 0 up to -d entries past the end: slots
+    // s' < -d of the next plane, on its face j = 0 (or at i = 0 of row 1), from which no spring
+    // of that family leaves the block. Their parameters are empty: zero force.
+    for (int q = 0; q < g.present_count; ++q) {
+      const int f = g.present[q];
+      const FamilyParams& p = g.family[f];
+      if (f < kInPlane) {
+        if (c.damping) {
+          lattice_springs<true>(P, buf, cur, cur, g.offset[f], p, k * P, c.inv_dt, buf.in[f]);
+        } else {
+          lattice_springs<false>(P, buf, cur, cur, g.offset[f], p, k * P, c.inv_dt, buf.in[f]);
+        }
+        continue;
+      }
+      const auto& out = buf.cur[f - kInPlane];
+      if (!above) {
+        for (const auto& s : out) std::fill(s.p, s.p + lanes, 0.0f);
+        continue;
+      }
+      if (c.damping) {
+        lattice_springs<true>(P, buf, cur, next, g.offset[f], p, k * P, c.inv_dt, out);
+      } else {
+        lattice_springs<false>(P, buf, cur, next, g.offset[f], p, k * P, c.inv_dt, out);
+      }
+    }
+    // Gather, family by family in a fixed order: node n of plane k is end j of spring n - o of
+    // an in-plane family and of spring n - d of an across family from plane k - 1 (sign +), and
+    // end i of spring n of either (sign -). Then dt^2 a per degree of freedom, node by node
+    // (x, y, z) as the state is, and Eq. 11 over the plane's 3 P degrees of freedom.
+    // The sums in double: both ends of a spring get the same float force, and a double sum of
+    // them keeps the total force on the body zero to double rounding (momentum, FreeCube tests).
+    for (int comp = 0; comp < 3; ++comp) {
+      double* __restrict sum = buf.sum[comp].p;
+      std::fill(sum, sum + P, 0.0);
+      for (int q = 0; q < g.present_count; ++q) {
+        const int f = g.present[q];
+        const int o = g.offset[f];
+        const float* __restrict to_j =
+            f < kInPlane ? buf.in[f][comp].p - o : buf.prev[f - kInPlane][comp].p - o;
+        const float* __restrict to_i = f < kInPlane ? buf.in[f][comp].p : buf.cur[f - kInPlane][comp].p;
+        for (int n = 0; n < P; ++n) {
+          sum[n] += static_cast<double>(to_j[n]) - static_cast<double>(to_i[n]);
+        }
+      }
+    }
+    const int n0 = g.first_node + k * P;
+    const double* __restrict inv_m = g.uniform_mass ? nullptr : model.inv_mass.data() + n0;
+    double* __restrict accel = buf.accel.p;
+    const double* __restrict fx = buf.sum[0].p;
+    const double* __restrict fy = buf.sum[1].p;
+    const double* __restrict fz = buf.sum[2].p;
+    for (int n = 0; n < P; ++n) {
+      const double m_inv = g.uniform_mass ? g.inv_mass_all : inv_m[n];
+      accel[3 * n] = c.dt2 * (c.g[0] + fx[n] * m_inv);
+      accel[3 * n + 1] = c.dt2 * (c.g[1] + fy[n] * m_inv);
+      accel[3 * n + 2] = c.dt2 * (c.g[2] + fz[n] * m_inv);
+    }
+    double* px = x + 3 * n0;
+    double* pp = xp + 3 * n0;
+    if (v != nullptr) {
+      finite &= central_difference_update<true>(3 * P, accel, px, pp, v + 3 * n0, c.prev_factor,
+                                                c.inv_denominator, c.half_inv_dt);
+    } else {
+      finite &= central_difference_update<false>(3 * P, accel, px, pp, nullptr, c.prev_factor,
+                                                 c.inv_denominator, c.half_inv_dt);
+    }
+    // Plane k's springs to k + 1 are plane k + 1's from below.
+    for (int f = 0; f < kAcross; ++f) std::swap(buf.prev[f], buf.cur[f]);
+    cur = next;
+  }
+  return finite;
+}
+
+int LatticeKernel::step_n(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
+                          Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v, int steps,
+                          const GridKernel::Prescribe& prescribe) {
+  StepConstants c;
+  const double dt = params.dt_s;
+  const double half_c_dt = 0.5 * params.environment_damping_per_s * dt;
+  c.dt2 = dt * dt;
+  c.prev_factor = 1.0 - half_c_dt;
+  c.inv_denominator = 1.0 / (1.0 + half_c_dt);
+  c.half_inv_dt = 0.5 / dt;
+  for (int i = 0; i < 3; ++i) c.g[i] = params.gravity_m_per_s2[i];
+  c.inv_dt = static_cast<float>(1.0 / dt);
+  c.damping = params.spring_damping;
+  int finite_steps = steps;
+  for (int s = 0; s < steps; ++s) {
+    bool finite = true;
+    for (std::size_t b = 0; b < bodies_.size(); ++b) {
+      finite = sweep(model, c, bodies_[b], buffers_[b], x.data(), x_prev.data(),
+                     s + 1 == steps ? v.data() : nullptr) != 0 &&
+               finite;
+    }
+    if (!finite && finite_steps == steps) finite_steps = s;
+    if (prescribe.fn) prescribe.fn(prescribe.context, 0, model.node_count());
+  }
+  return finite_steps;
+}
+
+}  // namespace mass_spring_sim

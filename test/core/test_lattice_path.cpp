@@ -1,0 +1,192 @@
+// The central-difference lattice fast path (lattice_kernel.h) for cubes: which scenes take it,
+// which of its 13 spring families a cube stores, that its float forces stay within stated
+// tolerances of the double-precision general path (builder's cube, a material cube of springs of
+// their own stiffness), that it follows pins, grabs and cuts as the general path does, that a
+// batch reports its first non-finite step as single steps do, and that steps allocate nothing.
+// (FreeCube in test_physics.cpp checks momentum and angular momentum on it: the default path.)
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <string>
+#include <utility>
+
+#include "alloc_counter.h"
+#include "mass_spring_sim/core/lattice_kernel.h"
+#include "test_util.h"
+
+namespace mass_spring_sim {
+namespace {
+
+using test::model_from_yaml;
+
+// A block of 4 x 3 x 5 cells of 0.1 m (5 x 4 x 6 nodes, planes of 20), every spring family,
+// hanging from two corners of its top plane (nodes 100 and 104), falling and swinging.
+const char* kHangingBlock = R"(
+environment_damping: 0.5
+bodies:
+  - {name: b, type: cube, cells: [4, 3, 5], size: [0.4, 0.3, 0.5], origin: [0, 0, 1], mass: 1.0,
+     stiffness: 2000, damping: 0.1, edges: true, face_diagonals: true,
+     space_diagonals: {stiffness: 1000}, pinned: [100, 104]})";
+
+std::string block_with(const std::string& families) {
+  return "bodies: [{name: b, type: cube, cells: [4, 3, 5], size: [0.4, 0.3, 0.5], mass: 1.0,"
+         " stiffness: 2000, " +
+         families + "}]";
+}
+
+double max_displacement(const World& w) {
+  return (w.state().x - w.model().initial_positions).colwise().norm().maxCoeff();
+}
+
+TEST(LatticePath, TakenForCubeLatticesOnly) {
+  EXPECT_TRUE(World(model_from_yaml(kHangingBlock)).fast_path_active());
+  // The families a cube stores: edges (1,0,0), (0,1,0) in a plane and (0,0,1) across; face
+  // diagonals 2 in a plane and 4 across; space diagonals 4 across.
+  const auto families = [](const std::string& yaml) {
+    const Model m = model_from_yaml(yaml);
+    LatticeKernel k;
+    EXPECT_TRUE(k.build(m, m.springs)) << yaml;
+    return k.active() ? k.families(0) : -1;
+  };
+  EXPECT_EQ(families(kHangingBlock), 13);
+  EXPECT_EQ(families(block_with("edges: true, face_diagonals: false, space_diagonals: false")), 3);
+  EXPECT_EQ(families(block_with("edges: false, face_diagonals: true, space_diagonals: false")), 6);
+  EXPECT_EQ(families(block_with("edges: false, face_diagonals: false, space_diagonals: true")), 4);
+  EXPECT_FALSE(World(model_from_yaml("fast_path: false\n" + std::string(kHangingBlock)))
+                   .fast_path_active());
+  // A cube beside a cloth or a rope: neither fast path holds every body.
+  EXPECT_FALSE(World(model_from_yaml(
+      "bodies: [{name: b, type: cube, cells: [2, 2, 2], size: [0.1, 0.1, 0.1], mass: 1,"
+      " stiffness: 100}, {name: c, type: cloth, rows: 4, cols: 5, mass: 0.1, stiffness: 100,"
+      " origin: [0, 0, 2]}]")).fast_path_active());
+  EXPECT_FALSE(World(model_from_yaml(
+      "bodies: [{name: b, type: cube, cells: [2, 2, 2], size: [0.1, 0.1, 0.1], mass: 1,"
+      " stiffness: 100}, {name: r, type: rope, nodes: 3, node_mass: 0.1, stiffness: 10,"
+      " start: [0, 0, 2], end: [1, 0, 2]}]")).fast_path_active());
+  // A spring off the lattice's offsets (two planes apart), or a second spring in a slot.
+  Model m = model_from_yaml(kHangingBlock);
+  LatticeKernel k;
+  Springs far = m.springs;
+  far.add(0, 40, 100.0, 0.0, 0.2, SpringFamily::kEdge);
+  EXPECT_FALSE(k.build(m, far));
+  EXPECT_FALSE(k.active());
+  Springs twice = m.springs;
+  twice.add(twice.i[0], twice.j[0], 100.0, 0.0, 0.1, SpringFamily::kEdge);
+  EXPECT_FALSE(k.build(m, twice));
+  EXPECT_TRUE(k.build(m, m.springs));
+  // Cut springs leave empty slots: still the lattice.
+  World w(model_from_yaml(kHangingBlock));
+  int removed = 0;
+  ASSERT_TRUE(w.cut("b", {57}, &removed));
+  EXPECT_GT(removed, 0);
+  EXPECT_TRUE(w.fast_path_active());
+}
+
+TEST(LatticePath, UniformFamiliesKeepOneValueAndFloatOffsets) {
+  // The builder's families have one k and d each and rest lengths a float offset from one
+  // double (spring_row.h): 4 bytes a slot per family stored, the plane buffers the same for
+  // any family count. 10 families fewer: 10 x (120 nodes + 16 slots of padding) x 4 bytes.
+  const Model all = model_from_yaml(kHangingBlock);
+  const Model edges = model_from_yaml(block_with("edges: true, face_diagonals: false, space_diagonals: false"));
+  LatticeKernel a, e;
+  ASSERT_TRUE(a.build(all, all.springs));
+  ASSERT_TRUE(e.build(edges, edges.springs));
+  EXPECT_EQ(a.bytes() - e.bytes(), 10u * (120 + 16) * 4);
+}
+
+// Lattice and general path side by side on `m` for `steps` steps at the lattice world's time
+// step: (max |dx| between them [m], max displacement of the general path [m]).
+std::pair<double, double> against_general_path(const Model& m, int steps) {
+  World d(m), f(m);
+  d.set_fast_path(false);
+  EXPECT_FALSE(d.fast_path_active());
+  EXPECT_TRUE(f.fast_path_active());
+  EXPECT_EQ(d.time_step_s(), f.time_step_s());
+  for (World* w : {&d, &f}) EXPECT_EQ(w->step_n(steps), steps);
+  return {(d.state().x - f.state().x).cwiseAbs().maxCoeff(), max_displacement(d)};
+}
+
+TEST(LatticePath, FloatForcesStayCloseToTheDoublePath) {
+  // The block falls from its two corners and swings (0.25 s). A material cube (Young's modulus:
+  // springs on the faces of the block get a share of the stiffness, so no family is uniform)
+  // pressed between nothing, started with a spin.
+  const auto [dx, disp] = against_general_path(model_from_yaml(kHangingBlock), 2000);
+  std::printf("  hanging block, 2000 steps: lattice %.3g m from the double path, of moves up to "
+              "%.3g m\n", dx, disp);
+  EXPECT_GT(disp, 0.05);
+  EXPECT_LT(dx, 1e-6 * disp);
+  Model material = model_from_yaml(R"(
+gravity: [0, 0, 0]
+bodies:
+  - {name: m, type: cube, cells: [3, 3, 3], size: [0.09, 0.09, 0.09], density: 1000,
+     youngs_modulus: 5.0e4, damping_ratio: 0.05})");
+  for (int i = 0; i < material.node_count(); ++i) {
+    material.initial_velocities.col(i) = Eigen::Vector3d(0.0, 0.0, 20.0).cross(
+        material.initial_positions.col(i) - Eigen::Vector3d(0.045, 0.045, 0.045));
+  }
+  const auto [mdx, mdisp] = against_general_path(material, 2000);
+  std::printf("  spinning material cube, 2000 steps: lattice %.3g m from the double path, of "
+              "moves up to %.3g m\n", mdx, mdisp);
+  EXPECT_GT(mdisp, 0.01);
+  EXPECT_LT(mdx, 1e-6 * mdisp);
+}
+
+TEST(LatticePath, PinsGrabsAndCutsAsTheDoublePath) {
+  const Model m = model_from_yaml(kHangingBlock);
+  World d(m), f(m);
+  d.set_fast_path(false);
+  const Eigen::Vector3d grab_target = d.state().x.col(12) + Eigen::Vector3d(0.0, 0.05, -0.02);
+  const Eigen::Vector3d pin_target = d.state().x.col(100) + Eigen::Vector3d(-0.02, 0.0, 0.01);
+  for (World* w : {&d, &f}) {
+    int removed = 0;
+    ASSERT_TRUE(w->cut("b", {57, 58}, &removed));
+    ASSERT_TRUE(w->grab("b", 12, grab_target));
+    ASSERT_TRUE(w->pin("b", {100}, true, {pin_target}));
+    ASSERT_EQ(w->fast_path_active(), w == &f);
+    ASSERT_EQ(w->step_n(500), 500);
+  }
+  EXPECT_EQ(f.state().x.col(12), grab_target);
+  EXPECT_EQ(f.state().x.col(100), pin_target);
+  EXPECT_EQ(f.state().x.col(57), d.state().x.col(57));  // cut nodes stay where they were
+  const double dx = (d.state().x - f.state().x).cwiseAbs().maxCoeff();
+  std::printf("  pins, grab and cut, 500 steps: lattice %.3g m from the double path\n", dx);
+  EXPECT_LT(dx, 1e-6);
+  EXPECT_LT((d.state().v - f.state().v).cwiseAbs().maxCoeff(), 1e-4);
+}
+
+TEST(LatticePath, ABatchReportsItsFirstNonFiniteStepAsSingleStepsDo) {
+  // A step a million times the critical one overflows within a few steps, before any energy
+  // check: the batch must report the step of the first non-finite position, as step() does.
+  const auto blow_up = [](bool batches) {
+    World w(model_from_yaml(kHangingBlock));
+    EXPECT_TRUE(w.fast_path_active());
+    EXPECT_EQ(w.step_n(40), 40);
+    EXPECT_TRUE(w.set_time_step(1e6 * w.critical_time_step_s()));
+    int good = 0;
+    if (batches) {
+      good = w.step_n(1000);
+    } else {
+      while (good < 1000 && w.step()) ++good;
+    }
+    return std::make_pair(good, w.instability().step);
+  };
+  const auto [good, at] = blow_up(false);
+  ASSERT_LT(good, 1000);
+  EXPECT_EQ(at, 40 + good + 1);
+  EXPECT_NE(at % 32, 0) << at;  // not at a check: the non-finite position stopped it
+  EXPECT_EQ(blow_up(true), std::make_pair(good, at));
+}
+
+TEST(LatticePath, StepsAllocateNothing) {
+  const std::size_t at_start = test::allocation_count();
+  World w(model_from_yaml(kHangingBlock));
+  ASSERT_GT(test::allocation_count(), at_start + 10);  // the counter counts
+  ASSERT_TRUE(w.fast_path_active());
+  w.step_n(10);
+  const std::size_t before = test::allocation_count();
+  w.step_n(1000);
+  EXPECT_EQ(test::allocation_count() - before, 0u);
+}
+
+}  // namespace
+}  // namespace mass_spring_sim
