@@ -117,6 +117,7 @@ class CentralDifference final : public Integrator {
     lattice_.clear();
     scratch.fast_path =
         params.fast_path && (grid_.build(model, springs) || lattice_.build(model, springs));
+    scratch.lattice_path = lattice_.active();
     if (scratch.fast_path) {
       if (grid_.active()) grid_.make_blocks(params.threads);
       scratch.spring_force.resize(3, 0);

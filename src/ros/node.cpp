@@ -735,8 +735,9 @@ void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat)
   stat.add("scene", scene_path_);
   stat.add("paused", paused_);
   stat.add("integrator", integrator_name(world_->integrator()));
-  // Which step runs: the grid fast path of central difference (grid_kernel.h) or the general one.
-  stat.add("step path", world_->fast_path_active() ? "grid fast path" : "general");
+  // Which step runs: a fast path of central difference (grid_kernel.h, lattice_kernel.h) or the
+  // general one.
+  stat.add("step path", world_->step_path());
   stat.add("threads", world_->threads());
   // Fewer than "threads" while the fast path measures one thread faster (grid_kernel.h).
   stat.add("threads in use", world_->threads_in_use());

@@ -40,6 +40,14 @@ double max_displacement(const World& w) {
 
 TEST(LatticePath, TakenForCubeLatticesOnly) {
   EXPECT_TRUE(World(model_from_yaml(kHangingBlock)).fast_path_active());
+  // The name /diagnostics shows (step path).
+  EXPECT_STREQ(World(model_from_yaml(kHangingBlock)).step_path(), "lattice fast path");
+  EXPECT_STREQ(World(model_from_yaml("bodies: [{name: c, type: cloth, rows: 4, cols: 5, mass: 0.1,"
+                                     " stiffness: 100}]")).step_path(),
+               "grid fast path");
+  World rk4(model_from_yaml(kHangingBlock));
+  rk4.set_integrator(IntegratorType::kRk4);
+  EXPECT_STREQ(rk4.step_path(), "general");
   // The families a cube stores: edges (1,0,0), (0,1,0) in a plane and (0,0,1) across; face
   // diagonals 2 in a plane and 4 across; space diagonals 4 across.
   const auto families = [](const std::string& yaml) {

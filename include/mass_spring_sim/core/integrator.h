@@ -36,7 +36,8 @@ struct StepScratch {
   // Force on each spring's j end [N], 3 x S_active; sized by central difference's prepare for
   // its general path only (empty on the grid fast path).
   Eigen::Matrix3Xd spring_force;
-  bool fast_path = false;           // set by central difference's prepare: the grid fast path
+  bool fast_path = false;           // set by central difference's prepare: a fast path,
+  bool lattice_path = false;        // the lattice's (cubes) rather than the grid's (cloths)
   int threads_used = 1;  // threads central difference's last step ran on (thread_choice.h)
   SpringIncidence incidence;        // springs of each node, for the gather (forces.h)
 };

@@ -93,12 +93,18 @@ class World {
   // Threads of the central-difference step (1..64); the result is bit-identical on any count.
   Status set_threads(int threads);
   int threads() const { return threads_; }
-  // The central-difference grid fast path (grid_kernel.h; scene key fast_path): allowed or not,
-  // and whether the current scene and method take it (every spring an edge or shear spring of a
-  // cloth, integrator central_difference). Results of the two paths differ by float rounding.
+  // The central-difference fast paths (scene key fast_path): allowed or not, and whether the
+  // current scene and method take one (integrator central_difference, and every spring an edge
+  // or shear spring of a cloth, grid_kernel.h, or every spring on the lattice of a cube,
+  // lattice_kernel.h). Results of the fast and the general path differ by float rounding.
   void set_fast_path(bool enabled);
   bool fast_path_active() const {
     return integrator_->type() == IntegratorType::kCentralDifference && scratch_.fast_path;
+  }
+  // "grid fast path", "lattice fast path" or "general": the path the next step takes.
+  const char* step_path() const {
+    if (!fast_path_active()) return "general";
+    return scratch_.lattice_path ? "lattice fast path" : "grid fast path";
   }
   // Threads the last step ran on: threads(), or 1 while one thread is measured faster
   // (thread_choice.h); always 1 for the other integrators, which run on the calling thread.
