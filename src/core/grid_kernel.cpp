@@ -151,9 +151,6 @@ void GridKernel::clear() {
   bodies_.clear();
   blocks_.clear();
   buffers_.clear();
-  wave_buffers_.clear();
-  team_wave_buffers_.clear();
-  team_waves_ = false;
   blocks_threads_ = 0;
   // team_ stays: its threads are kept for the next build with the same thread count.
 }
@@ -311,7 +308,6 @@ void GridKernel::make_blocks(int threads) {
 void GridKernel::set_wave_levels(int levels) {
   for (GridBody& g : bodies_) g.wave_levels = std::max(1, std::min(levels, kMaxWaveLevels));
   size_wave_buffers();
-  split_rows();  // the blocks' directions follow team_waves_
 }
 
 void GridKernel::size_wave_buffers() {
@@ -323,26 +319,11 @@ void GridKernel::size_wave_buffers() {
     waves = waves || g.wave_levels > 1;
   }
   wave_buffers_.clear();
-  team_wave_buffers_.clear();
-  // Two blocks a body: make_blocks(2) (every body has at least 2 rows).
-  team_waves_ = waves && blocks_.size() == 2 * bodies_.size();
   if (!waves) return;
   wave_buffers_.resize(static_cast<std::size_t>(total));
   for (const GridBody& g : bodies_) {
     for (int level = 0; level < g.wave_levels; ++level) {
       size_row_buffers(g.cols, wave_buffers_[g.wave_first + level]);
-    }
-  }
-  if (!team_waves_) return;
-  total = 0;
-  for (Block& b : blocks_) {
-    b.wave_first = total;
-    total += bodies_[b.body].wave_levels;
-  }
-  team_wave_buffers_.resize(static_cast<std::size_t>(total));
-  for (const Block& b : blocks_) {
-    for (int level = 0; level < bodies_[b.body].wave_levels; ++level) {
-      size_row_buffers(bodies_[b.body].cols, team_wave_buffers_[b.wave_first + level]);
     }
   }
 }
@@ -402,10 +383,8 @@ void GridKernel::split_rows() {
         blk.row_begin = rows * t / blocks;
         blk.row_end = rows * (t + 1) / blocks;
       }
-      // Team waves: the lower of a body's two blocks sweeps up, toward the upper one.
-      blk.up = team_waves_ && blocks == 2 && t == 1;
       blk.first_slot = 0;
-      blk.tail_slot = (blk.up ? blk.row_begin > 0 : blk.row_end < rows) ? 2 : -1;
+      blk.tail_slot = blk.row_end < rows ? 2 : -1;
     }
     i += n;
   }
@@ -447,7 +426,6 @@ std::size_t GridKernel::bytes() const {
   }
   for (const RowBuffers& buf : buffers_) n += buf.arena.size() * sizeof(double);
   for (const RowBuffers& buf : wave_buffers_) n += buf.arena.size() * sizeof(double);
-  for (const RowBuffers& buf : team_wave_buffers_) n += buf.arena.size() * sizeof(double);
   return n;
 }
 
@@ -506,7 +484,7 @@ void GridKernel::lower_springs(const GridBody& g, int r, const StepConstants& k,
                                const RowBuffers& buf, int slot_r, int slot_next,
                                RowSpan<float> (*out)[3]) const {
   const int C = g.cols;
-  if (r < 0 || r + 1 >= g.rows) {
+  if (r + 1 >= g.rows) {
     for (int f = 0; f < 3; ++f)
       for (auto& c : out[f]) std::fill(c.begin(), c.end(), 0.0f);
     return;
@@ -525,29 +503,19 @@ void GridKernel::lower_springs(const GridBody& g, int r, const StepConstants& k,
 }
 
 void GridKernel::prepare_block(const Block& b, const StepConstants& k, RowBuffers& buf,
-                               const double* x, const double* xp, bool tail) const {
-  // What this block reads of rows that other blocks update: its first row, the row beyond it
-  // (for the springs across that boundary) and the tail, beyond its last one. Going down, the
-  // springs to the row above are the `prev` of the first row; going up, the springs to the
-  // row below are its V, D, A (`cur`).
+                               const double* x, const double* xp) const {
+  // What this block reads of rows that other blocks update: its first row, the row above it
+  // (for the springs across the upper boundary) and the row below its last one.
   const GridBody& g = bodies_[b.body];
-  const int first = b.up ? b.row_end - 1 : b.row_begin;
-  const int beyond = b.up ? b.row_end : b.row_begin - 1;
-  load_row(g, first, x, xp, k.damping, buf, b.first_slot);
-  if (b.up && beyond < g.rows) {
-    load_row(g, beyond, x, xp, k.damping, buf, 1);
-    lower_springs(g, first, k, buf, b.first_slot, 1, &buf.cur[kV]);
-  } else if (!b.up && beyond >= 0) {
-    load_row(g, beyond, x, xp, k.damping, buf, 1);
-    lower_springs(g, beyond, k, buf, 1, b.first_slot, buf.prev);
+  load_row(g, b.row_begin, x, xp, k.damping, buf, b.first_slot);
+  if (b.row_begin > 0) {
+    load_row(g, b.row_begin - 1, x, xp, k.damping, buf, 1);
+    lower_springs(g, b.row_begin - 1, k, buf, 1, b.first_slot, buf.prev);
   } else {
-    RowSpan<float>(*springs)[3] = b.up ? &buf.cur[kV] : buf.prev;
-    for (int f = 0; f < 3; ++f)
-      for (auto& c : springs[f]) std::fill(c.begin(), c.end(), 0.0f);
+    for (auto& f : buf.prev)
+      for (auto& c : f) std::fill(c.begin(), c.end(), 0.0f);
   }
-  if (tail && b.tail_slot >= 0) {
-    load_row(g, b.up ? b.row_begin - 1 : b.row_end, x, xp, k.damping, buf, b.tail_slot);
-  }
+  if (b.tail_slot >= 0) load_row(g, b.row_end, x, xp, k.damping, buf, b.tail_slot);
 }
 
 namespace {
@@ -575,43 +543,26 @@ bool GridKernel::sweep_rows(const Model& model, const StepConstants& k, const Bl
                             int& cur) const {
   const GridBody& g = bodies_[b.body];
   const int C = g.cols;
-  const int step_r = b.up ? -1 : 1;
-  const int tail_row = b.up ? b.row_begin - 1 : b.row_end;
   int finite = 1;
-  for (int i = 0; i < row_end - row_begin; ++i) {
-    const int r = b.up ? row_end - 1 - i : row_begin + i;
-    // The sweep's next row (r + 1, or r - 1 going up) into the free slot (slots 0 and 1
-    // alternate; slot 2 holds the tail row, which the neighbouring block updates).
-    const int nr = r + step_r;
+  for (int r = row_begin; r < row_end; ++r) {
+    // Row r + 1 into the free slot (slots 0 and 1 alternate; slot 2 holds the tail row, read
+    // by prepare_block because the next block updates it).
     int next = -1;
-    if (nr >= 0 && nr < g.rows) {
-      if (nr == tail_row) {
+    if (r + 1 < g.rows) {
+      if (r + 1 == b.row_end) {
         next = b.tail_slot;
-        if (wait.tail_updated != nullptr) {
-          // Team waves: the neighbour's row as its step - 1 left it, read now.
-          const auto before = std::chrono::steady_clock::now();
-          wait_for(wait.tail_updated, wait.step - 1);
-          *wait.waited += std::chrono::steady_clock::now() - before;
-          load_row(g, nr, x, xp, k.damping, buf, next);
-          wait.prepared->store(wait.step, std::memory_order_release);
-        }
       } else {
         next = cur == 0 ? 1 : 0;
-        load_row(g, nr, x, xp, k.damping, buf, next);
+        load_row(g, r + 1, x, xp, k.damping, buf, next);
       }
     }
-    // H (r, c)-(r, c+1) of this row, then V, D, A down to row r + 1 (going up: V, D, A up to
-    // row r - 1, computed as row r - 1's own with the same ends; those down to r + 1 were).
+    // H (r, c)-(r, c+1) of this row, then V, D, A down to row r + 1.
     if (k.damping) {
       family_row<true>(C - 1, buf, cur, 0, cur, 1, g.family[kH], r * C, k.inv_dt, buf.cur[kH]);
     } else {
       family_row<false>(C - 1, buf, cur, 0, cur, 1, g.family[kH], r * C, k.inv_dt, buf.cur[kH]);
     }
-    if (b.up) {
-      lower_springs(g, r - 1, k, buf, next, cur, buf.prev);
-    } else {
-      lower_springs(g, r, k, buf, cur, next, &buf.cur[kV]);
-    }
+    lower_springs(g, r, k, buf, cur, next, &buf.cur[kV]);
     // Gather and Eq. 11 for the nodes of row r (entry c + 1 of a padded buffer is column c):
     // node (r, c) is end j of H(r, c-1), V(r-1, c), D(r-1, c-1), A(r-1, c) (sign +) and end i
     // of H(r, c), V(r, c), D(r, c), A(r, c-1) (sign -). Then
@@ -673,8 +624,6 @@ bool GridKernel::sweep_rows(const Model& model, const StepConstants& k, const Bl
       finite &= central_difference_update<false>(3 * C, step_accel, px, pp, nullptr,
                                                  prev_factor, inv_denominator, half_inv_dt);
     }
-    // Going down, row r's V, D, A are row r + 1's upper springs (prev); going up, row r's
-    // upper springs are row r - 1's V, D, A: the same swap.
     for (int f = 0; f < 3; ++f) std::swap(buf.prev[f], buf.cur[f + 1]);
     cur = next;
   }
@@ -721,63 +670,6 @@ int GridKernel::run_waves(const Model& model, const StepConstants& k, double* x,
     }
   }
   return finite_steps;
-}
-
-int GridKernel::run_team_waves(const Model& model, const StepConstants& k, double* x,
-                               double* xp, double* v, int n, const Prescribe& prescribe, int t,
-                               std::uint64_t first_step,
-                               std::chrono::steady_clock::duration& waited) {
-  // Block t of each body, as run_waves sweeps a whole body, with one difference: the block's
-  // last row of a step (the one beside the boundary) reads the other block's row there (its
-  // tail) and is read by it. The upper block sweeps down, the lower one up, so both reach the
-  // boundary at the end of a pass, step s0 + L at position rows - 1 + L of each: step s0 + L
-  // reads the other's tail once the other's step s0 + L - 1 has updated it (`updated`, set
-  // one position earlier when the blocks are even), says it has read it (`prepared`), and
-  // writes its own last row only once the other has read that (the same position). Within a
-  // block, rows and steps follow each other as in run_waves: the same bits as single steps.
-  int rows = 0;
-  for (int b = 0; b < static_cast<int>(blocks_.size()); ++b) {
-    const Block& blk = blocks_[b];
-    if (blk.thread != t) continue;
-    const GridBody& g = bodies_[blk.body];
-    const BlockFlags& other = flags_[blk.up ? b - 1 : b + 1];  // two blocks a body
-    const int block_rows = blk.row_end - blk.row_begin;
-    const int last = blk.up ? blk.row_begin : blk.row_end - 1;  // beside the boundary
-    RowBuffers& result = buffers_[b];
-    int cur[kMaxWaveLevels] = {};
-    for (int s0 = 0; s0 < n; s0 += g.wave_levels) {
-      const int levels = std::min(g.wave_levels, n - s0);
-      for (int pos = 0; pos < block_rows + levels - 1; ++pos) {
-        for (int level = 0; level < levels; ++level) {
-          const int i = pos - level;
-          if (i < 0 || i >= block_rows) continue;
-          const int r = blk.up ? blk.row_end - 1 - i : blk.row_begin + i;
-          RowBuffers& buf = team_wave_buffers_[blk.wave_first + level];
-          if (i == 0) {
-            prepare_block(blk, k, buf, x, xp, false);
-            cur[level] = blk.first_slot;
-          }
-          const int step = s0 + level;
-          Neighbours wait;
-          wait.step = first_step + static_cast<std::uint64_t>(step);
-          (blk.up ? wait.upper : wait.lower) = &other.prepared;
-          wait.tail_updated = &other.updated;
-          wait.prepared = &flags_[b].prepared;
-          wait.waited = &waited;
-          const bool finite = sweep_rows(model, k, blk, buf, x, xp, step + 1 == n ? v : nullptr,
-                                         wait, r, r + 1, cur[level]);
-          if (!finite) result.finite_steps = std::min(result.finite_steps, step);
-          if (prescribe.fn) {
-            prescribe.fn(prescribe.context, g.first_node + r * g.cols,
-                         g.first_node + (r + 1) * g.cols);
-          }
-          if (r == last) flags_[b].updated.store(wait.step, std::memory_order_release);
-        }
-      }
-    }
-    rows += block_rows * n;
-  }
-  return rows;
 }
 
 bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
@@ -860,11 +752,7 @@ int GridKernel::step_n(const Model& model, const StepParams& params, Eigen::Matr
             // sees: with it, every thread of a batch measured the time of the slowest one, and
             // the shares stopped following the threads' speeds.
             Clock::duration waited{0};
-            if (self.team_waves_) {
-              rows = self.run_team_waves(*p.model, *p.k, p.px, p.pp, p.pv, p.steps, *p.prescribe,
-                                         t, p.first_step, waited);
-            }
-            for (int j = 0; j < (self.team_waves_ ? 0 : p.steps); ++j) {
+            for (int j = 0; j < p.steps; ++j) {
               const std::uint64_t step = p.first_step + static_cast<std::uint64_t>(j);
               for (int b = 0; b < p.blocks; ++b) {
                 const Block& blk = self.blocks_[b];

@@ -47,7 +47,6 @@
 
 #include <Eigen/Core>
 #include <atomic>
-#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -167,17 +166,11 @@ class GridKernel {
     // Steps a batch on one thread sweeps together (run_waves), and their first row buffers.
     int wave_levels = 1, wave_first = 0;
   };
-  // A block sweeps its rows downward (row_begin first) or, `up`, upward (row_end - 1 first).
-  // Its first row is in slot first_slot after prepare_block; its tail is the neighbour's row
-  // that it reads last (row_end, or row_begin - 1 going up), in tail_slot (-1: none, the
-  // body's edge).
   struct Block {
     int body = 0, row_begin = 0, row_end = 0;
-    int thread = 0;  // the team thread that runs it (block t of a body: thread t)
-    bool up = false;
-    int first_slot = 0;
-    int tail_slot = -1;
-    int wave_first = 0;  // its row buffers in team_wave_buffers_, one per step of a wave
+    int thread = 0;      // the team thread that runs it (block t of a body: thread t)
+    int first_slot = 0;  // row buffer slot holding row_begin after prepare_block
+    int tail_slot = -1;  // slot holding row_end (read by prepare_block), -1 at the last row
   };
 
   // Constants of one step, from StepParams.
@@ -188,28 +181,20 @@ class GridKernel {
     bool damping = false;
   };
 
-  // Reads the block's first row and what it needs of the row beyond it; with `tail`, also the
-  // tail row (otherwise the sweep reads it when it gets there: Neighbours::tail_updated).
   void prepare_block(const Block& b, const StepConstants& k, RowBuffers& buf, const double* x,
-                     const double* xp, bool tail = true) const;
+                     const double* xp) const;
   // The neighbours' flags of one team step (nullptr: no neighbour, or no team): the sweep
-  // waits for `upper` before it writes row_begin and for `lower` before it writes row_end - 1.
-  // With tail_updated (team waves), the sweep reads the tail row only when it reaches it, once
-  // the neighbour's tail_updated says it holds step - 1, then says so in `prepared`; the wait
-  // is added to *waited.
+  // waits for `upper` before it writes its first row and for `lower` before its last.
   struct Neighbours {
     const std::atomic<std::uint64_t>* upper = nullptr;
     const std::atomic<std::uint64_t>* lower = nullptr;
     std::uint64_t step = 0;
-    const std::atomic<std::uint64_t>* tail_updated = nullptr;
-    std::atomic<std::uint64_t>* prepared = nullptr;
-    std::chrono::steady_clock::duration* waited = nullptr;
   };
   // v == nullptr: positions only, v left as it was (a step of a batch before its last).
   bool sweep_block(const Model& model, const StepConstants& k, const Block& b, RowBuffers& buf,
                    double* x, double* xp, double* v, const Neighbours& wait) const;
-  // Rows [row_begin, row_end) of block b's sweep, in its direction; `cur` is the slot of the
-  // first of them, and on return the slot of the row after the last.
+  // Rows [row_begin, row_end) of block b's sweep; `cur` is the slot of row row_begin, and the
+  // slot of row row_end on return.
   bool sweep_rows(const Model& model, const StepConstants& k, const Block& b, RowBuffers& buf,
                   double* x, double* xp, double* v, const Neighbours& wait, int row_begin,
                   int row_end, int& cur) const;
@@ -217,19 +202,12 @@ class GridKernel {
   // the rows (grid_kernel.cpp); returns the steps before the first non-finite one.
   int run_waves(const Model& model, const StepConstants& k, double* x, double* xp, double* v,
                 int n, const Prescribe& prescribe);
-  // Thread t's share of a team batch of n steps in waves (team_waves_): each body's two blocks
-  // sweep toward their common boundary, the upper one down and the lower one up, wave_levels
-  // steps a pass; the steps' first team step is first_step. Returns the rows swept; the
-  // block's buffers_ entry holds its finite_steps.
-  int run_team_waves(const Model& model, const StepConstants& k, double* x, double* xp,
-                     double* v, int n, const Prescribe& prescribe, int t,
-                     std::uint64_t first_step, std::chrono::steady_clock::duration& waited);
   static void size_row_buffers(int cols, RowBuffers& buf);
   void size_wave_buffers();
   void load_row(const GridBody& g, int r, const double* x, const double* xp, bool damping,
                 RowBuffers& buf, int slot) const;
   // Forces of the springs V, D, A between rows r and r + 1 (slots of their node rows) into
-  // out[family - 1][component] at column + 1; zero when r is the last row or -1.
+  // out[family - 1][component] at column + 1; zero when r is the last row.
   void lower_springs(const GridBody& g, int r, const StepConstants& k, const RowBuffers& buf,
                      int slot_r, int slot_next, RowSpan<float> (*out)[3]) const;
 
@@ -240,12 +218,6 @@ class GridKernel {
   // nodes, and their row buffers: step L of a wave of body g at g.wave_first + L.
   static constexpr int kWaveLevels = 4, kMaxWaveLevels = 8, kWaveNodes = 300 * 300;
   std::vector<RowBuffers> wave_buffers_;
-  // On two threads, a body of two blocks sweeps in waves too, the lower block upward, so that
-  // both reach their boundary at the end of a pass (run_team_waves): set when every body has
-  // two blocks and one of them wave_levels > 1; then every team batch runs that way. The
-  // blocks' row buffers, Block::wave_first on.
-  bool team_waves_ = false;
-  std::vector<RowBuffers> team_wave_buffers_;
   // Per block, on a line pair of its own (written by the block's thread only): the team step
   // whose prepare_block it has finished (its reads of the neighbours' rows), and the last team
   // step whose rows (prescribed nodes included) it has updated. A neighbour updates the rows
@@ -281,8 +253,6 @@ class GridKernel {
   // kMaxWaveLevels; make_blocks chooses by the body's size), and body b's.
   void set_wave_levels(int levels);
   int wave_levels(int body) const { return bodies_[body].wave_levels; }
-  // Whether team batches sweep in waves (team_waves_).
-  bool team_waves() const { return team_waves_; }
 };
 
 }  // namespace mass_spring_sim
