@@ -454,32 +454,6 @@ void GridKernel::load_row(const GridBody& g, int r, const double* x, const doubl
   }
 }
 
-namespace {
-
-// A family's spring row from node-row slots: end i at column s + ci of row buffer `a`, end j
-// at column s + cj of row buffer `b`; output at entry s + 1 of `out`. Runs n rounded up to
-// whole vectors (kLanes).
-template <bool kDamping, typename Buffers, typename Span>
-void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const FamilyParams& p,
-                int param_offset, float inv_dt, Span* out) {
-  if (p.none) {
-    for (int c = 0; c < 3; ++c) std::fill(out[c].begin(), out[c].end(), 0.0f);
-    return;
-  }
-  const double* const xi[3] = {buf.x[a][0].data() + ci, buf.x[a][1].data() + ci,
-                               buf.x[a][2].data() + ci};
-  const double* const xj[3] = {buf.x[b][0].data() + cj, buf.x[b][1].data() + cj,
-                               buf.x[b][2].data() + cj};
-  const float* const wi[3] = {buf.w[a][0].data() + ci, buf.w[a][1].data() + ci,
-                              buf.w[a][2].data() + ci};
-  const float* const wj[3] = {buf.w[b][0].data() + cj, buf.w[b][1].data() + cj,
-                              buf.w[b][2].data() + cj};
-  float* const f[3] = {out[0].data() + 1, out[1].data() + 1, out[2].data() + 1};
-  family_springs<kDamping>(n, xi, xj, wi, wj, p, param_offset, inv_dt, f);
-}
-
-}  // namespace
-
 void GridKernel::lower_springs(const GridBody& g, int r, const StepConstants& k,
                                const RowBuffers& buf, int slot_r, int slot_next,
                                RowSpan<float> (*out)[3]) const {
@@ -492,13 +466,13 @@ void GridKernel::lower_springs(const GridBody& g, int r, const StepConstants& k,
   const int rs = r * C;
   // V (r, c)-(r+1, c); D (r, c)-(r+1, c+1); A (r, c+1)-(r+1, c), stored at (r, c).
   if (k.damping) {
-    family_row<true>(C, buf, slot_r, 0, slot_next, 0, g.family[kV], rs, k.inv_dt, out[0]);
-    family_row<true>(C - 1, buf, slot_r, 0, slot_next, 1, g.family[kD], rs, k.inv_dt, out[1]);
-    family_row<true>(C - 1, buf, slot_r, 1, slot_next, 0, g.family[kA], rs, k.inv_dt, out[2]);
+    family_row<true>(C, buf, slot_r, 0, slot_next, 0, g.family[kV], rs, k.inv_dt, out[0], 1);
+    family_row<true>(C - 1, buf, slot_r, 0, slot_next, 1, g.family[kD], rs, k.inv_dt, out[1], 1);
+    family_row<true>(C - 1, buf, slot_r, 1, slot_next, 0, g.family[kA], rs, k.inv_dt, out[2], 1);
   } else {
-    family_row<false>(C, buf, slot_r, 0, slot_next, 0, g.family[kV], rs, k.inv_dt, out[0]);
-    family_row<false>(C - 1, buf, slot_r, 0, slot_next, 1, g.family[kD], rs, k.inv_dt, out[1]);
-    family_row<false>(C - 1, buf, slot_r, 1, slot_next, 0, g.family[kA], rs, k.inv_dt, out[2]);
+    family_row<false>(C, buf, slot_r, 0, slot_next, 0, g.family[kV], rs, k.inv_dt, out[0], 1);
+    family_row<false>(C - 1, buf, slot_r, 0, slot_next, 1, g.family[kD], rs, k.inv_dt, out[1], 1);
+    family_row<false>(C - 1, buf, slot_r, 1, slot_next, 0, g.family[kA], rs, k.inv_dt, out[2], 1);
   }
 }
 
@@ -558,9 +532,9 @@ bool GridKernel::sweep_rows(const Model& model, const StepConstants& k, const Bl
     }
     // H (r, c)-(r, c+1) of this row, then V, D, A down to row r + 1.
     if (k.damping) {
-      family_row<true>(C - 1, buf, cur, 0, cur, 1, g.family[kH], r * C, k.inv_dt, buf.cur[kH]);
+      family_row<true>(C - 1, buf, cur, 0, cur, 1, g.family[kH], r * C, k.inv_dt, buf.cur[kH], 1);
     } else {
-      family_row<false>(C - 1, buf, cur, 0, cur, 1, g.family[kH], r * C, k.inv_dt, buf.cur[kH]);
+      family_row<false>(C - 1, buf, cur, 0, cur, 1, g.family[kH], r * C, k.inv_dt, buf.cur[kH], 1);
     }
     lower_springs(g, r, k, buf, cur, next, &buf.cur[kV]);
     // Gather and Eq. 11 for the nodes of row r (entry c + 1 of a padded buffer is column c):

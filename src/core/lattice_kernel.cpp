@@ -216,23 +216,6 @@ void LatticeKernel::load_plane(const LatticeBody& g, int k, const double* x, con
   }
 }
 
-namespace {
-
-// The row of family p from slot param_offset: end i at entry s of slot a's plane, end j at entry
-// s + dj of slot b's plane, the force on j to out.
-template <bool kDamping, typename Buffers, typename Span>
-void lattice_springs(int n, const Buffers& buf, int a, int b, int dj, const FamilyParams& p,
-                     int param_offset, float inv_dt, const Span (&out)[3]) {
-  const double* const xi[3] = {buf.x[a][0].p, buf.x[a][1].p, buf.x[a][2].p};
-  const double* const xj[3] = {buf.x[b][0].p + dj, buf.x[b][1].p + dj, buf.x[b][2].p + dj};
-  const float* const wi[3] = {buf.w[a][0].p, buf.w[a][1].p, buf.w[a][2].p};
-  const float* const wj[3] = {buf.w[b][0].p + dj, buf.w[b][1].p + dj, buf.w[b][2].p + dj};
-  float* const f[3] = {out[0].p, out[1].p, out[2].p};
-  family_springs<kDamping>(n, xi, xj, wi, wj, p, param_offset, inv_dt, f);
-}
-
-}  // namespace
-
 int LatticeKernel::sweep(const Model& model, const StepConstants& c, const LatticeBody& g,
                          Buffers& buf, double* x, double* xp, double* v) const {
   const int P = g.plane;
@@ -257,9 +240,9 @@ int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Latti
       const FamilyParams& p = g.family[f];
       if (f < kInPlane) {
         if (c.damping) {
-          lattice_springs<true>(P, buf, cur, cur, g.offset[f], p, k * P, c.inv_dt, buf.in[f]);
+          family_row<true>(P, buf, cur, 0, cur, g.offset[f], p, k * P, c.inv_dt, buf.in[f], 0);
         } else {
-          lattice_springs<false>(P, buf, cur, cur, g.offset[f], p, k * P, c.inv_dt, buf.in[f]);
+          family_row<false>(P, buf, cur, 0, cur, g.offset[f], p, k * P, c.inv_dt, buf.in[f], 0);
         }
         continue;
       }
@@ -269,9 +252,9 @@ int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Latti
         continue;
       }
       if (c.damping) {
-        lattice_springs<true>(P, buf, cur, next, g.offset[f], p, k * P, c.inv_dt, out);
+        family_row<true>(P, buf, cur, 0, next, g.offset[f], p, k * P, c.inv_dt, out, 0);
       } else {
-        lattice_springs<false>(P, buf, cur, next, g.offset[f], p, k * P, c.inv_dt, out);
+        family_row<false>(P, buf, cur, 0, next, g.offset[f], p, k * P, c.inv_dt, out, 0);
       }
     }
     // Gather, family by family in a fixed order: node n of plane k is end j of spring n - o of
@@ -286,9 +269,10 @@ int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Latti
       for (int q = 0; q < g.present_count; ++q) {
         const int f = g.present[q];
         const int o = g.offset[f];
+        const float* __restrict to_i =
+            f < kInPlane ? buf.in[f][comp].p : buf.cur[f - kInPlane][comp].p;
         const float* __restrict to_j =
-            f < kInPlane ? buf.in[f][comp].p - o : buf.prev[f - kInPlane][comp].p - o;
-        const float* __restrict to_i = f < kInPlane ? buf.in[f][comp].p : buf.cur[f - kInPlane][comp].p;
+            (f < kInPlane ? buf.in[f][comp].p : buf.prev[f - kInPlane][comp].p) - o;
         for (int n = 0; n < P; ++n) {
           sum[n] += static_cast<double>(to_j[n]) - static_cast<double>(to_i[n]);
         }

@@ -65,6 +65,9 @@ class LatticeKernel {
   struct Span {
     T* p = nullptr;
     int n = 0;
+    T* data() const { return p; }
+    T* begin() const { return p; }
+    T* end() const { return p + n; }
   };
   struct LatticeBody {
     int first_node = 0;

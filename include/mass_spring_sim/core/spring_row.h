@@ -181,25 +181,30 @@ void spring_row(int n, const double* __restrict xi0, const double* __restrict xi
   }
 }
 
-// spring_row for family p (not p.none), the template chosen by how p stores its parameters:
-// springs s = 0 .. whole_lanes(n) - 1, end i at entry s of xi and wi, end j at entry s of xj and
-// wj, parameters from slot param_offset + s, the force on j to f[c][s].
-template <bool kDamping>
-void family_springs(int n, const double* const (&xi)[3], const double* const (&xj)[3],
-                    const float* const (&wi)[3], const float* const (&wj)[3],
-                    const FamilyParams& p, int param_offset, float inv_dt,
-                    float* const (&f)[3]) {
+// A family's spring row from node-row buffers (buf.x[slot][component], buf.w[slot][component],
+// spans with data()): end i of spring s at entry s + ci of slot a, end j at entry s + cj of slot
+// b, parameters from slot param_offset + s, the force on j to entry s + shift of out[component];
+// spring_row's template chosen by how p stores its parameters. Runs n rounded up to whole
+// vectors (kLanes). A family without springs (p.none) fills out with zeros.
+template <bool kDamping, typename Buffers, typename Span>
+void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const FamilyParams& p,
+                int param_offset, float inv_dt, Span* out, int shift) {
   const auto row = [&](auto uniform, auto offset_l0) {
     spring_row<kDamping, decltype(uniform)::value, decltype(offset_l0)::value>(
-        whole_lanes(n), xi[0], xi[1], xi[2], xj[0], xj[1], xj[2], wi[0], wi[1], wi[2], wj[0],
-        wj[1], wj[2], p.k.data() + (p.uniform ? 0 : param_offset),
+        whole_lanes(n), buf.x[a][0].data() + ci, buf.x[a][1].data() + ci,
+        buf.x[a][2].data() + ci, buf.x[b][0].data() + cj, buf.x[b][1].data() + cj,
+        buf.x[b][2].data() + cj, buf.w[a][0].data() + ci, buf.w[a][1].data() + ci,
+        buf.w[a][2].data() + ci, buf.w[b][0].data() + cj, buf.w[b][1].data() + cj,
+        buf.w[b][2].data() + cj, p.k.data() + (p.uniform ? 0 : param_offset),
         p.d.data() + (p.uniform ? 0 : param_offset), p.k_all, p.d_all,
         p.l0.data() + (p.l0.empty() ? 0 : param_offset),
         p.l0_offset.data() + (p.l0_offset.empty() ? 0 : param_offset), p.l0_base, p.l0_present,
-        inv_dt, f[0], f[1], f[2]);
+        inv_dt, out[0].data() + shift, out[1].data() + shift, out[2].data() + shift);
   };
   const bool offset = p.l0.empty();
-  if (p.uniform && offset) {
+  if (p.none) {
+    for (int c = 0; c < 3; ++c) std::fill(out[c].begin(), out[c].end(), 0.0f);
+  } else if (p.uniform && offset) {
     row(std::true_type{}, std::true_type{});
   } else if (p.uniform) {
     row(std::true_type{}, std::false_type{});
