@@ -1,7 +1,7 @@
 // Step benchmarks (STYLE.md principle 9: first-class, not tests). One program, one run:
-//   ours_cd/...            World::step (central difference) on cloths and cubes (cloths: the
-//                          grid fast path, see fast_path counter)
-//   ours_cd_general/...    the same cloths on the general double-precision path
+//   ours_cd/...            World::step (central difference) on cloths and cubes (the grid and
+//                          the lattice fast path, see fast_path counter)
+//   ours_cd_general/...    the same cloths and cubes on the general double-precision path
 //   ours_cd_2t/..., ours_cd_1t_wall/...   two threads and its one-thread twin, wall clock
 //   ours_<integrator>/...  the rest of the integrator ladder, each at its automatic step
 //   probe_f32/..., probe_f64/...   the limit probe (probe_kernel.h), 1 and 2 threads
@@ -29,6 +29,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <tuple>
 #include <memory>
 #include <string>
 #include <thread>
@@ -102,12 +103,14 @@ mss::World& cloth_world_twin(int n, int copy = 0) {
   return *w;
 }
 
-mss::World& cube_world(int n, mss::IntegratorType type = mss::IntegratorType::kCentralDifference) {
-  static std::map<std::pair<int, int>, std::unique_ptr<mss::World>> cache;
-  auto& w = cache[{n, static_cast<int>(type)}];
+mss::World& cube_world(int n, mss::IntegratorType type = mss::IntegratorType::kCentralDifference,
+                       bool fast_path = true) {
+  static std::map<std::tuple<int, int, bool>, std::unique_ptr<mss::World>> cache;
+  auto& w = cache[{n, static_cast<int>(type), fast_path}];
   if (!w) {
     w.reset(new mss::World(mss::bench::make_world(mss::bench::cube_yaml(n))));
     if (type != mss::IntegratorType::kCentralDifference) w->set_integrator(type);
+    w->set_fast_path(fast_path);
   }
   return *w;
 }
@@ -793,6 +796,10 @@ void register_all() {
     benchmark::RegisterBenchmark(("ours_cd/cube" + std::to_string(n)).c_str(),
                                  [n](benchmark::State& st) { bm_world(st, &cube_world(n)); })
         ->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(
+        ("ours_cd_general/cube" + std::to_string(n)).c_str(), [n](benchmark::State& st) {
+          bm_world(st, &cube_world(n, mss::IntegratorType::kCentralDifference, false));
+        })->Unit(benchmark::kMicrosecond);
   }
   for (mss::IntegratorType type : kLadder) {
     const std::string name = "ours_" + mss::integrator_name(type);

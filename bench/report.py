@@ -365,7 +365,15 @@ def main():
         md.append(f"| {scene} | " + " | ".join(cells) + " |")
     md.append("")
     md.append("ns per spring-step at each method's own automatic time step (dt); simulated time per "
-              "wall second is dt x steps/s.\n")
+              "wall second is dt x steps/s. Central difference runs the grid fast path on the "
+              "cloths and the lattice fast path on the cubes; the cubes on the general "
+              "double-precision path, in the same run:\n")
+    for scene in ["cube8", "cube16"]:
+        fast, general = ns(runs, "ours_cd/" + scene), ns(runs, "ours_cd_general/" + scene)
+        ratio = general / fast
+        md.append(f"- {scene}: lattice fast path {fmt(fast)} ns, general path {fmt(general)} ns "
+                  f"(general / lattice {ratio:.2f})")
+    md.append("")
 
     rtf_path = os.path.join(a.results, "node_rtf.txt")
     if os.path.exists(rtf_path):
