@@ -173,27 +173,14 @@ bool GridKernel::build(const Model& model, const Springs& active) {
     g.first_node = body.first_node;
     g.rows = rows;
     g.cols = cols;
-    g.uniform_mass = true;
-    g.inv_mass_all = model.inv_mass[body.first_node];
-    for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
-      g.uniform_mass = g.uniform_mass && model.inv_mass[n] == g.inv_mass_all;
-    }
+    g.uniform_mass = uniform_inverse_mass(model, body, &g.inv_mass_all);
     grid_of_body[b] = static_cast<int>(bodies_.size());
     bodies_.push_back(std::move(g));
   }
   if (bodies_.empty()) return false;
-  std::vector<int> body_of_node(model.node_count(), -1);
-  for (std::size_t b = 0; b < model.bodies.size(); ++b) {
-    const Body& body = model.bodies[b];
-    for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
-      body_of_node[n] = grid_of_body[b];
-    }
-  }
+  const std::vector<int> body_of_node = owner_of_nodes(model, grid_of_body);
   // Spring s: its grid body, family and slot; false if it is no grid spring.
-  struct Place {
-    int body = -1, family = -1, slot = -1;
-  };
-  const auto place = [&](int s, Place& out) {
+  const auto place = [&](int s, SpringPlace& out) {
     const int gb = body_of_node[active.i[s]];
     if (gb < 0 || body_of_node[active.j[s]] != gb) return false;
     const GridBody& g = bodies_[gb];
@@ -218,47 +205,12 @@ bool GridKernel::build(const Model& model, const Springs& active) {
     }
     return true;
   };
-  // First pass: every spring a grid spring, at most one per slot, and what each family needs.
-  std::vector<std::uint8_t> taken[kFamilies];
-  for (int f = 0; f < kFamilies; ++f) {
-    std::size_t slots = 0;
-    for (const GridBody& g : bodies_) slots = std::max<std::size_t>(slots, g.rows * g.cols);
-    taken[f].assign(slots, 0);
-  }
-  std::vector<std::array<FamilyScan, kFamilies>> scan(bodies_.size());
-  // Slots are marked body by body; `taken` is reset between bodies (springs are grouped by body).
-  int current_body = -1;
-  for (int s = 0; s < active.size(); ++s) {
-    Place at;
-    if (!place(s, at) || at.body < current_body) {  // or springs of a body not contiguous
-      clear();
-      return false;
-    }
-    if (at.body != current_body) {
-      for (auto& t : taken) std::fill(t.begin(), t.end(), 0);
-      current_body = at.body;
-    }
-    if (taken[at.family][at.slot]) {
-      clear();
-      return false;
-    }
-    taken[at.family][at.slot] = 1;
-    scan[at.body][at.family].add(static_cast<float>(active.stiffness[s]),
-                                 static_cast<float>(active.damping[s]), active.rest_length[s]);
-  }
-  // Second pass: only the arrays each family needs (a uniform family keeps k_all and d_all:
-  // 32 of the 168 bytes a step moved per node then; rest lengths as offsets: 16 more), then
-  // its springs.
-  for (std::size_t gb = 0; gb < bodies_.size(); ++gb) {
-    GridBody& g = bodies_[gb];
-    for (int f = 0; f < kFamilies; ++f) scan[gb][f].allocate(g.rows * g.cols + kLanes, g.family[f]);
-  }
-  for (int s = 0; s < active.size(); ++s) {
-    Place at;
-    place(s, at);
-    FamilyScan::set(bodies_[at.body].family[at.family], at.slot,
-                    static_cast<float>(active.stiffness[s]), static_cast<float>(active.damping[s]),
-                    active.rest_length[s]);
+  // Only the arrays each family needs (a uniform family keeps k_all and d_all: 32 of the 168
+  // bytes a step moved per node then; rest lengths as offsets: 16 more), then its springs.
+  const auto slots = [](const GridBody& g) { return static_cast<std::size_t>(g.rows) * g.cols; };
+  if (!place_springs<kFamilies>(active, bodies_, place, slots)) {
+    clear();
+    return false;
   }
   return true;
 }

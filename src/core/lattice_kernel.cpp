@@ -51,27 +51,14 @@ bool LatticeKernel::build(const Model& model, const Springs& active) {
     g.offset[3] = nx1 - 1;
     for (int dj = -1; dj <= 1; ++dj)
       for (int di = -1; di <= 1; ++di) g.offset[kInPlane + 3 * (dj + 1) + (di + 1)] = di + dj * nx1;
-    g.uniform_mass = true;
-    g.inv_mass_all = model.inv_mass[body.first_node];
-    for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
-      g.uniform_mass = g.uniform_mass && model.inv_mass[n] == g.inv_mass_all;
-    }
+    g.uniform_mass = uniform_inverse_mass(model, body, &g.inv_mass_all);
     lattice_of_body[b] = static_cast<int>(bodies_.size());
     bodies_.push_back(g);
   }
   if (bodies_.empty()) return false;
-  std::vector<int> body_of_node(model.node_count(), -1);
-  for (std::size_t b = 0; b < model.bodies.size(); ++b) {
-    const Body& body = model.bodies[b];
-    for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
-      body_of_node[n] = lattice_of_body[b];
-    }
-  }
+  const std::vector<int> body_of_node = owner_of_nodes(model, lattice_of_body);
   // Spring s: its body, family and slot (its first node); false if it is no lattice spring.
-  struct Place {
-    int body = -1, family = -1, slot = -1;
-  };
-  const auto place = [&](int s, Place& out) {
+  const auto place = [&](int s, SpringPlace& out) {
     const int lb = body_of_node[active.i[s]];
     if (lb < 0 || body_of_node[active.j[s]] != lb) return false;
     const LatticeBody& g = bodies_[lb];
@@ -96,47 +83,19 @@ bool LatticeKernel::build(const Model& model, const Springs& active) {
     }
     return true;
   };
-  // First pass: every spring a lattice spring, at most one per slot, and what each family
-  // needs (FamilyScan); springs are grouped by body.
-  std::size_t slots = 0;
-  for (const LatticeBody& g : bodies_) slots = std::max<std::size_t>(slots, g.plane * g.planes);
-  std::vector<std::uint8_t> taken[kFamilies];
-  for (auto& t : taken) t.assign(slots, 0);
-  std::vector<std::array<FamilyScan, kFamilies>> scan(bodies_.size());
-  int current_body = -1;
-  for (int s = 0; s < active.size(); ++s) {
-    Place at;
-    if (!place(s, at) || at.body < current_body) {
-      clear();
-      return false;
-    }
-    if (at.body != current_body) {
-      for (auto& t : taken) std::fill(t.begin(), t.end(), 0);
-      current_body = at.body;
-    }
-    if (taken[at.family][at.slot]) {
-      clear();
-      return false;
-    }
-    taken[at.family][at.slot] = 1;
-    scan[at.body][at.family].add(static_cast<float>(active.stiffness[s]),
-                                 static_cast<float>(active.damping[s]), active.rest_length[s]);
+  const auto slots = [](const LatticeBody& g) {
+    return static_cast<std::size_t>(g.plane) * g.planes;
+  };
+  if (!place_springs<kFamilies>(active, bodies_, place, slots)) {
+    clear();
+    return false;
   }
-  // Second pass: the arrays each family needs, then its springs; the plane buffers.
+  // The families with springs, and the plane buffers.
   buffers_.resize(bodies_.size());
-  for (std::size_t lb = 0; lb < bodies_.size(); ++lb) {
-    LatticeBody& g = bodies_[lb];
+  for (LatticeBody& g : bodies_) {
     for (int f = 0; f < kFamilies; ++f) {
-      scan[lb][f].allocate(static_cast<std::size_t>(g.plane) * g.planes + kLanes, g.family[f]);
       if (!g.family[f].none) g.present[g.present_count++] = f;
     }
-  }
-  for (int s = 0; s < active.size(); ++s) {
-    Place at;
-    place(s, at);
-    FamilyScan::set(bodies_[at.body].family[at.family], at.slot,
-                    static_cast<float>(active.stiffness[s]), static_cast<float>(active.damping[s]),
-                    active.rest_length[s]);
   }
   for (std::size_t lb = 0; lb < bodies_.size(); ++lb) {
     const LatticeBody& g = bodies_[lb];

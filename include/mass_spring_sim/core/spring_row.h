@@ -5,12 +5,15 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <type_traits>
 #include <vector>
 
 #include "mass_spring_sim/core/forces.h"
+#include "mass_spring_sim/core/model.h"
 
 namespace mass_spring_sim {
 
@@ -237,6 +240,78 @@ int central_difference_update(int n, const double* __restrict accel, double* __r
     finite &= std::fabs(x_new) <= 1e300;
   }
   return finite;
+}
+
+// What a fast path's build() shares: the bodies' 1/m, which body owns each node, and the two
+// passes over the active springs.
+
+// Whether every node of `body` has the first one's 1/m, written to *inv_mass_all [1/kg].
+inline bool uniform_inverse_mass(const Model& model, const Body& body, double* inv_mass_all) {
+  *inv_mass_all = model.inv_mass[body.first_node];
+  for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
+    if (model.inv_mass[n] != *inv_mass_all) return false;
+  }
+  return true;
+}
+
+// index_of_body[b] (the fast path's own index of model body b, or -1) for every node.
+inline std::vector<int> owner_of_nodes(const Model& model, const std::vector<int>& index_of_body) {
+  std::vector<int> owner(model.node_count(), -1);
+  for (std::size_t b = 0; b < model.bodies.size(); ++b) {
+    const Body& body = model.bodies[b];
+    for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
+      owner[n] = index_of_body[b];
+    }
+  }
+  return owner;
+}
+
+// Where a fast path keeps a spring: its body, family and slot.
+struct SpringPlace {
+  int body = -1, family = -1, slot = -1;
+};
+
+// The two passes of build() over the active springs, place(s, out) saying where spring s goes
+// (false: nowhere on this path). The first checks that every spring has a place, that the
+// springs come body by body and that no two share a family's slot, and learns what each family
+// needs (FamilyScan); the second allocates only that, slots(body) slots (and kLanes of padding)
+// a family, and sets the springs. Returns false, having allocated nothing, if a spring does
+// not fit.
+template <int kFamilies, typename Body, typename Place, typename Slots>
+bool place_springs(const Springs& active, std::vector<Body>& bodies, const Place& place,
+                   const Slots& slots) {
+  std::size_t most = 0;
+  for (const Body& g : bodies) most = std::max<std::size_t>(most, slots(g));
+  std::vector<std::uint8_t> taken[kFamilies];
+  for (auto& t : taken) t.assign(most, 0);
+  std::vector<std::array<FamilyScan, kFamilies>> scan(bodies.size());
+  // Slots are marked body by body; `taken` is reset between bodies.
+  int current_body = -1;
+  for (int s = 0; s < active.size(); ++s) {
+    SpringPlace at;
+    if (!place(s, at) || at.body < current_body) return false;  // or a body's springs split
+    if (at.body != current_body) {
+      for (auto& t : taken) std::fill(t.begin(), t.end(), 0);
+      current_body = at.body;
+    }
+    if (taken[at.family][at.slot]) return false;
+    taken[at.family][at.slot] = 1;
+    scan[at.body][at.family].add(static_cast<float>(active.stiffness[s]),
+                                 static_cast<float>(active.damping[s]), active.rest_length[s]);
+  }
+  for (std::size_t b = 0; b < bodies.size(); ++b) {
+    for (int f = 0; f < kFamilies; ++f) {
+      scan[b][f].allocate(slots(bodies[b]) + kLanes, bodies[b].family[f]);
+    }
+  }
+  for (int s = 0; s < active.size(); ++s) {
+    SpringPlace at;
+    place(s, at);
+    FamilyScan::set(bodies[at.body].family[at.family], at.slot,
+                    static_cast<float>(active.stiffness[s]), static_cast<float>(active.damping[s]),
+                    active.rest_length[s]);
+  }
+  return true;
 }
 
 }  // namespace detail
