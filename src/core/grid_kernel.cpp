@@ -371,10 +371,7 @@ int GridKernel::node_thread(int node) const {
 std::size_t GridKernel::bytes() const {
   std::size_t n = 0;
   for (const GridBody& g : bodies_) {
-    for (const Params& p : g.family) {
-      n += (p.k.size() + p.d.size() + p.l0_offset.size()) * sizeof(float) +
-           p.l0.size() * sizeof(double);
-    }
+    for (const Params& p : g.family) n += p.bytes();
   }
   for (const RowBuffers& buf : buffers_) n += buf.arena.size() * sizeof(double);
   for (const RowBuffers& buf : wave_buffers_) n += buf.arena.size() * sizeof(double);
@@ -384,26 +381,8 @@ std::size_t GridKernel::bytes() const {
 void GridKernel::load_row(const GridBody& g, int r, const double* x, const double* xp,
                           bool damping, RowBuffers& buf, int slot) const {
   const int C = g.cols;
-  const double* __restrict px = x + 3 * (g.first_node + r * C);
-  const double* __restrict pp = xp + 3 * (g.first_node + r * C);
-  double* __restrict X = buf.x[slot][0].data();
-  double* __restrict Y = buf.x[slot][1].data();
-  double* __restrict Z = buf.x[slot][2].data();
-  for (int c = 0; c < C; ++c) {
-    X[c] = px[3 * c];
-    Y[c] = px[3 * c + 1];
-    Z[c] = px[3 * c + 2];
-  }
-  if (!damping) return;
-  // Lagged displacement u_t - u_{t-dt} per node [m]: small, so float keeps ~7 digits of it.
-  float* __restrict WX = buf.w[slot][0].data();
-  float* __restrict WY = buf.w[slot][1].data();
-  float* __restrict WZ = buf.w[slot][2].data();
-  for (int c = 0; c < C; ++c) {
-    WX[c] = static_cast<float>(px[3 * c] - pp[3 * c]);
-    WY[c] = static_cast<float>(px[3 * c + 1] - pp[3 * c + 1]);
-    WZ[c] = static_cast<float>(px[3 * c + 2] - pp[3 * c + 2]);
-  }
+  load_nodes(C, x + 3 * (g.first_node + r * C), xp + 3 * (g.first_node + r * C), damping, buf,
+             slot);
 }
 
 void GridKernel::lower_springs(const GridBody& g, int r, const StepConstants& k,
@@ -608,16 +587,7 @@ int GridKernel::step_n(const Model& model, const StepParams& params, Eigen::Matr
                        const Prescribe& prescribe) {
   const int threads = std::max(1, std::min(params.threads, kMaxThreads));
   if (threads != blocks_threads_) make_blocks(threads);  // World prepares on a thread change
-  StepConstants k;
-  const double dt = params.dt_s;
-  const double half_c_dt = 0.5 * params.environment_damping_per_s * dt;
-  k.dt2 = dt * dt;
-  k.prev_factor = 1.0 - half_c_dt;
-  k.inv_denominator = 1.0 / (1.0 + half_c_dt);
-  k.half_inv_dt = 0.5 / dt;
-  for (int c = 0; c < 3; ++c) k.g[c] = params.gravity_m_per_s2[c];
-  k.inv_dt = static_cast<float>(1.0 / dt);
-  k.damping = params.spring_damping;
+  const StepConstants k(params);
   double* px = x.data();
   double* pp = x_prev.data();
   double* pv = v.data();

@@ -11,13 +11,6 @@ namespace mass_spring_sim {
 
 using namespace detail;  // NOLINT: the spring rows (spring_row.h)
 
-struct LatticeKernel::StepConstants {
-  double dt2 = 0.0, prev_factor = 1.0, inv_denominator = 1.0, half_inv_dt = 0.0;
-  double g[3] = {0.0, 0.0, 0.0};
-  float inv_dt = 0.0f;
-  bool damping = false;
-};
-
 void LatticeKernel::clear() {
   bodies_.clear();
   buffers_.clear();
@@ -141,10 +134,7 @@ bool LatticeKernel::build(const Model& model, const Springs& active) {
 std::size_t LatticeKernel::bytes() const {
   std::size_t n = 0;
   for (const LatticeBody& g : bodies_) {
-    for (const FamilyParams& p : g.family) {
-      n += (p.k.size() + p.d.size() + p.l0_offset.size()) * sizeof(float) +
-           p.l0.size() * sizeof(double);
-    }
+    for (const FamilyParams& p : g.family) n += p.bytes();
   }
   for (const Buffers& buf : buffers_) n += buf.arena.size() * sizeof(double);
   return n;
@@ -153,26 +143,8 @@ std::size_t LatticeKernel::bytes() const {
 void LatticeKernel::load_plane(const LatticeBody& g, int k, const double* x, const double* xp,
                                bool damping, Buffers& buf, int slot) const {
   const int P = g.plane;
-  const double* __restrict px = x + 3 * (g.first_node + k * P);
-  const double* __restrict pp = xp + 3 * (g.first_node + k * P);
-  double* __restrict X = buf.x[slot][0].p;
-  double* __restrict Y = buf.x[slot][1].p;
-  double* __restrict Z = buf.x[slot][2].p;
-  for (int c = 0; c < P; ++c) {
-    X[c] = px[3 * c];
-    Y[c] = px[3 * c + 1];
-    Z[c] = px[3 * c + 2];
-  }
-  if (!damping) return;
-  // Lagged displacement u_t - u_{t-dt} per node [m]: small, so float keeps ~7 digits of it.
-  float* __restrict WX = buf.w[slot][0].p;
-  float* __restrict WY = buf.w[slot][1].p;
-  float* __restrict WZ = buf.w[slot][2].p;
-  for (int c = 0; c < P; ++c) {
-    WX[c] = static_cast<float>(px[3 * c] - pp[3 * c]);
-    WY[c] = static_cast<float>(px[3 * c + 1] - pp[3 * c + 1]);
-    WZ[c] = static_cast<float>(px[3 * c + 2] - pp[3 * c + 2]);
-  }
+  load_nodes(P, x + 3 * (g.first_node + k * P), xp + 3 * (g.first_node + k * P), damping, buf,
+             slot);
 }
 
 int LatticeKernel::sweep(const Model& model, const StepConstants& c, const LatticeBody& g,
@@ -268,16 +240,7 @@ int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Latti
 int LatticeKernel::step_n(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
                           Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v, int steps,
                           const GridKernel::Prescribe& prescribe) {
-  StepConstants c;
-  const double dt = params.dt_s;
-  const double half_c_dt = 0.5 * params.environment_damping_per_s * dt;
-  c.dt2 = dt * dt;
-  c.prev_factor = 1.0 - half_c_dt;
-  c.inv_denominator = 1.0 / (1.0 + half_c_dt);
-  c.half_inv_dt = 0.5 / dt;
-  for (int i = 0; i < 3; ++i) c.g[i] = params.gravity_m_per_s2[i];
-  c.inv_dt = static_cast<float>(1.0 / dt);
-  c.damping = params.spring_damping;
+  const StepConstants c(params);
   int finite_steps = steps;
   for (int s = 0; s < steps; ++s) {
     bool finite = true;

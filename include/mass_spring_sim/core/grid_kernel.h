@@ -173,13 +173,7 @@ class GridKernel {
     int tail_slot = -1;  // slot holding row_end (read by prepare_block), -1 at the last row
   };
 
-  // Constants of one step, from StepParams.
-  struct StepConstants {
-    double dt2 = 0.0, prev_factor = 1.0, inv_denominator = 1.0, half_inv_dt = 0.0;
-    double g[3] = {0.0, 0.0, 0.0};
-    float inv_dt = 0.0f;
-    bool damping = false;
-  };
+  using StepConstants = detail::StepConstants;
 
   void prepare_block(const Block& b, const StepConstants& k, RowBuffers& buf, const double* x,
                      const double* xp) const;

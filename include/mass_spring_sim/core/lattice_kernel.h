@@ -95,7 +95,7 @@ class LatticeKernel {
     Span<double> sum[3];          // f per node of plane k [N]
     Span<double> accel;           // dt^2 (g + f / m), (x, y, z) per node [m]
   };
-  struct StepConstants;
+  using StepConstants = detail::StepConstants;
 
   void load_plane(const LatticeBody& g, int k, const double* x, const double* xp, bool damping,
                   Buffers& buf, int slot) const;

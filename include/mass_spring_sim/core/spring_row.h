@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "mass_spring_sim/core/forces.h"
+#include "mass_spring_sim/core/integrator.h"
 #include "mass_spring_sim/core/model.h"
 
 namespace mass_spring_sim {
@@ -34,6 +35,9 @@ struct FamilyParams {
   // The family has no spring (e.g. no shear declared): its forces are zero and nothing is
   // stored or read for it.
   bool none = true;
+  std::size_t bytes() const {
+    return (k.size() + d.size() + l0_offset.size()) * sizeof(float) + l0.size() * sizeof(double);
+  }
 };
 
 // Rest lengths as l0_base + l0_offset[s] (a double and a float per slot) when that gives every
@@ -215,6 +219,53 @@ void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const F
     row(std::false_type{}, std::true_type{});
   } else {
     row(std::false_type{}, std::false_type{});
+  }
+}
+
+// The constants of one step of Eq. 11, from StepParams: dt^2 [s^2], 1 - c dt/2, 1 / (1 + c dt/2),
+// 1 / (2 dt) [1/s], g [m/s^2], 1 / dt in float [1/s] (the springs' lagged velocity) and whether
+// springs are damped.
+struct StepConstants {
+  double dt2 = 0.0, prev_factor = 1.0, inv_denominator = 1.0, half_inv_dt = 0.0;
+  double g[3] = {0.0, 0.0, 0.0};
+  float inv_dt = 0.0f;
+  bool damping = false;
+  explicit StepConstants(const StepParams& params) {
+    const double dt = params.dt_s;
+    const double half_c_dt = 0.5 * params.environment_damping_per_s * dt;
+    dt2 = dt * dt;
+    prev_factor = 1.0 - half_c_dt;
+    inv_denominator = 1.0 / (1.0 + half_c_dt);
+    half_inv_dt = 0.5 / dt;
+    for (int c = 0; c < 3; ++c) g[c] = params.gravity_m_per_s2[c];
+    inv_dt = static_cast<float>(1.0 / dt);
+    damping = params.spring_damping;
+  }
+};
+
+// Nodes [0, n) of x and x_prev (x, y, z per node, as the state) into slot `slot` of a fast
+// path's node-row buffers, structure of arrays: buf.x[slot][component] the positions [m] and,
+// with damping, buf.w[slot][component] the lagged displacement u_t - u_{t-dt} [m] (small, so
+// float keeps ~7 digits of it).
+template <typename Buffers>
+void load_nodes(int n, const double* __restrict px, const double* __restrict pp, bool damping,
+                Buffers& buf, int slot) {
+  double* __restrict X = buf.x[slot][0].data();
+  double* __restrict Y = buf.x[slot][1].data();
+  double* __restrict Z = buf.x[slot][2].data();
+  for (int c = 0; c < n; ++c) {
+    X[c] = px[3 * c];
+    Y[c] = px[3 * c + 1];
+    Z[c] = px[3 * c + 2];
+  }
+  if (!damping) return;
+  float* __restrict WX = buf.w[slot][0].data();
+  float* __restrict WY = buf.w[slot][1].data();
+  float* __restrict WZ = buf.w[slot][2].data();
+  for (int c = 0; c < n; ++c) {
+    WX[c] = static_cast<float>(px[3 * c] - pp[3 * c]);
+    WY[c] = static_cast<float>(px[3 * c + 1] - pp[3 * c + 1]);
+    WZ[c] = static_cast<float>(px[3 * c + 2] - pp[3 * c + 2]);
   }
 }
 
