@@ -18,11 +18,20 @@ namespace mass_spring_sim {
 namespace bench {
 namespace {
 
+// Spring rows run in whole vectors of kLanes (AVX-512: 16 floats), as the core's do
+// (spring_row.h): the springs past a row's end read padding and write entries the gather never
+// reads, instead of leaving a scalar remainder loop.
+constexpr int kLanes = 16;
+int whole_lanes(int n) { return (n + kLanes - 1) / kLanes * kLanes; }
+
 template <typename T>
 class GridProbe final : public Probe {
  public:
+  // One stiffness and damping for every spring (the cloth's, as the core keeps them for the
+  // builder's uniform families) and a rest length per slot, zero where there is no spring.
   struct Family {
-    std::vector<T> k, d, l0;  // N/m, N*s/m, m; shape rows*cols (unused slots zero)
+    T k = T(0), d = T(0);  // N/m, N*s/m
+    std::vector<T> l0;     // m; shape rows*cols, then padding (zero)
   };
 
   // Builds the same cloth as bench::cloth_yaml (node masses equal, rest length = initial
@@ -31,10 +40,12 @@ class GridProbe final : public Probe {
   GridProbe(int rows, int cols, double node_mass_kg, double k_n_per_m, double d_n_s_per_m,
             double gravity_z, double dt_s, const double* u0, const double* u_prev)
       : rows_(rows), cols_(cols), n_(rows * cols) {
+    // Whole-vector spring rows read up to kLanes + cols + 1 entries past a row's first node.
+    const int padded = n_ + cols + 1 + kLanes;
     for (int b = 0; b < 3; ++b) {
-      for (int c = 0; c < 3; ++c) buf_[b][c].assign(n_, T(0));
+      for (int c = 0; c < 3; ++c) buf_[b][c].assign(padded, T(0));
     }
-    for (int c = 0; c < 3; ++c) x0_[c].assign(n_, T(0));
+    for (int c = 0; c < 3; ++c) x0_[c].assign(padded, T(0));
     for (int i = 0; i < n_; ++i) {
       for (int c = 0; c < 3; ++c) {
         x0_[c][i] = static_cast<T>(u0[3 * i + c]);
@@ -42,27 +53,23 @@ class GridProbe final : public Probe {
         buf_[0][c][i] = static_cast<T>(u_prev[3 * i + c] - u0[3 * i + c]);
       }
     }
-    inv_m_.assign(n_, static_cast<T>(1.0 / node_mass_kg));
+    // One node mass; the pinned nodes are put back after each step (finish_step).
+    inv_m_ = static_cast<T>(1.0 / node_mass_kg);
     pinned_ = {0, cols - 1};
-    for (int p : pinned_) inv_m_[p] = T(0);
     // Rest length from the stored reference positions, in T, so the rest state is force-free.
     auto rest = [&](int a, int b) {
       const T dx = x0_[0][a] - x0_[0][b], dy = x0_[1][a] - x0_[1][b], dz = x0_[2][a] - x0_[2][b];
       return std::sqrt(dx * dx + dy * dy + dz * dz);
     };
     for (Family* f : {&h_, &v_, &dg_, &ad_}) {
-      f->k.assign(n_, T(0));
-      f->d.assign(n_, T(0));
-      f->l0.assign(n_, T(0));
+      f->k = static_cast<T>(k_n_per_m);
+      f->d = static_cast<T>(d_n_s_per_m);
+      f->l0.assign(padded, T(0));
     }
     for (int r = 0; r < rows; ++r) {
       for (int c = 0; c < cols; ++c) {
         const int i = r * cols + c;
-        auto set = [&](Family& f, int a, int b) {
-          f.k[i] = static_cast<T>(k_n_per_m);
-          f.d[i] = static_cast<T>(d_n_s_per_m);
-          f.l0[i] = rest(a, b);
-        };
+        auto set = [&](Family& f, int a, int b) { f.l0[i] = rest(a, b); };
         if (c + 1 < cols) set(h_, i, i + 1);
         if (r + 1 < rows) set(v_, i, i + cols);
         if (r + 1 < rows && c + 1 < cols) set(dg_, i, i + cols + 1);
@@ -118,17 +125,19 @@ class GridProbe final : public Probe {
   struct alignas(kLinePair) RowScratch {
     // Row buffers of spring force (x, y, z) for families H, V, D, A of the current row and
     // V, D, A of the row above, padded by one zero at each end for the diagonal families.
+    // Whole vectors past the row's end (kLanes).
     LineVector<T> cur[4][3], prev[3][3];
     void resize(int cols) {
       for (auto& f : cur)
-        for (auto& c : f) c.assign(cols + 1, T(0));
+        for (auto& c : f) c.assign(whole_lanes(cols) + 1, T(0));
       for (auto& f : prev)
-        for (auto& c : f) c.assign(cols + 1, T(0));
+        for (auto& c : f) c.assign(whole_lanes(cols) + 1, T(0));
     }
   };
 
   // F for the n springs s = 0..n-1 of one family whose ends are nodes row_start + s + ia and
-  // row_start + s + ib; parameters at row_start + s. Written to out (x, y, z) at [s].
+  // row_start + s + ib; rest lengths at row_start + s. Written to out (x, y, z) at [s]; runs
+  // n rounded up to whole vectors.
   void spring_row(int n, int ia, int ib, const Family& fam, int row_start, T* __restrict ox,
                   T* __restrict oy, T* __restrict oz) const {
     const T* __restrict x0 = x0_[0].data() + row_start;
@@ -140,23 +149,23 @@ class GridProbe final : public Probe {
     const T* __restrict px = buf_[prv_][0].data() + row_start;
     const T* __restrict py = buf_[prv_][1].data() + row_start;
     const T* __restrict pz = buf_[prv_][2].data() + row_start;
-    const T* __restrict k = fam.k.data() + row_start;
-    const T* __restrict d = fam.d.data() + row_start;
     const T* __restrict l0 = fam.l0.data() + row_start;
-    const T inv_dt = inv_dt_;
+    const T k = fam.k, d_inv_dt = fam.d * inv_dt_;
+    const int lanes = whole_lanes(n);
 #pragma GCC ivdep
-    for (int s = 0; s < n; ++s) {
+    for (int s = 0; s < lanes; ++s) {
       const int a = s + ia, b = s + ib;
       // r = x_a - x_b = (x0_a - x0_b) + (u_a - u_b): the small displacements keep their bits.
       const T rx = (x0[a] - x0[b]) + (x[a] - x[b]);
       const T ry = (y0[a] - y0[b]) + (y[a] - y[b]);
       const T rz = (z0[a] - z0[b]) + (z[a] - z[b]);
       const T l = std::sqrt(rx * rx + ry * ry + rz * rz);
-      const T inv_l = l > T(1e-12) ? T(1) / l : T(0);
+      // No spring in the slot (l0 = 0), or no direction: no force.
+      const T inv_l = l > T(1e-12) && l0[s] > T(0) ? T(1) / l : T(0);
       const T vx = (x[a] - px[a]) - (x[b] - px[b]);
       const T vy = (y[a] - py[a]) - (y[b] - py[b]);
       const T vz = (z[a] - pz[a]) - (z[b] - pz[b]);
-      const T m = k[s] * (l - l0[s]) + d[s] * inv_dt * (vx * rx + vy * ry + vz * rz) * inv_l;
+      const T m = k * (l - l0[s]) + d_inv_dt * (vx * rx + vy * ry + vz * rz) * inv_l;
       const T w = m * inv_l;
       ox[s] = w * rx;
       oy[s] = w * ry;
@@ -209,14 +218,14 @@ class GridProbe final : public Probe {
         const T* __restrict u = buf_[cur_][comp].data() + rs;
         const T* __restrict up = buf_[prv_][comp].data() + rs;
         T* __restrict un = buf_[nxt_][comp].data() + rs;
-        const T* __restrict im = inv_m_.data() + rs;
+        const T im = inv_m_;
         const T g = comp == 2 ? g_z_ : T(0);
         const T dt2 = dt2_;
         for (int c = 0; c < C; ++c) {
           // Node (r, c) is end j of H[c-1], V(r-1)[c], D(r-1)[c-1], A(r-1)[c] (sign +) and end
           // i of H[c], V[c], D[c], A[c-1] (sign -); padded indices shift D, A, H by one.
           const T f = (H[c] - H[c + 1]) + (Vp[c] - V[c]) + (Dp[c] - D[c + 1]) + (Ap[c + 1] - A[c]);
-          un[c] = dt2 * (g + f * im[c]) + T(2) * u[c] - up[c];
+          un[c] = dt2 * (g + f * im) + T(2) * u[c] - up[c];
         }
       }
       for (int f = 0; f < 3; ++f) std::swap(s.prev[f], s.cur[f + 1]);
@@ -277,7 +286,7 @@ class GridProbe final : public Probe {
   std::vector<T> x0_[3];      // [component], shape N
   std::vector<T> buf_[3][3];  // [buffer][component], shape N each
   int prv_ = 0, cur_ = 1, nxt_ = 2;
-  std::vector<T> inv_m_;
+  T inv_m_;
   std::vector<int> pinned_;
   Family h_, v_, dg_, ad_;
   T g_z_, dt2_, inv_dt_;

@@ -18,8 +18,12 @@
 //   1 m have an ulp (6e-8 m) above the step's increment dt^2 g (2.5e-8 m at dt = 5e-5 s), and the
 //   cloth would not move; displacements keep those bits (accuracy: see the checks in
 //   bench_step.cpp and docs/benchmarks.md).
-// - Per-spring stiffness, damping and rest length are still read from memory (as in the model),
-//   so the probe solves the same problem as the core, not an easier one.
+// - What the core does not read, the probe does not either: one stiffness and one damping for
+//   every spring (the cloth's; the core keeps them so for the builder's uniform families), one
+//   node mass, and spring rows in whole vectors (spring_row.h). The rest lengths are read per
+//   spring, as the core reads its rest-length offsets, so the probe solves the same problem as
+//   the core, not an easier one. (Until session 12 the probe read k, d, l0 and 1/m per spring
+//   and node and ran scalar remainder loops, and our step had become faster than it.)
 // It does not compute the reported velocity v (the core does, 3 x N more writes per step).
 //
 // Grid: rows x cols nodes, node (r, c) = r * cols + c; families stored row-major at the index
