@@ -283,8 +283,8 @@ class GridProbe final : public Probe {
   // in three rotating buffers (u_{t-dt}, u_t, u_{t+dt}). In float, absolute positions near 1 m
   // have an ulp of 6e-8 m, larger than the step's increment dt^2 g (2.5e-8 m at dt = 5e-5 s):
   // the cloth would not move. Displacements start at zero and keep the increment's bits.
-  std::vector<T> x0_[3];      // [component], shape N
-  std::vector<T> buf_[3][3];  // [buffer][component], shape N each
+  std::vector<T> x0_[3];      // [component], shape N, then padding (zero)
+  std::vector<T> buf_[3][3];  // [buffer][component], shape N each, then padding (zero)
   int prv_ = 0, cur_ = 1, nxt_ = 2;
   T inv_m_;
   std::vector<int> pinned_;

@@ -1,7 +1,8 @@
-// The spring rows of the fast paths (grid_kernel.h, lattice_kernel.h): a family of springs
-// whose ends lie at a fixed offset on a regular grid of nodes, its parameters stored per slot
-// (the index of a spring's first node), and one vectorised loop that computes a row of them
-// from node rows stored as structure of arrays. Internal to the core's fast paths.
+// What the central-difference fast paths share (grid_kernel.h, lattice_kernel.h): a family of
+// springs whose ends lie at a fixed offset on a regular grid of nodes, its parameters stored
+// per slot (the index of a spring's first node); the vectorised loop that computes a row of
+// them from node rows stored as structure of arrays; the two passes of a build over the
+// springs; the node-row load and the update of Eq. 11. Internal to the core's fast paths.
 #pragma once
 
 #include <algorithm>
@@ -120,8 +121,9 @@ constexpr float kMinLength2 = static_cast<float>(kMinSpringLength * kMinSpringLe
 // springs left 15 to GCC's scalar remainder loop, which took a fifth of the force time. The
 // springs past the end of a row read the padding of the row buffers (zero) and parameters that
 // are zero (the empty last-column slots) or belong to the next row, and write entries past
-// `cols` of the force rows, which the gather never reads. Row buffers and parameter arrays
-// carry kLanes slots of padding for it.
+// `cols` of the force rows, which the cloth's gather never reads (the lattice's reads some of
+// them, which hold zero: lattice_kernel.cpp says why). Row buffers and parameter arrays carry
+// kLanes slots of padding for it.
 constexpr int kLanes = 16;
 inline int whole_lanes(int n) { return (n + kLanes - 1) / kLanes * kLanes; }
 inline int padded(int cols) { return whole_lanes(cols) + kLanes; }
