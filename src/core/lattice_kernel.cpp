@@ -1,9 +1,6 @@
 #include "mass_spring_sim/core/lattice_kernel.h"
 
 #include <algorithm>
-#include <array>
-#include <cstdint>
-#include <type_traits>
 
 #include "mass_spring_sim/core/integrator.h"
 

@@ -129,13 +129,7 @@ class GridKernel {
   using Params = FamilyParams;
   // n values of a block's arena (RowBuffers).
   template <typename T>
-  struct RowSpan {
-    T* p = nullptr;
-    int n = 0;
-    T* data() const { return p; }
-    T* begin() const { return p; }
-    T* end() const { return p + n; }
-  };
+  using RowSpan = detail::Span<T>;
   // Row buffers of one block of rows (one per thread): node rows as structure of arrays, the
   // spring forces of the current row and of the row above, each padded by one slot at each end.
   // All of them lie one after the other in one arena of whole 4 kB pages (PageVector), so that

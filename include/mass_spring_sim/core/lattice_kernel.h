@@ -62,13 +62,7 @@ class LatticeKernel {
  private:
   // n values of the plane buffers' arena.
   template <typename T>
-  struct Span {
-    T* p = nullptr;
-    int n = 0;
-    T* data() const { return p; }
-    T* begin() const { return p; }
-    T* end() const { return p + n; }
-  };
+  using Span = detail::Span<T>;
   struct LatticeBody {
     int first_node = 0;
     int nx1 = 0, ny1 = 0, planes = 0;  // nodes along i, j and k

@@ -114,6 +114,16 @@ struct FamilyScan {
 
 namespace detail {
 
+// n values of a fast path's buffer arena (row or plane buffers), not owned.
+template <typename T>
+struct Span {
+  T* p = nullptr;
+  int n = 0;
+  T* data() const { return p; }
+  T* begin() const { return p; }
+  T* end() const { return p + n; }
+};
+
 // kMinSpringLength^2 in float: below it a spring has no direction and gives no force.
 constexpr float kMinLength2 = static_cast<float>(kMinSpringLength * kMinSpringLength);
 
