@@ -534,6 +534,11 @@ struct InterleavedGain {
   double us_cpu0 = std::nan(""), us_cpu1 = std::nan(""), us_two = std::nan("");  // medians
   double us_pair0 = std::nan(""), us_pair1 = std::nan("");
   int rounds = 0, block_steps = 0;
+  // Rounds whose two-thread batches ended on one thread (ThreadChoice trying one thread for
+  // kTrialSteps steps, or having chosen it, thread_choice.h), and the gain over the faster
+  // vCPU in the rounds whose batches ended on the team.
+  int one_thread_rounds = 0;
+  Spread gain_faster_team;
 };
 
 // --rounds_out=FILE: every round's step times [us], as CSV (report.py plots them).
@@ -609,7 +614,7 @@ InterleavedGain interleaved_gain(int n) {
   g.block_steps = std::max(8, static_cast<int>(0.01 / time_steps(one, 16)));
   for (int cpu = 0; cpu < 2; ++cpu) time_on(cpu, 16);  // their caches warm on their vCPU
   g.rounds = 41;
-  std::vector<double> gain, gain_faster, bound, pair_bound, kept, t0s, t1s, t2s, p0s, p1s,
+  std::vector<double> gain, gain_faster, gain_faster_team, bound, pair_bound, kept, t0s, t1s, t2s, p0s, p1s,
       batched, probe_gain, over_probe;
   for (int r = 0; r < g.rounds; ++r) {
     const double t1 = time_steps(one, g.block_steps);
@@ -617,13 +622,17 @@ InterleavedGain interleaved_gain(int n) {
     // and single steps take turns at coming first (measured: the second block was up to a
     // third faster, whichever it was).
     double t2 = 0.0, t2_single = 0.0;
+    bool on_team = false;
     if (r % 2 == 0) {
       t2 = time_steps(two, g.block_steps);
+      on_team = two.threads_in_use() > 1;
       t2_single = time_single_steps(two, g.block_steps);
     } else {
       t2_single = time_single_steps(two, g.block_steps);
       t2 = time_steps(two, g.block_steps);
+      on_team = two.threads_in_use() > 1;
     }
+    if (!on_team) ++g.one_thread_rounds;
     batched.push_back(t2 / t2_single);
     const double c0 = time_on(0, g.block_steps);
     const double c1 = time_on(1, g.block_steps);
@@ -636,9 +645,9 @@ InterleavedGain interleaved_gain(int n) {
     probe_gain.push_back(q1 / q2);
     over_probe.push_back((t1 / t2) / (q1 / q2));
     if (g_rounds != nullptr) {
-      std::fprintf(g_rounds, "%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", n, r,
+      std::fprintf(g_rounds, "%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d\n", n, r,
                    t1 * 1e6, t2 * 1e6, c0 * 1e6, c1 * 1e6, p[0] * 1e6, p[1] * 1e6,
-                   t2_single * 1e6, q1 * 1e6, q2 * 1e6);
+                   t2_single * 1e6, q1 * 1e6, q2 * 1e6, on_team ? 1 : 0);
     }
     t2s.push_back(t2 * 1e6);
     if (std::isnan(c0) || std::isnan(c1) || std::isnan(p[0]) || std::isnan(p[1])) {
@@ -647,6 +656,7 @@ InterleavedGain interleaved_gain(int n) {
     const double fast = std::min(c0, c1), slow = std::max(c0, c1);
     const double pair = fast * (1.0 / p[0] + 1.0 / p[1]);
     gain_faster.push_back(fast / t2);
+    if (on_team) gain_faster_team.push_back(fast / t2);
     bound.push_back(1.0 + fast / slow);
     pair_bound.push_back(pair);
     kept.push_back(fast / t2 / pair);
@@ -660,6 +670,7 @@ InterleavedGain interleaved_gain(int n) {
   g.probe_gain = spread(probe_gain);
   g.over_probe = spread(over_probe);
   g.gain_faster = spread(gain_faster);
+  g.gain_faster_team = spread(gain_faster_team);
   g.bound = spread(bound);
   g.pair_bound = spread(pair_bound);
   g.kept = spread(kept);
@@ -734,6 +745,11 @@ class RatioReporter : public benchmark::ConsoleReporter {
                   g.bound.p10, g.bound.p90, g.pair_bound.median, g.pair_bound.p10,
                   g.pair_bound.p90, g.kept.median, g.kept.p10, g.kept.p90, g.us_cpu0, g.us_cpu1,
                   g.us_pair0, g.us_pair1, g.us_two);
+      std::printf("cloth %d^2: %d of %d rounds' two-thread batches ended on one thread "
+                  "(ThreadChoice trying or choosing one thread); over the faster vCPU in the "
+                  "rounds on the team: median %.2f (p10 %.2f, p90 %.2f)\n",
+                  n, g.one_thread_rounds, g.rounds, g.gain_faster_team.median,
+                  g.gain_faster_team.p10, g.gain_faster_team.p90);
     }
     for (int n : kBulletSizes) {
       const std::string s = "/cloth" + std::to_string(n);
@@ -847,7 +863,7 @@ int main(int argc, char** argv) {
       }
       std::fprintf(g_rounds, "cloth,round,one_thread_us,two_threads_us,cpu0_us,cpu1_us,"
                              "pair_cpu0_us,pair_cpu1_us,two_threads_single_steps_us,"
-                             "probe_one_thread_us,probe_two_threads_us\n");
+                             "probe_one_thread_us,probe_two_threads_us,two_threads_on_team\n");
     } else {
       args.push_back(argv[i]);
     }
