@@ -2,7 +2,8 @@
 //   ours_cd/...            World::step (central difference) on cloths and cubes (the grid and
 //                          the lattice fast path, see fast_path counter)
 //   ours_cd_general/...    the same cloths and cubes on the general double-precision path
-//   ours_cd_2t/..., ours_cd_1t_wall/...   two threads and its one-thread twin, wall clock
+//   ours_cd_2t/..., ours_cd_1t_wall/...   two threads and its one-thread twin, wall clock (the
+//                          cloths, and cubes of 8^3 to 32^3 cells)
 //   ours_<integrator>/...  the rest of the integrator ladder, each at its automatic step
 //   probe_f32/..., probe_f64/...   the limit probe (probe_kernel.h), 1 and 2 threads
 //   ours_cd_beside/..., probe_f32_beside/...   one thread's step while an independent copy runs
@@ -50,6 +51,8 @@ namespace {
 
 const std::vector<int> kClothSizes = {32, 64, 128, 256, 512};
 const std::vector<int> kCubeSizes = {8, 16};
+// Cubes stepped on one and on two threads (wall clock); 32^3 where two threads pay most.
+const std::vector<int> kCubeThreadSizes = {8, 16, 32};
 const std::vector<int> kBulletSizes = {32, 64, 128};
 
 ClothSpec cloth_spec(int n) {
@@ -104,13 +107,14 @@ mss::World& cloth_world_twin(int n, int copy = 0) {
 }
 
 mss::World& cube_world(int n, mss::IntegratorType type = mss::IntegratorType::kCentralDifference,
-                       bool fast_path = true) {
-  static std::map<std::tuple<int, int, bool>, std::unique_ptr<mss::World>> cache;
-  auto& w = cache[{n, static_cast<int>(type), fast_path}];
+                       bool fast_path = true, int threads = 1) {
+  static std::map<std::tuple<int, int, bool, int>, std::unique_ptr<mss::World>> cache;
+  auto& w = cache[{n, static_cast<int>(type), fast_path, threads}];
   if (!w) {
     w.reset(new mss::World(mss::bench::make_world(mss::bench::cube_yaml(n))));
     if (type != mss::IntegratorType::kCentralDifference) w->set_integrator(type);
     w->set_fast_path(fast_path);
+    if (!w->set_threads(threads)) std::abort();
   }
   return *w;
 }
@@ -461,6 +465,23 @@ void run_checks() {
                 "%.6f)\n",
                 n, n, steps, verdict(same, "yes", "NO"), max_displacement(w1));
   }
+  for (int n : kCubeThreadSizes) {
+    // The lattice fast path on two threads against one: bitwise equal. The cube spins and
+    // swings its planes past each other across the block boundary.
+    mss::World w1 = mss::bench::make_world(mss::bench::cube_yaml(n));
+    mss::World w2 = mss::bench::make_world(mss::bench::cube_yaml(n));
+    if (!w2.set_threads(2)) std::abort();
+    const int steps = 300;
+    for (int k = 0; k < steps; ++k) {
+      w1.step();
+      w2.step();
+    }
+    const bool same = w1.state().x == w2.state().x && w1.state().v == w2.state().v &&
+                      w1.state().x_prev == w2.state().x_prev;
+    std::printf("cube %d^3, %d steps (%s): ours 2 threads == 1 thread bitwise: %s (max "
+                "displacement %.6f)\n",
+                n, steps, w2.step_path(), verdict(same, "yes", "NO"), max_displacement(w1));
+  }
   for (int n : {32, 64}) {
     mss::World w = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
     const int steps = 2000;
@@ -751,6 +772,13 @@ class RatioReporter : public benchmark::ConsoleReporter {
                   n, g.one_thread_rounds, g.rounds, g.gain_faster_team.median,
                   g.gain_faster_team.p10, g.gain_faster_team.p90);
     }
+    for (int n : kCubeThreadSizes) {
+      const std::string s = "/cube" + std::to_string(n);
+      std::printf("cube %d^3: ours 2-thread gain (wall) %.2f (1 thread %.2f ns, 2 threads %.2f ns "
+                  "per spring-step)\n",
+                  n, get("ours_cd_1t_wall" + s) / get("ours_cd_2t" + s), get("ours_cd_1t_wall" + s),
+                  get("ours_cd_2t" + s));
+    }
     for (int n : kBulletSizes) {
       const std::string s = "/cloth" + std::to_string(n);
       const double ours = get("ours_cd" + s);
@@ -816,6 +844,15 @@ void register_all() {
         ("ours_cd_general/cube" + std::to_string(n)).c_str(), [n](benchmark::State& st) {
           bm_world(st, &cube_world(n, mss::IntegratorType::kCentralDifference, false));
         })->Unit(benchmark::kMicrosecond);
+  }
+  for (int n : kCubeThreadSizes) {
+    const std::string s = "/cube" + std::to_string(n);
+    benchmark::RegisterBenchmark(("ours_cd_2t" + s).c_str(), [n](benchmark::State& st) {
+      bm_world(st, &cube_world(n, mss::IntegratorType::kCentralDifference, true, 2));
+    })->UseRealTime()->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("ours_cd_1t_wall" + s).c_str(), [n](benchmark::State& st) {
+      bm_world(st, &cube_world(n));
+    })->UseRealTime()->Unit(benchmark::kMicrosecond);
   }
   for (mss::IntegratorType type : kLadder) {
     const std::string name = "ours_" + mss::integrator_name(type);

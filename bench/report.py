@@ -374,6 +374,15 @@ def main():
         md.append(f"- {scene}: lattice fast path {fmt(fast)} ns, general path {fmt(general)} ns "
                   f"(general / lattice {ratio:.2f})")
     md.append("")
+    md.append("The lattice fast path on two threads against its one-thread twin (wall clock, ns per "
+              "spring-step, same run; bit-identical, checked before the benchmarks):\n")
+    md.append("| cube | springs | 1 thread (wall) ns | 2 threads (wall) ns | 2-thread gain |")
+    md.append("|---|---|---|---|---|")
+    for n in [8, 16, 32]:
+        one, two = ns(runs, f"ours_cd_1t_wall/cube{n}"), ns(runs, f"ours_cd_2t/cube{n}")
+        springs = int(runs.get(f"ours_cd_2t/cube{n}", {}).get("springs", 0))
+        md.append(f"| {n}^3 | {springs:,} | {fmt(one)} | {fmt(two)} | {one / two:.2f} |")
+    md.append("")
 
     rtf_path = os.path.join(a.results, "node_rtf.txt")
     if os.path.exists(rtf_path):

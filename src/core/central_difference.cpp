@@ -120,6 +120,7 @@ class CentralDifference final : public Integrator {
     scratch.lattice_path = lattice_.active();
     if (scratch.fast_path) {
       if (grid_.active()) grid_.make_blocks(params.threads);
+      if (lattice_.active()) lattice_.make_blocks(params.threads);
       scratch.spring_force.resize(3, 0);
     } else {
       grid_.clear();
@@ -137,9 +138,9 @@ class CentralDifference final : public Integrator {
     if (!scratch.fast_path) return general_step(model, springs, params, state, scratch);
     return step_n(model, springs, params, state, scratch, 1) == 1;
   }
-  // On the grid fast path, the batch is one phase of its team (GridKernel::step_n), each thread
-  // putting the prescribed nodes of its rows at their targets after each step; on the lattice
-  // fast path, steps on this thread, the prescribed nodes put at theirs after each.
+  // On either fast path the batch is one phase of its team (GridKernel::step_n,
+  // LatticeKernel::step_n), each thread putting the prescribed nodes of its rows or planes at
+  // their targets after each step.
   int step_n(const Model& model, const Springs& springs, const StepParams& params, State& state,
              StepScratch& scratch, int steps) override {
     if (!scratch.fast_path) {
@@ -163,7 +164,7 @@ class CentralDifference final : public Integrator {
     } else {
       finite_steps =
           lattice_.step_n(model, params, state.x, state.x_prev, state.v, steps, prescribe);
-      scratch.threads_used = 1;
+      scratch.threads_used = lattice_.last_step_threads();
     }
     for (int k = 0; k < steps; ++k) state.time_s += params.dt_s;  // the bits of `steps` steps
     state.step += steps;

@@ -5,144 +5,19 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <condition_variable>
-#include <mutex>
 #include <system_error>
 #include <thread>
+#include <tuple>
 #include <type_traits>
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
 #include "mass_spring_sim/core/spring_row.h"
+#include "mass_spring_sim/core/thread_team.h"
 
 namespace mass_spring_sim {
 
 using namespace detail;  // NOLINT: the spring rows (spring_row.h)
-
-namespace {
-
-// How long a thread that waits for the team (the next phase, the last worker, a neighbour's
-// flag) keeps its core before it sleeps: kSpin spinning, about the time of a step's serial part
-// (prescribed nodes, the blow-up check), then up to kYield more in which it yields its core to
-// any thread that wants it after each look. The yielding part bridges a late wake-up: with
-// kSpin alone, once one thread had slept through a phase, the phases after it kept finding one
-// of the two asleep (two-thread steps of the 128^2 cloth at 240-270 us instead of about 80, for
-// seconds, with the worker moved off the caller's vCPU as below); with it, that did not recur.
-// Yielding rather than spinning keeps it cheap for a thread that shares the vCPU: a team thread
-// placed there (thread_choice.h) or the node's output thread.
-constexpr std::chrono::microseconds kSpin{50};
-constexpr std::chrono::microseconds kYield{250};
-
-// Waits until ready(), for about kSpin + kYield at most; returns ready().
-template <typename Ready>
-bool spin_until(Ready ready) {
-  const auto start = std::chrono::steady_clock::now();
-  for (int i = 1;; ++i) {
-    if (ready()) return true;
-#if defined(__x86_64__) || defined(__i386__)
-    __builtin_ia32_pause();
-#endif
-    if (i % 64 == 0 && std::chrono::steady_clock::now() - start > kSpin) break;
-  }
-  while (std::chrono::steady_clock::now() - start < kSpin + kYield) {
-    if (ready()) return true;
-    std::this_thread::yield();
-  }
-  return ready();
-}
-
-}  // namespace
-
-// ---------------------------------------------------------------------------------------------
-// ThreadTeam: run(fn, context) calls fn(context, t) for t = 0..size-1, t = 0 on the caller, and
-// returns when every call has returned. A worker that finds no work waits as spin_until says
-// (kSpin + kYield), then sleeps on wake_; the caller waits for the last worker the same way
-// (done_). A phase is published by bumping generation_ under mutex_, so a worker that is about
-// to sleep either sees it or is already waiting when notified. No allocation in run().
-class alignas(kLinePair) ThreadTeam {
- public:
-  // Throws std::system_error when the system refuses a thread; the ones already started are
-  // stopped and joined first (a joinable std::thread destroyed would call std::terminate).
-  explicit ThreadTeam(int threads) : room_(usable_cpus() >= threads) {
-    workers_.reserve(static_cast<std::size_t>(threads));
-    try {
-      for (int t = 1; t < threads; ++t) workers_.emplace_back([this, t] { work(t); });
-    } catch (...) {
-      stop();
-      throw;
-    }
-  }
-  ~ThreadTeam() { stop(); }
-  ThreadTeam(const ThreadTeam&) = delete;
-  ThreadTeam& operator=(const ThreadTeam&) = delete;
-
-  void run(void (*fn)(void*, int), void* context) {
-    fn_ = fn;
-    context_ = context;
-    pending_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
-    caller_cpu_ = room_ ? current_cpu() : -1;  // published with the phase
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      generation_.fetch_add(1, std::memory_order_release);
-    }
-    wake_.notify_all();
-    fn(context, 0);
-    if (spin_until([this] { return pending_.load(std::memory_order_acquire) == 0; })) return;
-    std::unique_lock<std::mutex> lock(mutex_);
-    done_.wait(lock, [this] { return pending_.load(std::memory_order_acquire) == 0; });
-  }
-
- private:
-  void stop() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stop_.store(true, std::memory_order_relaxed);
-      generation_.fetch_add(1, std::memory_order_release);
-    }
-    wake_.notify_all();
-    for (std::thread& w : workers_) w.join();
-    workers_.clear();
-  }
-
-  void work(int t) {
-    std::uint64_t seen = 0;
-    for (;;) {
-      std::uint64_t g = 0;
-      const auto published = [&] {
-        g = generation_.load(std::memory_order_acquire);
-        return g != seen;
-      };
-      if (!spin_until(published)) {
-        std::unique_lock<std::mutex> lock(mutex_);
-        wake_.wait(lock, published);
-      }
-      seen = g;
-      if (stop_.load(std::memory_order_relaxed)) return;  // ordered by the acquire above
-      // Woken onto the caller's vCPU, this thread would take turns with it instead of working
-      // beside it (thread_choice.h): it moves to another one first.
-      if (caller_cpu_ >= 0 && current_cpu() == caller_cpu_) move_off_cpu(caller_cpu_);
-      fn_(context_, t);
-      if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
-        std::lock_guard<std::mutex> lock(mutex_);
-        done_.notify_one();
-      }
-    }
-  }
-
-  std::vector<std::thread> workers_;
-  std::mutex mutex_;
-  std::condition_variable wake_, done_;
-  // Written by the caller once a phase, read by the workers' spin: a line pair of its own.
-  alignas(kLinePair) std::atomic<std::uint64_t> generation_{0};
-  std::atomic<bool> stop_{false};
-  void (*fn_)(void*, int) = nullptr;
-  void* context_ = nullptr;
-  int caller_cpu_ = -1;  // the caller's vCPU when it published the phase (-1: do not move)
-  const bool room_;      // a vCPU for every thread of the team: a worker may move
-  // Written by the workers at the end of a phase, read by the caller's spin: another one (the
-  // class is aligned, so nothing else on the heap shares it).
-  alignas(kLinePair) std::atomic<int> pending_{0};
-};
 
 GridKernel::GridKernel() = default;
 GridKernel::~GridKernel() = default;
@@ -327,14 +202,7 @@ void GridKernel::split_rows() {
     const int blocks = static_cast<int>(n);
     for (int t = 0; t < blocks; ++t) {
       Block& blk = blocks_[i + t];
-      // As many blocks as threads: the measured shares; fewer (a body of fewer rows): even.
-      if (blocks == balance_.threads()) {
-        blk.row_begin = balance_.first_row(t, rows);
-        blk.row_end = balance_.first_row(t + 1, rows);
-      } else {
-        blk.row_begin = rows * t / blocks;
-        blk.row_end = rows * (t + 1) / blocks;
-      }
+      std::tie(blk.row_begin, blk.row_end) = balance_.block(t, blocks, rows);
       blk.first_slot = 0;
       blk.tail_slot = blk.row_end < rows ? 2 : -1;
     }
@@ -422,18 +290,6 @@ void GridKernel::prepare_block(const Block& b, const StepConstants& k, RowBuffer
   }
   if (b.tail_slot >= 0) load_row(g, b.row_end, x, xp, k.damping, buf, b.tail_slot);
 }
-
-namespace {
-
-// Waits until a neighbour's flag reaches `step`: a short spin (the neighbour prepares a few rows
-// at the start of the same phase), yielding the core if the neighbour has lost its own.
-void wait_for(const std::atomic<std::uint64_t>* flag, std::uint64_t step) {
-  if (flag == nullptr) return;
-  const auto ready = [&] { return flag->load(std::memory_order_acquire) >= step; };
-  while (!spin_until(ready)) std::this_thread::yield();
-}
-
-}  // namespace
 
 bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const Block& b,
                              RowBuffers& buf, double* x, double* xp, double* v,

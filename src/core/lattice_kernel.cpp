@@ -1,16 +1,27 @@
 #include "mass_spring_sim/core/lattice_kernel.h"
 
 #include <algorithm>
+#include <chrono>
+#include <system_error>
+#include <tuple>
 
+#include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
+#include "mass_spring_sim/core/thread_team.h"
 
 namespace mass_spring_sim {
 
 using namespace detail;  // NOLINT: the spring rows (spring_row.h)
 
+LatticeKernel::LatticeKernel() = default;
+LatticeKernel::~LatticeKernel() = default;
+
 void LatticeKernel::clear() {
   bodies_.clear();
+  blocks_.clear();
   buffers_.clear();
+  blocks_threads_ = 0;
+  // team_ stays: its threads are kept for the next build with the same thread count.
 }
 
 int LatticeKernel::families(int body) const { return bodies_[body].present_count; }
@@ -80,52 +91,111 @@ bool LatticeKernel::build(const Model& model, const Springs& active) {
     clear();
     return false;
   }
-  // The families with springs, and the plane buffers.
-  buffers_.resize(bodies_.size());
+  // The families with springs (the plane buffers come with the blocks, make_blocks).
   for (LatticeBody& g : bodies_) {
     for (int f = 0; f < kFamilies; ++f) {
       if (!g.family[f].none) g.present[g.present_count++] = f;
     }
   }
-  for (std::size_t lb = 0; lb < bodies_.size(); ++lb) {
-    const LatticeBody& g = bodies_[lb];
-    Buffers& buf = buffers_[lb];
-    // Reads reach nx1 + 1 entries before and after a plane (the offsets), and spring rows run
-    // in whole vectors past its end: pad by whole vectors.
-    buf.pad = whole_lanes(g.nx1 + 1);
-    const std::size_t span = static_cast<std::size_t>(whole_lanes(g.plane) + 2 * buf.pad);
-    // x slots, accel (3 entries a node), sums; then the floats.
-    const std::size_t doubles = (6 + 3 + 3) * span;
-    const std::size_t floats = (6 + 3 * (kInPlane + 2 * kAcross)) * span;
-    buf.arena.assign(doubles + (floats + 1) / 2, 0.0);
-    double* next_d = buf.arena.data();
-    float* next_f = reinterpret_cast<float*>(buf.arena.data() + doubles);
-    const auto carve_d = [&](Span<double>& s) {
-      s.p = next_d + buf.pad;
-      s.n = g.plane;
-      next_d += span;
-    };
-    const auto carve_f = [&](Span<float>& s) {
-      s.p = next_f + buf.pad;
-      s.n = g.plane;
-      next_f += span;
-    };
-    for (auto& slot : buf.x)
-      for (auto& c : slot) carve_d(c);
-    buf.accel.p = next_d;
-    buf.accel.n = 3 * g.plane;
-    next_d += 3 * span;
-    for (auto& c : buf.sum) carve_d(c);
-    for (auto& slot : buf.w)
-      for (auto& c : slot) carve_f(c);
-    for (auto& f : buf.in)
-      for (auto& c : f) carve_f(c);
-    for (auto& f : buf.cur)
-      for (auto& c : f) carve_f(c);
-    for (auto& f : buf.prev)
-      for (auto& c : f) carve_f(c);
-  }
   return true;
+}
+
+void LatticeKernel::size_buffers(const LatticeBody& g, Buffers& buf) const {
+  // Reads reach nx1 + 1 entries before and after a plane (the offsets), and spring rows run in
+  // whole vectors past its end: pad by whole vectors.
+  buf.pad = whole_lanes(g.nx1 + 1);
+  const std::size_t span = static_cast<std::size_t>(whole_lanes(g.plane) + 2 * buf.pad);
+  // x slots, accel (3 entries a node), sums; then the floats.
+  const std::size_t doubles = (9 + 3 + 3) * span;
+  const std::size_t floats = (9 + 3 * (kInPlane + 2 * kAcross)) * span;
+  buf.arena.assign(doubles + (floats + 1) / 2, 0.0);
+  double* next_d = buf.arena.data();
+  float* next_f = reinterpret_cast<float*>(buf.arena.data() + doubles);
+  const auto carve_d = [&](Span<double>& s) {
+    s.p = next_d + buf.pad;
+    s.n = g.plane;
+    next_d += span;
+  };
+  const auto carve_f = [&](Span<float>& s) {
+    s.p = next_f + buf.pad;
+    s.n = g.plane;
+    next_f += span;
+  };
+  for (auto& slot : buf.x)
+    for (auto& c : slot) carve_d(c);
+  buf.accel.p = next_d;
+  buf.accel.n = 3 * g.plane;
+  next_d += 3 * span;
+  for (auto& c : buf.sum) carve_d(c);
+  for (auto& slot : buf.w)
+    for (auto& c : slot) carve_f(c);
+  for (auto& f : buf.in)
+    for (auto& c : f) carve_f(c);
+  for (auto& f : buf.cur)
+    for (auto& c : f) carve_f(c);
+  for (auto& f : buf.prev)
+    for (auto& c : f) carve_f(c);
+}
+
+void LatticeKernel::make_blocks(int threads) {
+  threads = std::max(1, std::min(threads, kMaxThreads));
+  blocks_.clear();
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    const int n = std::min(threads, bodies_[b].planes);
+    for (int t = 0; t < n; ++t) {
+      Block blk;
+      blk.body = static_cast<int>(b);
+      blk.thread = t;
+      blocks_.push_back(blk);
+    }
+  }
+  buffers_.resize(blocks_.size());
+  for (std::size_t i = 0; i < blocks_.size(); ++i) size_buffers(bodies_[blocks_[i].body], buffers_[i]);
+  flags_ = std::make_unique<BlockFlags[]>(blocks_.size());
+  team_steps_ = 0;
+  blocks_threads_ = threads;
+  if (threads != balance_.threads()) balance_.reset(threads);
+  split_planes();
+  if (threads != team_threads_) {
+    team_.reset();
+    team_threads_ = 1;
+    choice_ = ThreadChoice();
+    if (threads > 1) {
+      try {
+        team_ = std::make_unique<ThreadTeam>(threads);
+        team_threads_ = threads;
+      } catch (const std::system_error&) {
+        // No thread to spare: the blocks run one after the other on this thread (the same
+        // bits); the next prepare retries.
+      }
+    }
+  }
+}
+
+void LatticeKernel::split_planes() {
+  for (std::size_t i = 0; i < blocks_.size();) {
+    const int body = blocks_[i].body;
+    std::size_t n = 0;
+    while (i + n < blocks_.size() && blocks_[i + n].body == body) ++n;
+    for (std::size_t t = 0; t < n; ++t) {
+      Block& blk = blocks_[i + t];
+      std::tie(blk.k_begin, blk.k_end) =
+          balance_.block(static_cast<int>(t), static_cast<int>(n), bodies_[body].planes);
+    }
+    i += n;
+  }
+}
+
+void LatticeKernel::set_plane_shares(const double* shares) {
+  balance_.set_shares(shares);
+  split_planes();
+}
+
+std::pair<int, int> LatticeKernel::block_planes(int t) const {
+  for (const Block& b : blocks_) {
+    if (b.body == 0 && b.thread == t) return {b.k_begin, b.k_end};
+  }
+  return {0, 0};
 }
 
 std::size_t LatticeKernel::bytes() const {
@@ -144,20 +214,53 @@ void LatticeKernel::load_plane(const LatticeBody& g, int k, const double* x, con
              slot);
 }
 
-int LatticeKernel::sweep(const Model& model, const StepConstants& c, const LatticeBody& g,
-                         Buffers& buf, double* x, double* xp, double* v) const {
+void LatticeKernel::prepare(const Block& blk, const StepConstants& c, Buffers& buf,
+                            const double* x, const double* xp) const {
+  const LatticeBody& g = bodies_[blk.body];
+  const int P = g.plane;
+  load_plane(g, blk.k_begin, x, xp, c.damping, buf, 0);
+  if (blk.k_begin > 0) {
+    // The springs from the plane below, as the sweep of a block below computes them.
+    const int k = blk.k_begin - 1;
+    load_plane(g, k, x, xp, c.damping, buf, 1);
+    for (int q = 0; q < g.present_count; ++q) {
+      const int f = g.present[q];
+      if (f < kInPlane) continue;
+      const FamilyParams& p = g.family[f];
+      if (c.damping) {
+        family_row<true>(P, buf, 1, 0, 0, g.offset[f], p, k * P, c.inv_dt, buf.prev[f - kInPlane], 0);
+      } else {
+        family_row<false>(P, buf, 1, 0, 0, g.offset[f], p, k * P, c.inv_dt, buf.prev[f - kInPlane], 0);
+      }
+    }
+  } else {
+    const int lanes = whole_lanes(P);
+    for (int f = 0; f < kAcross; ++f) {
+      for (auto& s : buf.prev[f]) std::fill(s.p, s.p + lanes, 0.0f);  // no plane below plane 0
+    }
+  }
+  if (blk.k_end < g.planes) load_plane(g, blk.k_end, x, xp, c.damping, buf, 2);
+}
+
+int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Block& blk,
+                         Buffers& buf, double* x, double* xp, double* v, const BlockFlags* below,
+                         const BlockFlags* above, std::uint64_t step) const {
+  const LatticeBody& g = bodies_[blk.body];
   const int P = g.plane;
   const int lanes = whole_lanes(P);
   int finite = 1;
-  int cur = 0;
-  load_plane(g, 0, x, xp, c.damping, buf, cur);
-  for (int f = 0; f < kAcross; ++f) {
-    for (auto& s : buf.prev[f]) std::fill(s.p, s.p + lanes, 0.0f);  // no plane below plane 0
-  }
-  for (int k = 0; k < g.planes; ++k) {
-    const int next = 1 - cur;
-    const bool above = k + 1 < g.planes;
-    if (above) load_plane(g, k + 1, x, xp, c.damping, buf, next);
+  int cur = 0;  // prepare put plane k_begin there
+  for (int k = blk.k_begin; k < blk.k_end; ++k) {
+    const bool up = k + 1 < g.planes;
+    int next = -1;
+    if (up) {
+      if (k + 1 == blk.k_end) {
+        next = 2;  // the next block's first plane, read by prepare
+      } else {
+        next = cur == 0 ? 1 : 0;
+        load_plane(g, k + 1, x, xp, c.damping, buf, next);
+      }
+    }
     // Springs within plane k and from plane k to k + 1 (none above the last plane). A spring
     // row runs in whole vectors past the plane's end, with the next plane's parameters there.
     // The gather reads an across family of offset d < 0 up to -d entries past the end: slots
@@ -175,7 +278,7 @@ int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Latti
         continue;
       }
       const auto& out = buf.cur[f - kInPlane];
-      if (!above) {
+      if (!up) {
         for (const auto& s : out) std::fill(s.p, s.p + lanes, 0.0f);
         continue;
       }
@@ -220,6 +323,10 @@ int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Latti
     }
     double* px = x + 3 * n0;
     double* pp = xp + 3 * n0;
+    // Plane k is about to be overwritten: the neighbour that reads it (the block below reads
+    // this block's first plane, the block above its last) must have read it.
+    if (k == blk.k_begin && below != nullptr) wait_for(&below->prepared, step);
+    if (k == blk.k_end - 1 && above != nullptr) wait_for(&above->prepared, step);
     if (v != nullptr) {
       finite &= central_difference_update<true>(3 * P, accel, px, pp, v + 3 * n0, c.prev_factor,
                                                 c.inv_denominator, c.half_inv_dt);
@@ -234,20 +341,116 @@ int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Latti
   return finite;
 }
 
+int LatticeKernel::run(const Model& model, const StepConstants& c, double* x, double* xp,
+                       double* v, int n, const GridKernel::Prescribe& prescribe, bool team) {
+  const int nb = static_cast<int>(blocks_.size());
+  for (Buffers& buf : buffers_) buf.finite_steps = n;
+  // The neighbours of block b: b - 1 below and b + 1 above, of the same body.
+  const auto neighbour = [this, nb](int b, int d) -> BlockFlags* {
+    const int o = b + d;
+    return o >= 0 && o < nb && blocks_[o].body == blocks_[b].body ? &flags_[o] : nullptr;
+  };
+  if (!team) {
+    for (int j = 0; j < n; ++j) {
+      for (int b = 0; b < nb; ++b) prepare(blocks_[b], c, buffers_[b], x, xp);
+      for (int b = 0; b < nb; ++b) {
+        Buffers& buf = buffers_[b];
+        const int finite = sweep(model, c, blocks_[b], buf, x, xp, j + 1 == n ? v : nullptr,
+                                 nullptr, nullptr, 0);
+        if (finite == 0 && buf.finite_steps == n) buf.finite_steps = j;
+      }
+      if (prescribe.fn) prescribe.fn(prescribe.context, 0, model.node_count());
+    }
+  } else {
+    // One phase for the n steps, as GridKernel::step_n: a thread reads its neighbours' planes
+    // once they have updated them in the step before (`updated`) and says so (`prepared`), then
+    // updates its planes, the first and last once the neighbour reading them is `prepared`,
+    // puts the prescribed nodes of its planes at their targets and says so (`updated`).
+    struct Phase {
+      LatticeKernel* self;
+      const Model* model;
+      const StepConstants* c;
+      const GridKernel::Prescribe* prescribe;
+      double *x, *xp, *v;
+      int steps;
+      std::uint64_t first_step;
+      decltype(neighbour)* near;
+    } phase{this, &model, &c, &prescribe, x, xp, v, n, team_steps_ + 1, &neighbour};
+    team_steps_ += static_cast<std::uint64_t>(n);
+    team_->run(
+        [](void* context, int t) {
+          const Phase& p = *static_cast<const Phase*>(context);
+          LatticeKernel& self = *p.self;
+          using Clock = std::chrono::steady_clock;
+          const Clock::time_point start = Clock::now();
+          Clock::duration waited{0};  // left out of what RowBalance sees (as the grid's)
+          int planes = 0;
+          const int blocks = static_cast<int>(self.blocks_.size());
+          for (int j = 0; j < p.steps; ++j) {
+            const std::uint64_t step = p.first_step + static_cast<std::uint64_t>(j);
+            for (int b = 0; b < blocks; ++b) {
+              if (self.blocks_[b].thread != t) continue;
+              if (j > 0) {  // the first step's planes were updated before the phase began
+                const Clock::time_point before = Clock::now();
+                if (const BlockFlags* f = (*p.near)(b, -1)) wait_for(&f->updated, step - 1);
+                if (const BlockFlags* f = (*p.near)(b, +1)) wait_for(&f->updated, step - 1);
+                waited += Clock::now() - before;
+              }
+              self.prepare(self.blocks_[b], *p.c, self.buffers_[b], p.x, p.xp);
+              self.flags_[b].prepared.store(step, std::memory_order_release);
+            }
+            for (int b = 0; b < blocks; ++b) {
+              const Block& blk = self.blocks_[b];
+              if (blk.thread != t) continue;
+              Buffers& buf = self.buffers_[b];
+              const int finite =
+                  self.sweep(*p.model, *p.c, blk, buf, p.x, p.xp, j + 1 == p.steps ? p.v : nullptr,
+                             (*p.near)(b, -1), (*p.near)(b, +1), step);
+              if (finite == 0 && buf.finite_steps == p.steps) buf.finite_steps = j;
+              if (p.prescribe->fn) {
+                const LatticeBody& g = self.bodies_[blk.body];
+                p.prescribe->fn(p.prescribe->context, g.first_node + blk.k_begin * g.plane,
+                                g.first_node + blk.k_end * g.plane);
+              }
+              self.flags_[b].updated.store(step, std::memory_order_release);
+              planes += blk.k_end - blk.k_begin;
+            }
+          }
+          self.balance_.record(
+              t, planes, std::chrono::duration<double>(Clock::now() - start - waited).count());
+        },
+        &phase);
+    if (balance_.end_step(n)) split_planes();  // between batches only
+  }
+  int finite_steps = n;
+  for (const Buffers& buf : buffers_) finite_steps = std::min(finite_steps, buf.finite_steps);
+  return finite_steps;
+}
+
 int LatticeKernel::step_n(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
                           Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v, int steps,
                           const GridKernel::Prescribe& prescribe) {
+  const int threads = std::max(1, std::min(params.threads, kMaxThreads));
+  if (threads != blocks_threads_) make_blocks(threads);  // World prepares on a thread change
   const StepConstants c(params);
-  int finite_steps = steps;
-  for (int s = 0; s < steps; ++s) {
-    bool finite = true;
-    for (std::size_t b = 0; b < bodies_.size(); ++b) {
-      finite = sweep(model, c, bodies_[b], buffers_[b], x.data(), x_prev.data(),
-                     s + 1 == steps ? v.data() : nullptr) != 0 &&
-               finite;
+  const auto batch = [&](bool team, int n) {
+    return run(model, c, x.data(), x_prev.data(), v.data(), n, prescribe, team);
+  };
+  // With a team, ThreadChoice times every batch and picks the team or this thread alone.
+  int done = 0, finite_steps = steps;
+  while (done < steps) {
+    int n = steps - done;
+    int good = 0;
+    if (threads > 1 && team_) {
+      n = std::min(n, choice_.steps_left());
+      last_step_threads_ = choice_.team() ? team_threads_ : 1;
+      good = choice_.timed_n(batch, n);
+    } else {
+      last_step_threads_ = 1;
+      good = batch(false, n);
     }
-    if (!finite && finite_steps == steps) finite_steps = s;
-    if (prescribe.fn) prescribe.fn(prescribe.context, 0, model.node_count());
+    if (good < n && finite_steps == steps) finite_steps = done + good;
+    done += n;
   }
   return finite_steps;
 }

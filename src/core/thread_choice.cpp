@@ -99,6 +99,11 @@ int RowBalance::first_row(int t, int rows) const {
   return begin;
 }
 
+std::pair<int, int> RowBalance::block(int t, int blocks, int rows) const {
+  if (blocks == threads_) return {first_row(t, rows), first_row(t + 1, rows)};
+  return {rows * t / blocks, rows * (t + 1) / blocks};
+}
+
 #ifdef __linux__
 int current_cpu() { return sched_getcpu(); }
 

@@ -2,7 +2,8 @@
 // which of its 13 spring families a cube stores, that its float forces stay within stated
 // tolerances of the double-precision general path (builder's cube, a material cube of springs of
 // their own stiffness), that it follows pins, grabs and cuts as the general path does, that a
-// batch reports its first non-finite step as single steps do, and that steps allocate nothing.
+// batch reports its first non-finite step as single steps do, that it gives the same bits on
+// any thread count and any split of its planes, and that steps allocate nothing.
 // (FreeCube in test_physics.cpp checks momentum and angular momentum on it: the default path.)
 #include <gtest/gtest.h>
 
@@ -186,14 +187,111 @@ TEST(LatticePath, ABatchReportsItsFirstNonFiniteStepAsSingleStepsDo) {
 }
 
 TEST(LatticePath, StepsAllocateNothing) {
-  const std::size_t at_start = test::allocation_count();
+  // On one thread and on the team of two (a batch of 1000 steps runs on the team: ThreadChoice
+  // first tries one thread after 1024).
+  for (int threads : {1, 2}) {
+    const std::size_t at_start = test::allocation_count();
+    World w(model_from_yaml(kHangingBlock));
+    ASSERT_GT(test::allocation_count(), at_start + 10);  // the counter counts
+    ASSERT_TRUE(w.set_threads(threads));
+    ASSERT_TRUE(w.fast_path_active());
+    w.step_n(10);
+    const std::size_t before = test::allocation_count();
+    w.step_n(1000);
+    EXPECT_EQ(test::allocation_count() - before, 0u) << threads;
+    EXPECT_EQ(w.threads_in_use(), threads);
+  }
+}
+
+// kHangingBlock after a scripted run on `threads` threads, in batches (World::step_n) or one
+// step() at a time: a cut, a grab of a node in the bottom plane, a pin moved, the grab moved.
+World scripted_run(int threads, bool batches) {
   World w(model_from_yaml(kHangingBlock));
-  ASSERT_GT(test::allocation_count(), at_start + 10);  // the counter counts
+  EXPECT_TRUE(w.set_threads(threads));
+  EXPECT_TRUE(w.fast_path_active());
+  const auto advance = [&](int n) {
+    if (batches) {
+      EXPECT_EQ(w.step_n(n), n);
+    } else {
+      for (int k = 0; k < n; ++k) EXPECT_TRUE(w.step());
+    }
+  };
+  advance(37);  // a step count that leaves the next batches short of a check
+  int removed = 0;
+  EXPECT_TRUE(w.cut("b", {57, 58}, &removed));
+  EXPECT_TRUE(w.grab("b", 12, w.state().x.col(12) + Eigen::Vector3d(0.0, 0.05, -0.02)));
+  EXPECT_TRUE(w.pin("b", {100}, true, {w.state().x.col(100) + Eigen::Vector3d(-0.02, 0.0, 0.01)}));
+  advance(100);
+  EXPECT_TRUE(w.grab("b", 12, w.state().x.col(12) + Eigen::Vector3d(0.03, 0.0, 0.0)));
+  advance(163);
+  EXPECT_TRUE(w.fast_path_active());
+  EXPECT_EQ(w.threads_in_use(), threads);
+  return w;
+}
+
+TEST(LatticePath, BitIdenticalOnAnyThreadCount) {
+  // The planes split into one block per thread, each updated in place once its neighbours have
+  // read what they need (lattice_kernel.h): the same bits as one step() at a time on one thread,
+  // with pins, grabs and cuts, on 2 and 3 threads (6 planes: blocks of 3 and of 2), in batches
+  // and in single steps.
+  const World reference = scripted_run(1, false);
+  EXPECT_GT(max_displacement(reference), 0.05);  // it moved
+  for (int threads : {1, 2, 3}) {
+    for (bool batches : {false, true}) {
+      const World w = scripted_run(threads, batches);
+      EXPECT_EQ(w.state().step, 300) << threads << batches;
+      EXPECT_EQ(w.state().x, reference.state().x) << threads << batches;
+      EXPECT_EQ(w.state().x_prev, reference.state().x_prev) << threads << batches;
+      EXPECT_EQ(w.state().v, reference.state().v) << threads << batches;
+      EXPECT_EQ(w.state_hash(), reference.state_hash()) << threads << batches;
+      EXPECT_EQ(w.instability_events(), 0);
+    }
+  }
+}
+
+TEST(LatticePath, BitIdenticalOnAnyPlaneSplit) {
+  // RowBalance moves the block boundaries between batches by the threads' measured speeds: a
+  // lopsided split, a block of one plane, and the moves the team's own timings make give the
+  // same bits as one block on this thread. 6 planes.
+  World w(model_from_yaml(kHangingBlock));
   ASSERT_TRUE(w.fast_path_active());
-  w.step_n(10);
-  const std::size_t before = test::allocation_count();
-  w.step_n(1000);
-  EXPECT_EQ(test::allocation_count() - before, 0u);
+  StepParams params;
+  params.dt_s = w.time_step_s();
+  params.environment_damping_per_s = 0.5;
+  params.spring_damping = true;
+  params.gravity_m_per_s2 = Eigen::Vector3d(0.0, 0.0, -9.81);
+  params.threads = 1;
+  StepParams params3 = params;
+  params3.threads = 3;
+  Eigen::Matrix3Xd x1 = w.state().x, p1 = w.state().x_prev, v1 = w.state().v;
+  Eigen::Matrix3Xd x3 = x1, p3 = p1, v3 = v1;
+  LatticeKernel one, three;
+  ASSERT_TRUE(one.build(w.model(), w.active_springs()));
+  ASSERT_TRUE(three.build(w.model(), w.active_springs()));
+  one.make_blocks(1);
+  three.make_blocks(3);
+  EXPECT_EQ(three.block_planes(0), std::make_pair(0, 2));  // even shares: round(2), round(4)
+  EXPECT_EQ(three.block_planes(1), std::make_pair(2, 4));
+  EXPECT_EQ(three.block_planes(2), std::make_pair(4, 6));
+  const double lopsided[3] = {0.6, 0.1, 0.3}, thin[3] = {0.1, 0.001, 0.899};
+  three.set_plane_shares(lopsided);
+  EXPECT_EQ(three.block_planes(0), std::make_pair(0, 4));  // round(3.6), round(4.2)
+  EXPECT_EQ(three.block_planes(1), std::make_pair(4, 5));  // at least one plane
+  EXPECT_EQ(three.block_planes(2), std::make_pair(5, 6));
+  for (int i = 0; i < 400; i += 20) {
+    if (i == 200) {
+      three.set_plane_shares(thin);
+      EXPECT_EQ(three.block_planes(0), std::make_pair(0, 1));
+      EXPECT_EQ(three.block_planes(1), std::make_pair(1, 2));
+    }
+    ASSERT_EQ(one.step_n(w.model(), params, x1, p1, v1, 20, GridKernel::Prescribe()), 20);
+    ASSERT_EQ(three.step_n(w.model(), params3, x3, p3, v3, 20, GridKernel::Prescribe()), 20);
+    EXPECT_EQ(three.last_step_threads(), 3);
+  }
+  EXPECT_GT((x1 - w.state().x).cwiseAbs().maxCoeff(), 1e-3);  // it fell (no pins held here)
+  EXPECT_EQ(x3, x1);
+  EXPECT_EQ(p3, p1);
+  EXPECT_EQ(v3, v1);
 }
 
 }  // namespace

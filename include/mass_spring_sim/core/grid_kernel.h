@@ -63,14 +63,8 @@ namespace mass_spring_sim {
 
 struct StepParams;
 
-// The fast path's own threads (grid_kernel.cpp): workers that wait for the next phase by
-// spinning, then yielding, for a bounded time (about 300 us) and then sleep on a condition
-// variable, and that move off their caller's vCPU when woken onto it (thread_choice.h). OpenMP's
-// default wait (libgomp spins for milliseconds) made two threads 10-100x slower than one as
-// soon as another process wanted a core: the spinning thread held the core that the working
-// one needed.
-class ThreadTeam;
-
+class ThreadTeam;   // thread_team.h
+struct BlockFlags;  // thread_team.h
 
 class GridKernel {
  public:
@@ -206,15 +200,7 @@ class GridKernel {
   // nodes, and their row buffers: step L of a wave of body g at g.wave_first + L.
   static constexpr int kWaveLevels = 4, kMaxWaveLevels = 8, kWaveNodes = 300 * 300;
   std::vector<RowBuffers> wave_buffers_;
-  // Per block, on a line pair of its own (written by the block's thread only): the team step
-  // whose prepare_block it has finished (its reads of the neighbours' rows), and the last team
-  // step whose rows (prescribed nodes included) it has updated. A neighbour updates the rows
-  // that this block read only after `prepared` says so, and reads this block's rows for its
-  // next step of a batch only after `updated` says so (step_n()).
-  struct alignas(kLinePair) BlockFlags {
-    std::atomic<std::uint64_t> prepared{0};
-    std::atomic<std::uint64_t> updated{0};
-  };
+  // Per block (thread_team.h): its reads of the neighbours' rows done, its rows updated.
   std::unique_ptr<BlockFlags[]> flags_;
   std::uint64_t team_steps_ = 0;
   int blocks_threads_ = 0;            // thread count the blocks were made for

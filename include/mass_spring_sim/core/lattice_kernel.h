@@ -17,26 +17,43 @@
 //   Eq. 11 at once: every loop unit-stride and vectorised, with no scatter conflict.
 // - Float where it holds, as the grid fast path (spring_row.h): positions and the update stay
 //   double. Accuracy against the double path: test_fast_path.cpp.
-// - One thread: the cubes of the shipped scenes and benchmarks have 125 to 4913 nodes, a step of
-//   the 16^3 cube about 100 us.
+// - Threads: the planes are split into contiguous blocks, one per thread, sized by the threads'
+//   measured speeds (RowBalance), as the grid fast path splits rows: each block first reads what
+//   it needs of its neighbours' planes (a copy of the plane above its last, the plane below its
+//   first and the springs from it), then updates its planes in place, its first and last only
+//   once the neighbour that reads it has said it has (BlockFlags, thread_team.h). Every spring
+//   force comes from the same inputs by the same code and every node sums its springs in the
+//   same order: bit-identical on any thread count and any split. Whether a batch runs on the
+//   team or on the calling thread is measured as it runs (ThreadChoice).
 // The same step as the general path (central_difference.cpp) up to float rounding of the forces.
 #pragma once
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <utility>
 #include <vector>
 
 #include "mass_spring_sim/core/grid_kernel.h"
 #include "mass_spring_sim/core/line_vector.h"
 #include "mass_spring_sim/core/model.h"
 #include "mass_spring_sim/core/spring_row.h"
+#include "mass_spring_sim/core/thread_choice.h"
 
 namespace mass_spring_sim {
 
 struct StepParams;
+class ThreadTeam;    // thread_team.h
+struct BlockFlags;   // thread_team.h
 
 class LatticeKernel {
  public:
+  LatticeKernel();
+  ~LatticeKernel();
+  LatticeKernel(const LatticeKernel&) = delete;
+  LatticeKernel& operator=(const LatticeKernel&) = delete;
+
   // Takes the active springs if every body with nodes is a cube on the builder's lattice and
   // every spring joins two nodes of one cube at one of the 13 offsets, at most one per slot.
   // Returns false (and holds nothing) otherwise. Allocates; never called per step.
@@ -44,13 +61,25 @@ class LatticeKernel {
   bool active() const { return !bodies_.empty(); }
   void clear();
 
-  // `steps` steps of Eq. 11 for every node of the cubes, each followed by `prescribe` over all
-  // nodes, as GridKernel::step_n on one thread: x_prev <- x, x <- u_{t+dt}, v written by the
-  // last step. Returns the steps before the first that made a position non-finite (`steps` if
-  // none did); runs all of them either way. Allocates nothing.
+  // Splits each body's planes into min(threads, planes) blocks, sizes their plane buffers and
+  // starts threads - 1 workers. Allocates: called by CentralDifference::prepare, and by step_n
+  // when the thread count changes.
+  void make_blocks(int threads);
+
+  // `steps` steps of Eq. 11 for every node of the cubes on params.threads threads (or on this
+  // thread while that is measured faster), as GridKernel::step_n: x_prev <- x, x <- u_{t+dt}, v
+  // written by the last step, each block's nodes given to `prescribe` after each step. Returns
+  // the steps before the first that made a position non-finite (`steps` if none did); runs all
+  // of them either way. Allocates nothing once the blocks are made.
   int step_n(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
              Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v, int steps,
              const GridKernel::Prescribe& prescribe);
+  // Threads the last batch ran on.
+  int last_step_threads() const { return last_step_threads_; }
+  // For the tests: the planes' shares of the team's threads (RowBalance::set_shares, the blocks
+  // follow), and the planes [begin, end) of body 0's block t.
+  void set_plane_shares(const double* shares);
+  std::pair<int, int> block_planes(int t) const;
 
   // Bytes held (parameters and plane buffers), for the memory report.
   std::size_t bytes() const;
@@ -81,23 +110,50 @@ class LatticeKernel {
   struct Buffers {
     PageVector<double> arena;
     int pad = 0;
-    Span<double> x[2][3];        // [slot][component]: a plane's positions [m]
-    Span<float> w[2][3];         // [slot][component]: its x - x_prev [m]
+    // Slots 0 and 1 alternate; slot 2 holds the plane above the block's last (prepare).
+    Span<double> x[3][3];        // [slot][component]: a plane's positions [m]
+    Span<float> w[3][3];         // [slot][component]: its x - x_prev [m]
     Span<float> in[kInPlane][3];  // springs within plane k, force on the far end [N]
     Span<float> cur[kAcross][3];  // springs from plane k to k + 1 [N]
     Span<float> prev[kAcross][3];  // springs from plane k - 1 to k [N]
     Span<double> sum[3];          // f per node of plane k [N]
     Span<double> accel;           // dt^2 (g + f / m), (x, y, z) per node [m]
+    int finite_steps = 0;  // steps of the last batch before the block's first non-finite sweep
+  };
+  // Planes [k_begin, k_end) of a body, swept by team thread `thread` (block t of a body: t).
+  struct Block {
+    int body = 0, k_begin = 0, k_end = 0, thread = 0;
   };
   using StepConstants = detail::StepConstants;
 
+  void size_buffers(const LatticeBody& g, Buffers& buf) const;
+  void split_planes();
   void load_plane(const LatticeBody& g, int k, const double* x, const double* xp, bool damping,
                   Buffers& buf, int slot) const;
-  int sweep(const Model& model, const StepConstants& c, const LatticeBody& g, Buffers& buf,
-            double* x, double* xp, double* v) const;
+  // What block b reads of its neighbours' planes: its first plane (slot 0), the plane below it
+  // and the springs from there (slot 1, prev), and the plane above its last (slot 2).
+  void prepare(const Block& b, const StepConstants& c, Buffers& buf, const double* x,
+               const double* xp) const;
+  // Block b's planes; before it writes its first plane it waits for `below` to have prepared
+  // `step`, before its last for `above` (nullptr: no neighbour, or no team).
+  int sweep(const Model& model, const StepConstants& c, const Block& b, Buffers& buf, double* x,
+            double* xp, double* v, const BlockFlags* below, const BlockFlags* above,
+            std::uint64_t step) const;
+  // n steps on the team (team) or this thread; the steps before the first non-finite one.
+  int run(const Model& model, const StepConstants& c, double* x, double* xp, double* v, int n,
+          const GridKernel::Prescribe& prescribe, bool team);
 
   std::vector<LatticeBody> bodies_;
-  std::vector<Buffers> buffers_;  // one per body
+  std::vector<Block> blocks_;     // the blocks of a body consecutive, in plane order
+  std::vector<Buffers> buffers_;  // one per block
+  std::unique_ptr<BlockFlags[]> flags_;  // one per block
+  std::uint64_t team_steps_ = 0;
+  int blocks_threads_ = 0;            // thread count the blocks were made for
+  std::unique_ptr<ThreadTeam> team_;  // team_threads_ - 1 workers; none for one thread
+  int team_threads_ = 1;
+  ThreadChoice choice_;  // team or one thread, by measurement (reset with the team)
+  RowBalance balance_;   // the planes of each thread's blocks, by measurement
+  int last_step_threads_ = 1;
 };
 
 }  // namespace mass_spring_sim

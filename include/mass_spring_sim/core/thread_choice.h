@@ -4,6 +4,7 @@
 #pragma once
 
 #include <chrono>
+#include <utility>
 
 #include "mass_spring_sim/core/line_vector.h"
 
@@ -84,6 +85,10 @@ class RowBalance {
   // First row of thread t's block in a body of `rows` rows (t = threads gives rows): the
   // rounded cumulative share, with at least one row in every block (rows >= threads).
   int first_row(int t, int rows) const;
+  // Rows [begin, end) of block t of a body split into `blocks` blocks, block t on thread t: as
+  // many blocks as threads, by the measured shares (first_row); fewer (a body of fewer rows
+  // than threads), evenly.
+  std::pair<int, int> block(int t, int blocks, int rows) const;
   double share(int t) const { return share_[t]; }
   // Sets the shares (threads() values, positive, summing to 1), for the tests.
   void set_shares(const double* shares);

@@ -1,0 +1,163 @@
+// The fast paths' own threads (grid_kernel.cpp, lattice_kernel.cpp): a team whose workers wait
+// for the next phase by spinning, then yielding, for a bounded time (about 300 us) and then
+// sleep on a condition variable, and that move off their caller's vCPU when woken onto it
+// (thread_choice.h). OpenMP's default wait (libgomp spins for milliseconds) made two threads
+// 10-100x slower than one as soon as another process wanted a core: the spinning thread held
+// the core that the working one needed. And the flags by which the blocks of a sweep (rows of a
+// cloth, planes of a cube) tell their neighbours what they have read and written.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstddef>
+#include <cstdint>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "mass_spring_sim/core/line_vector.h"
+#include "mass_spring_sim/core/thread_choice.h"
+
+namespace mass_spring_sim {
+
+// How long a thread that waits for the team (the next phase, the last worker, a neighbour's
+// flag) keeps its core before it sleeps: kSpin spinning, about the time of a step's serial part
+// (prescribed nodes, the blow-up check), then up to kYield more in which it yields its core to
+// any thread that wants it after each look. The yielding part bridges a late wake-up: with
+// kSpin alone, once one thread had slept through a phase, the phases after it kept finding one
+// of the two asleep (two-thread steps of the 128^2 cloth at 240-270 us instead of about 80, for
+// seconds, with the worker moved off the caller's vCPU as below); with it, that did not recur.
+// Yielding rather than spinning keeps it cheap for a thread that shares the vCPU: a team thread
+// placed there (thread_choice.h) or the node's output thread.
+inline constexpr std::chrono::microseconds kSpin{50};
+inline constexpr std::chrono::microseconds kYield{250};
+
+// Waits until ready(), for about kSpin + kYield at most; returns ready().
+template <typename Ready>
+inline bool spin_until(Ready ready) {
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 1;; ++i) {
+    if (ready()) return true;
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+    if (i % 64 == 0 && std::chrono::steady_clock::now() - start > kSpin) break;
+  }
+  while (std::chrono::steady_clock::now() - start < kSpin + kYield) {
+    if (ready()) return true;
+    std::this_thread::yield();
+  }
+  return ready();
+}
+
+// Waits until a neighbour's flag reaches `step` (nullptr: no neighbour): a short spin (the
+// neighbour prepares a few rows at the start of the same phase), yielding the core if the
+// neighbour has lost its own.
+inline void wait_for(const std::atomic<std::uint64_t>* flag, std::uint64_t step) {
+  if (flag == nullptr) return;
+  const auto ready = [&] { return flag->load(std::memory_order_acquire) >= step; };
+  while (!spin_until(ready)) std::this_thread::yield();
+}
+
+// Per block of a sweep, on a line pair of its own (written by the block's thread only): the team
+// step whose prepare it has finished (its reads of the neighbours' rows or planes), and the last
+// team step whose rows (prescribed nodes included) it has updated. A neighbour overwrites what
+// this block read only after `prepared` says so, and reads this block's rows for its next step
+// of a batch only after `updated` says so.
+struct alignas(kLinePair) BlockFlags {
+  std::atomic<std::uint64_t> prepared{0};
+  std::atomic<std::uint64_t> updated{0};
+};
+
+// ThreadTeam: run(fn, context) calls fn(context, t) for t = 0..size-1, t = 0 on the caller, and
+// returns when every call has returned. A worker that finds no work waits as spin_until says
+// (kSpin + kYield), then sleeps on wake_; the caller waits for the last worker the same way
+// (done_). A phase is published by bumping generation_ under mutex_, so a worker that is about
+// to sleep either sees it or is already waiting when notified. No allocation in run().
+class alignas(kLinePair) ThreadTeam {
+ public:
+  // Throws std::system_error when the system refuses a thread; the ones already started are
+  // stopped and joined first (a joinable std::thread destroyed would call std::terminate).
+  explicit ThreadTeam(int threads) : room_(usable_cpus() >= threads) {
+    workers_.reserve(static_cast<std::size_t>(threads));
+    try {
+      for (int t = 1; t < threads; ++t) workers_.emplace_back([this, t] { work(t); });
+    } catch (...) {
+      stop();
+      throw;
+    }
+  }
+  ~ThreadTeam() { stop(); }
+  ThreadTeam(const ThreadTeam&) = delete;
+  ThreadTeam& operator=(const ThreadTeam&) = delete;
+
+  void run(void (*fn)(void*, int), void* context) {
+    fn_ = fn;
+    context_ = context;
+    pending_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
+    caller_cpu_ = room_ ? current_cpu() : -1;  // published with the phase
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      generation_.fetch_add(1, std::memory_order_release);
+    }
+    wake_.notify_all();
+    fn(context, 0);
+    if (spin_until([this] { return pending_.load(std::memory_order_acquire) == 0; })) return;
+    std::unique_lock<std::mutex> lock(mutex_);
+    done_.wait(lock, [this] { return pending_.load(std::memory_order_acquire) == 0; });
+  }
+
+ private:
+  void stop() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_.store(true, std::memory_order_relaxed);
+      generation_.fetch_add(1, std::memory_order_release);
+    }
+    wake_.notify_all();
+    for (std::thread& w : workers_) w.join();
+    workers_.clear();
+  }
+
+  void work(int t) {
+    std::uint64_t seen = 0;
+    for (;;) {
+      std::uint64_t g = 0;
+      const auto published = [&] {
+        g = generation_.load(std::memory_order_acquire);
+        return g != seen;
+      };
+      if (!spin_until(published)) {
+        std::unique_lock<std::mutex> lock(mutex_);
+        wake_.wait(lock, published);
+      }
+      seen = g;
+      if (stop_.load(std::memory_order_relaxed)) return;  // ordered by the acquire above
+      // Woken onto the caller's vCPU, this thread would take turns with it instead of working
+      // beside it (thread_choice.h): it moves to another one first.
+      if (caller_cpu_ >= 0 && current_cpu() == caller_cpu_) move_off_cpu(caller_cpu_);
+      fn_(context_, t);
+      if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        done_.notify_one();
+      }
+    }
+  }
+
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable wake_, done_;
+  // Written by the caller once a phase, read by the workers' spin: a line pair of its own.
+  alignas(kLinePair) std::atomic<std::uint64_t> generation_{0};
+  std::atomic<bool> stop_{false};
+  void (*fn_)(void*, int) = nullptr;
+  void* context_ = nullptr;
+  int caller_cpu_ = -1;  // the caller's vCPU when it published the phase (-1: do not move)
+  const bool room_;      // a vCPU for every thread of the team: a worker may move
+  // Written by the workers at the end of a phase, read by the caller's spin: another one (the
+  // class is aligned, so nothing else on the heap shares it).
+  alignas(kLinePair) std::atomic<int> pending_{0};
+};
+
+}  // namespace mass_spring_sim
