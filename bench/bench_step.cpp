@@ -446,41 +446,43 @@ void run_checks() {
         n, n, steps, steps * f.time_step_s(), verdict(f.fast_path_active(), "on", "OFF"),
         max_displacement(d), dx, dx / max_displacement(d));
   }
+  // Our step on two threads against one, `steps` steps of `yaml`: positions, previous positions
+  // and velocities bitwise equal?
+  const auto two_threads_same = [](const std::string& yaml, int steps, double* displacement) {
+    mss::World w1 = mss::bench::make_world(yaml);
+    mss::World w2 = mss::bench::make_world(yaml);
+    if (!w2.set_threads(2)) std::abort();
+    for (int k = 0; k < steps; ++k) {
+      w1.step();
+      w2.step();
+    }
+    *displacement = max_displacement(w1);
+    return w1.state().x == w2.state().x && w1.state().v == w2.state().v &&
+           w1.state().x_prev == w2.state().x_prev;
+  };
   for (int n : {128, 256, 512}) {
-    // Our step on two threads against one: positions and velocities must be bitwise equal.
     // Enough steps for the pins' disturbance (one row per step at most) to cross the block
     // boundary near row n / 2 (RowBalance moves it), so the springs across it carry more than
     // the free fall.
     const int steps = n / 2 + 100;
-    mss::World w1 = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
-    mss::World w2 = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));
-    if (!w2.set_threads(2)) std::abort();
-    for (int k = 0; k < steps; ++k) {
-      w1.step();
-      w2.step();
-    }
-    const bool same = w1.state().x == w2.state().x && w1.state().v == w2.state().v &&
-                      w1.state().x_prev == w2.state().x_prev;
+    double moved = 0.0;
+    const bool same = two_threads_same(mss::bench::cloth_yaml(cloth_spec(n)), steps, &moved);
     std::printf("cloth %dx%d, %d steps: ours 2 threads == 1 thread bitwise: %s (max displacement "
                 "%.6f)\n",
-                n, n, steps, verdict(same, "yes", "NO"), max_displacement(w1));
+                n, n, steps, verdict(same, "yes", "NO"), moved);
   }
   for (int n : kCubeThreadSizes) {
-    // The lattice fast path on two threads against one: bitwise equal. The cube spins and
-    // swings its planes past each other across the block boundary.
-    mss::World w1 = mss::bench::make_world(mss::bench::cube_yaml(n));
-    mss::World w2 = mss::bench::make_world(mss::bench::cube_yaml(n));
-    if (!w2.set_threads(2)) std::abort();
+    // The lattice fast path (its planes split in two blocks), the benchmark cube under gravity
+    // and hung from its node 0: a stress wave crosses every plane within n + 1 steps.
     const int steps = 300;
-    for (int k = 0; k < steps; ++k) {
-      w1.step();
-      w2.step();
-    }
-    const bool same = w1.state().x == w2.state().x && w1.state().v == w2.state().v &&
-                      w1.state().x_prev == w2.state().x_prev;
-    std::printf("cube %d^3, %d steps (%s): ours 2 threads == 1 thread bitwise: %s (max "
-                "displacement %.6f)\n",
-                n, steps, w2.step_path(), verdict(same, "yes", "NO"), max_displacement(w1));
+    std::string yaml = mss::bench::cube_yaml(n);
+    yaml.replace(yaml.find("gravity: [0.0, 0.0, 0.0]"), 24, "gravity: [0.0, 0.0, -9.81]");
+    yaml += "    pinned: [0]\n";
+    double moved = 0.0;
+    const bool same = two_threads_same(yaml, steps, &moved);
+    std::printf("cube %d^3, %d steps: ours 2 threads == 1 thread bitwise: %s (max displacement "
+                "%.6f)\n",
+                n, steps, verdict(same, "yes", "NO"), moved);
   }
   for (int n : {32, 64}) {
     mss::World w = mss::bench::make_world(mss::bench::cloth_yaml(cloth_spec(n)));

@@ -1,12 +1,7 @@
 #include "mass_spring_sim/core/grid_kernel.h"
 
 #include <algorithm>
-#include <array>
-#include <atomic>
-#include <chrono>
-#include <cmath>
 #include <system_error>
-#include <thread>
 #include <tuple>
 #include <type_traits>
 
@@ -486,61 +481,38 @@ int GridKernel::step_n(const Model& model, const StepParams& params, Eigen::Matr
           [](void* c, int t) {
             const Phase& p = *static_cast<const Phase*>(c);
             GridKernel& self = *p.self;
-            using Clock = std::chrono::steady_clock;
-            const Clock::time_point start = Clock::now();
             // The blocks of one body are consecutive, in row order: the neighbours of block b
-            // are b - 1 and b + 1 of the same body.
-            const auto upper = [&](int b) {
-              return b > 0 && self.blocks_[b - 1].body == self.blocks_[b].body ? &self.flags_[b - 1]
-                                                                             : nullptr;
-            };
-            const auto lower = [&](int b) {
-              return b + 1 < p.blocks && self.blocks_[b + 1].body == self.blocks_[b].body
-                         ? &self.flags_[b + 1]
+            // are b - 1 (above) and b + 1 (below) of the same body.
+            const auto neighbour = [&](int b, int d) -> const BlockFlags* {
+              const int o = b + d;
+              return o >= 0 && o < p.blocks && self.blocks_[o].body == self.blocks_[b].body
+                         ? &self.flags_[o]
                          : nullptr;
             };
-            int rows = 0;
-            // Time spent waiting for a neighbour's previous step, left out of what RowBalance
-            // sees: with it, every thread of a batch measured the time of the slowest one, and
-            // the shares stopped following the threads' speeds.
-            Clock::duration waited{0};
-            for (int j = 0; j < p.steps; ++j) {
-              const std::uint64_t step = p.first_step + static_cast<std::uint64_t>(j);
-              for (int b = 0; b < p.blocks; ++b) {
-                const Block& blk = self.blocks_[b];
-                if (blk.thread != t) continue;
-                // The first step's rows were updated before the phase began.
-                if (j > 0) {
-                  const Clock::time_point before = Clock::now();
-                  if (const BlockFlags* f = upper(b)) wait_for(&f->updated, step - 1);
-                  if (const BlockFlags* f = lower(b)) wait_for(&f->updated, step - 1);
-                  waited += Clock::now() - before;
-                }
-                self.prepare_block(blk, *p.k, self.buffers_[b], p.px, p.pp);
-                self.flags_[b].prepared.store(step, std::memory_order_release);
-              }
-              for (int b = 0; b < p.blocks; ++b) {
-                const Block& blk = self.blocks_[b];
-                if (blk.thread != t) continue;
-                Neighbours wait;
-                wait.step = step;
-                if (const BlockFlags* f = upper(b)) wait.upper = &f->prepared;
-                if (const BlockFlags* f = lower(b)) wait.lower = &f->prepared;
-                RowBuffers& buf = self.buffers_[b];
-                const bool finite = self.sweep_block(*p.model, *p.k, blk, buf, p.px, p.pp,
-                                                     j + 1 == p.steps ? p.pv : nullptr, wait);
-                if (!finite && buf.finite_steps == p.steps) buf.finite_steps = j;
-                if (p.prescribe->fn) {
-                  const GridBody& g = self.bodies_[blk.body];
-                  p.prescribe->fn(p.prescribe->context, g.first_node + blk.row_begin * g.cols,
-                                  g.first_node + blk.row_end * g.cols);
-                }
-                self.flags_[b].updated.store(step, std::memory_order_release);
-                rows += blk.row_end - blk.row_begin;
-              }
-            }
-            self.balance_.record(
-                t, rows, std::chrono::duration<double>(Clock::now() - start - waited).count());
+            const auto [rows, seconds] = block_steps(
+                t, p.blocks, p.steps, p.first_step, self.flags_.get(),
+                [&](int b) { return self.blocks_[b].thread; }, neighbour,
+                [&](int b) {
+                  self.prepare_block(self.blocks_[b], *p.k, self.buffers_[b], p.px, p.pp);
+                },
+                [&](int b, int j, std::uint64_t step) {
+                  const Block& blk = self.blocks_[b];
+                  Neighbours wait;
+                  wait.step = step;
+                  if (const BlockFlags* f = neighbour(b, -1)) wait.upper = &f->prepared;
+                  if (const BlockFlags* f = neighbour(b, +1)) wait.lower = &f->prepared;
+                  RowBuffers& buf = self.buffers_[b];
+                  const bool finite = self.sweep_block(*p.model, *p.k, blk, buf, p.px, p.pp,
+                                                       j + 1 == p.steps ? p.pv : nullptr, wait);
+                  if (!finite && buf.finite_steps == p.steps) buf.finite_steps = j;
+                  if (p.prescribe->fn) {
+                    const GridBody& g = self.bodies_[blk.body];
+                    p.prescribe->fn(p.prescribe->context, g.first_node + blk.row_begin * g.cols,
+                                    g.first_node + blk.row_end * g.cols);
+                  }
+                  return blk.row_end - blk.row_begin;
+                });
+            self.balance_.record(t, rows, seconds);
           },
           &phase);
       // Every thread's record is visible here (the barrier); the boundaries move between
@@ -553,22 +525,8 @@ int GridKernel::step_n(const Model& model, const StepParams& params, Eigen::Matr
   };
   // With a team, ThreadChoice times every batch and picks the team or this thread alone; a
   // batch never spans two of its choices.
-  int done = 0, finite_steps = steps;
-  while (done < steps) {
-    int n = steps - done;
-    int good = 0;
-    if (threads > 1 && team_) {
-      n = std::min(n, choice_.steps_left());
-      last_step_threads_ = choice_.team() ? team_threads_ : 1;
-      good = choice_.timed_n(run, n);
-    } else {
-      last_step_threads_ = 1;
-      good = run(false, n);
-    }
-    if (good < n && finite_steps == steps) finite_steps = done + good;
-    done += n;
-  }
-  return finite_steps;
+  return run_batches(steps, threads > 1 && team_ ? team_threads_ : 1, choice_,
+                     &last_step_threads_, run);
 }
 
 }  // namespace mass_spring_sim

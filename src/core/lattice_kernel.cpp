@@ -1,7 +1,6 @@
 #include "mass_spring_sim/core/lattice_kernel.h"
 
 #include <algorithm>
-#include <chrono>
 #include <system_error>
 #include <tuple>
 
@@ -345,11 +344,6 @@ int LatticeKernel::run(const Model& model, const StepConstants& c, double* x, do
                        double* v, int n, const GridKernel::Prescribe& prescribe, bool team) {
   const int nb = static_cast<int>(blocks_.size());
   for (Buffers& buf : buffers_) buf.finite_steps = n;
-  // The neighbours of block b: b - 1 below and b + 1 above, of the same body.
-  const auto neighbour = [this, nb](int b, int d) -> BlockFlags* {
-    const int o = b + d;
-    return o >= 0 && o < nb && blocks_[o].body == blocks_[b].body ? &flags_[o] : nullptr;
-  };
   if (!team) {
     for (int j = 0; j < n; ++j) {
       for (int b = 0; b < nb; ++b) prepare(blocks_[b], c, buffers_[b], x, xp);
@@ -362,62 +356,49 @@ int LatticeKernel::run(const Model& model, const StepConstants& c, double* x, do
       if (prescribe.fn) prescribe.fn(prescribe.context, 0, model.node_count());
     }
   } else {
-    // One phase for the n steps, as GridKernel::step_n: a thread reads its neighbours' planes
-    // once they have updated them in the step before (`updated`) and says so (`prepared`), then
-    // updates its planes, the first and last once the neighbour reading them is `prepared`,
-    // puts the prescribed nodes of its planes at their targets and says so (`updated`).
+    // One phase for the n steps, by the protocol of the grid's (block_steps, thread_team.h):
+    // block b reads the plane below its first and the plane above its last (prepare), and
+    // overwrites its first and last planes once the neighbour reading them has read them.
     struct Phase {
       LatticeKernel* self;
       const Model* model;
       const StepConstants* c;
       const GridKernel::Prescribe* prescribe;
       double *x, *xp, *v;
-      int steps;
+      int blocks, steps;
       std::uint64_t first_step;
-      decltype(neighbour)* near;
-    } phase{this, &model, &c, &prescribe, x, xp, v, n, team_steps_ + 1, &neighbour};
+    } phase{this, &model, &c, &prescribe, x, xp, v, nb, n, team_steps_ + 1};
     team_steps_ += static_cast<std::uint64_t>(n);
     team_->run(
         [](void* context, int t) {
           const Phase& p = *static_cast<const Phase*>(context);
           LatticeKernel& self = *p.self;
-          using Clock = std::chrono::steady_clock;
-          const Clock::time_point start = Clock::now();
-          Clock::duration waited{0};  // left out of what RowBalance sees (as the grid's)
-          int planes = 0;
-          const int blocks = static_cast<int>(self.blocks_.size());
-          for (int j = 0; j < p.steps; ++j) {
-            const std::uint64_t step = p.first_step + static_cast<std::uint64_t>(j);
-            for (int b = 0; b < blocks; ++b) {
-              if (self.blocks_[b].thread != t) continue;
-              if (j > 0) {  // the first step's planes were updated before the phase began
-                const Clock::time_point before = Clock::now();
-                if (const BlockFlags* f = (*p.near)(b, -1)) wait_for(&f->updated, step - 1);
-                if (const BlockFlags* f = (*p.near)(b, +1)) wait_for(&f->updated, step - 1);
-                waited += Clock::now() - before;
-              }
-              self.prepare(self.blocks_[b], *p.c, self.buffers_[b], p.x, p.xp);
-              self.flags_[b].prepared.store(step, std::memory_order_release);
-            }
-            for (int b = 0; b < blocks; ++b) {
-              const Block& blk = self.blocks_[b];
-              if (blk.thread != t) continue;
-              Buffers& buf = self.buffers_[b];
-              const int finite =
-                  self.sweep(*p.model, *p.c, blk, buf, p.x, p.xp, j + 1 == p.steps ? p.v : nullptr,
-                             (*p.near)(b, -1), (*p.near)(b, +1), step);
-              if (finite == 0 && buf.finite_steps == p.steps) buf.finite_steps = j;
-              if (p.prescribe->fn) {
-                const LatticeBody& g = self.bodies_[blk.body];
-                p.prescribe->fn(p.prescribe->context, g.first_node + blk.k_begin * g.plane,
-                                g.first_node + blk.k_end * g.plane);
-              }
-              self.flags_[b].updated.store(step, std::memory_order_release);
-              planes += blk.k_end - blk.k_begin;
-            }
-          }
-          self.balance_.record(
-              t, planes, std::chrono::duration<double>(Clock::now() - start - waited).count());
+          // The blocks of a body are consecutive, in plane order: b - 1 below, b + 1 above.
+          const auto neighbour = [&](int b, int d) -> const BlockFlags* {
+            const int o = b + d;
+            return o >= 0 && o < p.blocks && self.blocks_[o].body == self.blocks_[b].body
+                       ? &self.flags_[o]
+                       : nullptr;
+          };
+          const auto [planes, seconds] = block_steps(
+              t, p.blocks, p.steps, p.first_step, self.flags_.get(),
+              [&](int b) { return self.blocks_[b].thread; }, neighbour,
+              [&](int b) { self.prepare(self.blocks_[b], *p.c, self.buffers_[b], p.x, p.xp); },
+              [&](int b, int j, std::uint64_t step) {
+                const Block& blk = self.blocks_[b];
+                Buffers& buf = self.buffers_[b];
+                const int finite = self.sweep(*p.model, *p.c, blk, buf, p.x, p.xp,
+                                              j + 1 == p.steps ? p.v : nullptr, neighbour(b, -1),
+                                              neighbour(b, +1), step);
+                if (finite == 0 && buf.finite_steps == p.steps) buf.finite_steps = j;
+                if (p.prescribe->fn) {
+                  const LatticeBody& g = self.bodies_[blk.body];
+                  p.prescribe->fn(p.prescribe->context, g.first_node + blk.k_begin * g.plane,
+                                  g.first_node + blk.k_end * g.plane);
+                }
+                return blk.k_end - blk.k_begin;
+              });
+          self.balance_.record(t, planes, seconds);
         },
         &phase);
     if (balance_.end_step(n)) split_planes();  // between batches only
@@ -437,22 +418,8 @@ int LatticeKernel::step_n(const Model& model, const StepParams& params, Eigen::M
     return run(model, c, x.data(), x_prev.data(), v.data(), n, prescribe, team);
   };
   // With a team, ThreadChoice times every batch and picks the team or this thread alone.
-  int done = 0, finite_steps = steps;
-  while (done < steps) {
-    int n = steps - done;
-    int good = 0;
-    if (threads > 1 && team_) {
-      n = std::min(n, choice_.steps_left());
-      last_step_threads_ = choice_.team() ? team_threads_ : 1;
-      good = choice_.timed_n(batch, n);
-    } else {
-      last_step_threads_ = 1;
-      good = batch(false, n);
-    }
-    if (good < n && finite_steps == steps) finite_steps = done + good;
-    done += n;
-  }
-  return finite_steps;
+  return run_batches(steps, threads > 1 && team_ ? team_threads_ : 1, choice_,
+                     &last_step_threads_, batch);
 }
 
 }  // namespace mass_spring_sim

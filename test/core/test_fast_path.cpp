@@ -357,25 +357,9 @@ bodies:
      stiffness: 500, damping: 0.05, shear: {stiffness: 500, damping: 0.05}, pinned: [0, 299]})";
 
 World scripted_run(const char* scene, int threads, bool batches) {
-  World w(model_from_yaml(scene));
-  EXPECT_TRUE(w.set_threads(threads));
-  EXPECT_TRUE(w.fast_path_active());
-  const auto advance = [&](int n) {
-    if (batches) {
-      EXPECT_EQ(w.step_n(n), n);
-    } else {
-      for (int k = 0; k < n; ++k) EXPECT_TRUE(w.step());
-    }
-  };
-  advance(37);  // a step count that leaves the next batches short of a check
-  int removed = 0;
-  EXPECT_TRUE(w.cut("c", {500, 501}, &removed));
-  EXPECT_TRUE(w.grab("c", 1000, w.state().x.col(1000) + Eigen::Vector3d(0.0, 0.05, 0.02)));
-  EXPECT_TRUE(w.pin("c", {0}, true, {w.state().x.col(0) + Eigen::Vector3d(-0.02, 0.0, 0.01)}));
-  advance(100);
-  EXPECT_TRUE(w.grab("c", 1000, w.state().x.col(1000) + Eigen::Vector3d(0.03, 0.0, 0.0)));
-  advance(163);
-  return w;
+  const test::Script script{"c", {500, 501}, 1000, 0, Eigen::Vector3d(0.0, 0.05, 0.02),
+                            Eigen::Vector3d(-0.02, 0.0, 0.01), Eigen::Vector3d(0.03, 0.0, 0.0)};
+  return test::scripted_run(scene, script, threads, batches);
 }
 
 TEST(FastPath, BatchesAreTheBitsOfSingleSteps) {

@@ -203,28 +203,12 @@ TEST(LatticePath, StepsAllocateNothing) {
   }
 }
 
-// kHangingBlock after a scripted run on `threads` threads, in batches (World::step_n) or one
-// step() at a time: a cut, a grab of a node in the bottom plane, a pin moved, the grab moved.
+// kHangingBlock after a scripted run (test_util.h) on `threads` threads: a cut, a grab of a node
+// in the bottom plane, a pin of the top plane moved, the grab moved.
 World scripted_run(int threads, bool batches) {
-  World w(model_from_yaml(kHangingBlock));
-  EXPECT_TRUE(w.set_threads(threads));
-  EXPECT_TRUE(w.fast_path_active());
-  const auto advance = [&](int n) {
-    if (batches) {
-      EXPECT_EQ(w.step_n(n), n);
-    } else {
-      for (int k = 0; k < n; ++k) EXPECT_TRUE(w.step());
-    }
-  };
-  advance(37);  // a step count that leaves the next batches short of a check
-  int removed = 0;
-  EXPECT_TRUE(w.cut("b", {57, 58}, &removed));
-  EXPECT_TRUE(w.grab("b", 12, w.state().x.col(12) + Eigen::Vector3d(0.0, 0.05, -0.02)));
-  EXPECT_TRUE(w.pin("b", {100}, true, {w.state().x.col(100) + Eigen::Vector3d(-0.02, 0.0, 0.01)}));
-  advance(100);
-  EXPECT_TRUE(w.grab("b", 12, w.state().x.col(12) + Eigen::Vector3d(0.03, 0.0, 0.0)));
-  advance(163);
-  EXPECT_TRUE(w.fast_path_active());
+  const test::Script script{"b", {57, 58}, 12, 100, Eigen::Vector3d(0.0, 0.05, -0.02),
+                            Eigen::Vector3d(-0.02, 0.0, 0.01), Eigen::Vector3d(0.03, 0.0, 0.0)};
+  World w = test::scripted_run(kHangingBlock, script, threads, batches);
   EXPECT_EQ(w.threads_in_use(), threads);
   return w;
 }

@@ -3,6 +3,8 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -16,6 +18,44 @@ namespace test {
 
 inline Model model_from_yaml(const std::string& yaml) {
   return build_model(parse_scene(yaml, "inline.yaml"));
+}
+
+// What a scripted run does to body `body` (fast path tests): after 37 steps (a count that leaves
+// the next batches short of a check) cut `cut`, grab node `grabbed` and move it by `grab_move`,
+// pin node `pinned` and move it by `pin_move`; after 100 more, move the grab by `grab_move_2`;
+// then 163 steps, 300 in all.
+struct Script {
+  std::string body;
+  std::vector<int> cut;
+  int grabbed = 0, pinned = 0;
+  Eigen::Vector3d grab_move, pin_move, grab_move_2;
+};
+
+// A world of `scene` after the script on `threads` threads, in batches (World::step_n) or one
+// step() at a time.
+inline World scripted_run(const std::string& scene, const Script& script, int threads,
+                          bool batches) {
+  World w(model_from_yaml(scene));
+  EXPECT_TRUE(w.set_threads(threads));
+  EXPECT_TRUE(w.fast_path_active());
+  const auto advance = [&](int n) {
+    if (batches) {
+      EXPECT_EQ(w.step_n(n), n);
+    } else {
+      for (int k = 0; k < n; ++k) EXPECT_TRUE(w.step());
+    }
+  };
+  advance(37);
+  int removed = 0;
+  EXPECT_TRUE(w.cut(script.body, script.cut, &removed));
+  const int g = script.grabbed, p = script.pinned;
+  EXPECT_TRUE(w.grab(script.body, g, w.state().x.col(g) + script.grab_move));
+  EXPECT_TRUE(w.pin(script.body, {p}, true, {w.state().x.col(p) + script.pin_move}));
+  advance(100);
+  EXPECT_TRUE(w.grab(script.body, g, w.state().x.col(g) + script.grab_move_2));
+  advance(163);
+  EXPECT_TRUE(w.fast_path_active());
+  return w;
 }
 
 // The message of the SceneError that `yaml` raises, or "" if it loads.

@@ -7,6 +7,7 @@
 // cloth, planes of a cube) tell their neighbours what they have read and written.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -14,6 +15,7 @@
 #include <cstdint>
 #include <mutex>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "mass_spring_sim/core/line_vector.h"
@@ -159,5 +161,71 @@ class alignas(kLinePair) ThreadTeam {
   // class is aligned, so nothing else on the heap shares it).
   alignas(kLinePair) std::atomic<int> pending_{0};
 };
+
+// Thread t's part of one team phase of `steps` steps (team steps first_step, first_step + 1, ...)
+// of a sweep in blocks 0..blocks-1 (rows of a cloth, planes of a cube), by the protocol of
+// BlockFlags: each step, each block b of this thread (thread_of(b) == t) waits until its
+// neighbours (neighbour(b, -1), neighbour(b, +1): their flags, or nullptr) have updated the step
+// before (from the phase's second step on: the rows of its first were updated before the
+// phase), reads what it needs of them (prepare(b)) and says so (`prepared`); then it updates its
+// rows (sweep(b, j, step) -> rows swept: it waits for a neighbour's `prepared` before it
+// overwrites what that neighbour reads, and puts its prescribed nodes at their targets) and says
+// so (`updated`). Returns the rows swept and the seconds spent other than waiting for the step
+// before, for RowBalance: with the waits, every thread of a batch measured the time of the
+// slowest one, and the shares stopped following the threads' speeds.
+template <typename ThreadOf, typename Neighbour, typename Prepare, typename Sweep>
+std::pair<int, double> block_steps(int t, int blocks, int steps, std::uint64_t first_step,
+                                   BlockFlags* flags, ThreadOf thread_of, Neighbour neighbour,
+                                   Prepare prepare, Sweep sweep) {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point start = Clock::now();
+  Clock::duration waited{0};
+  int rows = 0;
+  for (int j = 0; j < steps; ++j) {
+    const std::uint64_t step = first_step + static_cast<std::uint64_t>(j);
+    for (int b = 0; b < blocks; ++b) {
+      if (thread_of(b) != t) continue;
+      if (j > 0) {
+        const Clock::time_point before = Clock::now();
+        if (const BlockFlags* f = neighbour(b, -1)) wait_for(&f->updated, step - 1);
+        if (const BlockFlags* f = neighbour(b, +1)) wait_for(&f->updated, step - 1);
+        waited += Clock::now() - before;
+      }
+      prepare(b);
+      flags[b].prepared.store(step, std::memory_order_release);
+    }
+    for (int b = 0; b < blocks; ++b) {
+      if (thread_of(b) != t) continue;
+      rows += sweep(b, j, step);
+      flags[b].updated.store(step, std::memory_order_release);
+    }
+  }
+  return {rows, std::chrono::duration<double>(Clock::now() - start - waited).count()};
+}
+
+// `steps` steps as timed batches of batch(team, n) -> steps of the n before the first that made a
+// position non-finite: with a team (team_threads > 1), on it or on this thread as `choice` says,
+// no batch spanning two of its choices; without, on this thread in one batch. Returns the steps
+// before the first non-finite one (`steps` if none); *last_threads: the last batch's threads.
+template <typename Batch>
+int run_batches(int steps, int team_threads, ThreadChoice& choice, int* last_threads,
+                Batch&& batch) {
+  int done = 0, finite_steps = steps;
+  while (done < steps) {
+    int n = steps - done;
+    int good = 0;
+    if (team_threads > 1) {
+      n = std::min(n, choice.steps_left());
+      *last_threads = choice.team() ? team_threads : 1;
+      good = choice.timed_n(batch, n);
+    } else {
+      *last_threads = 1;
+      good = batch(false, n);
+    }
+    if (good < n && finite_steps == steps) finite_steps = done + good;
+    done += n;
+  }
+  return finite_steps;
+}
 
 }  // namespace mass_spring_sim
