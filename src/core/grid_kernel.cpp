@@ -1,7 +1,6 @@
 #include "mass_spring_sim/core/grid_kernel.h"
 
 #include <algorithm>
-#include <system_error>
 #include <tuple>
 #include <type_traits>
 
@@ -111,20 +110,7 @@ void GridKernel::make_blocks(int threads) {
   blocks_threads_ = threads;
   if (threads != balance_.threads()) balance_.reset(threads);
   split_rows();
-  if (threads != team_threads_) {
-    team_.reset();
-    team_threads_ = 1;
-    choice_ = ThreadChoice();
-    if (threads > 1) {
-      try {
-        team_ = std::make_unique<ThreadTeam>(threads);
-        team_threads_ = threads;
-      } catch (const std::system_error&) {
-        // The system has no thread to spare (a process or memory limit): the blocks run one
-        // after the other on this thread, which gives the same bits; the next prepare retries.
-      }
-    }
-  }
+  resize_team(threads, team_, team_threads_, choice_);
 }
 
 void GridKernel::set_wave_levels(int levels) {
@@ -481,26 +467,22 @@ int GridKernel::step_n(const Model& model, const StepParams& params, Eigen::Matr
           [](void* c, int t) {
             const Phase& p = *static_cast<const Phase*>(c);
             GridKernel& self = *p.self;
-            // The blocks of one body are consecutive, in row order: the neighbours of block b
-            // are b - 1 (above) and b + 1 (below) of the same body.
-            const auto neighbour = [&](int b, int d) -> const BlockFlags* {
-              const int o = b + d;
-              return o >= 0 && o < p.blocks && self.blocks_[o].body == self.blocks_[b].body
-                         ? &self.flags_[o]
-                         : nullptr;
-            };
+            // The blocks of one body are consecutive, in row order: block b - 1 above, b + 1
+            // below.
             const auto [rows, seconds] = block_steps(
                 t, p.blocks, p.steps, p.first_step, self.flags_.get(),
-                [&](int b) { return self.blocks_[b].thread; }, neighbour,
+                [&](int b) { return self.blocks_[b].thread; },
+                [&](int b) { return self.blocks_[b].body; },
                 [&](int b) {
                   self.prepare_block(self.blocks_[b], *p.k, self.buffers_[b], p.px, p.pp);
                 },
-                [&](int b, int j, std::uint64_t step) {
+                [&](int b, int j, std::uint64_t step, const BlockFlags* upper,
+                    const BlockFlags* lower) {
                   const Block& blk = self.blocks_[b];
                   Neighbours wait;
                   wait.step = step;
-                  if (const BlockFlags* f = neighbour(b, -1)) wait.upper = &f->prepared;
-                  if (const BlockFlags* f = neighbour(b, +1)) wait.lower = &f->prepared;
+                  if (upper != nullptr) wait.upper = &upper->prepared;
+                  if (lower != nullptr) wait.lower = &lower->prepared;
                   RowBuffers& buf = self.buffers_[b];
                   const bool finite = self.sweep_block(*p.model, *p.k, blk, buf, p.px, p.pp,
                                                        j + 1 == p.steps ? p.pv : nullptr, wait);

@@ -1,7 +1,6 @@
 #include "mass_spring_sim/core/lattice_kernel.h"
 
 #include <algorithm>
-#include <system_error>
 #include <tuple>
 
 #include "mass_spring_sim/core/forces.h"
@@ -155,20 +154,7 @@ void LatticeKernel::make_blocks(int threads) {
   blocks_threads_ = threads;
   if (threads != balance_.threads()) balance_.reset(threads);
   split_planes();
-  if (threads != team_threads_) {
-    team_.reset();
-    team_threads_ = 1;
-    choice_ = ThreadChoice();
-    if (threads > 1) {
-      try {
-        team_ = std::make_unique<ThreadTeam>(threads);
-        team_threads_ = threads;
-      } catch (const std::system_error&) {
-        // No thread to spare: the blocks run one after the other on this thread (the same
-        // bits); the next prepare retries.
-      }
-    }
-  }
+  resize_team(threads, team_, team_threads_, choice_);
 }
 
 void LatticeKernel::split_planes() {
@@ -374,22 +360,18 @@ int LatticeKernel::run(const Model& model, const StepConstants& c, double* x, do
           const Phase& p = *static_cast<const Phase*>(context);
           LatticeKernel& self = *p.self;
           // The blocks of a body are consecutive, in plane order: b - 1 below, b + 1 above.
-          const auto neighbour = [&](int b, int d) -> const BlockFlags* {
-            const int o = b + d;
-            return o >= 0 && o < p.blocks && self.blocks_[o].body == self.blocks_[b].body
-                       ? &self.flags_[o]
-                       : nullptr;
-          };
           const auto [planes, seconds] = block_steps(
               t, p.blocks, p.steps, p.first_step, self.flags_.get(),
-              [&](int b) { return self.blocks_[b].thread; }, neighbour,
+              [&](int b) { return self.blocks_[b].thread; },
+              [&](int b) { return self.blocks_[b].body; },
               [&](int b) { self.prepare(self.blocks_[b], *p.c, self.buffers_[b], p.x, p.xp); },
-              [&](int b, int j, std::uint64_t step) {
+              [&](int b, int j, std::uint64_t step, const BlockFlags* below,
+                  const BlockFlags* above) {
                 const Block& blk = self.blocks_[b];
                 Buffers& buf = self.buffers_[b];
                 const int finite = self.sweep(*p.model, *p.c, blk, buf, p.x, p.xp,
-                                              j + 1 == p.steps ? p.v : nullptr, neighbour(b, -1),
-                                              neighbour(b, +1), step);
+                                              j + 1 == p.steps ? p.v : nullptr, below, above,
+                                              step);
                 if (finite == 0 && buf.finite_steps == p.steps) buf.finite_steps = j;
                 if (p.prescribe->fn) {
                   const LatticeBody& g = self.bodies_[blk.body];

@@ -13,7 +13,9 @@
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <mutex>
+#include <system_error>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -162,23 +164,46 @@ class alignas(kLinePair) ThreadTeam {
   alignas(kLinePair) std::atomic<int> pending_{0};
 };
 
+// A fast path's team for `threads` threads (threads - 1 workers): kept while the count stays;
+// another count starts a new team and a new ThreadChoice. When the system has no thread to spare
+// (a process or memory limit) there is no team (team_threads 1): the blocks run one after the
+// other on the calling thread, which gives the same bits, and the next prepare retries.
+inline void resize_team(int threads, std::unique_ptr<ThreadTeam>& team, int& team_threads,
+                        ThreadChoice& choice) {
+  if (threads == team_threads) return;
+  team.reset();
+  team_threads = 1;
+  choice = ThreadChoice();
+  if (threads <= 1) return;
+  try {
+    team = std::make_unique<ThreadTeam>(threads);
+    team_threads = threads;
+  } catch (const std::system_error&) {
+  }
+}
+
 // Thread t's part of one team phase of `steps` steps (team steps first_step, first_step + 1, ...)
-// of a sweep in blocks 0..blocks-1 (rows of a cloth, planes of a cube), by the protocol of
-// BlockFlags: each step, each block b of this thread (thread_of(b) == t) waits until its
-// neighbours (neighbour(b, -1), neighbour(b, +1): their flags, or nullptr) have updated the step
-// before (from the phase's second step on: the rows of its first were updated before the
-// phase), reads what it needs of them (prepare(b)) and says so (`prepared`); then it updates its
-// rows (sweep(b, j, step) -> rows swept: it waits for a neighbour's `prepared` before it
-// overwrites what that neighbour reads, and puts its prescribed nodes at their targets) and says
-// so (`updated`). Returns the rows swept and the seconds spent other than waiting for the step
-// before, for RowBalance: with the waits, every thread of a batch measured the time of the
-// slowest one, and the shares stopped following the threads' speeds.
-template <typename ThreadOf, typename Neighbour, typename Prepare, typename Sweep>
+// of a sweep in blocks 0..blocks-1 (rows of a cloth, planes of a cube; the blocks of a body
+// consecutive, in sweep order, so that b - 1 and b + 1 of the same body, body_of, are block b's
+// neighbours), by the protocol of BlockFlags: each step, each block b of this thread
+// (thread_of(b) == t) waits until its neighbours have updated the step before (from the phase's
+// second step on: the rows of its first were updated before the phase), reads what it needs of
+// them (prepare(b)) and says so (`prepared`); then it updates its rows (sweep(b, j, step, before,
+// after) -> rows swept, with the neighbours' flags or nullptr: it waits for a neighbour's
+// `prepared` before it overwrites what that neighbour reads, and puts its prescribed nodes at
+// their targets) and says so (`updated`). Returns the rows swept and the seconds spent other
+// than waiting for the step before, for RowBalance: with the waits, every thread of a batch
+// measured the time of the slowest one, and the shares stopped following the threads' speeds.
+template <typename ThreadOf, typename BodyOf, typename Prepare, typename Sweep>
 std::pair<int, double> block_steps(int t, int blocks, int steps, std::uint64_t first_step,
-                                   BlockFlags* flags, ThreadOf thread_of, Neighbour neighbour,
+                                   BlockFlags* flags, ThreadOf thread_of, BodyOf body_of,
                                    Prepare prepare, Sweep sweep) {
   using Clock = std::chrono::steady_clock;
   const Clock::time_point start = Clock::now();
+  const auto neighbour = [&](int b, int d) -> const BlockFlags* {
+    const int o = b + d;
+    return o >= 0 && o < blocks && body_of(o) == body_of(b) ? &flags[o] : nullptr;
+  };
   Clock::duration waited{0};
   int rows = 0;
   for (int j = 0; j < steps; ++j) {
@@ -196,7 +221,7 @@ std::pair<int, double> block_steps(int t, int blocks, int steps, std::uint64_t f
     }
     for (int b = 0; b < blocks; ++b) {
       if (thread_of(b) != t) continue;
-      rows += sweep(b, j, step);
+      rows += sweep(b, j, step, neighbour(b, -1), neighbour(b, +1));
       flags[b].updated.store(step, std::memory_order_release);
     }
   }
