@@ -2,8 +2,8 @@
 # ThreadSanitizer on every thread we run: builds fuzz/tsan/ with clang and -fsanitize=thread
 # (plain CMake in .ws/tsan, or $MSS_TSAN_BUILD, outside catkin), then
 #   1. a deliberate race (tsan_canary, OpenMP and std::thread) must be reported: the check sees;
-#   2. the core tests that run threads (test_core_tsan: the grid fast path and the general force
-#      pass on 2+ threads, determinism across thread counts) with zero reports;
+#   2. the core tests that run threads (test_core_tsan: the grid and lattice fast paths and the
+#      general force pass on 2+ threads, determinism across thread counts) with zero reports;
 #   3. the node (mass_spring_node_tsan, two OpenMP threads) under a client's load of service
 #      calls, interactive-marker feedback, dynamic_reconfigure and tf for $MSS_TSAN_SECONDS s,
 #      then SIGINT: zero reports and a clean exit (scripts/tsan_scenario.py).
@@ -117,7 +117,7 @@ junit "${OUT}/tsan-canary.xml" tsan_canary "${cases[@]}"
 echo "[tsan] canary: $(grep -c '<testcase' "${OUT}/tsan-canary.xml") cases, $(grep -c '<failure' "${OUT}/tsan-canary.xml") failed"
 
 # 2. The core tests that run threads.
-filter="FastPath.BitIdenticalOnAnyThreadCount:FastPath.BitIdenticalOnAnyRowSplit:FastPath.*Batch*:FastPath.Team*:Determinism.*:Ladder.TwoThreadsGiveBitIdenticalResults"
+filter="FastPath.BitIdenticalOnAnyThreadCount:FastPath.BitIdenticalOnAnyRowSplit:FastPath.*Batch*:FastPath.Team*:LatticePath.BitIdentical*:Determinism.*:Ladder.TwoThreadsGiveBitIdenticalResults"
 xml="${OUT}/gtest-test_core_tsan.xml"
 run_log="${BUILD}/test_core_tsan.log"
 echo "[tsan] running test_core_tsan (${filter}); log: ${run_log#"${ROOT}/"}"

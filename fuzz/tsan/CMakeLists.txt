@@ -61,6 +61,7 @@ add_executable(test_core_tsan
   ${MSS_ROOT}/test/core/main.cpp
   ${MSS_ROOT}/test/core/test_fast_path.cpp
   ${MSS_ROOT}/test/core/test_integrators.cpp
+  ${MSS_ROOT}/test/core/test_lattice_path.cpp
   ${MSS_ROOT}/test/core/test_replay.cpp)
 target_include_directories(test_core_tsan PRIVATE ${MSS_ROOT}/test/core)
 target_link_libraries(test_core_tsan mss_core_tsan GTest::GTest Threads::Threads)

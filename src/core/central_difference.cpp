@@ -170,8 +170,9 @@ class CentralDifference final : public Integrator {
     state.step += steps;
     return finite_steps;
   }
-  // The fast path's team, when its last step ran there; the general path's OpenMP chunks have
-  // no fixed thread, so its passes stay on this thread.
+  // The grid fast path's team, when its last step ran there, for the World's checks; the
+  // lattice's (its cubes are small: the checks are cheap) and the general path's OpenMP chunks
+  // (no fixed thread) leave them on this thread.
   int team_threads() const override { return grid_.active() ? grid_.last_step_threads() : 1; }
   int node_thread(int node) const override { return grid_.active() ? grid_.node_thread(node) : 0; }
   void run_on_team(void (*fn)(void*, int), void* context) override {
