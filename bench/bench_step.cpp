@@ -637,8 +637,8 @@ InterleavedGain interleaved_gain(int n) {
   g.block_steps = std::max(8, static_cast<int>(0.01 / time_steps(one, 16)));
   for (int cpu = 0; cpu < 2; ++cpu) time_on(cpu, 16);  // their caches warm on their vCPU
   g.rounds = 41;
-  std::vector<double> gain, gain_faster, gain_faster_team, bound, pair_bound, kept, t0s, t1s, t2s, p0s, p1s,
-      batched, probe_gain, over_probe;
+  std::vector<double> gain, gain_faster, gain_faster_team, bound, pair_bound, kept, t0s, t1s,
+      t2s, p0s, p1s, batched, probe_gain, over_probe;
   for (int r = 0; r < g.rounds; ++r) {
     const double t1 = time_steps(one, g.block_steps);
     // The block after the one-thread block finds the team asleep and its caches cold: batches

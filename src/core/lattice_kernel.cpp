@@ -148,7 +148,9 @@ void LatticeKernel::make_blocks(int threads) {
     }
   }
   buffers_.resize(blocks_.size());
-  for (std::size_t i = 0; i < blocks_.size(); ++i) size_buffers(bodies_[blocks_[i].body], buffers_[i]);
+  for (std::size_t i = 0; i < blocks_.size(); ++i) {
+    size_buffers(bodies_[blocks_[i].body], buffers_[i]);
+  }
   flags_ = std::make_unique<BlockFlags[]>(blocks_.size());
   team_steps_ = 0;
   blocks_threads_ = threads;
@@ -212,10 +214,11 @@ void LatticeKernel::prepare(const Block& blk, const StepConstants& c, Buffers& b
       const int f = g.present[q];
       if (f < kInPlane) continue;
       const FamilyParams& p = g.family[f];
+      const auto& out = buf.prev[f - kInPlane];
       if (c.damping) {
-        family_row<true>(P, buf, 1, 0, 0, g.offset[f], p, k * P, c.inv_dt, buf.prev[f - kInPlane], 0);
+        family_row<true>(P, buf, 1, 0, 0, g.offset[f], p, k * P, c.inv_dt, out, 0);
       } else {
-        family_row<false>(P, buf, 1, 0, 0, g.offset[f], p, k * P, c.inv_dt, buf.prev[f - kInPlane], 0);
+        family_row<false>(P, buf, 1, 0, 0, g.offset[f], p, k * P, c.inv_dt, out, 0);
       }
     }
   } else {
