@@ -117,7 +117,7 @@ junit "${OUT}/tsan-canary.xml" tsan_canary "${cases[@]}"
 echo "[tsan] canary: $(grep -c '<testcase' "${OUT}/tsan-canary.xml") cases, $(grep -c '<failure' "${OUT}/tsan-canary.xml") failed"
 
 # 2. The core tests that run threads.
-filter="FastPath.BitIdenticalOnAnyThreadCount:FastPath.BitIdenticalOnAnyRowSplit:FastPath.*Batch*:FastPath.Team*:LatticePath.BitIdentical*:Determinism.*:Ladder.TwoThreadsGiveBitIdenticalResults"
+filter="FastPath.BitIdenticalOnAnyThreadCount:FastPath.BitIdenticalOnAnyRowSplit:FastPath.*Batch*:FastPath.Team*:LatticePath.BitIdentical*:LatticePath.TheTeams*:Determinism.*:Ladder.TwoThreadsGiveBitIdenticalResults"
 xml="${OUT}/gtest-test_core_tsan.xml"
 run_log="${BUILD}/test_core_tsan.log"
 echo "[tsan] running test_core_tsan (${filter}); log: ${run_log#"${ROOT}/"}"

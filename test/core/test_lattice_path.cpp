@@ -3,7 +3,8 @@
 // tolerances of the double-precision general path (builder's cube, a material cube of springs of
 // their own stiffness), that it follows pins, grabs and cuts as the general path does, that a
 // batch reports its first non-finite step as single steps do, that it gives the same bits on
-// any thread count and any split of its planes, and that steps allocate nothing.
+// any thread count and any split of its planes (also when ThreadChoice runs the team's blocks
+// on one thread), and that steps allocate nothing.
 // (FreeCube in test_physics.cpp checks momentum and angular momentum on it: the default path.)
 #include <gtest/gtest.h>
 
@@ -231,6 +232,24 @@ TEST(LatticePath, BitIdenticalOnAnyThreadCount) {
       EXPECT_EQ(w.instability_events(), 0);
     }
   }
+}
+
+TEST(LatticePath, TheTeamsBlocksOnOneThreadGiveTheSameBits) {
+  // ThreadChoice tries one thread for 64 steps after the first 1024 (thread_choice.h): the
+  // team's three blocks then run one after the other on the calling thread, each prepared
+  // before any is swept. Steps 1024 to 1087 run so; the same bits as one thread throughout.
+  World one(model_from_yaml(kHangingBlock)), three(model_from_yaml(kHangingBlock));
+  ASSERT_TRUE(three.set_threads(3));
+  ASSERT_EQ(three.step_n(1000), 1000);
+  EXPECT_EQ(three.threads_in_use(), 3);
+  ASSERT_EQ(three.step_n(60), 60);  // to step 1060: in the trial
+  EXPECT_EQ(three.threads_in_use(), 1);
+  ASSERT_EQ(three.step_n(140), 140);
+  ASSERT_EQ(one.step_n(1200), 1200);
+  EXPECT_GT(max_displacement(one), 0.05);
+  EXPECT_EQ(three.state().x, one.state().x);
+  EXPECT_EQ(three.state().x_prev, one.state().x_prev);
+  EXPECT_EQ(three.state().v, one.state().v);
 }
 
 TEST(LatticePath, BitIdenticalOnAnyPlaneSplit) {
