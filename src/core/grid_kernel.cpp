@@ -1,7 +1,6 @@
 #include "mass_spring_sim/core/grid_kernel.h"
 
 #include <algorithm>
-#include <tuple>
 #include <type_traits>
 
 #include "mass_spring_sim/core/forces.h"
@@ -86,17 +85,8 @@ bool GridKernel::build(const Model& model, const Springs& active) {
 
 void GridKernel::make_blocks(int threads) {
   threads = std::max(1, std::min(threads, kMaxThreads));
-  blocks_.clear();
-  for (std::size_t b = 0; b < bodies_.size(); ++b) {
-    const int rows = bodies_[b].rows;
-    const int n = std::min(threads, rows);
-    for (int t = 0; t < n; ++t) {
-      Block blk;
-      blk.body = static_cast<int>(b);
-      blk.thread = t;
-      blocks_.push_back(blk);
-    }
-  }
+  make_body_blocks(threads, static_cast<int>(bodies_.size()),
+                   [this](int b) { return bodies_[b].rows; }, blocks_);
   buffers_.resize(blocks_.size());
   flags_ = std::make_unique<BlockFlags[]>(blocks_.size());
   team_steps_ = 0;
@@ -174,21 +164,13 @@ void GridKernel::size_row_buffers(int cols, RowBuffers& buf) {
 static_assert(RowBalance::kMaxThreads == kMaxThreads, "a share for every thread of a step");
 
 void GridKernel::split_rows() {
-  for (std::size_t i = 0; i < blocks_.size();) {
-    // The blocks of one body are consecutive, block t on thread t.
-    const int body = blocks_[i].body;
-    const int rows = bodies_[body].rows;
-    std::size_t n = 0;
-    while (i + n < blocks_.size() && blocks_[i + n].body == body) ++n;
-    const int blocks = static_cast<int>(n);
-    for (int t = 0; t < blocks; ++t) {
-      Block& blk = blocks_[i + t];
-      std::tie(blk.row_begin, blk.row_end) = balance_.block(t, blocks, rows);
-      blk.first_slot = 0;
-      blk.tail_slot = blk.row_end < rows ? 2 : -1;
-    }
-    i += n;
-  }
+  split_body_blocks(blocks_, balance_, [this](int b) { return bodies_[b].rows; },
+                    [](Block& blk, int begin, int end, int rows) {
+                      blk.row_begin = begin;
+                      blk.row_end = end;
+                      blk.first_slot = 0;
+                      blk.tail_slot = end < rows ? 2 : -1;
+                    });
 }
 
 std::pair<int, int> GridKernel::block_rows(int t) const {

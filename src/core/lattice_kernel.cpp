@@ -1,7 +1,6 @@
 #include "mass_spring_sim/core/lattice_kernel.h"
 
 #include <algorithm>
-#include <tuple>
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
@@ -137,16 +136,8 @@ void LatticeKernel::size_buffers(const LatticeBody& g, Buffers& buf) const {
 
 void LatticeKernel::make_blocks(int threads) {
   threads = std::max(1, std::min(threads, kMaxThreads));
-  blocks_.clear();
-  for (std::size_t b = 0; b < bodies_.size(); ++b) {
-    const int n = std::min(threads, bodies_[b].planes);
-    for (int t = 0; t < n; ++t) {
-      Block blk;
-      blk.body = static_cast<int>(b);
-      blk.thread = t;
-      blocks_.push_back(blk);
-    }
-  }
+  make_body_blocks(threads, static_cast<int>(bodies_.size()),
+                   [this](int b) { return bodies_[b].planes; }, blocks_);
   buffers_.resize(blocks_.size());
   for (std::size_t i = 0; i < blocks_.size(); ++i) {
     size_buffers(bodies_[blocks_[i].body], buffers_[i]);
@@ -160,17 +151,11 @@ void LatticeKernel::make_blocks(int threads) {
 }
 
 void LatticeKernel::split_planes() {
-  for (std::size_t i = 0; i < blocks_.size();) {
-    const int body = blocks_[i].body;
-    std::size_t n = 0;
-    while (i + n < blocks_.size() && blocks_[i + n].body == body) ++n;
-    for (std::size_t t = 0; t < n; ++t) {
-      Block& blk = blocks_[i + t];
-      std::tie(blk.k_begin, blk.k_end) =
-          balance_.block(static_cast<int>(t), static_cast<int>(n), bodies_[body].planes);
-    }
-    i += n;
-  }
+  split_body_blocks(blocks_, balance_, [this](int b) { return bodies_[b].planes; },
+                    [](Block& blk, int begin, int end, int) {
+                      blk.k_begin = begin;
+                      blk.k_end = end;
+                    });
 }
 
 void LatticeKernel::set_plane_shares(const double* shares) {

@@ -182,6 +182,42 @@ inline void resize_team(int threads, std::unique_ptr<ThreadTeam>& team, int& tea
   }
 }
 
+// The blocks of a sweep: for each of `bodies` bodies, in order, one block per thread t <
+// min(threads, units_of(body)) (units: rows of a cloth, planes of a cube), block t of a body on
+// thread t. Block has fields body and thread.
+template <typename Block, typename UnitsOf>
+void make_body_blocks(int threads, int bodies, UnitsOf units_of, std::vector<Block>& blocks) {
+  blocks.clear();
+  for (int b = 0; b < bodies; ++b) {
+    const int n = std::min(threads, units_of(b));
+    for (int t = 0; t < n; ++t) {
+      Block blk;
+      blk.body = b;
+      blk.thread = t;
+      blocks.push_back(blk);
+    }
+  }
+}
+
+// Gives each block its units [begin, end) of its body by balance.block (the measured shares):
+// set(block, begin, end, units of the body).
+template <typename Block, typename UnitsOf, typename Set>
+void split_body_blocks(std::vector<Block>& blocks, const RowBalance& balance, UnitsOf units_of,
+                       Set set) {
+  for (std::size_t i = 0; i < blocks.size();) {
+    const int body = blocks[i].body;
+    const int units = units_of(body);
+    std::size_t n = 0;
+    while (i + n < blocks.size() && blocks[i + n].body == body) ++n;
+    for (std::size_t t = 0; t < n; ++t) {
+      const auto [begin, end] =
+          balance.block(static_cast<int>(t), static_cast<int>(n), units);
+      set(blocks[i + t], begin, end, units);
+    }
+    i += n;
+  }
+}
+
 // Thread t's part of one team phase of `steps` steps (team steps first_step, first_step + 1, ...)
 // of a sweep in blocks 0..blocks-1 (rows of a cloth, planes of a cube; the blocks of a body
 // consecutive, in sweep order, so that b - 1 and b + 1 of the same body, body_of, are block b's
