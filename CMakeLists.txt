@@ -64,6 +64,7 @@ add_library(mass_spring_core
   src/core/integrator.cpp
   src/core/integrators/implicit_euler.cpp
   src/core/integrators/projective_dynamics.cpp
+  src/core/integrators/vertex_block_descent.cpp
   src/core/integrators/rk4.cpp
   src/core/integrators/symplectic_euler.cpp
   src/core/integrators/velocity_verlet.cpp
@@ -121,10 +122,13 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_fast_path.cpp
     test/core/test_lattice_path.cpp
     test/core/test_thread_choice.cpp
+    test/core/test_vbd.cpp
+    src/tools/backward_euler.cpp
     test/core/alloc_counter.cpp
     test/core/main.cpp)
   if(TARGET test_core)
     target_link_libraries(test_core mass_spring_core)
+    target_include_directories(test_core PRIVATE src/tools)
     target_compile_options(test_core PRIVATE ${MSS_WARNINGS})
     target_compile_definitions(test_core PRIVATE
       MSS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -5,6 +5,7 @@
 #   mss_bench_step    World::step, the limit probe and Bullet on the same cloth (Google Benchmark)
 #   mss_bench_alloc   heap allocations per step (counting operator new)
 #   mss_bench_memory  peak RSS of a 10^6-spring cloth
+#   mss_vbd_convergence  vbd's sweeps against the Newton oracle of backward Euler, and its cost
 # Run them with scripts/bench.sh, which writes docs/benchmarks.md.
 find_package(benchmark REQUIRED)
 # Bullet (Debian libbullet-dev): pkg-config `bullet` when pkg-config is there, else CMake's
@@ -44,6 +45,11 @@ target_compile_options(mss_bench_alloc PRIVATE ${MSS_WARNINGS})
 add_executable(mss_bench_memory bench/peak_memory.cpp)
 target_link_libraries(mss_bench_memory mass_spring_core)
 target_compile_options(mss_bench_memory PRIVATE ${MSS_WARNINGS})
+
+add_executable(mss_vbd_convergence bench/vbd_convergence.cpp src/tools/backward_euler.cpp)
+target_include_directories(mss_vbd_convergence PRIVATE src/tools)
+target_link_libraries(mss_vbd_convergence mass_spring_core)
+target_compile_options(mss_vbd_convergence PRIVATE ${MSS_WARNINGS})
 
 # Installed beside the batch runner, so that an installed package can be measured too
 # (rosrun mass_spring_sim mss_bench_step); scripts/bench.sh runs the ones in devel.

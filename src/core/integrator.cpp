@@ -14,6 +14,7 @@ std::unique_ptr<Integrator> make_velocity_verlet();
 std::unique_ptr<Integrator> make_rk4();
 std::unique_ptr<Integrator> make_implicit_euler();
 std::unique_ptr<Integrator> make_projective_dynamics();
+std::unique_ptr<Integrator> make_vertex_block_descent();
 
 std::unique_ptr<Integrator> make_integrator(IntegratorType type) {
   switch (type) {
@@ -23,6 +24,7 @@ std::unique_ptr<Integrator> make_integrator(IntegratorType type) {
     case IntegratorType::kRk4: return make_rk4();
     case IntegratorType::kImplicitEuler: return make_implicit_euler();
     case IntegratorType::kProjectiveDynamics: return make_projective_dynamics();
+    case IntegratorType::kVertexBlockDescent: return make_vertex_block_descent();
   }
   return make_central_difference();
 }

@@ -367,7 +367,8 @@ class Reader {
     if (!root.IsMap()) fail("scene", root, "expected a map with 'bodies', got " + text(root));
     only_keys(root, "", {"frame_id", "gravity", "environment_damping", "integrator", "time_step",
                          "safety_factor", "time_step_bound", "max_time_step",
-                         "projective_iterations", "threads", "fast_path", "obstacles", "bodies"});
+                         "projective_iterations", "vbd_iterations", "threads", "fast_path",
+                         "obstacles", "bodies"});
     Settings& s = scene_.settings;
     if (root["frame_id"]) s.frame_id = string(root["frame_id"], "frame_id");
     if (root["gravity"]) s.gravity_m_per_s2 = vec3(root["gravity"], "gravity");
@@ -405,6 +406,9 @@ class Reader {
     if (root["fast_path"]) s.fast_path = boolean(root["fast_path"], "fast_path");
     if (root["projective_iterations"]) {
       s.projective_iterations = integer(root["projective_iterations"], "projective_iterations");
+    }
+    if (root["vbd_iterations"]) {
+      s.vbd_iterations = integer(root["vbd_iterations"], "vbd_iterations");
     }
     if (root["obstacles"]) {
       const YAML::Node& obs = root["obstacles"];

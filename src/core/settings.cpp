@@ -19,6 +19,7 @@ constexpr IntegratorName kIntegratorNames[] = {
     {IntegratorType::kRk4, "rk4"},
     {IntegratorType::kImplicitEuler, "implicit_euler"},
     {IntegratorType::kProjectiveDynamics, "projective_dynamics"},
+    {IntegratorType::kVertexBlockDescent, "vbd"},
 };
 
 constexpr const char* kBoundNames[] = {"current_configuration", "any_configuration"};
@@ -64,6 +65,13 @@ std::string integrator_names() {
   return out;
 }
 
+Status Settings::check_vbd_iterations(int iterations) {
+  if (iterations < 1 || iterations > 1000) {
+    return Status::error("vbd_iterations: must be in 1..1000, got " + std::to_string(iterations));
+  }
+  return Status::success();
+}
+
 Status Settings::check_safety_factor(double factor) {
   std::ostringstream msg;
   if (!std::isfinite(factor) || factor <= 0.0 || factor > 1.0) {
@@ -101,6 +109,7 @@ Status Settings::validate() const {
     msg << "projective_iterations: must be in 1..1000, got " << projective_iterations;
     return Status::error(msg.str());
   }
+  if (Status st = check_vbd_iterations(vbd_iterations); !st) return st;
   if (threads < 1 || threads > 64) {
     msg << "threads: must be in 1..64, got " << threads;
     return Status::error(msg.str());

@@ -199,6 +199,7 @@ StepParams World::step_params() const {
   p.environment_damping_per_s = environment_damping_per_s_;
   p.gravity_m_per_s2 = model_.settings.gravity_m_per_s2;
   p.projective_iterations = projective_iterations_;
+  p.vbd_iterations = model_.settings.vbd_iterations;
   p.threads = threads_;
   p.spring_damping = spring_damping_;  // cached with the active springs
   p.fast_path = fast_path_enabled_;

@@ -19,14 +19,16 @@ using test::model_from_yaml;
 
 const IntegratorType kAll[] = {IntegratorType::kCentralDifference, IntegratorType::kSymplecticEuler,
                                IntegratorType::kVelocityVerlet,    IntegratorType::kRk4,
-                               IntegratorType::kImplicitEuler,     IntegratorType::kProjectiveDynamics};
+                               IntegratorType::kImplicitEuler,     IntegratorType::kProjectiveDynamics,
+                               IntegratorType::kVertexBlockDescent};
 
 // Damped oscillator: mass 0.5 kg on a 200 N/m spring to a pin, 5 cm from rest, environmental
 // damping c = 1/s (zeta = 0.025): y = a0 e^{-zeta w t} (cos(wd t) + zeta w / wd sin(wd t)).
 // Largest position error over 1 s.
 double oscillator_error(IntegratorType type, double dt) {
   World w(model_from_yaml(
-      "gravity: [0, 0, 0]\nenvironment_damping: 1.0\nprojective_iterations: 200\nbodies:\n"
+      "gravity: [0, 0, 0]\nenvironment_damping: 1.0\nprojective_iterations: 200\n"
+      "vbd_iterations: 200\nbodies:\n"
       "  - name: o\n    type: custom\n    nodes: [[0, 0, 0, 1.0], [1.05, 0, 0, 0.5]]\n"
       "    springs: [[0, 1, 200, 0, 1.0]]\n    pinned: [0]\n"));
   w.set_integrator(type);
@@ -53,7 +55,8 @@ TEST(Ladder, OrdersOfAccuracyOnTheDampedOscillator) {
                           Expect{IntegratorType::kSymplecticEuler, 1},
                           Expect{IntegratorType::kVelocityVerlet, 2}, Expect{IntegratorType::kRk4, 4},
                           Expect{IntegratorType::kImplicitEuler, 1},
-                          Expect{IntegratorType::kProjectiveDynamics, 1}}) {
+                          Expect{IntegratorType::kProjectiveDynamics, 1},
+                          Expect{IntegratorType::kVertexBlockDescent, 1}}) {
     const double dt = e.order == 4 ? 4e-3 : 5e-4;
     const double e1 = oscillator_error(e.type, dt);
     const double e2 = oscillator_error(e.type, dt / 2);
@@ -153,7 +156,8 @@ TEST(Ladder, MeasuredStabilityLimitsMatchTheory) {
     const double omega = w.stability().omega_max_rad_per_s;
     const double expected = t == IntegratorType::kRk4 ? 2.0 * std::sqrt(2.0) / omega
                             : (t == IntegratorType::kImplicitEuler ||
-                               t == IntegratorType::kProjectiveDynamics)
+                               t == IntegratorType::kProjectiveDynamics ||
+                               t == IntegratorType::kVertexBlockDescent)
                                 ? std::numeric_limits<double>::infinity()
                                 : 2.0 / omega;
     EXPECT_EQ(w.critical_time_step_s(), expected) << integrator_name(t);
@@ -219,7 +223,8 @@ environment_damping: 0.5
 bodies:
   - {name: c, type: cloth, rows: 12, cols: 12, mass: 0.1, stiffness: 100000, damping: 0.5,
      shear: {stiffness: 40000}, pinned: [0, 11]})";
-  for (IntegratorType t : {IntegratorType::kImplicitEuler, IntegratorType::kProjectiveDynamics}) {
+  for (IntegratorType t : {IntegratorType::kImplicitEuler, IntegratorType::kProjectiveDynamics,
+                           IntegratorType::kVertexBlockDescent}) {
     World explicit_world(model_from_yaml(stiff));
     const double dt_cr = explicit_world.critical_time_step_s();
     for (double factor : {10.0, 100.0}) {
@@ -239,7 +244,7 @@ TEST(Ladder, EveryMethodHangsTheChainAtTheExactStaticDrop) {
   // The static answer does not depend on the method: m g / k * (N - 1) N / 2.
   for (IntegratorType t : kAll) {
     World w(model_from_yaml(
-        "environment_damping: 4\nprojective_iterations: 50\nbodies: [{name: c, type: rope, "
+        "environment_damping: 4\nprojective_iterations: 50\nvbd_iterations: 50\nbodies: [{name: c, type: rope, "
         "nodes: 6, start: [0, 0, 0], end: [0, 0, -0.5], node_mass: 0.05, stiffness: 40, "
         "pinned: [0]}]"));
     w.set_integrator(t);
@@ -257,7 +262,7 @@ bodies:
      pinned: [0, 9]})"));
   w.step_n(300);
   for (IntegratorType t : {IntegratorType::kRk4, IntegratorType::kProjectiveDynamics,
-                           IntegratorType::kImplicitEuler, IntegratorType::kVelocityVerlet,
+                           IntegratorType::kVertexBlockDescent, IntegratorType::kImplicitEuler, IntegratorType::kVelocityVerlet,
                            IntegratorType::kSymplecticEuler, IntegratorType::kCentralDifference}) {
     const Eigen::Matrix3Xd x = w.state().x, v = w.state().v;
     w.set_integrator(t);
@@ -333,7 +338,7 @@ TEST(Ladder, EveryNameParses) {
   EXPECT_FALSE(s.ok);
   EXPECT_NE(s.message.find("unknown integrator 'leapfrog' (expected one of: central_difference, "
                            "symplectic_euler, velocity_verlet, rk4, implicit_euler, "
-                           "projective_dynamics)"),
+                           "projective_dynamics, vbd)"),
             std::string::npos)
       << s.message;
   EXPECT_EQ(w.integrator(), IntegratorType::kCentralDifference);

@@ -99,7 +99,8 @@ void replay(World& w, const std::vector<Logged>& log, std::int64_t end_step) {
 constexpr IntegratorType kAll[] = {
     IntegratorType::kCentralDifference, IntegratorType::kSymplecticEuler,
     IntegratorType::kVelocityVerlet,    IntegratorType::kRk4,
-    IntegratorType::kImplicitEuler,     IntegratorType::kProjectiveDynamics};
+    IntegratorType::kImplicitEuler,     IntegratorType::kProjectiveDynamics,
+    IntegratorType::kVertexBlockDescent};
 
 TEST(Replay, CommandLogOnAFreshWorldGivesTheSameHash) {
   World live(model_from_yaml(kScene));

@@ -23,6 +23,7 @@ struct StepParams {
   Eigen::Vector3d gravity_m_per_s2{0.0, 0.0, -9.81};
   bool spring_damping = false;  // false: no damping term in the force loop at all
   int projective_iterations = 10;
+  int vbd_iterations = 10;  // Gauss-Seidel sweeps per step of vbd
   int threads = 1;  // of the central-difference force pass (results identical on any count)
   bool fast_path = true;  // central difference may take the grid fast path (grid_kernel.h)
 };

@@ -17,6 +17,7 @@ enum class IntegratorType {
   kRk4,                 // "rk4"
   kImplicitEuler,       // "implicit_euler": linearised backward Euler (Baraff and Witkin 1998)
   kProjectiveDynamics,  // "projective_dynamics": Liu, Bargteil, O'Brien and Kavan (2013)
+  kVertexBlockDescent,  // "vbd": backward Euler by vertex block descent (Chen et al. 2024)
 };
 
 // Which configuration the automatic time step must be stable for (stability.h).
@@ -56,6 +57,8 @@ struct Settings {
   double max_time_step_s = 1e-3;
   // Local/global iterations per step of projective_dynamics (>= 1).
   int projective_iterations = 10;
+  // Gauss-Seidel sweeps per step of vbd (check_vbd_iterations).
+  int vbd_iterations = 10;
   // Threads of the central-difference step (results are identical on any count).
   int threads = 1;
   // The central-difference fast path for cloths on a regular grid (grid_kernel.h): chosen at
@@ -73,6 +76,8 @@ struct Settings {
   static constexpr double kMinSafetyFactor = 1e-3;
   // [kMinSafetyFactor, 1]; the message names the field and the value.
   static Status check_safety_factor(double factor);
+  // vbd_iterations in 1..1000; the message names the key and the value.
+  static Status check_vbd_iterations(int iterations);
 };
 
 }  // namespace mass_spring_sim
