@@ -151,8 +151,9 @@ double node_mass(const BodySpec& spec, int count, const Checker& check) {
 // Poisson's ratio (the Cauchy relation; Lloyd, Szekely and Harders, IEEE TVCG 13(5), 2007, make
 // the same point for triangle meshes). Matching C11: k = 3/4 E t, k_d = 3/8 E t. As in Van
 // Gelder's area-weighted rule (J. Graphics Tools 3(2), 1998), an edge spring takes this share per
-// adjacent cell: a border edge, with one cell, gets half. Mass: density * t * area, lumped
-// evenly on the nodes.
+// adjacent cell: a border edge, with one cell, gets half. Mass, with `density` rho: by area,
+// rho t A_cell / 4 from each adjacent cell to a node (A_cell = h^2), the same cell-by-cell
+// sharing as the springs' (build_cloth); without it, `mass` or `node_mass` as for any cloth.
 // What every material body checks: E > 0, a Poisson's ratio the lattice can represent
 // (`lattice_nu`, with `why` saying which lattice), and no raw stiffness beside the material.
 void check_material(const BodySpec& spec, const Checker& check, double lattice_nu,
@@ -190,10 +191,6 @@ void material_cloth(const BodySpec& spec, BodySpec* out, const Checker& check) {
   const double et = E * *spec.thickness_m;
   out->edges = SpringParams{true, 0.75 * et, spec.edges.damping_n_s_per_m, spec.edges.tear_strain};
   out->shear = SpringParams{true, 0.375 * et, spec.edges.damping_n_s_per_m, spec.edges.tear_strain};
-  if (spec.density_kg_per_m3) {
-    out->mass_kg = *spec.density_kg_per_m3 * *spec.thickness_m * spec.cloth_size_m.x() *
-                   spec.cloth_size_m.y();
-  }
 }
 
 // A cube given by its material: spring constants that make the lattice behave, for small uniform
@@ -215,8 +212,13 @@ void material_cloth(const BodySpec& spec, BodySpec* out, const Checker& check) {
 // tetrahedral spring meshes.) Each cell adds its share to the springs it touches, a quarter of
 // k_e to each of its 12 edges and half of k_f to each of its 12 face diagonals (build_cube), so
 // springs on the surface of the block get the share of the cells they border: a uniform strain
-// then stores exactly V_block W, with no stiff or soft skin. Mass: density * volume, lumped
-// evenly on the nodes. Compression test: test_surgical.cpp, Materials.CubeCompression.
+// then stores exactly V_block W, with no stiff or soft skin. Mass, with `density` rho: by
+// volume, each cell gives rho V / 8 to each of its 8 corners (build_cube), so a node weighs rho
+// times its share of the block: V / 8 at a corner, V / 4 on an edge, V / 2 on a face, V inside.
+// Spread evenly instead, a corner of a 4^3 block would weigh 4.1 times its share and an inner
+// node half of it: right statics, but dynamics off by the boundary's share of the nodes, O(h).
+// Without `density`, `mass` or `node_mass` as for any cube. Compression test:
+// test_surgical.cpp, Materials.CubeCompression; the modes: test_materials.cpp, Lumping.*.
 void material_cube(const BodySpec& spec, BodySpec* out, const Checker& check) {
   const double E = *spec.youngs_modulus_pa;
   check_material(spec, check, 0.25, "1/4",
@@ -238,9 +240,6 @@ void material_cube(const BodySpec& spec, BodySpec* out, const Checker& check) {
   out->edges = SpringParams{true, 0.6 * eh, d, tear};
   out->face_diagonals = SpringParams{true, 0.2 * eh, d, tear};
   out->space_diagonals = SpringParams{true, 0.15 * eh, d, tear};
-  if (spec.density_kg_per_m3) {
-    out->mass_kg = *spec.density_kg_per_m3 * spec.cube_size_m.prod();
-  }
 }
 
 void build_cloth(const BodySpec& input, BodyBuilder& bb, Body& body, const Checker& check,
@@ -262,14 +261,26 @@ void build_cloth(const BodySpec& input, BodyBuilder& bb, Body& body, const Check
                "rows x cols " + std::to_string(spec.rows) + " x " + std::to_string(spec.cols),
                r * c, springs);
   }
+  if (!material && spec.density_kg_per_m3) {
+    check.fail("density", "needs a material (youngs_modulus), or give mass");
+  }
   const int rows = spec.rows;
   const int cols = spec.cols;
-  const double m = node_mass(spec, rows * cols, check);
   const double dx = spec.cloth_size_m.x() / (cols - 1);
   const double dy = spec.cloth_size_m.y() / (rows - 1);
+  // With a density, lumped by area (material_cloth): node (r, c) gets rho t dx dy / 4 from each
+  // of its cells_r(r) cells_c(c) adjacent cells, so the nodes sum to rho t (rows - 1)(cols - 1)
+  // dx dy = rho t A. Otherwise every node the same mass.
+  const bool by_area = material && spec.density_kg_per_m3;
+  const double m = by_area ? 0.0 : node_mass(spec, rows * cols, check);
+  const double quarter = by_area ? *spec.density_kg_per_m3 * *spec.thickness_m * (dx * dy) / 4.0
+                                 : 0.0;
+  auto cells_r = [rows](int r) { return (r > 0) + (r < rows - 1); };
+  auto cells_c = [cols](int c) { return (c > 0) + (c < cols - 1); };
   for (int r = 0; r < rows; ++r) {
     for (int c = 0; c < cols; ++c) {
-      bb.add_node(spec.origin_m + Eigen::Vector3d(c * dx, r * dy, 0.0), m);
+      bb.add_node(spec.origin_m + Eigen::Vector3d(c * dx, r * dy, 0.0),
+                  by_area ? quarter * (cells_r(r) * cells_c(c)) : m);
     }
   }
   auto id = [cols](int r, int c) { return r * cols + c; };
@@ -342,25 +353,35 @@ void build_cube(const BodySpec& input, BodyBuilder& bb, Body& body, const Checke
                    std::to_string(nz),
                (x + 1) * (y + 1) * (z + 1), springs);
   }
+  if (!material && spec.density_kg_per_m3) {
+    check.fail("density", "needs a material (youngs_modulus), or give mass");
+  }
   const int count = (nx + 1) * (ny + 1) * (nz + 1);
-  const double m = node_mass(spec, count, check);
   const Eigen::Vector3d h(spec.cube_size_m.x() / nx, spec.cube_size_m.y() / ny,
                           spec.cube_size_m.z() / nz);
   auto id = [nx, ny](int i, int j, int k) { return (k * (ny + 1) + j) * (nx + 1) + i; };
+  // cells_x(i): cells along x that touch lattice plane i (1 on the block's faces, 2 inside).
+  auto cells_x = [nx](int i) { return (i > 0) + (i < nx); };
+  auto cells_y = [ny](int j) { return (j > 0) + (j < ny); };
+  auto cells_z = [nz](int k) { return (k > 0) + (k < nz); };
+  // With a density, lumped by volume (material_cube): node (i, j, k) gets rho V_cell / 8 from
+  // each of its cells_x(i) cells_y(j) cells_z(k) adjacent cells; sum_i cells_x(i) = 2 nx, so
+  // the nodes sum to rho nx ny nz V_cell = rho V. Otherwise every node the same mass.
+  const bool by_volume = material && spec.density_kg_per_m3;
+  const double m = by_volume ? 0.0 : node_mass(spec, count, check);
+  const double eighth =
+      by_volume ? *spec.density_kg_per_m3 * (h.x() * h.y() * h.z()) / 8.0 : 0.0;
   for (int k = 0; k <= nz; ++k) {
     for (int j = 0; j <= ny; ++j) {
       for (int i = 0; i <= nx; ++i) {
-        bb.add_node(spec.origin_m + Eigen::Vector3d(i * h.x(), j * h.y(), k * h.z()), m);
+        bb.add_node(spec.origin_m + Eigen::Vector3d(i * h.x(), j * h.y(), k * h.z()),
+                    by_volume ? eighth * (cells_x(i) * cells_y(j) * cells_z(k)) : m);
       }
     }
   }
   // Each family is generated over the lattice, not per cell, so that a spring shared by two
   // cells is created once (paper Fig. 2). With a material, a spring gets the share of the cells
   // it borders (material_cube): `cells` of them out of `full` inside the block.
-  // cells_x(i): cells along x that touch lattice plane i (1 on the block's faces, 2 inside).
-  auto cells_x = [nx](int i) { return (i > 0) + (i < nx); };
-  auto cells_y = [ny](int j) { return (j > 0) + (j < ny); };
-  auto cells_z = [nz](int k) { return (k > 0) + (k < nz); };
   auto share = [material](const SpringParams& p, int cells, int full) {
     SpringParams q = p;
     if (material) q.stiffness_n_per_m *= static_cast<double>(cells) / full;

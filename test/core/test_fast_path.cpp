@@ -118,6 +118,42 @@ TEST(FastPath, FloatForcesStayCloseToTheDoublePathOverATrajectory) {
   EXPECT_NEAR(loss_f / loss_d, 1.0, 0.01);
 }
 
+TEST(FastPath, MaterialClothLumpedByAreaAsTheDoublePath) {
+  // A material cloth given a density has its mass lumped by area (builders.cpp, material_cloth):
+  // a corner a quarter of an inner node, a border node half. The grid path then reads each
+  // node's 1/m; it must follow the double path as on the builder's even masses. 300 steps (0.3
+  // s), before the motion's chaos amplifies the float rounding (measured, on the double path
+  // alone: 1e-12 m on one node grows to 1e-8 m in 1000 steps, with even masses as with these).
+  const char* scene = R"(
+environment_damping: 0.5
+bodies:
+  - {name: c, type: cloth, rows: 16, cols: 16, size: [0.3, 0.3], origin: [0, 0, 1],
+     youngs_modulus: 5.0e4, thickness: 0.002, density: 1000, damping: 0.001, pinned: [0, 15]})";
+  World d = world(scene, false), f = world(scene, true);
+  const double inner = 1000 * 0.002 * 0.02 * 0.02;  // rho t A_cell, cells of 0.02 m
+  ASSERT_DOUBLE_EQ(f.model().mass[0], inner / 4);
+  ASSERT_DOUBLE_EQ(f.model().mass[1], inner / 2);
+  ASSERT_DOUBLE_EQ(f.model().mass[17], inner);
+  ASSERT_EQ(d.time_step_s(), f.time_step_s());
+  // The same cloth with its mass spread evenly, on the fast path.
+  Model even = f.model();
+  for (int n = 0; n < even.node_count(); ++n) {
+    even.mass[n] = 1000 * 0.002 * 0.3 * 0.3 / even.node_count();
+    even.inv_mass[n] = 1.0 / even.mass[n];
+  }
+  World evenly(even);
+  ASSERT_TRUE(evenly.fast_path_active());
+  for (World* w : {&d, &f, &evenly}) ASSERT_EQ(w->step_n(300), 300);
+  const double disp = max_displacement(d);
+  const double dx = (d.state().x - f.state().x).cwiseAbs().maxCoeff();
+  const double apart = (evenly.state().x - f.state().x).cwiseAbs().maxCoeff();
+  std::printf("  material cloth lumped by area, 300 steps: fast path %.3g m from the double path, "
+              "of moves up to %.3g m; %.3g m from the cloth lumped evenly\n", dx, disp, apart);
+  EXPECT_GT(disp, 0.05);
+  EXPECT_LT(dx, 1e-7);
+  EXPECT_GT(apart, 1e-3 * disp);
+}
+
 TEST(FastPath, PinsGrabsAndCutsAsTheDoublePath) {
   const char* scene = R"(
 environment_damping: 0.5
@@ -187,7 +223,8 @@ TEST(FastPath, SpringsOfTheirOwnStiffnessAndDampingAsTheDoublePath) {
 TEST(FastPath, RestLengthsAndMassesOfTheirOwnAsTheDoublePath) {
   // The builder's rest lengths differ within a family by a few units in the last place, and the
   // fast path keeps them as one double plus a float offset per spring, the same doubles in half
-  // the bytes; its node masses are all equal, and it keeps one 1/m (grid_kernel.h). Here every
+  // the bytes; given `mass`, its node masses are all equal, and it keeps one 1/m (grid_kernel.h,
+  // and MaterialClothLumpedByAreaAsTheDoublePath for a cloth lumped by area). Here every
   // 3rd spring is 0.1 % longer at rest (offsets no float holds: every family keeps doubles) and
   // every 4th node twice as heavy: the fast path must follow the double path as closely as on
   // the builder's cloth, and be far from that cloth.

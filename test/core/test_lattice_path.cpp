@@ -130,6 +130,10 @@ gravity: [0, 0, 0]
 bodies:
   - {name: m, type: cube, cells: [3, 3, 3], size: [0.09, 0.09, 0.09], density: 1000,
      youngs_modulus: 5.0e4, damping_ratio: 0.05})");
+  // Its masses are lumped by volume (builders.cpp, material_cube): no single 1/m, the kernel
+  // reads each node's. Corner (0, 0, 0) rho V_cell / 8, inner node (1, 1, 1) = 21 rho V_cell.
+  ASSERT_DOUBLE_EQ(material.mass[0], 1000 * 0.03 * 0.03 * 0.03 / 8);
+  ASSERT_DOUBLE_EQ(material.mass[21], 1000 * 0.03 * 0.03 * 0.03);
   for (int i = 0; i < material.node_count(); ++i) {
     material.initial_velocities.col(i) = Eigen::Vector3d(0.0, 0.0, 20.0).cross(
         material.initial_positions.col(i) - Eigen::Vector3d(0.045, 0.045, 0.045));
@@ -139,6 +143,20 @@ bodies:
               "moves up to %.3g m\n", mdx, mdisp);
   EXPECT_GT(mdisp, 0.01);
   EXPECT_LT(mdx, 1e-6 * mdisp);
+  // The same cube with its mass spread evenly moves measurably otherwise: the bound above is
+  // one the per-node masses had to meet.
+  Model even = material;
+  for (int i = 0; i < even.node_count(); ++i) {
+    even.mass[i] = 1000 * 0.09 * 0.09 * 0.09 / even.node_count();
+    even.inv_mass[i] = 1.0 / even.mass[i];
+  }
+  World lumped(material), evenly(even);
+  ASSERT_TRUE(lumped.fast_path_active() && evenly.fast_path_active());
+  ASSERT_TRUE(evenly.set_time_step(lumped.time_step_s()));
+  for (World* w : {&lumped, &evenly}) ASSERT_EQ(w->step_n(2000), 2000);
+  const double apart = (lumped.state().x - evenly.state().x).cwiseAbs().maxCoeff();
+  std::printf("  the same cube lumped evenly: %.3g m from the volume-lumped one\n", apart);
+  EXPECT_GT(apart, 1e-3 * mdisp);
 }
 
 TEST(LatticePath, PinsGrabsAndCutsAsTheDoublePath) {

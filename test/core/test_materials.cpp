@@ -193,6 +193,223 @@ TEST(Materials, DampingRatioErrors) {
             std::string::npos);
 }
 
+// --- lumping ------------------------------------------------------------------------------
+
+// Node masses of material bodies: with a density, a cube's node gets rho V_cell / 8 from each
+// adjacent cell, a cloth's rho t A_cell / 4 (builders.cpp, material_cube, material_cloth).
+TEST(Lumping, MaterialNodesWeighTheirShareOfTheVolume) {
+  // 3 x 2 x 4 cells of h = 0.1 m (4 x 3 x 5 nodes), rho = 500: V_cell = 1e-3 m^3.
+  const Model cube = model_from_yaml(
+      "bodies: [{name: b, type: cube, cells: [3, 2, 4], size: [0.3, 0.2, 0.4], "
+      "youngs_modulus: 1000, density: 500}]");
+  auto node = [](int i, int j, int k) { return (k * 3 + j) * 4 + i; };
+  EXPECT_DOUBLE_EQ(cube.mass[node(0, 0, 0)], 500 * 1e-3 / 8);  // corner: 1 cell
+  EXPECT_DOUBLE_EQ(cube.mass[node(3, 2, 4)], 500 * 1e-3 / 8);  // the opposite corner
+  EXPECT_DOUBLE_EQ(cube.mass[node(1, 0, 0)], 500 * 1e-3 / 4);  // on a block edge: 2 cells
+  EXPECT_DOUBLE_EQ(cube.mass[node(0, 2, 3)], 500 * 1e-3 / 4);
+  EXPECT_DOUBLE_EQ(cube.mass[node(1, 1, 0)], 500 * 1e-3 / 2);  // on a face: 4 cells
+  EXPECT_DOUBLE_EQ(cube.mass[node(3, 1, 2)], 500 * 1e-3 / 2);
+  EXPECT_DOUBLE_EQ(cube.mass[node(1, 1, 1)], 500 * 1e-3);      // inside: 8 cells
+  EXPECT_DOUBLE_EQ(cube.mass[node(2, 1, 3)], 500 * 1e-3);
+  double total = 0.0;
+  for (double m : cube.mass) total += m;
+  EXPECT_NEAR(total, 500 * 0.3 * 0.2 * 0.4, 1e-15);  // density * volume
+  for (int n = 0; n < cube.node_count(); ++n) EXPECT_EQ(cube.inv_mass[n], 1.0 / cube.mass[n]);
+
+  // Cloth, 4 rows x 5 cols of h = 0.1 m, t = 2 mm, rho = 1000: A_cell = 0.01 m^2, rho t A_cell
+  // = 0.02 kg.
+  const Model cloth = model_from_yaml(
+      "bodies: [{name: c, type: cloth, rows: 4, cols: 5, size: [0.4, 0.3], youngs_modulus: 1e5, "
+      "thickness: 0.002, density: 1000}]");
+  EXPECT_DOUBLE_EQ(cloth.mass[0], 0.02 / 4);   // corner (0, 0): 1 cell
+  EXPECT_DOUBLE_EQ(cloth.mass[19], 0.02 / 4);  // corner (3, 4)
+  EXPECT_DOUBLE_EQ(cloth.mass[2], 0.02 / 2);   // border (0, 2): 2 cells
+  EXPECT_DOUBLE_EQ(cloth.mass[10], 0.02 / 2);  // border (2, 0)
+  EXPECT_DOUBLE_EQ(cloth.mass[7], 0.02);       // inside (1, 2): 4 cells
+  double cloth_total = 0.0;
+  for (double m : cloth.mass) cloth_total += m;
+  EXPECT_NEAR(cloth_total, 1000 * 0.002 * 0.4 * 0.3, 1e-15);  // density * t * area
+
+  // A material body given `mass` (no density) and a body of raw springs keep even masses.
+  const Model by_mass = model_from_yaml(
+      "bodies: [{name: b, type: cube, cells: [3, 2, 4], size: [0.3, 0.2, 0.4], "
+      "youngs_modulus: 1000, mass: 6}]");
+  for (double m : by_mass.mass) EXPECT_DOUBLE_EQ(m, 6.0 / 60);
+  const Model raw = model_from_yaml(
+      "bodies: [{name: c, type: cloth, rows: 4, cols: 5, node_mass: 0.01, stiffness: 10}]");
+  for (double m : raw.mass) EXPECT_EQ(m, 0.01);
+  // A density needs a material to give the springs: without one it is refused, not ignored.
+  EXPECT_NE(test::scene_error("bodies: [{name: c, type: cloth, rows: 4, cols: 5, mass: 1, "
+                              "stiffness: 10, density: 1000}]")
+                .find("inline.yaml:1: bodies[0].density: needs a material (youngs_modulus), or "
+                      "give mass"),
+            std::string::npos);
+  EXPECT_NE(test::scene_error("bodies: [{name: b, type: cube, cells: [2, 2, 2], stiffness: 10, "
+                              "density: 1000}]")
+                .find("inline.yaml:1: bodies[0].density: needs a material (youngs_modulus), or "
+                      "give mass"),
+            std::string::npos);
+}
+
+// The same model with the mass spread evenly over the nodes, as the builder did before volume
+// lumping (the springs unchanged).
+Model evenly_lumped(Model m) {
+  double total = 0.0;
+  for (double v : m.mass) total += v;
+  for (int n = 0; n < m.node_count(); ++n) {
+    m.mass[n] = total / m.node_count();
+    m.inv_mass[n] = 1.0 / m.mass[n];
+  }
+  return m;
+}
+
+TEST(Lumping, FreeCubeLowestFrequencyConvergesAtSecondOrder) {
+  // A free material cube of side L = 0.1 m, E = 1e4 Pa, rho = 1000 kg/m^3, on n^3 cells, n = 4,
+  // 8, 16 (h = L / n): the lowest non-zero omega_1 (modes.cpp, sparse, the six rigid motions
+  // deflated; 16^3 is 14 739 degrees of freedom) in units of sqrt(E/rho) / L. The lattice's
+  // stiffness is shared cell by cell, as a finite element's (O(h^2)), so the order is set by
+  // the masses. Observed order from three meshes halving h: p = log2((w_4 - w_8) / (w_8 -
+  // w_16)), and Richardson's limit w_inf = w_16 + (w_16 - w_8) / (2^p - 1), whose error we
+  // take as its distance to the limit with p = 2 exactly.
+  // Lumped evenly, the boundary's excess mass (about 3 / n of the whole, measured as h) gives
+  // an O(h) error, still short of its asymptote at these n; its three values are fitted with
+  // a + b h + c h^2, and a must agree with w_inf: both lumpings share the springs and agree as
+  // h -> 0, so the same limit is the check of the measurement.
+  const double L = 0.1, E = 1.0e4, rho = 1000.0;
+  const double unit = std::sqrt(E / rho) / L;
+  double volume[3], even[3];
+  const int cells[3] = {4, 8, 16};
+  for (int r = 0; r < 3; ++r) {
+    std::ostringstream yaml;
+    yaml << "bodies: [{name: b, type: cube, cells: [" << cells[r] << ", " << cells[r] << ", "
+         << cells[r] << "], size: [" << L << ", " << L << ", " << L << "], youngs_modulus: " << E
+         << ", density: " << rho << "}]";
+    const Model m = model_from_yaml(yaml.str());
+    const LowestMode v = lowest_elastic_mode(m, 0);
+    const LowestMode u = lowest_elastic_mode(evenly_lumped(m), 0);
+    ASSERT_TRUE(v.ok && u.ok) << v.error << u.error;
+    EXPECT_EQ(v.rigid_modes, 6);
+    volume[r] = v.omega_rad_per_s / unit;
+    even[r] = u.omega_rad_per_s / unit;
+    std::printf("free cube %2d^3 cells: omega_1 L / sqrt(E/rho) = %.6f by volume, %.6f evenly\n",
+                cells[r], volume[r], even[r]);
+  }
+  const double p_volume = std::log2((volume[0] - volume[1]) / (volume[1] - volume[2]));
+  const double p_even = std::log2((even[0] - even[1]) / (even[1] - even[2]));
+  const double w_inf = volume[2] + (volume[2] - volume[1]) / (std::exp2(p_volume) - 1.0);
+  const double w_inf_error = std::abs(volume[2] + (volume[2] - volume[1]) / 3.0 - w_inf);
+  // a + b h + c h^2 through the three even values (h = 1/4, 1/8, 1/16 of L): with
+  // d1 = w_8 - w_4 and d2 = w_16 - w_8, c = (2 d2 - d1) / (3/128), b = -(d1 + 3/64 c) * 8.
+  const double d1 = even[1] - even[0], d2 = even[2] - even[1];
+  const double c = (2.0 * d2 - d1) / (3.0 / 128.0);
+  const double b = -(d1 + 3.0 / 64.0 * c) * 8.0;
+  const double a = even[2] - b / 16.0 - c / 256.0;
+  // Rates against the limit: log2(e_n / e_2n), e_n = |w_n / w_inf - 1|.
+  auto rate = [w_inf](const double* w, int r) {
+    return std::log2(std::abs(w[r] - w_inf) / std::abs(w[r + 1] - w_inf));
+  };
+  std::printf("by volume: observed order %.3f, limit %.6f +- %.1g; errors %.2g, %.2g, %.2g\n",
+              p_volume, w_inf, w_inf_error, volume[0] / w_inf - 1, volume[1] / w_inf - 1,
+              volume[2] / w_inf - 1);
+  std::printf("evenly: three-value order %.3f; rates against the limit %.3f (4 to 8), %.3f (8 to "
+              "16); errors %.2g, %.2g, %.2g; fitted limit a = %.6f\n",
+              p_even, rate(even, 0), rate(even, 1), even[0] / w_inf - 1, even[1] / w_inf - 1,
+              even[2] / w_inf - 1, a);
+  EXPECT_GE(p_volume, 1.7);  // second order
+  EXPECT_GE(rate(volume, 0), 1.7);
+  EXPECT_GE(rate(volume, 1), 1.7);
+  EXPECT_LT(w_inf_error, 1e-3 * w_inf);
+  EXPECT_LT(rate(even, 1), 1.3);  // first order at best
+  EXPECT_NEAR(a / w_inf, 1.0, 3e-3);
+}
+
+// Dense K phi = lambda M phi of a pinned body: eigenvalues ascending, and its eigenvectors.
+Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> dense_modes(const Dense& d) {
+  return Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd>(d.K, d.M);
+}
+
+// The first axial mode of a column pinned at its base, along z: of the modes, the one whose
+// motion is most an even translation along z (largest effective mass in z,
+// (phi^T M e_z)^2 / (phi^T M phi)); its omega, that effective mass as a fraction of the
+// body's mass `total` (pinned nodes included, as the bar's rho A L), and the share of
+// phi^T M phi in x and y.
+struct AxialMode {
+  double omega = 0.0, z_mass_fraction = 0.0, lateral_share = 1.0;
+  int index = -1;
+  bool monotonic = false;  // phi_z grows from base to top in every line of nodes along z
+};
+AxialMode axial_mode(const Dense& d, double total, int nodes_across) {
+  const auto eig = dense_modes(d);
+  const int dofs = static_cast<int>(d.node_of_dof.size());
+  AxialMode best;
+  for (int q = 0; q < dofs; ++q) {
+    const Eigen::VectorXd phi = eig.eigenvectors().col(q);
+    double mz = 0.0, mm = 0.0, lateral = 0.0;
+    for (int k = 0; k < dofs; ++k) {
+      mm += d.M(k, k) * phi[k] * phi[k];
+      if (k % 3 == 2) mz += d.M(k, k) * phi[k];
+      if (k % 3 != 2) lateral += d.M(k, k) * phi[k] * phi[k];
+    }
+    const double fraction = mz * mz / mm / total;
+    if (fraction > best.z_mass_fraction) {
+      best.omega = std::sqrt(eig.eigenvalues()[q]);
+      best.z_mass_fraction = fraction;
+      best.lateral_share = lateral / mm;
+      best.index = q;
+    }
+  }
+  // Shape: dofs run node by node, plane by plane (the base plane pinned); phi_z of the node
+  // above a node is further from 0 with the same sign (no node of the axial wave).
+  const Eigen::VectorXd phi = eig.eigenvectors().col(best.index);
+  const double sign = phi[dofs - 1] > 0 ? 1.0 : -1.0;
+  best.monotonic = true;
+  for (int k = 2; k < dofs; k += 3) {
+    const double below = k < 3 * nodes_across ? 0.0 : sign * phi[k - 3 * nodes_across];
+    if (!(sign * phi[k] > below)) best.monotonic = false;
+  }
+  return best;
+}
+
+TEST(Lumping, SlenderColumnFirstAxialModeIsTheBars) {
+  // A column of 2 x 2 cells across and n along, h = 5 mm, pinned at its base (the 9 nodes of
+  // k = 0), E = 1e4 Pa, rho = 1000 kg/m^3. Its first axial mode is that of a fixed-free bar,
+  // omega = (pi / 2L) sqrt(E / rho): the lattice is an isotropic solid of modulus E and
+  // nu = 1/4 (material_cube), and a bar whose sides are free carries uniaxial stress, of
+  // modulus E (not the constrained modulus (1 - nu) E / ((1 + nu)(1 - 2 nu)) = 6/5 E of a
+  // confined column). What is left: the lateral inertia of the Poisson contraction
+  // (Rayleigh-Love: -nu^2 pi^2 r_g^2 / (8 L^2) relative, r_g^2 = W^2 / 6 for a square of side
+  // W: -2e-4 at W / L = 1/8), the lattice's dispersion (-(pi h / 2L)^2 / 24: -4e-4 at 16 cells)
+  // and, the largest, the pinned base, which stops the contraction at the root and stiffens
+  // the column by a part in W / L (measured: +0.47 % at W / L = 1/8, +0.25 % at 1/16).
+  // Lumped evenly the end planes weigh as the inner ones (+1/32 of the mass at the free tip
+  // at 16 cells), which lowers omega and happens to offset part of the base's excess.
+  // Identified by its shape: the mode with the largest effective mass in z, which for the bar
+  // is 8 / pi^2 of the mass, with phi_z growing from base to top. Below it lie the two
+  // bending modes and torsion.
+  const double h = 0.005, E = 1.0e4, rho = 1000.0;
+  for (const int n : {16, 32}) {
+    const double L = n * h;
+    std::ostringstream yaml;
+    yaml << "bodies: [{name: col, type: cube, cells: [2, 2, " << n << "], size: [" << 2 * h
+         << ", " << 2 * h << ", " << L << "], youngs_modulus: " << E << ", density: " << rho
+         << ", pinned: [0, 1, 2, 3, 4, 5, 6, 7, 8]}]";
+    const Model m = model_from_yaml(yaml.str());
+    const double bar = M_PI / (2.0 * L) * std::sqrt(E / rho);
+    const AxialMode v = axial_mode(dense_system(m), rho * L * 4 * h * h, 9);
+    const AxialMode u = axial_mode(dense_system(evenly_lumped(m)), rho * L * 4 * h * h, 9);
+    std::printf("column 2 x 2 x %d: first axial mode (mode %d) omega / bar's = %.5f by volume, "
+                "%.5f evenly (mode %d); effective mass in z %.4f of the mass (8/pi^2 = %.4f), "
+                "lateral share %.2g\n",
+                n, v.index, v.omega / bar, u.omega / bar, u.index, v.z_mass_fraction,
+                8.0 / (M_PI * M_PI), v.lateral_share);
+    EXPECT_TRUE(v.monotonic);
+    EXPECT_GE(v.index, 3);  // two bending modes and torsion first
+    EXPECT_NEAR(v.z_mass_fraction, 8.0 / (M_PI * M_PI), 0.02);
+    EXPECT_LT(v.lateral_share, 0.05);
+    EXPECT_NEAR(v.omega / bar, 1.0, 0.01);
+  }
+}
+
 // --- meshes ------------------------------------------------------------------------------
 
 // A scene whose mesh paths are relative to `directory` (the shipped meshes by default).

@@ -172,7 +172,8 @@ environment_damping: 8
 bodies:
   - {name: strip, type: cloth, rows: 6, cols: 31, size: [3.0, 0.5], youngs_modulus: 1.0e5,
      thickness: 0.001, density: 1000, damping: 0.01})"));
-  EXPECT_NEAR(w.model().mass[0] * 186, 1000 * 0.001 * 1.5, 1e-12);  // density * t * area
+  // Lumped by area: a corner has one cell of 0.1 m x 0.1 m, a quarter of rho t A_cell.
+  EXPECT_DOUBLE_EQ(w.model().mass[0], 1000 * 0.001 * 0.01 / 4);
   std::vector<int> left, right;
   std::vector<Eigen::Vector3d> pulled;
   for (int r = 0; r < 6; ++r) {
@@ -234,7 +235,9 @@ TEST(Materials, CubeMaterialConstantsAndErrors) {
   const Model m = model_from_yaml(
       "bodies: [{name: b, type: cube, cells: [2, 2, 2], size: [0.2, 0.2, 0.2], "
       "youngs_modulus: 1000, density: 500}]");
-  EXPECT_DOUBLE_EQ(m.mass[0] * 27, 500 * 0.008);  // density * volume, evenly on 27 nodes
+  // Lumped by volume (cells of 0.1 m): rho V_cell / 8 at a corner, rho V_cell at the centre.
+  EXPECT_DOUBLE_EQ(m.mass[0], 500 * 0.001 / 8);
+  EXPECT_DOUBLE_EQ(m.mass[13], 500 * 0.001);
   // E h = 100 N/m: an inner edge 3/5 E h, one on a face half that, one on a block edge a
   // quarter; an inner face diagonal 1/5 E h, one on the surface half; space diagonals 3/20 E h.
   auto stiffness = [&m](int a, int b) {

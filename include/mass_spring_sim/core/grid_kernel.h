@@ -147,8 +147,8 @@ class GridKernel {
   struct GridBody {
     int first_node = 0, rows = 0, cols = 0;
     Params family[kFamilies];
-    // Every node has 1/m = inv_mass_all [1/kg] (the builder's cloths): the gather reads no
-    // per-node mass, 8 bytes a node.
+    // Every node has 1/m = inv_mass_all [1/kg] (cloths given mass or node_mass; one given a
+    // density is lumped by area): the gather reads no per-node mass, 8 bytes a node.
     bool uniform_mass = false;
     double inv_mass_all = 0.0;
     // Steps a batch on one thread sweeps together (run_waves), and their first row buffers.

@@ -100,7 +100,7 @@ class LatticeKernel {
     FamilyParams family[kFamilies];
     int offset[kFamilies] = {};
     bool uniform_mass = false;
-    double inv_mass_all = 0.0;  // [1/kg] when uniform_mass
+    double inv_mass_all = 0.0;  // [1/kg] when uniform_mass (not a cube lumped by volume)
     // The families with springs, in the order the gather sums them.
     int present[kFamilies] = {};
     int present_count = 0;

@@ -61,8 +61,9 @@ struct BodySpec {
   Eigen::Vector3d start_m{0.0, 0.0, 0.0};
   Eigen::Vector3d end_m{1.0, 0.0, 0.0};
 
-  // Mass: exactly one of total (spread evenly over the nodes) or per node. Custom bodies give
-  // the mass of each node in their node list instead.
+  // Mass: exactly one of total (spread evenly over the nodes; a mesh's in proportion to its
+  // nodes' shares) or per node, or for material bodies `density` below (lumped by each node's
+  // share of the area or volume). Custom bodies give the mass of each node in their node list.
   std::optional<double> mass_kg;
   std::optional<double> node_mass_kg;
 
@@ -89,7 +90,8 @@ struct BodySpec {
 
   // cloth and cube from a material instead of raw stiffness and mass (builders.cpp,
   // material_cloth, material_cube): youngs_modulus [Pa], thickness [m, cloth], poisson_ratio
-  // (must be 1/3 for cloth, 1/4 for a cube, see there), density [kg/m^3].
+  // (must be 1/3 for cloth, 1/4 for a cube, see there), density [kg/m^3] (instead of mass:
+  // node masses by their share of the area or volume, build_cloth, build_cube).
   std::optional<double> youngs_modulus_pa;
   std::optional<double> poisson_ratio;
   std::optional<double> thickness_m;
