@@ -381,8 +381,9 @@ TEST(Lumping, SlenderColumnFirstAxialModeIsTheBars) {
   // W: -2e-4 at W / L = 1/8), the lattice's dispersion (-(pi h / 2L)^2 / 24: -4e-4 at 16 cells)
   // and, the largest, the pinned base, which stops the contraction at the root and stiffens
   // the column by a part in W / L (measured: +0.47 % at W / L = 1/8, +0.25 % at 1/16).
-  // Lumped evenly the end planes weigh as the inner ones (+1/32 of the mass at the free tip
-  // at 16 cells), which lowers omega and happens to offset part of the base's excess.
+  // Lumped evenly the end planes weigh as the inner ones (the free tip's 1/17 of the mass
+  // instead of 1/32 at 16 cells), which lowers omega and happens to offset part of the base's
+  // excess; its effective mass in z is then 0.78 of the mass, which the check below refuses.
   // Identified by its shape: the mode with the largest effective mass in z, which for the bar
   // is 8 / pi^2 of the mass, with phi_z growing from base to top. Below it lie the two
   // bending modes and torsion.
