@@ -1,5 +1,6 @@
-// Materials of volumetric bodies: damping matched to the lowest mode (damping_ratio); mesh bodies
-// (OBJ surfaces, TetGen tetrahedra). The compression test of a material cube is in
+// Materials of volumetric bodies: damping matched to the lowest mode (damping_ratio); node
+// masses lumped by volume (area) and what they do to the modes (Lumping.*); mesh bodies (OBJ
+// surfaces, TetGen tetrahedra). The compression test of a material cube is in
 // test_surgical.cpp (Materials.Cube*).
 #include <gtest/gtest.h>
 
@@ -267,14 +268,14 @@ TEST(Lumping, FreeCubeLowestFrequencyConvergesAtSecondOrder) {
   // A free material cube of side L = 0.1 m, E = 1e4 Pa, rho = 1000 kg/m^3, on n^3 cells, n = 4,
   // 8, 16 (h = L / n): the lowest non-zero omega_1 (modes.cpp, sparse, the six rigid motions
   // deflated; 16^3 is 14 739 degrees of freedom) in units of sqrt(E/rho) / L. The lattice's
-  // stiffness is shared cell by cell, as a finite element's (O(h^2)), so the order is set by
-  // the masses. Observed order from three meshes halving h: p = log2((w_4 - w_8) / (w_8 -
-  // w_16)), and Richardson's limit w_inf = w_16 + (w_16 - w_8) / (2^p - 1), whose error we
-  // take as its distance to the limit with p = 2 exactly.
-  // Lumped evenly, the boundary's excess mass (about 3 / n of the whole, measured as h) gives
-  // an O(h) error, still short of its asymptote at these n; its three values are fitted with
-  // a + b h + c h^2, and a must agree with w_inf: both lumpings share the springs and agree as
-  // h -> 0, so the same limit is the check of the measurement.
+  // stiffness is shared cell by cell, as a finite element's, which leads us to expect O(h^2)
+  // once the masses are shared the same way. Observed order from three meshes halving h:
+  // p = log2((w_4 - w_8) / (w_8 - w_16)), and Richardson's limit w_inf = w_16 + (w_16 - w_8) /
+  // (2^p - 1), whose error we take as its distance to the limit with p = 2 exactly.
+  // Lumped evenly, the surface nodes hold about 6 / n of the mass instead of their 3 / n: an
+  // excess proportional to h, so an O(h) error, still short of its asymptote at these n. Its
+  // three values are fitted with a + b h + c h^2, and a must agree with w_inf: both lumpings
+  // share the springs and agree as h -> 0, so the same limit is the check of the measurement.
   const double L = 0.1, E = 1.0e4, rho = 1000.0;
   const double unit = std::sqrt(E / rho) / L;
   double volume[3], even[3];
@@ -323,11 +324,6 @@ TEST(Lumping, FreeCubeLowestFrequencyConvergesAtSecondOrder) {
   EXPECT_NEAR(a / w_inf, 1.0, 3e-3);
 }
 
-// Dense K phi = lambda M phi of a pinned body: eigenvalues ascending, and its eigenvectors.
-Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> dense_modes(const Dense& d) {
-  return Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd>(d.K, d.M);
-}
-
 // The first axial mode of a column pinned at its base, along z: of the modes, the one whose
 // motion is most an even translation along z (largest effective mass in z,
 // (phi^T M e_z)^2 / (phi^T M phi)); its omega, that effective mass as a fraction of the
@@ -339,7 +335,8 @@ struct AxialMode {
   bool monotonic = false;  // phi_z grows from base to top in every line of nodes along z
 };
 AxialMode axial_mode(const Dense& d, double total, int nodes_across) {
-  const auto eig = dense_modes(d);
+  // Dense K phi = lambda M phi: eigenvalues ascending, M-orthonormal eigenvectors.
+  const Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> eig(d.K, d.M);
   const int dofs = static_cast<int>(d.node_of_dof.size());
   AxialMode best;
   for (int q = 0; q < dofs; ++q) {
