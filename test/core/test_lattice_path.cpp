@@ -252,6 +252,31 @@ TEST(LatticePath, BitIdenticalOnAnyThreadCount) {
   }
 }
 
+TEST(LatticePath, BitIdenticalOnAnyThreadCountWithMassesLumpedByVolume) {
+  // kHangingBlock's lattice as a material cube given a density: its nodes weigh their share of
+  // the volume (builders.cpp, material_cube), and each block of planes reads its nodes' own
+  // 1/m. The same script: the same bits on 1, 2 and 3 threads, in batches and single steps.
+  const char* scene = R"(
+environment_damping: 0.5
+bodies:
+  - {name: b, type: cube, cells: [4, 3, 5], size: [0.4, 0.3, 0.5], origin: [0, 0, 1],
+     youngs_modulus: 2.0e4, density: 20, damping: 0.1, pinned: [100, 104]})";
+  ASSERT_DOUBLE_EQ(model_from_yaml(scene).mass[0], 20 * 0.001 / 8);  // a corner: V_cell / 8
+  const test::Script script{"b", {57, 58}, 12, 100, Eigen::Vector3d(0.0, 0.05, -0.02),
+                            Eigen::Vector3d(-0.02, 0.0, 0.01), Eigen::Vector3d(0.03, 0.0, 0.0)};
+  const World reference = test::scripted_run(scene, script, 1, false);
+  EXPECT_GT(max_displacement(reference), 0.05);
+  for (int threads : {1, 2, 3}) {
+    for (bool batches : {false, true}) {
+      const World w = test::scripted_run(scene, script, threads, batches);
+      EXPECT_EQ(w.threads_in_use(), threads);
+      EXPECT_EQ(w.state().x, reference.state().x) << threads << batches;
+      EXPECT_EQ(w.state().v, reference.state().v) << threads << batches;
+      EXPECT_EQ(w.state_hash(), reference.state_hash()) << threads << batches;
+    }
+  }
+}
+
 TEST(LatticePath, TheTeamsBlocksOnOneThreadGiveTheSameBits) {
   // ThreadChoice tries one thread for 64 steps after the first 1024 (thread_choice.h): the
   // team's three blocks then run one after the other on the calling thread, each prepared
