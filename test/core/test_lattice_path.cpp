@@ -130,6 +130,10 @@ gravity: [0, 0, 0]
 bodies:
   - {name: m, type: cube, cells: [3, 3, 3], size: [0.09, 0.09, 0.09], density: 1000,
      youngs_modulus: 5.0e4, damping_ratio: 0.05})");
+  // Its masses are lumped by volume (builders.cpp, material_cube): no single 1/m, the kernel
+  // reads each node's. Corner (0, 0, 0) rho V_cell / 8, inner node (1, 1, 1) = 21 rho V_cell.
+  ASSERT_DOUBLE_EQ(material.mass[0], 1000 * 0.03 * 0.03 * 0.03 / 8);
+  ASSERT_DOUBLE_EQ(material.mass[21], 1000 * 0.03 * 0.03 * 0.03);
   for (int i = 0; i < material.node_count(); ++i) {
     material.initial_velocities.col(i) = Eigen::Vector3d(0.0, 0.0, 20.0).cross(
         material.initial_positions.col(i) - Eigen::Vector3d(0.045, 0.045, 0.045));
@@ -139,6 +143,20 @@ bodies:
               "moves up to %.3g m\n", mdx, mdisp);
   EXPECT_GT(mdisp, 0.01);
   EXPECT_LT(mdx, 1e-6 * mdisp);
+  // The same cube with its mass spread evenly moves measurably otherwise: the bound above is
+  // one the per-node masses had to meet.
+  Model even = material;
+  for (int i = 0; i < even.node_count(); ++i) {
+    even.mass[i] = 1000 * 0.09 * 0.09 * 0.09 / even.node_count();
+    even.inv_mass[i] = 1.0 / even.mass[i];
+  }
+  World lumped(material), evenly(even);
+  ASSERT_TRUE(lumped.fast_path_active() && evenly.fast_path_active());
+  ASSERT_TRUE(evenly.set_time_step(lumped.time_step_s()));
+  for (World* w : {&lumped, &evenly}) ASSERT_EQ(w->step_n(2000), 2000);
+  const double apart = (lumped.state().x - evenly.state().x).cwiseAbs().maxCoeff();
+  std::printf("  the same cube lumped evenly: %.3g m from the volume-lumped one\n", apart);
+  EXPECT_GT(apart, 1e-3 * mdisp);
 }
 
 TEST(LatticePath, PinsGrabsAndCutsAsTheDoublePath) {
@@ -230,6 +248,31 @@ TEST(LatticePath, BitIdenticalOnAnyThreadCount) {
       EXPECT_EQ(w.state().v, reference.state().v) << threads << batches;
       EXPECT_EQ(w.state_hash(), reference.state_hash()) << threads << batches;
       EXPECT_EQ(w.instability_events(), 0);
+    }
+  }
+}
+
+TEST(LatticePath, BitIdenticalOnAnyThreadCountWithMassesLumpedByVolume) {
+  // kHangingBlock's lattice as a material cube given a density: its nodes weigh their share of
+  // the volume (builders.cpp, material_cube), and each block of planes reads its nodes' own
+  // 1/m. The same script: the same bits on 1, 2 and 3 threads, in batches and single steps.
+  const char* scene = R"(
+environment_damping: 0.5
+bodies:
+  - {name: b, type: cube, cells: [4, 3, 5], size: [0.4, 0.3, 0.5], origin: [0, 0, 1],
+     youngs_modulus: 2.0e4, density: 20, damping: 0.1, pinned: [100, 104]})";
+  ASSERT_DOUBLE_EQ(model_from_yaml(scene).mass[0], 20 * 0.001 / 8);  // a corner: V_cell / 8
+  const test::Script script{"b", {57, 58}, 12, 100, Eigen::Vector3d(0.0, 0.05, -0.02),
+                            Eigen::Vector3d(-0.02, 0.0, 0.01), Eigen::Vector3d(0.03, 0.0, 0.0)};
+  const World reference = test::scripted_run(scene, script, 1, false);
+  EXPECT_GT(max_displacement(reference), 0.05);
+  for (int threads : {1, 2, 3}) {
+    for (bool batches : {false, true}) {
+      const World w = test::scripted_run(scene, script, threads, batches);
+      EXPECT_EQ(w.threads_in_use(), threads);
+      EXPECT_EQ(w.state().x, reference.state().x) << threads << batches;
+      EXPECT_EQ(w.state().v, reference.state().v) << threads << batches;
+      EXPECT_EQ(w.state_hash(), reference.state_hash()) << threads << batches;
     }
   }
 }
