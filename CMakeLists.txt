@@ -88,8 +88,14 @@ target_include_directories(mass_spring_run PRIVATE src/tools)
 target_link_libraries(mass_spring_run mass_spring_core)
 target_compile_options(mass_spring_run PRIVATE ${MSS_WARNINGS})
 
+# The trade study's problems and checks, shared by the tool and test_core (test_trade_study.cpp).
+add_library(mass_spring_trade_study STATIC src/tools/trade_study.cpp)
+target_include_directories(mass_spring_trade_study PUBLIC src/tools)
+target_link_libraries(mass_spring_trade_study PUBLIC mass_spring_core)
+target_compile_options(mass_spring_trade_study PRIVATE ${MSS_WARNINGS})
+
 add_executable(mass_spring_trade src/tools/mass_spring_trade.cpp)
-target_link_libraries(mass_spring_trade mass_spring_core)
+target_link_libraries(mass_spring_trade mass_spring_trade_study)
 target_compile_options(mass_spring_trade PRIVATE ${MSS_WARNINGS})
 
 # --- benchmarks (bench/, run by scripts/bench.sh, never by the tests) -------------------------
@@ -121,10 +127,11 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_fast_path.cpp
     test/core/test_lattice_path.cpp
     test/core/test_thread_choice.cpp
+    test/core/test_trade_study.cpp
     test/core/alloc_counter.cpp
     test/core/main.cpp)
   if(TARGET test_core)
-    target_link_libraries(test_core mass_spring_core)
+    target_link_libraries(test_core mass_spring_core mass_spring_trade_study)
     target_compile_options(test_core PRIVATE ${MSS_WARNINGS})
     target_compile_definitions(test_core PRIVATE
       MSS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
