@@ -10,7 +10,8 @@
 // and a summary (scripts/plot_trade.py).
 //
 // Exit status 1 when a problem is refused (its reference error is not kReferenceMargin below the
-// smallest error quoted for it: its runs are not written) or an order check fails.
+// smallest error quoted for it: its runs are not written), 3 when an order check fails (the
+// files are complete; the summary marks the failure).
 //
 //   mass_spring_trade [--out FILE.csv] [--quick] [--problem NAME]
 #include <cmath>
@@ -123,5 +124,6 @@ int main(int argc, char** argv) {
   std::fprintf(stderr, "mass_spring_trade: wrote %s (%d problems, %d refused, %d order checks "
                "failed)\n", out_path.c_str(), static_cast<int>(list.size()), refused,
                order_failures);
-  return refused || order_failures ? 1 : 0;
+  if (refused) return 1;
+  return order_failures ? 3 : 0;
 }

@@ -32,15 +32,18 @@ const std::vector<Rung>& ladder() {
   // - implicit Euler: linearised backward Euler (one Newton step, CG to 1e-8), first order.
   // - projective dynamics: a fixed number of local/global iterations per step, so neither a
   //   converged backward Euler nor any other scheme of a definite order: none is claimed.
+  // Columns: order, with spring damping, of a period; unit, first factor, levels, quick levels.
   static const std::vector<Rung> kLadder = {
-      {IntegratorType::kCentralDifference, 2, 1, false, 0.9, 6, 3,
+      {IntegratorType::kCentralDifference, 2, 1, 2, false, 0.9, 6, 3,
        "2; 1 with spring damping (lagged damping velocity)"},
-      {IntegratorType::kSymplecticEuler, 1, 1, false, 0.9, 6, 3, "1"},
-      {IntegratorType::kVelocityVerlet, 2, 2, false, 0.9, 6, 3,
+      {IntegratorType::kSymplecticEuler, 1, 1, 2, false, 0.9, 6, 3,
+       "1; 2 for a period (conjugate to Stormer-Verlet)"},
+      {IntegratorType::kVelocityVerlet, 2, 2, 2, false, 0.9, 6, 3,
        "2 (the damping's predictor velocity costs no order)"},
-      {IntegratorType::kRk4, 4, 4, false, 0.9, 4, 3, "4"},
-      {IntegratorType::kImplicitEuler, 1, 1, true, 16, 8, 3, "1 (linearised backward Euler)"},
-      {IntegratorType::kProjectiveDynamics, 0, 0, true, 16, 8, 3,
+      {IntegratorType::kRk4, 4, 4, 4, false, 0.9, 4, 3, "4"},
+      {IntegratorType::kImplicitEuler, 1, 1, 0, true, 16, 8, 3,
+       "1; none claimed for a period (its swing decays before the slope settles)"},
+      {IntegratorType::kProjectiveDynamics, 0, 0, 0, true, 16, 8, 3,
        "none: fixed local/global iterations, not a converged backward Euler"},
   };
   return kLadder;
@@ -110,7 +113,9 @@ void trajectory_metric(Problem* p, int samples) {
 
 // The oscillator: m y'' + (c m + d) y' + k y = 0, closed form.
 Problem oscillator(bool quick) {
-  const double m = 0.5, k = 200.0, d = 0.5, c = 1.0, a0 = 0.05;
+  // d / m = 4/s against c = 0.2/s: the lagged spring damping of central difference dominates
+  // its error, first order.
+  const double m = 0.5, k = 200.0, d = 2.0, c = 0.2, a0 = 0.05;
   const double w0 = std::sqrt(k / m), zeta = (c * m + d) / (2 * m * w0);
   const double wd = w0 * std::sqrt(1 - zeta * zeta);
   std::ostringstream y;
@@ -133,6 +138,7 @@ Problem oscillator(bool quick) {
   p.error = [](const Record& a, const Record&) { return a.empty() ? kInf : a[0]; };
   p.reference = Problem::Reference::kClosedForm;
   p.closed_form_error = 1e-13;  // the closed form and the subtraction, in doubles
+  p.implicit_extra_levels = 4;
   return p;
 }
 
@@ -175,6 +181,7 @@ Problem chain_modes(bool quick) {
   p.error = [](const Record& a, const Record&) { return a.empty() ? kInf : a[0]; };
   p.reference = Problem::Reference::kClosedForm;
   p.closed_form_error = 1e-12;  // 17-digit positions (1e-16 m) over a 1e-3 m amplitude, summed
+  p.implicit_extra_levels = 4;
   return p;
 }
 
@@ -212,7 +219,8 @@ Problem drag(const std::string& label, double k, int n, double horizon_s) {
 // Crossing times come from cubic Hermite interpolation of (z, z') between the steps (an O(dt^4)
 // interpolation, below every method's error); period = 2 (t_last - t_first) / (crossings - 1).
 Problem swing(bool quick) {
-  const int n = quick ? 6 : 8;
+  const int n = 6;
+  (void)quick;
   const double k = 1000.0, tilt = 0.1;
   std::ostringstream pinned;
   pinned << "[";
@@ -225,7 +233,7 @@ Problem swing(bool quick) {
     << "released tilted 0.1 rad: relative error of the centroid's swing period";
   p.description = d.str();
   p.yaml = cloth_yaml("[0, -9.81, 0]", 0.0, n, n, 0.1, k, 0.0, pinned.str());
-  p.duration_s = quick ? 2.0 : 5.0;
+  p.duration_s = 3.0;  // four crossings of the centroid
   p.edit_model = [=](Model& m) {
     for (int i = 0; i < m.initial_positions.cols(); ++i) {
       const double arm = 1.0 - m.initial_positions(1, i);  // below the top edge (y = 1 m)
@@ -265,6 +273,8 @@ Problem swing(bool quick) {
     return std::abs(pa - pb) / pb;
   };
   p.reference = Problem::Reference::kRk4Richardson;
+  p.invariant_metric = true;
+  p.implicit_extra_levels = 3;
   return p;
 }
 
@@ -277,6 +287,10 @@ Problem energy(bool quick) {
                   "max |E - E0| / E0 over the run (E0 exact)";
   p.yaml = cloth_yaml("[0, 0, 0]", 0.0, 8, 8, 0.1, 1000.0, 0.0, "[]");
   p.duration_s = quick ? 1.0 : 10.0;
+  // Not order-checked: a uniform stretch of a free cloth excites its modes up to the top one, so
+  // steps near the stability limit are not in the asymptotic range (RK4 damps those modes, the
+  // implicit methods dissipate nearly all the energy at any step of the study).
+  p.smooth = false;
   p.edit_model = [](Model& m) { m.initial_positions *= 1.05; };
   // Record: [E0, max relative deviation].
   p.observe = [](const World& w, double, bool, Record* r) {
@@ -306,7 +320,7 @@ Problem drape(bool quick) {
   p.description = d.str();
   p.yaml = cloth_yaml("[0, 0, -9.81]", 4.0, n, n, 0.1, 10.0, 0.0,
                       "[0, " + std::to_string(n - 1) + "]");
-  p.duration_s = quick ? 4.0 : 10.0;
+  p.duration_s = quick ? 2.0 : 4.0;
   p.smooth = false;
   p.observe = [](const World& w, double, bool sample, Record* r) {
     if (sample) {
@@ -347,10 +361,11 @@ std::vector<Problem> problems(bool quick) {
   out.push_back(swing(false));
   // Three stiffness-to-mass ratios spanning 10^4 (k / m = 100, 1e4, 1e6 per kg of cloth) and
   // two resolutions.
+  // two resolutions. The dragged corner at the two softer ratios; the stiff one is the settling
+  // cloth below (a dragged corner at k = 1e5 N/m gave no RK4 reference that converged).
   for (int n : {8, 16}) {
     out.push_back(drag("soft", 10.0, n, 0.25));
     out.push_back(drag("mid", 1000.0, n, 0.25));
-    out.push_back(drag("stiff", 1.0e5, n, 0.25));
   }
   out.push_back(energy(false));
   out.push_back(stiff_settle());
@@ -363,8 +378,9 @@ std::vector<long long> step_counts(const Problem& p, const Rung& r, double unit_
   n0 = std::max<long long>(n0, 1);
   n0 = ((n0 + p.samples - 1) / p.samples) * p.samples;
   std::vector<long long> out;
-  for (int l = 0; l < r.levels; ++l) out.push_back(n0 << l);
-  if (quick) out.erase(out.begin(), out.end() - std::min<int>(r.levels_quick, r.levels));
+  const int levels = r.levels + (r.unit_is_cd_critical ? p.implicit_extra_levels : 0);
+  for (int l = 0; l < levels; ++l) out.push_back(n0 << l);
+  if (quick) out.erase(out.begin(), out.end() - std::min<int>(r.levels_quick, levels));
   return out;
 }
 
@@ -451,19 +467,20 @@ ProblemResult run_problem(const Problem& p, bool quick,
     res.reference_error = fine.stable ? p.error(coarse, ref) * 16.0 / 15.0 : kInf;
     note << "rk4 at T/" << n << " and T/" << 2 * n << ", Richardson error |x_h - x_h/2| 16/15";
   } else {
-    Problem longer = p;
+    // Implicit Euler for 4T and 8T: both settle to the same fixed point f(x) = 0, the longer
+    // closer to it than the distance between the two (the approach is geometric).
+    Problem first_p = p, second_p = p;
+    first_p.duration_s = 4 * p.duration_s;
+    second_p.duration_s = 8 * p.duration_s;
     const long long n =
-        static_cast<long long>(std::ceil(p.duration_s / p.equilibrium_step_s - 1e-9));
+        static_cast<long long>(std::ceil(first_p.duration_s / p.equilibrium_step_s - 1e-9));
     Record first;
-    run_once(p, IntegratorType::kImplicitEuler, n, res.cd_critical_s, nullptr, &first);
-    longer.duration_s = 2 * p.duration_s;
-    const Run second =
-        run_once(longer, IntegratorType::kImplicitEuler, 2 * n, res.cd_critical_s, nullptr, &ref);
-    // Both settle to the same fixed point f(x) = 0; the longer is closer to it than the
-    // distance between the two (the approach is geometric).
+    run_once(first_p, IntegratorType::kImplicitEuler, n, res.cd_critical_s, nullptr, &first);
+    const Run second = run_once(second_p, IntegratorType::kImplicitEuler, 2 * n,
+                                res.cd_critical_s, nullptr, &ref);
     res.reference_error = second.stable ? p.error(first, ref) : kInf;
-    note << "static equilibrium: implicit Euler at " << p.equilibrium_step_s << " s for T and 2T, "
-         << "error bounded by their distance";
+    note << "static equilibrium: implicit Euler at " << p.equilibrium_step_s
+         << " s for 4T and 8T, error bounded by their distance";
   }
   res.reference_note = note.str();
   {
@@ -486,7 +503,8 @@ ProblemResult run_problem(const Problem& p, bool quick,
     }
     OrderCheck oc;
     oc.type = r.type;
-    oc.nominal = res.spring_damping ? r.order_damped : r.order;
+    oc.nominal = p.invariant_metric ? r.order_invariant
+                 : res.spring_damping ? r.order_damped : r.order;
     const std::vector<Run> last(mine.end() - std::min<std::size_t>(3, mine.size()), mine.end());
     oc.observed = observed_order(last);
     oc.checked = p.smooth && oc.nominal > 0;

@@ -29,8 +29,12 @@ struct Rung {
   IntegratorType type;
   // Nominal order of the error in dt (0: none claimed, the order is not checked). `order_damped`
   // holds when the scene's springs have damping d > 0 (environment damping c keeps `order`).
+  // `order_invariant` holds for a metric that is invariant under a smooth change of variables
+  // close to the identity (a period): symplectic Euler is conjugate to Stormer-Verlet (it is
+  // Verlet with the velocity sampled half a step off), so its period is second order.
   double order;
   double order_damped;
+  double order_invariant;
   // Steps: the largest step is at most `first_factor` x the unit, then `levels` exact halvings
   // (`levels_quick` in the quick study). The unit is the method's own critical step for an
   // explicit method, the central-difference critical step for an unconditionally stable one.
@@ -59,6 +63,8 @@ struct Problem {
   double duration_s = 1.0;  // T: every run ends here exactly
   // Order-checked: the solution is smooth and the metric a smooth function of dt.
   bool smooth = true;
+  // The metric is a period (Rung::order_invariant applies).
+  bool invariant_metric = false;
   // Labelled chaotic (amplifies any difference) and kept out of the recommendation.
   bool chaotic = false;
   // Number of equally spaced sample instants over (0, T] the observer is called at; every step
@@ -81,7 +87,12 @@ struct Problem {
   double closed_form_error = 0.0;
   // kRk4Richardson: the reference step is the smallest RK4 step of the study over this.
   int reference_refinement = 8;
-  // kEquilibrium: implicit Euler at this step [s] for duration_s and for 2 duration_s.
+  // Extra halvings for the unconditionally stable rungs (negative: fewer). Their errors reach the
+  // asymptotic range only where the step resolves the motion: on the closed-form problems the
+  // motion is near the top frequency, far below the critical step; on a stiff cloth dragged
+  // slowly it is at many critical steps.
+  int implicit_extra_levels = 0;
+  // kEquilibrium: implicit Euler at this step [s] for 4 and 8 x duration_s.
   double equilibrium_step_s = 0.0;
 };
 

@@ -68,7 +68,9 @@ TEST(TradeStudy, QuickStudyChecksItself) {
       ++checked;
       EXPECT_NEAR(o.observed, o.nominal, trade::kOrderTolerance) << integrator_name(o.type);
     }
-    if (p.smooth) EXPECT_GE(checked, 5) << "central difference to implicit Euler claim orders";
+    if (p.smooth) {
+      EXPECT_GE(checked, 4) << "the explicit methods claim orders on every smooth problem";
+    }
   }
 }
 
