@@ -123,8 +123,27 @@ mss::World& cube_world(int n, mss::IntegratorType type = mss::IntegratorType::kC
 const std::vector<mss::IntegratorType> kLadder = {
     mss::IntegratorType::kSymplecticEuler, mss::IntegratorType::kVelocityVerlet,
     mss::IntegratorType::kRk4, mss::IntegratorType::kImplicitEuler,
-    mss::IntegratorType::kProjectiveDynamics};
+    mss::IntegratorType::kProjectiveDynamics, mss::IntegratorType::kVertexBlockDescent};
 const std::vector<int> kLadderClothSizes = {32, 64, 128};
+
+// The large-step rung on the 128^2 cloth at 10x and 100x the central-difference critical step,
+// with 1, 4 and 10 sweeps a step (mss_vbd_convergence says how close each gets to backward
+// Euler): ours_vbd_<sweeps>sw/cloth128_<factor>x.
+const std::vector<int> kVbdSweeps = {1, 4, 10};
+const std::vector<int> kVbdFactors = {10, 100};
+mss::World& vbd_world(int sweeps, int factor) {
+  static std::map<std::pair<int, int>, std::unique_ptr<mss::World>> cache;
+  auto& w = cache[{sweeps, factor}];
+  if (!w) {
+    w.reset(new mss::World(mss::bench::make_world(
+        "vbd_iterations: " + std::to_string(sweeps) + "\n" +
+        mss::bench::cloth_yaml(cloth_spec(128)))));
+    const double dt_cr = w->critical_time_step_s();
+    w->set_integrator(mss::IntegratorType::kVertexBlockDescent);
+    if (!w->set_time_step(factor * dt_cr)) std::abort();
+  }
+  return *w;
+}
 
 std::unique_ptr<Probe> make_probe(ProbePrecision p, int n, const mss::World& w) {
   const ClothSpec s = cloth_spec(n);
@@ -871,6 +890,15 @@ void register_all() {
                                      bm_world(st, &cube_world(n, type));
                                    })
           ->Unit(benchmark::kMicrosecond);
+    }
+  }
+  for (int sweeps : kVbdSweeps) {
+    for (int factor : kVbdFactors) {
+      const std::string name = "ours_vbd_" + std::to_string(sweeps) + "sw/cloth128_" +
+                               std::to_string(factor) + "x";
+      benchmark::RegisterBenchmark(name.c_str(), [sweeps, factor](benchmark::State& st) {
+        bm_world(st, &vbd_world(sweeps, factor));
+      })->Unit(benchmark::kMicrosecond);
     }
   }
   for (int n : kBulletSizes) {

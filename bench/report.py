@@ -352,12 +352,13 @@ def main():
 
     md.append("## The integrator ladder (one core)\n")
     md.append("| scene | " + " | ".join(["central_difference", "symplectic_euler", "velocity_verlet",
-                                           "rk4", "implicit_euler", "projective_dynamics"]) + " |")
-    md.append("|---|---|---|---|---|---|---|")
+                                           "rk4", "implicit_euler", "projective_dynamics",
+                                           "vbd"]) + " |")
+    md.append("|---|---|---|---|---|---|---|---|")
     for scene in ["cloth32", "cloth64", "cloth128", "cube8", "cube16"]:
         cells = []
         for integ in ["cd", "symplectic_euler", "velocity_verlet", "rk4", "implicit_euler",
-                      "projective_dynamics"]:
+                      "projective_dynamics", "vbd"]:
             name = f"ours_{integ}/{scene}"
             b = runs.get(name)
             cells.append(f"{fmt(b['ns_per_spring_step'])} ns, dt {b['dt_s'] * 1e6:.3g} us"
@@ -368,6 +369,29 @@ def main():
               "wall second is dt x steps/s. Central difference runs the grid fast path on the "
               "cloths and the lattice fast path on the cubes; the cubes on the general "
               "double-precision path, in the same run:\n")
+    md.append("### The large-step rung on the 128^2 cloth\n")
+    md.append("vbd at 10x and 100x the central-difference critical step, by sweeps per step, against "
+              "central difference at its automatic step in the same run (ns per spring-step; "
+              "simulated seconds per CPU second = dt / (ns x springs); how close each sweep count "
+              "gets to backward Euler: docs/trade_study.md):\n")
+    md.append("| sweeps | 10x: ns | 10x: sim s per CPU s | 100x: ns | 100x: sim s per CPU s |")
+    md.append("|---|---|---|---|---|")
+    cd128 = runs.get("ours_cd/cloth128")
+    for sweeps in [1, 4, 10]:
+        cells = []
+        for factor in [10, 100]:
+            b = runs.get(f"ours_vbd_{sweeps}sw/cloth128_{factor}x")
+            if not b:
+                cells += ["-", "-"]
+                continue
+            rate = b["dt_s"] / (b["ns_per_spring_step"] * 1e-9 * b["springs"])
+            cells += [fmt(b["ns_per_spring_step"]), fmt(rate)]
+        md.append(f"| {sweeps} | " + " | ".join(cells) + " |")
+    if cd128:
+        rate = cd128["dt_s"] / (cd128["ns_per_spring_step"] * 1e-9 * cd128["springs"])
+        md.append(f"| central difference | {fmt(cd128['ns_per_spring_step'])} ns at dt "
+                  f"{cd128['dt_s'] * 1e6:.3g} us | {fmt(rate)} | | |")
+    md.append("")
     for scene in ["cube8", "cube16"]:
         fast, general = ns(runs, "ours_cd/" + scene), ns(runs, "ours_cd_general/" + scene)
         ratio = general / fast

@@ -5,8 +5,14 @@
 // 1, 2, 4, ... sweeps; each line gives the sweeps, vbd's largest node distance from the oracle,
 // its residual, and the cost of its steps in ns per spring-step (one core, steps of a run of
 // `--steps` steps from the same state). Writes a CSV (--out) and prints a table.
+// Then the swing: the cloth released flat for `--swing` s, its centre of mass's height z(t)
+// against central difference at its automatic step (the reference): the largest |z - z_ref|
+// and the time of the first lowest point, for vbd at 10x and 100x and, with --implicit, implicit
+// Euler at 100x (`--swing 0` leaves the swing out).
 //
-//   mss_vbd_convergence [--n 128] [--preroll 0.05] [--steps 50] [--out vbd.csv]
+//   mss_vbd_convergence [--n 128] [--preroll 0.05] [--steps 50] [--swing 1.0] [--implicit]
+//                       [--out vbd.csv]
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -42,7 +48,8 @@ mss::World rolled(int n, int sweeps, double preroll_s, double h) {
 
 int main(int argc, char** argv) {
   int n = 128, steps = 50;
-  double preroll_s = 0.05;
+  double preroll_s = 0.05, swing_s = 1.0;
+  bool implicit = false;
   std::string out_path = "vbd_convergence.csv";
   for (int k = 1; k < argc; ++k) {
     const std::string a = argv[k];
@@ -50,15 +57,20 @@ int main(int argc, char** argv) {
       n = std::atoi(argv[++k]);
     } else if (a == "--preroll" && k + 1 < argc) {
       preroll_s = std::atof(argv[++k]);
+    } else if (a == "--implicit") {
+      implicit = true;
+    } else if (a == "--swing" && k + 1 < argc) {
+      swing_s = std::atof(argv[++k]);
     } else if (a == "--steps" && k + 1 < argc) {
       steps = std::atoi(argv[++k]);
     } else if (a == "--out" && k + 1 < argc) {
       out_path = argv[++k];
     } else {
-      std::fprintf(stderr, "usage: mss_vbd_convergence [--n N] [--preroll S] [--steps N] [--out F]\n");
+      std::fprintf(stderr, "usage: mss_vbd_convergence [--n N] [--preroll S] [--steps N] [--swing S] [--implicit] [--out F]\n");
       return 2;
     }
   }
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress, line by line
   std::ofstream csv(out_path);
   csv << "n,dt_over_dt_cr,dt,sweeps,distance_m,residual_n,ns_per_spring_step,oracle_error_m\n";
   const double dt_cr = mss::bench::make_world(scene(n, 1)).critical_time_step_s();
@@ -72,6 +84,7 @@ int main(int argc, char** argv) {
                 oracle.last_correction_m);
     std::printf("%7s %12s %12s %14s\n", "sweeps", "distance m", "residual N", "ns/spring-step");
     for (int sweeps : {1, 2, 4, 8, 16, 32, 64, 128, 256}) {
+      if (sweeps > 16 && steps > 5) continue;  // long: the cost per sweep is known by then
       mss::World w = rolled(n, sweeps, preroll_s, h);
       if (!w.step()) std::abort();
       const double distance = (w.state().x - oracle.x).colwise().norm().maxCoeff();
@@ -85,6 +98,62 @@ int main(int argc, char** argv) {
       std::printf("%7d %12.3g %12.3g %14.1f\n", sweeps, distance, residual, ns);
       csv << n << "," << factor << "," << h << "," << sweeps << "," << distance << "," << residual
           << "," << ns << "," << oracle.last_correction_m << "\n";
+    }
+  }
+  if (swing_s <= 0.0) return 0;
+  // The swing. A run's z(t) is sampled at its own steps; the reference's, every 1 ms, is
+  // interpolated linearly between its steps (dt_cr / 0.9 apart: far below what is judged).
+  struct Swing {
+    std::vector<double> t, z;
+  };
+  auto run = [&](mss::IntegratorType type, double h, int sweeps) {
+    mss::World w = mss::bench::make_world(scene(n, sweeps));
+    if (type != mss::IntegratorType::kCentralDifference) {
+      w.set_integrator(type);
+      if (!w.set_time_step(h)) std::abort();
+    }
+    Swing s{{0.0}, {w.body_center_of_mass(0).z()}};
+    const int count = static_cast<int>(std::lround(swing_s / w.time_step_s()));
+    for (int k = 0; k < count; ++k) {
+      if (!w.step()) break;
+      s.t.push_back(w.state().time_s);
+      s.z.push_back(w.body_center_of_mass(0).z());
+    }
+    return s;
+  };
+  auto lowest = [](const Swing& s) {
+    std::size_t k = 0;
+    while (k + 1 < s.z.size() && s.z[k + 1] <= s.z[k]) ++k;
+    return s.t[k];
+  };
+  const Swing ref = run(mss::IntegratorType::kCentralDifference, 0.0, 1);
+  auto z_ref = [&](double t) {
+    const auto it = std::lower_bound(ref.t.begin(), ref.t.end(), t);
+    if (it == ref.t.begin()) return ref.z.front();
+    if (it == ref.t.end()) return ref.z.back();
+    const std::size_t k = it - ref.t.begin();
+    const double a = (t - ref.t[k - 1]) / (ref.t[k] - ref.t[k - 1]);
+    return ref.z[k - 1] + a * (ref.z[k] - ref.z[k - 1]);
+  };
+  std::printf("\nswing from flat, %g s: central difference at its automatic step, lowest point at "
+              "%.4f s\n", swing_s, lowest(ref));
+  std::printf("%-16s %8s %7s %16s %16s\n", "method", "dt/dt_cr", "sweeps", "max |z - z_ref| m",
+              "lowest point s");
+  csv << "\nswing,method,dt_over_dt_cr,sweeps,max_dz_m,lowest_s,lowest_ref_s\n";
+  for (double factor : {10.0, 100.0}) {
+    for (int sweeps : {0, 1, 4, 16, 64}) {  // 0: implicit Euler
+      // Implicit Euler, and 16 sweeps and more at 10x, take minutes on the 128^2 cloth; the
+      // implicit Euler column is in docs/trade_study.md from a run with --implicit.
+      if ((sweeps == 0 && !implicit) || (factor == 10.0 && sweeps >= 16)) continue;
+      const mss::IntegratorType type = sweeps == 0 ? mss::IntegratorType::kImplicitEuler
+                                                   : mss::IntegratorType::kVertexBlockDescent;
+      const Swing s = run(type, factor * dt_cr, std::max(1, sweeps));
+      double dz = 0.0;
+      for (std::size_t k = 0; k < s.t.size(); ++k) dz = std::max(dz, std::abs(s.z[k] - z_ref(s.t[k])));
+      const std::string name = mss::integrator_name(type);
+      std::printf("%-16s %8g %7d %16.3g %16.4f\n", name.c_str(), factor, sweeps, dz, lowest(s));
+      csv << "swing," << name << "," << factor << "," << sweeps << "," << dz << "," << lowest(s)
+          << "," << lowest(ref) << "\n";
     }
   }
   return 0;

@@ -66,8 +66,11 @@ target_link_libraries(mass_spring_run_asan mss_core_san)
 # and free underneath, so the heap is still checked (only new/delete mismatch detection is lost
 # for plain new), and the zero-allocations-per-step test keeps running.
 file(GLOB MSS_CORE_TESTS ${MSS_ROOT}/test/core/test_*.cpp)
+# The tools the tests use too: the trade study's problems and the Newton oracle of backward Euler.
 add_executable(test_core_asan ${MSS_CORE_TESTS} ${MSS_ROOT}/test/core/alloc_counter.cpp
-               ${MSS_ROOT}/test/core/main.cpp)
+               ${MSS_ROOT}/test/core/main.cpp ${MSS_ROOT}/src/tools/trade_study.cpp
+               ${MSS_ROOT}/src/tools/backward_euler.cpp)
+target_include_directories(test_core_asan PRIVATE ${MSS_ROOT}/src/tools)
 target_link_libraries(test_core_asan mss_core_san GTest::GTest Threads::Threads)
 target_compile_definitions(test_core_asan PRIVATE
   MSS_SOURCE_DIR="${MSS_ROOT}"

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "alloc_counter.h"
 #include "backward_euler.h"
@@ -20,17 +21,21 @@ using test::model_from_yaml;
 // every term of the backward-Euler energy. Stiff enough (k = 5e4 N/m) that 100 critical steps
 // (4 ms) are a step a user would take: the sweeps' convergence depends on the step against the
 // cloth's slow modes, not only against the critical step.
-std::string cloth(int sweeps) {
+// With bend springs (9 x 9) every block of eight nodes gathers its neighbours; without them, on
+// 16 columns, the rows' blocks are strided (vertex_block_descent.cpp): both kernels are checked.
+std::string cloth(int sweeps, bool bend = true) {
+  const std::string size = bend ? "rows: 9, cols: 9" : "rows: 12, cols: 16";
+  const std::string last = bend ? "8" : "15";
   return "environment_damping: 0.7\nvbd_iterations: " + std::to_string(sweeps) +
-         "\nbodies:\n  - {name: c, type: cloth, rows: 9, cols: 9, mass: 0.2, stiffness: 5.0e4,"
-         " damping: 0.5, shear: {stiffness: 2.0e4, damping: 0.2}, bend: {stiffness: 2000},"
-         " pinned: [0, 8]}\n";
+         "\nbodies:\n  - {name: c, type: cloth, " + size + ", mass: 0.2, stiffness: 5.0e4,"
+         " damping: 0.5, shear: {stiffness: 2.0e4, damping: 0.2}" +
+         (bend ? ", bend: {stiffness: 2000}" : "") + ", pinned: [0, " + last + "]}\n";
 }
 
 // The cloth after 0.2 s of central difference (it swings and folds), switched to vbd at
 // `factor` times the central-difference critical step.
-World swinging(int sweeps, double factor) {
-  World w(model_from_yaml(cloth(sweeps)));
+World swinging(int sweeps, double factor, bool bend = true) {
+  World w(model_from_yaml(cloth(sweeps, bend)));
   const double dt_cr = w.critical_time_step_s();
   w.step_n(static_cast<int>(0.2 / w.time_step_s()));
   w.set_integrator(IntegratorType::kVertexBlockDescent);
@@ -41,8 +46,9 @@ World swinging(int sweeps, double factor) {
 TEST(Vbd, ConvergedItIsTheBackwardEulerStepOfTheNewtonOracle) {
   // At 10 critical steps 1000 sweeps reach it to rounding; at 30 and more they do not (the
   // sweeps' convergence slows with the step: docs/trade_study.md).
-  for (double factor : {3.0, 10.0}) {
-    World w = swinging(1000, factor);
+  for (const auto& [factor, bend] : {std::pair{3.0, true}, std::pair{10.0, true},
+                                     std::pair{10.0, false}}) {
+    World w = swinging(1000, factor, bend);
     const tools::BackwardEulerStep oracle = tools::backward_euler_step(w, w.time_step_s());
     ASSERT_TRUE(oracle.converged) << factor;
     EXPECT_LT(oracle.residual_n, 1e-10);

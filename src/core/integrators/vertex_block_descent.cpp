@@ -12,15 +12,17 @@
 //                                                     + (d/h) e e^T.
 // A spring's true Hessian has (1 - l0/l) (I - e e^T) there, negative in compression; clamped at
 // zero it stays positive definite, so every node's step is a descent step. The damping's
-// Hessian leaves out the turning of e (a Gauss-Newton term). Nodes are swept in index order on
-// one thread: deterministic, and on one core the colouring of the paper (which lets a colour's
-// nodes be updated in parallel) would change nothing but the order.
+// Hessian leaves out the turning of e (a Gauss-Newton term).
 //
-// Iterations: `vbd_iterations` sweeps per step, from the inertial guess x = y. Unconverged, the
-// method is still stable (each sweep lowers G) and dissipative like backward Euler; converged, it
-// is backward Euler, first order. docs/trade_study.md measures how many sweeps reach it.
-// Cost per sweep: two visits per spring (one from each end), a 3x3 solve per node. A step
-// allocates nothing; prepare() lays out each node's springs in one flat list.
+// Order: the nodes are coloured so that no spring joins two nodes of a colour (greedy, in index
+// order), and swept colour by colour, eight nodes of a colour at a time in vector lanes: within
+// a colour the updates are independent, so the result does not depend on how a colour is cut
+// into blocks or how many lanes a block has.
+// `vbd_iterations` sweeps per step, from the inertial guess x = y. Unconverged the method stays
+// stable (each node's step lowers G) and more dissipative than backward Euler; converged it is
+// backward Euler, first order. The sweeps' convergence slows as the step grows against the
+// body's slow stretching modes: bench/vbd_convergence.cpp and docs/trade_study.md measure it.
+// A step allocates nothing; prepare() lays the blocks out.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -37,7 +39,7 @@ class VertexBlockDescent final : public Integrator {
   IntegratorType type() const override { return IntegratorType::kVertexBlockDescent; }
   double stable_omega_dt(double) const override { return std::numeric_limits<double>::infinity(); }
 
-  void prepare(const Model& model, const Springs& springs, const StepParams&, const State&,
+  void prepare(const Model& model, const Springs& springs, const StepParams&, const State& state,
                StepScratch& scratch) override {
     const int n = model.node_count();
     // Each node's springs: entry e of node i joins it to node nbr[e] by spring spring[e].
@@ -68,45 +70,107 @@ class VertexBlockDescent final : public Integrator {
       colour[i] = c;
       colours = std::max(colours, c + 1);
     }
-    // The free nodes colour by colour (index order within one), kLanes to a block; a block
-    // holds its nodes' springs entry by entry, lane by lane, padded to its largest count with
-    // entries of k = 0 (no force, no stiffness). A colour's last block is padded with lanes on
-    // the spare slot n of the sweep's own position arrays.
+    // The nodes colour by colour (index order within one), kLanes to a block; prescribed nodes
+    // take their lane with a free flag of 0 (their update is not applied), so that a cloth's
+    // blocks keep their place in the grid. A block whose lanes are nodes i0, i0 + 2, ...,
+    // i0 + 2 (kLanes - 1) and whose springs go to the same offsets o from each lane (a cloth's
+    // row: i0 + o + 2 l, all inside the arrays) is strided: its entries are its offsets, and a
+    // lane without a spring at an offset gets k = 0 there. Any other block lists each lane's
+    // springs entry by entry, padded to its largest count with k = 0 entries on the spare slot
+    // n of the sweep's own arrays, which also pads a colour's last block.
     dummy_ = n;
     block_node_.clear();
     block_mass_.clear();
+    block_free_.clear();
+    block_strided_.clear();
     block_start_.assign(1, 0);
+    entry_offset_.clear();
     other_.clear();
     stiffness_.clear();
     rest_length_.clear();
     damping_.clear();
+    auto add_entry = [&](int offset, const int* others, const int* springs_of_lane) {
+      entry_offset_.push_back(offset);
+      for (int l = 0; l < kLanes; ++l) {
+        const int sp = springs_of_lane[l];
+        other_.push_back(others[l]);
+        stiffness_.push_back(sp >= 0 ? springs.stiffness[sp] : 0.0);
+        rest_length_.push_back(sp >= 0 ? springs.rest_length[sp] : 0.0);
+        damping_.push_back(sp >= 0 ? springs.damping[sp] : 0.0);
+      }
+    };
     for (int c = 0; c < colours; ++c) {
       std::vector<int> nodes;
       for (int i = 0; i < n; ++i)
-        if (colour[i] == c && !scratch.fixed[i]) nodes.push_back(i);
+        if (colour[i] == c) nodes.push_back(i);
       for (std::size_t b = 0; b < nodes.size(); b += kLanes) {
-        int width = 0;
+        int lane_node[kLanes];
+        bool strided = b + kLanes <= nodes.size();
         for (int l = 0; l < kLanes; ++l) {
-          const int i = b + l < nodes.size() ? nodes[b + l] : -1;
-          block_node_.push_back(i >= 0 ? i : dummy_);
-          block_mass_.push_back(i >= 0 ? model.mass[i] : 1.0);
-          if (i >= 0) width = std::max(width, start[i + 1] - start[i]);
+          const int i = b + l < nodes.size() ? nodes[b + l] : dummy_;
+          lane_node[l] = i;
+          block_node_.push_back(i);
+          block_mass_.push_back(i < n ? model.mass[i] : 1.0);
+          block_free_.push_back(i < n && !scratch.fixed[i] ? 1.0 : 0.0);
+          if (strided && i != lane_node[0] + 2 * l) strided = false;
         }
-        for (int e = 0; e < width; ++e) {
-          for (int l = 0; l < kLanes; ++l) {
-            const int i = b + l < nodes.size() ? nodes[b + l] : -1;
-            const bool real = i >= 0 && start[i] + e < start[i + 1];
-            const int s = real ? spring[start[i] + e] : -1;
-            other_.push_back(real ? nbr[start[i] + e] : dummy_);
-            stiffness_.push_back(real ? springs.stiffness[s] : 0.0);
-            rest_length_.push_back(real ? springs.rest_length[s] : 0.0);
-            damping_.push_back(real ? springs.damping[s] : 0.0);
+        // The offsets of the lanes' springs, each at most once per lane.
+        std::vector<int> offsets;
+        for (int l = 0; strided && l < kLanes; ++l) {
+          std::vector<int> own;
+          for (int e = start[lane_node[l]]; e < start[lane_node[l] + 1]; ++e)
+            own.push_back(nbr[e] - lane_node[l]);
+          std::sort(own.begin(), own.end());
+          if (std::adjacent_find(own.begin(), own.end()) != own.end()) strided = false;
+          offsets.insert(offsets.end(), own.begin(), own.end());
+        }
+        std::sort(offsets.begin(), offsets.end());
+        offsets.erase(std::unique(offsets.begin(), offsets.end()), offsets.end());
+        for (int o : offsets)
+          if (lane_node[0] + o < 0 || lane_node[kLanes - 1] + o >= n) strided = false;
+        block_strided_.push_back(strided ? 1 : 0);
+        if (strided) {
+          for (int o : offsets) {
+            int others[kLanes], lane_spring[kLanes];
+            for (int l = 0; l < kLanes; ++l) {
+              others[l] = lane_node[l] + o;
+              lane_spring[l] = -1;
+              for (int e = start[lane_node[l]]; e < start[lane_node[l] + 1]; ++e)
+                if (nbr[e] == others[l]) lane_spring[l] = spring[e];
+            }
+            add_entry(o, others, lane_spring);
+          }
+        } else {
+          int width = 0;
+          for (int l = 0; l < kLanes; ++l)
+            if (lane_node[l] < n) width = std::max(width, start[lane_node[l] + 1] - start[lane_node[l]]);
+          for (int e = 0; e < width; ++e) {
+            int others[kLanes], lane_spring[kLanes];
+            for (int l = 0; l < kLanes; ++l) {
+              const int i = lane_node[l];
+              const bool real = i < n && start[i] + e < start[i + 1];
+              others[l] = real ? nbr[start[i] + e] : dummy_;
+              lane_spring[l] = real ? spring[start[i] + e] : -1;
+            }
+            add_entry(0, others, lane_spring);
           }
         }
-        block_start_.push_back(static_cast<int>(other_.size()) / kLanes);
+        block_start_.push_back(static_cast<int>(entry_offset_.size()));
       }
     }
     for (Eigen::VectorXd* a : {&px_, &py_, &pz_, &ux_, &uy_, &uz_, &yx_, &yy_, &yz_}) a->setZero(n + 1);
+    if (v_prev_.cols() != n) v_prev_ = state.v;
+  }
+
+  // Called when the world switches to vbd or changes the step: no last acceleration yet.
+  void restart(const Model&, const Springs&, const StepParams&, State& state,
+               StepScratch&) override {
+    v_prev_ = state.v;
+  }
+  // v_{t-h}, for the start of the next step's sweeps.
+  std::vector<Eigen::Matrix3Xd> carried() const override { return {v_prev_}; }
+  void set_carried(const std::vector<Eigen::Matrix3Xd>& fields) override {
+    v_prev_ = fields.at(0);
   }
 
   bool step(const Model& model, const Springs&, const StepParams& p, State& s,
@@ -121,18 +185,36 @@ class VertexBlockDescent final : public Integrator {
       if (s.alive[i] && (s.pinned[i] || s.grabbed[i])) s.x.col(i) = s.target.col(i);
     }
     // The sweeps work on their own copies, one array per coordinate (and the spare slot n):
-    // positions p, u_t and the inertial target y = u_t + h v_t + h^2 g.
+    // positions p, u_t and the inertial target y = u_t + h v_t + h^2 g. The sweeps start from
+    // u_t + h v_t + h^2 a~ with a~ the part of gravity the node's last acceleration
+    // (v_t - v_{t-h}) / h took along it, clamped to [0, 1] of g (the paper's adaptive start): a
+    // node held up by its springs does not start a free fall that few sweeps would not undo.
     const Eigen::Vector3d g = p.gravity_m_per_s2;
+    const double g2 = g.squaredNorm();
     for (int i = 0; i < n; ++i) {
-      const Eigen::Vector3d y = fixed[i] ? Eigen::Vector3d(s.x.col(i))
-                                         : Eigen::Vector3d(s.x.col(i) + h * s.v.col(i) + (h * h) * g);
       ux_[i] = s.x_prev(0, i);
       uy_[i] = s.x_prev(1, i);
       uz_[i] = s.x_prev(2, i);
-      yx_[i] = px_[i] = y.x();  // the inertial guess
-      yy_[i] = py_[i] = y.y();
-      yz_[i] = pz_[i] = y.z();
+      if (fixed[i]) {
+        yx_[i] = px_[i] = s.x(0, i);
+        yy_[i] = py_[i] = s.x(1, i);
+        yz_[i] = pz_[i] = s.x(2, i);
+        continue;
+      }
+      const Eigen::Vector3d drift = s.x.col(i) + h * s.v.col(i);
+      const Eigen::Vector3d y = drift + (h * h) * g;
+      const double along =
+          g2 > 0.0 ? std::clamp((s.v.col(i) - v_prev_.col(i)).dot(g) * inv_h / g2, 0.0, 1.0)
+                   : 0.0;
+      const Eigen::Vector3d start = drift + (h * h * along) * g;
+      yx_[i] = y.x();
+      yy_[i] = y.y();
+      yz_[i] = y.z();
+      px_[i] = start.x();
+      py_[i] = start.y();
+      pz_[i] = start.z();
     }
+    v_prev_ = s.v;
     for (int k = 0; k < p.vbd_iterations; ++k) sweep(p, inv_h);
     for (int i = 0; i < n; ++i) {
       if (fixed[i]) continue;
@@ -152,6 +234,20 @@ class VertexBlockDescent final : public Integrator {
 
   // One Gauss-Seidel sweep, colour by colour; the kLanes nodes of a block are independent.
   void sweep(const StepParams& p, double inv_h) {
+    const int blocks = static_cast<int>(block_start_.size()) - 1;
+    for (int b = 0; b < blocks; ++b) {
+      if (block_strided_[b]) {
+        block<true>(p, inv_h, b);
+      } else {
+        block<false>(p, inv_h, b);
+      }
+    }
+  }
+
+  // The Newton steps of block b's nodes (Strided: nodes i0 + 2 l, springs to i0 + o + 2 l, so
+  // that the compiler loads them as strided vectors instead of gathering).
+  template <bool Strided>
+  void block(const StepParams& p, double inv_h, int b) {
     const double inv_h2 = inv_h * inv_h, c = p.environment_damping_per_s;
     double* __restrict px = px_.data();
     double* __restrict py = py_.data();
@@ -162,95 +258,98 @@ class VertexBlockDescent final : public Integrator {
     const double* __restrict yx = yx_.data();
     const double* __restrict yy = yy_.data();
     const double* __restrict yz = yz_.data();
-    const int* __restrict other = other_.data();
-    const double* __restrict stiff = stiffness_.data();
-    const double* __restrict rest = rest_length_.data();
-    const double* __restrict damp = damping_.data();
-    const int blocks = static_cast<int>(block_start_.size()) - 1;
-    for (int b = 0; b < blocks; ++b) {
-      const int* node = &block_node_[b * kLanes];
-      const double* mass = &block_mass_[b * kLanes];
-      double xi[kLanes], yi[kLanes], zi[kLanes], dx[kLanes], dy[kLanes], dz[kLanes];
-      double f0[kLanes], f1[kLanes], f2[kLanes];
-      double h00[kLanes], h11[kLanes], h22[kLanes], h01[kLanes], h02[kLanes], h12[kLanes];
-      for (int l = 0; l < kLanes; ++l) {
-        const int i = node[l];
-        xi[l] = px[i];
-        yi[l] = py[i];
-        zi[l] = pz[i];
-        dx[l] = xi[l] - ux[i];
-        dy[l] = yi[l] - uy[i];
-        dz[l] = zi[l] - uz[i];
-        // -dG/dx_i and d^2 G/dx_i^2 of the inertia and C = cM.
-        const double m = mass[l];
-        f0[l] = m * inv_h2 * (yx[i] - xi[l]) - m * c * inv_h * dx[l];
-        f1[l] = m * inv_h2 * (yy[i] - yi[l]) - m * c * inv_h * dy[l];
-        f2[l] = m * inv_h2 * (yz[i] - zi[l]) - m * c * inv_h * dz[l];
-        h00[l] = h11[l] = h22[l] = m * (inv_h2 + c * inv_h);
-        h01[l] = h02[l] = h12[l] = 0.0;
-      }
-      for (int e = block_start_[b]; e < block_start_[b + 1]; ++e) {
-        const int* o = other + e * kLanes;
-        const double* kk = stiff + e * kLanes;
-        const double* l0 = rest + e * kLanes;
-        const double* dd = damp + e * kLanes;
-#pragma GCC ivdep
-        for (int l = 0; l < kLanes; ++l) {
-          const int j = o[l];
-          const double r0 = xi[l] - px[j], r1 = yi[l] - py[j], r2 = zi[l] - pz[j];
-          // A spring of no length has no direction: its terms are finite and multiplied by 0.
-          const double l2 = std::max(r0 * r0 + r1 * r1 + r2 * r2, kMinSpringLength * kMinSpringLength);
-          const double inv_l = 1.0 / std::sqrt(l2);
-          const double e0 = r0 * inv_l, e1 = r1 * inv_l, e2 = r2 * inv_l;
-          const double k = kk[l];
-          const double stretch = 1.0 - l0[l] * inv_l;  // (l - l0) / l
-          const double geometric = std::max(0.0, stretch);
-          // Eq. 2 at the backward-Euler velocity: -(d/h) (e . (dx_i - dx_j)) e.
-          const double dh = dd[l] * inv_h;
-          const double rel = e0 * (dx[l] - (px[j] - ux[j])) + e1 * (dy[l] - (py[j] - uy[j])) +
-                             e2 * (dz[l] - (pz[j] - uz[j]));
-          // Eq. 1 on node i, -k (l - l0) e, and the damping force.
-          const double along = k * stretch * l2 * inv_l + dh * rel;  // along -e
-          f0[l] -= along * e0;
-          f1[l] -= along * e1;
-          f2[l] -= along * e2;
-          // k [e e^T + geometric (I - e e^T)] + (d/h) e e^T.
-          const double iso = k * geometric, ee = k - iso + dh;
-          h00[l] += iso + ee * e0 * e0;
-          h11[l] += iso + ee * e1 * e1;
-          h22[l] += iso + ee * e2 * e2;
-          h01[l] += ee * e0 * e1;
-          h02[l] += ee * e0 * e2;
-          h12[l] += ee * e1 * e2;
-        }
-      }
+    const int* node = &block_node_[b * kLanes];
+    const int i0 = node[0];
+    const double* mass = &block_mass_[b * kLanes];
+    const double* free = &block_free_[b * kLanes];
+    double xi[kLanes], yi[kLanes], zi[kLanes], dx[kLanes], dy[kLanes], dz[kLanes];
+    double f0[kLanes], f1[kLanes], f2[kLanes];
+    double h00[kLanes], h11[kLanes], h22[kLanes], h01[kLanes], h02[kLanes], h12[kLanes];
+    for (int l = 0; l < kLanes; ++l) {
+      const int i = Strided ? i0 + 2 * l : node[l];
+      xi[l] = px[i];
+      yi[l] = py[i];
+      zi[l] = pz[i];
+      dx[l] = xi[l] - ux[i];
+      dy[l] = yi[l] - uy[i];
+      dz[l] = zi[l] - uz[i];
+      // -dG/dx_i and d^2 G/dx_i^2 of the inertia and C = cM.
+      const double m = mass[l];
+      f0[l] = m * inv_h2 * (yx[i] - xi[l]) - m * c * inv_h * dx[l];
+      f1[l] = m * inv_h2 * (yy[i] - yi[l]) - m * c * inv_h * dy[l];
+      f2[l] = m * inv_h2 * (yz[i] - zi[l]) - m * c * inv_h * dz[l];
+      h00[l] = h11[l] = h22[l] = m * (inv_h2 + c * inv_h);
+      h01[l] = h02[l] = h12[l] = 0.0;
+    }
+    for (int e = block_start_[b]; e < block_start_[b + 1]; ++e) {
+      const int* __restrict o = &other_[e * kLanes];
+      const int off = entry_offset_[e];
+      const double* __restrict kk = &stiffness_[e * kLanes];
+      const double* __restrict l0 = &rest_length_[e * kLanes];
+      const double* __restrict dd = &damping_[e * kLanes];
 #pragma GCC ivdep
       for (int l = 0; l < kLanes; ++l) {
-        // x_i + H^{-1} f by the adjugate (H symmetric positive definite: det >= a^3 > 0).
-        const double c00 = h11[l] * h22[l] - h12[l] * h12[l];
-        const double c01 = h02[l] * h12[l] - h01[l] * h22[l];
-        const double c02 = h01[l] * h12[l] - h02[l] * h11[l];
-        const double c11 = h00[l] * h22[l] - h02[l] * h02[l];
-        const double c12 = h01[l] * h02[l] - h00[l] * h12[l];
-        const double c22 = h00[l] * h11[l] - h01[l] * h01[l];
-        const double inv_det = 1.0 / (h00[l] * c00 + h01[l] * c01 + h02[l] * c02);
-        const int i = node[l];
-        px[i] = xi[l] + (c00 * f0[l] + c01 * f1[l] + c02 * f2[l]) * inv_det;
-        py[i] = yi[l] + (c01 * f0[l] + c11 * f1[l] + c12 * f2[l]) * inv_det;
-        pz[i] = zi[l] + (c02 * f0[l] + c12 * f1[l] + c22 * f2[l]) * inv_det;
+        const int j = Strided ? i0 + off + 2 * l : o[l];
+        const double r0 = xi[l] - px[j], r1 = yi[l] - py[j], r2 = zi[l] - pz[j];
+        // A spring of no length has no direction: its terms stay finite and k = 0 entries
+        // (padding) add exactly nothing.
+        const double l2 =
+            std::max(r0 * r0 + r1 * r1 + r2 * r2, kMinSpringLength * kMinSpringLength);
+        const double inv_l = 1.0 / std::sqrt(l2);
+        const double e0 = r0 * inv_l, e1 = r1 * inv_l, e2 = r2 * inv_l;
+        const double k = kk[l];
+        const double stretch = 1.0 - l0[l] * inv_l;  // (l - l0) / l
+        const double geometric = std::max(0.0, stretch);
+        // Eq. 2 at the backward-Euler velocity: -(d/h) (e . (dx_i - dx_j)) e.
+        const double dh = dd[l] * inv_h;
+        const double rel = e0 * (dx[l] - (px[j] - ux[j])) + e1 * (dy[l] - (py[j] - uy[j])) +
+                           e2 * (dz[l] - (pz[j] - uz[j]));
+        // Eq. 1 on node i, -k (l - l0) e, and the damping force, both along -e.
+        const double along = k * stretch * l2 * inv_l + dh * rel;
+        f0[l] -= along * e0;
+        f1[l] -= along * e1;
+        f2[l] -= along * e2;
+        // k [e e^T + geometric (I - e e^T)] + (d/h) e e^T.
+        const double iso = k * geometric, ee = k - iso + dh;
+        h00[l] += iso + ee * e0 * e0;
+        h11[l] += iso + ee * e1 * e1;
+        h22[l] += iso + ee * e2 * e2;
+        h01[l] += ee * e0 * e1;
+        h02[l] += ee * e0 * e2;
+        h12[l] += ee * e1 * e2;
       }
+    }
+#pragma GCC ivdep
+    for (int l = 0; l < kLanes; ++l) {
+      // x_i + H^{-1} f by the adjugate (H symmetric positive definite: det >= a^3 > 0), on
+      // free nodes only.
+      const double c00 = h11[l] * h22[l] - h12[l] * h12[l];
+      const double c01 = h02[l] * h12[l] - h01[l] * h22[l];
+      const double c02 = h01[l] * h12[l] - h02[l] * h11[l];
+      const double c11 = h00[l] * h22[l] - h02[l] * h02[l];
+      const double c12 = h01[l] * h02[l] - h00[l] * h12[l];
+      const double c22 = h00[l] * h11[l] - h01[l] * h01[l];
+      const double scale = free[l] / (h00[l] * c00 + h01[l] * c01 + h02[l] * c02);
+      const int i = Strided ? i0 + 2 * l : node[l];
+      px[i] = xi[l] + (c00 * f0[l] + c01 * f1[l] + c02 * f2[l]) * scale;
+      py[i] = yi[l] + (c01 * f0[l] + c11 * f1[l] + c12 * f2[l]) * scale;
+      pz[i] = zi[l] + (c02 * f0[l] + c12 * f1[l] + c22 * f2[l]) * scale;
     }
   }
 
   int dummy_ = 0;                    // the spare slot n of the sweep's arrays
   std::vector<int> block_node_;      // shape blocks x kLanes: the block's nodes (or dummy_)
   std::vector<double> block_mass_;   // shape blocks x kLanes [kg]
+  std::vector<double> block_free_;   // shape blocks x kLanes: 1 free, 0 prescribed or padding
+  std::vector<std::uint8_t> block_strided_;  // shape blocks
   std::vector<int> block_start_;     // shape blocks + 1: block b's entries [start[b], start[b+1])
+  std::vector<int> entry_offset_;    // shape entries: a strided block's offset o
   // Per entry and lane (shape entries x kLanes): the other node, k [N/m], l0 [m], d [N s/m].
   std::vector<int> other_;
   std::vector<double> stiffness_, rest_length_, damping_;
   // Shape N + 1 each [m]: positions, u_t, the inertial target.
   Eigen::VectorXd px_, py_, pz_, ux_, uy_, uz_, yx_, yy_, yz_;
+  Eigen::Matrix3Xd v_prev_;  // v_{t-h} [m/s], 3 x N: carried from step to step
 };
 
 }  // namespace
