@@ -105,6 +105,8 @@ int main(int argc, char** argv) {
   // interpolated linearly between its steps (dt_cr / 0.9 apart: far below what is judged).
   struct Swing {
     std::vector<double> t, z;
+    double unstable_at_s = -1.0;  // when World's blow-up monitor rolled the run back, or -1
+    std::string reason;
   };
   auto run = [&](mss::IntegratorType type, double h, int sweeps) {
     mss::World w = mss::bench::make_world(scene(n, sweeps));
@@ -112,10 +114,14 @@ int main(int argc, char** argv) {
       w.set_integrator(type);
       if (!w.set_time_step(h)) std::abort();
     }
-    Swing s{{0.0}, {w.body_center_of_mass(0).z()}};
+    Swing s{{0.0}, {w.body_center_of_mass(0).z()}, -1.0, ""};
     const int count = static_cast<int>(std::lround(swing_s / w.time_step_s()));
     for (int k = 0; k < count; ++k) {
-      if (!w.step()) break;
+      if (!w.step()) {
+        s.unstable_at_s = w.instability().time_s;
+        s.reason = w.instability().reason.substr(0, w.instability().reason.find(" with"));
+        break;
+      }
       s.t.push_back(w.state().time_s);
       s.z.push_back(w.body_center_of_mass(0).z());
     }
@@ -137,9 +143,9 @@ int main(int argc, char** argv) {
   };
   std::printf("\nswing from flat, %g s: central difference at its automatic step, lowest point at "
               "%.4f s\n", swing_s, lowest(ref));
-  std::printf("%-16s %8s %7s %16s %16s\n", "method", "dt/dt_cr", "sweeps", "max |z - z_ref| m",
-              "lowest point s");
-  csv << "\nswing,method,dt_over_dt_cr,sweeps,max_dz_m,lowest_s,lowest_ref_s\n";
+  std::printf("%-16s %8s %7s %16s %16s  %s\n", "method", "dt/dt_cr", "sweeps",
+              "max |z - z_ref| m", "lowest point s", "blow-up (rolled back; the run stops there)");
+  csv << "\nswing,method,dt_over_dt_cr,sweeps,max_dz_m,lowest_s,lowest_ref_s,unstable_at_s\n";
   for (double factor : {10.0, 100.0}) {
     for (int sweeps : {0, 1, 4, 16, 64}) {  // 0: implicit Euler
       // Implicit Euler, and 16 sweeps and more at 10x, take minutes on the 128^2 cloth; the
@@ -151,9 +157,12 @@ int main(int argc, char** argv) {
       double dz = 0.0;
       for (std::size_t k = 0; k < s.t.size(); ++k) dz = std::max(dz, std::abs(s.z[k] - z_ref(s.t[k])));
       const std::string name = mss::integrator_name(type);
-      std::printf("%-16s %8g %7d %16.3g %16.4f\n", name.c_str(), factor, sweeps, dz, lowest(s));
+      const std::string blown =
+          s.unstable_at_s < 0 ? "" : "at " + std::to_string(s.unstable_at_s) + " s: " + s.reason;
+      std::printf("%-16s %8g %7d %16.3g %16.4f  %s\n", name.c_str(), factor, sweeps, dz, lowest(s),
+                  blown.c_str());
       csv << "swing," << name << "," << factor << "," << sweeps << "," << dz << "," << lowest(s)
-          << "," << lowest(ref) << "\n";
+          << "," << lowest(ref) << "," << s.unstable_at_s << "\n";
     }
   }
   return 0;
