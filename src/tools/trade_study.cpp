@@ -32,6 +32,8 @@ const std::vector<Rung>& ladder() {
   // - implicit Euler: linearised backward Euler (one Newton step, CG to 1e-8), first order.
   // - projective dynamics: a fixed number of local/global iterations per step, so neither a
   //   converged backward Euler nor any other scheme of a definite order: none is claimed.
+  // - vbd (integrators/vertex_block_descent.cpp): backward Euler by a fixed number of
+  //   Gauss-Seidel sweeps of vertex block descent per step, not converged either: none claimed.
   // Columns: order, with spring damping, of a period; unit, first factor, levels, quick levels.
   static const std::vector<Rung> kLadder = {
       {IntegratorType::kCentralDifference, 2, 1, 2, false, 0.9, 6, 3,
@@ -45,6 +47,8 @@ const std::vector<Rung>& ladder() {
        "1; none claimed for a period (its swing decays before the slope settles)"},
       {IntegratorType::kProjectiveDynamics, 0, 0, 0, true, 16, 8, 3,
        "none: fixed local/global iterations, not a converged backward Euler"},
+      {IntegratorType::kVertexBlockDescent, 0, 0, 0, true, 16, 8, 3,
+       "none: fixed Gauss-Seidel sweeps, not a converged backward Euler"},
   };
   return kLadder;
 }
@@ -94,7 +98,8 @@ std::string cloth_yaml(const std::string& gravity, double c_env, int rows, int c
                        double mass, double k, double d, const std::string& pinned) {
   std::ostringstream y;
   y << "gravity: " << gravity << "\nenvironment_damping: " << num(c_env)
-    << "\nprojective_iterations: 10\nbodies:\n  - {name: c, type: cloth, rows: " << rows
+    << "\nprojective_iterations: 10\nvbd_iterations: 10\nbodies:\n"
+    << "  - {name: c, type: cloth, rows: " << rows
     << ", cols: " << cols << ", mass: " << num(mass) << ", stiffness: " << num(k)
     << ", damping: " << num(d) << ", shear: {stiffness: " << num(0.4 * k)
     << ", damping: " << num(0.4 * d) << "}, pinned: " << pinned << "}\n";
@@ -120,6 +125,7 @@ Problem oscillator(bool quick) {
   const double wd = w0 * std::sqrt(1 - zeta * zeta);
   std::ostringstream y;
   y << "gravity: [0, 0, 0]\nenvironment_damping: " << num(c) << "\nprojective_iterations: 20\n"
+    << "vbd_iterations: 10\n"
     << "bodies:\n  - {name: o, type: custom, nodes: [[0, 0, 0, 1], [" << num(1 + a0)
     << ", 0, 0, " << num(m) << "]], springs: [[0, 1, " << num(k) << ", " << num(d)
     << ", 1.0]], pinned: [0]}\n";
@@ -151,7 +157,8 @@ Problem chain_modes(bool quick) {
   auto omega = [=](int n) { return 2 * std::sqrt(k / m) * std::sin(n * M_PI / (2.0 * (N + 1))); };
   auto shape = [=](int i, int n) { return std::sin(i * n * M_PI / (N + 1)); };
   std::ostringstream y;
-  y << "gravity: [0, 0, 0]\nprojective_iterations: 20\nbodies:\n  - name: chain\n"
+  y << "gravity: [0, 0, 0]\nprojective_iterations: 20\nvbd_iterations: 10\nbodies:\n"
+    << "  - name: chain\n"
     << "    type: custom\n    nodes: [";
   for (int i = 0; i <= N + 1; ++i) {
     y << (i ? ", " : "") << "[" << num(i * h + amp * (shape(i, 1) + 0.5 * shape(i, 3)))
@@ -365,7 +372,25 @@ std::vector<Problem> problems(bool quick) {
   // cloth below (a dragged corner at k = 1e5 N/m gave no RK4 reference that converged).
   for (int n : {8, 16}) {
     out.push_back(drag("soft", 10.0, n, 0.25));
-    out.push_back(drag("mid", 1000.0, n, 0.25));
+    Problem mid = drag("mid", 1000.0, n, 0.25);
+    // The cloth, released flat, rings in its stretching modes (up to w ~ 2 / dt_cr) for the
+    // whole run. Backward Euler damps a mode by about w^2 h / 2 per second: until w^2 h T << 1
+    // for the modes that carry the ringing, its error is their amplitude, a plateau (measured:
+    // 1.1e-2 from dt = 0.4 to 0.1 dt_cr on the 8x8 cloth, first order from 0.025 dt_cr on). The
+    // 16x16 cloth's top modes are twice as fast: still 2.1e-2 to 1.4e-2 from 0.12 to
+    // 0.0075 dt_cr, beyond the steps this study can afford.
+    if (n == 8) {
+      mid.implicit_extra_levels = 3;
+    } else {
+      mid.implicit_order_checked = false;
+      mid.implicit_order_note =
+          "orders not checked for the unconditionally stable rungs: their error is the damping "
+          "of the ringing stretching modes down to 0.0075 dt_cr (a plateau, 2.1e-2 to 1.4e-2)";
+      mid.description += " (" + mid.implicit_order_note + ")";
+      // Symplectic Euler's phase error in those modes: asymptotic from about 0.007 dt_cr.
+      mid.rung_extra_levels = {{IntegratorType::kSymplecticEuler, 4}};
+    }
+    out.push_back(mid);
   }
   out.push_back(energy(false));
   out.push_back(stiff_settle());
@@ -378,7 +403,9 @@ std::vector<long long> step_counts(const Problem& p, const Rung& r, double unit_
   n0 = std::max<long long>(n0, 1);
   n0 = ((n0 + p.samples - 1) / p.samples) * p.samples;
   std::vector<long long> out;
-  const int levels = r.levels + (r.unit_is_cd_critical ? p.implicit_extra_levels : 0);
+  int levels = r.levels + (r.unit_is_cd_critical ? p.implicit_extra_levels : 0);
+  for (const auto& [type, extra] : p.rung_extra_levels)
+    if (type == r.type) levels += extra;
   for (int l = 0; l < levels; ++l) out.push_back(n0 << l);
   if (quick) out.erase(out.begin(), out.end() - std::min<int>(r.levels_quick, levels));
   return out;
@@ -507,7 +534,7 @@ ProblemResult run_problem(const Problem& p, bool quick,
                  : res.spring_damping ? r.order_damped : r.order;
     const std::vector<Run> last(mine.end() - std::min<std::size_t>(3, mine.size()), mine.end());
     oc.observed = observed_order(last);
-    oc.checked = p.smooth && oc.nominal > 0;
+    oc.checked = p.smooth && oc.nominal > 0 && (p.implicit_order_checked || !r.unit_is_cd_critical);
     oc.ok = !oc.checked || (std::isfinite(oc.observed) &&
                             std::abs(oc.observed - oc.nominal) <= kOrderTolerance);
     res.orders.push_back(oc);

@@ -14,6 +14,7 @@
 
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "mass_spring_sim/core/integrator.h"
@@ -92,6 +93,14 @@ struct Problem {
   // motion is near the top frequency, far below the critical step; on a stiff cloth dragged
   // slowly it is at many critical steps.
   int implicit_extra_levels = 0;
+  // Extra halvings for single rungs, on top of the above (a first-order explicit method whose
+  // error is not yet asymptotic at its own three smallest steps).
+  std::vector<std::pair<IntegratorType, int>> rung_extra_levels;
+  // False: the unconditionally stable rungs' orders are not checked on this problem (the reason
+  // in implicit_order_note): their error at every affordable step is the damping of stiff modes
+  // the problem rings, a plateau, not their order. Their runs are still reported.
+  bool implicit_order_checked = true;
+  std::string implicit_order_note;
   // kEquilibrium: implicit Euler at this step [s] for 4 and 8 x duration_s.
   double equilibrium_step_s = 0.0;
 };
