@@ -62,7 +62,7 @@ bool central_difference_step(const Model& model, const Springs& active_springs,
             detail::central_difference_increment(dt2 * a[c], step_old, prev_factor,
                                                  inv_denominator);
         const double x_new = x_now + step_new;
-        v[k] = (3.0 * step_new - step_old) * half_inv_dt;
+        v[k] = detail::central_difference_velocity(step_new, step_old, half_inv_dt);
         xp[k] = x_now;
         x[k] = x_new;
         checksum += x_new;

@@ -289,9 +289,15 @@ void load_nodes(int n, const double* __restrict px, const double* __restrict pp,
 // such rounding into the next steps' velocity (u_t - u_{t-dt}) / dt, so that over N steps they
 // grow like N^2 eps |u|: at 4e4 steps of a 1 m cloth they were the whole error
 // (test_integrators.cpp, CentralDifference.RoundingDoesNotGrowWithTheStepCount).
+// An explicit fused multiply-add: a contractible a + b c would be fused or not as each caller's
+// loop is compiled, and the paths and thread counts must give the same bits.
 inline double central_difference_increment(double accel, double step_old, double prev_factor,
                                            double inv_denominator) {
-  return (accel + prev_factor * step_old) * inv_denominator;
+  return std::fma(prev_factor, step_old, accel) * inv_denominator;
+}
+// v_{t+dt} = (3 u_{t+dt} - 4 u_t + u_{t-dt}) / (2 dt) from the two displacements, fused as above.
+inline double central_difference_velocity(double step_new, double step_old, double half_inv_dt) {
+  return std::fma(3.0, step_new, -step_old) * half_inv_dt;
 }
 
 // Eq. 11 over n degrees of freedom, with accel[e] = dt^2 (g + f / m) [m]:
@@ -312,7 +318,7 @@ int central_difference_update(int n, const double* __restrict accel, double* __r
     const double step_new = central_difference_increment(accel[e], step_old, prev_factor,
                                                          inv_denominator);
     const double x_new = x_now + step_new;
-    if constexpr (kWriteV) pv[e] = (3.0 * step_new - step_old) * half_inv_dt;
+    if constexpr (kWriteV) pv[e] = central_difference_velocity(step_new, step_old, half_inv_dt);
     pp[e] = x_now;
     px[e] = x_new;
     // |x| <= max is false for NaN and infinity: an AND reduction that vectorises.
