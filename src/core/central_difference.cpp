@@ -6,7 +6,6 @@
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/grid_kernel.h"
 #include "mass_spring_sim/core/lattice_kernel.h"
-#include "mass_spring_sim/core/spring_row.h"
 #include "mass_spring_sim/core/thread_choice.h"
 
 namespace mass_spring_sim {
@@ -56,13 +55,8 @@ bool central_difference_step(const Model& model, const Springs& active_springs,
         const int k = 3 * n + c;
         const double x_now = x[k];
         const double x_old = xp[k];
-        // Eq. 11 as the step's displacement (spring_row.h, central_difference_increment).
-        const double step_old = x_now - x_old;
-        const double step_new =
-            detail::central_difference_increment(dt2 * a[c], step_old, prev_factor,
-                                                 inv_denominator);
-        const double x_new = x_now + step_new;
-        v[k] = detail::central_difference_velocity(step_new, step_old, half_inv_dt);
+        const double x_new = (dt2 * a[c] + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
+        v[k] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
         xp[k] = x_now;
         x[k] = x_new;
         checksum += x_new;

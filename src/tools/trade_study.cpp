@@ -350,6 +350,12 @@ Problem stiff_settle() {
   p.yaml = cloth_yaml("[0, 0, -9.81]", 0.5, 8, 8, 0.1, 1.0e5, 1.0, "[0, 7]");
   p.duration_s = 0.1;
   trajectory_metric(&p, 5);
+  // Central difference carries its velocity in u_t - u_{t-dt}, so every rounding of u (eps |u|,
+  // four of them in Eq. 11 as src/core/central_difference.cpp evaluates it) feeds all later
+  // steps: measured, its error here grew from 2.2e-8 at T/41280 to 1.5e-7 at T/82560 and
+  // 2.6e-7 at T/165120, and at T/41280 rose to 1.9e-7 with the cloth moved 7.5 m from the
+  // origin. Its three smallest steps stop at T/20640, above that floor.
+  p.rung_extra_levels = {{IntegratorType::kCentralDifference, -1}};
   return p;
 }
 

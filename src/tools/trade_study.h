@@ -93,8 +93,9 @@ struct Problem {
   // motion is near the top frequency, far below the critical step; on a stiff cloth dragged
   // slowly it is at many critical steps.
   int implicit_extra_levels = 0;
-  // Extra halvings for single rungs, on top of the above (a first-order explicit method whose
-  // error is not yet asymptotic at its own three smallest steps).
+  // Extra halvings for single rungs, on top of the above (negative: fewer): a first-order method
+  // not yet asymptotic at its three smallest steps, or one whose smallest steps reach a floor of
+  // rounding, not of its discretisation.
   std::vector<std::pair<IntegratorType, int>> rung_extra_levels;
   // False: the unconditionally stable rungs' orders are not checked on this problem (the reason
   // in implicit_order_note): their error at every affordable step is the damping of stiff modes

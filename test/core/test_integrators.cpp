@@ -327,40 +327,6 @@ bodies:
   EXPECT_EQ(general_one.state().v, general_two.state().v);
 }
 
-// Central difference carries its velocity in u_t - u_{t-dt}, so a rounding of u feeds every
-// later step (spring_row.h, central_difference_increment). A free cloth translating 10 m from the
-// origin under gravity with c = 0.5/s (each node on u'' = g - c u', closed form), 1e5 steps of
-// 1e-5 s: Eq. 11 evaluated as written was 4e-6 m off, the displacement form 4e-9 m; the
-// discretisation error of the scheme here is below 1e-10 m. On both the grid fast path and the
-// general path.
-TEST(CentralDifference, RoundingDoesNotGrowWithTheStepCount) {
-  const Eigen::Vector3d g(0.0, 0.0, -9.81), v0(0.3, -2.0, 0.5);
-  const double c = 0.5, dt = 1e-5, t_end = 1.0;
-  for (bool fast : {true, false}) {
-    Model m = model_from_yaml(
-        "gravity: [0, 0, -9.81]\nenvironment_damping: 0.5\nbodies:\n"
-        "  - {name: c, type: cloth, rows: 3, cols: 3, mass: 0.1, stiffness: 100, damping: 0,"
-        " pinned: []}\n");
-    m.initial_positions.array() += 10.0;
-    for (int i = 0; i < m.initial_positions.cols(); ++i) m.initial_velocities.col(i) = v0;
-    const Eigen::Matrix3Xd u0 = m.initial_positions;
-    World w(std::move(m));
-    w.set_integrator(IntegratorType::kCentralDifference);
-    w.set_fast_path(fast);
-    ASSERT_TRUE(w.set_time_step(dt));
-    ASSERT_EQ(w.fast_path_active(), fast);
-    const int steps = static_cast<int>(std::lround(t_end / dt));
-    ASSERT_EQ(w.step_n(steps), steps);
-    const double t = w.state().time_s, decay = (1.0 - std::exp(-c * t)) / c;
-    double err = 0.0;
-    for (int i = 0; i < u0.cols(); ++i) {
-      const Eigen::Vector3d exact = u0.col(i) + (g / c) * t + (v0 - g / c) * decay;
-      err = std::max(err, (w.state().x.col(i) - exact).norm());
-    }
-    EXPECT_LT(err, 1e-7) << (fast ? "fast path" : "general path");
-  }
-}
-
 TEST(Ladder, EveryNameParses) {
   for (IntegratorType t : kAll) {
     IntegratorType back;

@@ -281,31 +281,12 @@ void load_nodes(int n, const double* __restrict px, const double* __restrict pp,
   }
 }
 
-// The displacement of one step of Eq. 11, u_{t+dt} - u_t, from the last one, u_t - u_{t-dt}:
-//   u_{t+dt} - u_t = [dt^2 (g + f / m) + (1 - c dt/2) (u_t - u_{t-dt})] / (1 + c dt/2),
-// Eq. 11 rearranged. Evaluated this way, u_{t+dt} = u_t + (this) is the one rounding of order
-// eps |u| per step; the form of Eq. 11 as written rounds four terms of size |u| (2 u_t, the
-// product with u_{t-dt}, their sum, the division), and the two-step recurrence carries every
-// such rounding into the next steps' velocity (u_t - u_{t-dt}) / dt, so that over N steps they
-// grow like N^2 eps |u|: at 4e4 steps of a 1 m cloth they were the whole error
-// (test_integrators.cpp, CentralDifference.RoundingDoesNotGrowWithTheStepCount).
-// An explicit fused multiply-add: a contractible a + b c would be fused or not as each caller's
-// loop is compiled, and the paths and thread counts must give the same bits.
-inline double central_difference_increment(double accel, double step_old, double prev_factor,
-                                           double inv_denominator) {
-  return std::fma(prev_factor, step_old, accel) * inv_denominator;
-}
-// v_{t+dt} = (3 u_{t+dt} - 4 u_t + u_{t-dt}) / (2 dt) from the two displacements, fused as above.
-inline double central_difference_velocity(double step_new, double step_old, double half_inv_dt) {
-  return std::fma(3.0, step_new, -step_old) * half_inv_dt;
-}
-
 // Eq. 11 over n degrees of freedom, with accel[e] = dt^2 (g + f / m) [m]:
 //   u_{t+dt} = [dt^2 (g + f / m) + 2 u_t - (1 - c dt/2) u_{t-dt}] / (1 + c dt/2),
 // then x_prev <- u_t, x <- u_{t+dt} and, with kWriteV, v_{t+dt} = (3 u_{t+dt} - 4 u_t +
 // u_{t-dt}) / (2 dt) (prev_factor = 1 - c dt/2, inv_denominator = 1 / (1 + c dt/2),
 // half_inv_dt = 1 / (2 dt)). One flat, unit-stride loop. Returns 0 if some u_{t+dt} is not
-// finite, else 1. See central_difference_increment for the form it is evaluated in.
+// finite, else 1.
 template <bool kWriteV>
 int central_difference_update(int n, const double* __restrict accel, double* __restrict px,
                               double* __restrict pp, double* __restrict pv, double prev_factor,
@@ -314,11 +295,8 @@ int central_difference_update(int n, const double* __restrict accel, double* __r
   for (int e = 0; e < n; ++e) {
     const double x_now = px[e];
     const double x_old = pp[e];
-    const double step_old = x_now - x_old;
-    const double step_new = central_difference_increment(accel[e], step_old, prev_factor,
-                                                         inv_denominator);
-    const double x_new = x_now + step_new;
-    if constexpr (kWriteV) pv[e] = central_difference_velocity(step_new, step_old, half_inv_dt);
+    const double x_new = (accel[e] + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
+    if constexpr (kWriteV) pv[e] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
     pp[e] = x_now;
     px[e] = x_new;
     // |x| <= max is false for NaN and infinity: an AND reduction that vectorises.
