@@ -66,7 +66,8 @@ int main(int argc, char** argv) {
     } else if (a == "--out" && k + 1 < argc) {
       out_path = argv[++k];
     } else {
-      std::fprintf(stderr, "usage: mss_vbd_convergence [--n N] [--preroll S] [--steps N] [--swing S] [--implicit] [--out F]\n");
+      std::fprintf(stderr, "usage: mss_vbd_convergence [--n N] [--preroll S] [--steps N] "
+                           "[--swing S] [--implicit] [--out F]\n");
       return 2;
     }
   }
@@ -155,7 +156,8 @@ int main(int argc, char** argv) {
                                                    : mss::IntegratorType::kVertexBlockDescent;
       const Swing s = run(type, factor * dt_cr, std::max(1, sweeps));
       double dz = 0.0;
-      for (std::size_t k = 0; k < s.t.size(); ++k) dz = std::max(dz, std::abs(s.z[k] - z_ref(s.t[k])));
+      for (std::size_t k = 0; k < s.t.size(); ++k)
+        dz = std::max(dz, std::abs(s.z[k] - z_ref(s.t[k])));
       const std::string name = mss::integrator_name(type);
       const std::string blown =
           s.unstable_at_s < 0 ? "" : "at " + std::to_string(s.unstable_at_s) + " s: " + s.reason;

@@ -69,8 +69,9 @@ void assemble(const World& w, const Setup& su, double h, const Eigen::Matrix3Xd&
     if (!triplets) continue;
     const double geometric = std::max(0.0, 1.0 - sp.rest_length[k] / l);
     const Eigen::Matrix3d ee = e * e.transpose();
-    const Eigen::Matrix3d b = sp.stiffness[k] * (ee + geometric * (Eigen::Matrix3d::Identity() - ee)) +
-                              sp.damping[k] / h * ee;
+    const Eigen::Matrix3d b =
+        sp.stiffness[k] * (ee + geometric * (Eigen::Matrix3d::Identity() - ee)) +
+        sp.damping[k] / h * ee;
     for (int p = 0; p < 3; ++p) {
       for (int q = 0; q < 3; ++q) {
         if (!su.fixed[i]) triplets->emplace_back(3 * i + p, 3 * i + q, b(p, q));
@@ -97,7 +98,8 @@ Eigen::Matrix3Xd start(const World& w, const Setup& su) {
 
 }  // namespace
 
-Eigen::Matrix3Xd backward_euler_residual(const World& world, double h_s, const Eigen::Matrix3Xd& x) {
+Eigen::Matrix3Xd backward_euler_residual(const World& world, double h_s,
+                                         const Eigen::Matrix3Xd& x) {
   const Setup su = setup(world, h_s);
   Eigen::Matrix3Xd f;
   assemble(world, su, h_s, x, &f, nullptr);

@@ -26,7 +26,8 @@ struct BackwardEulerStep {
 };
 
 // -grad G at x on every free node (0 on prescribed ones), 3 x N [N].
-Eigen::Matrix3Xd backward_euler_residual(const World& world, double h_s, const Eigen::Matrix3Xd& x);
+Eigen::Matrix3Xd backward_euler_residual(const World& world, double h_s,
+                                         const Eigen::Matrix3Xd& x);
 
 // One step of h_s from the world's state (not changed), Newton iterations until the largest
 // residual is below tolerance_n or the correction below 1e-14 m (at most 100 iterations).

@@ -105,7 +105,8 @@ TEST(Vbd, StepsAllocateNothing) {
 }
 
 TEST(Vbd, SweepsOutOfRangeAreRefusedWithTheKey) {
-  const std::string rope = "bodies: [{name: r, type: rope, nodes: 3, node_mass: 1, stiffness: 1}]\n";
+  const std::string rope =
+      "bodies: [{name: r, type: rope, nodes: 3, node_mass: 1, stiffness: 1}]\n";
   for (const char* bad : {"0", "1001", "-3"}) {
     EXPECT_EQ(test::scene_error(std::string("vbd_iterations: ") + bad + "\n" + rope),
               std::string("inline.yaml:1: vbd_iterations: must be in 1..1000, got ") + bad);

@@ -143,7 +143,8 @@ class VertexBlockDescent final : public Integrator {
         } else {
           int width = 0;
           for (int l = 0; l < kLanes; ++l)
-            if (lane_node[l] < n) width = std::max(width, start[lane_node[l] + 1] - start[lane_node[l]]);
+            if (lane_node[l] < n)
+              width = std::max(width, start[lane_node[l] + 1] - start[lane_node[l]]);
           for (int e = 0; e < width; ++e) {
             int others[kLanes], lane_spring[kLanes];
             for (int l = 0; l < kLanes; ++l) {
@@ -158,7 +159,8 @@ class VertexBlockDescent final : public Integrator {
         block_start_.push_back(static_cast<int>(entry_offset_.size()));
       }
     }
-    for (Eigen::VectorXd* a : {&px_, &py_, &pz_, &ux_, &uy_, &uz_, &yx_, &yy_, &yz_}) a->setZero(n + 1);
+    for (Eigen::VectorXd* a : {&px_, &py_, &pz_, &ux_, &uy_, &uz_, &yx_, &yy_, &yz_})
+      a->setZero(n + 1);
     if (v_prev_.cols() != n) v_prev_ = state.v;
   }
 
