@@ -40,6 +40,10 @@ PY
 }
 
 status=0
+# Left out under the sanitizers, run in Release by test_core only: the trade study's quick form
+# (23 s in Release; over 5 minutes at -O1 with ASan + UBSan) and the 16^3 free cube's modes
+# (54 s in Release, mostly a sparse factorisation), which would push CI past its time budget.
+ASAN_SKIP="TradeStudy.QuickStudyChecksItself:Lumping.FreeCubeLowestFrequencyConvergesAtSecondOrder"
 log="${BUILD}/sanitize_build.log"
 echo "[sanitize] building the core tests with clang, ASan + UBSan (in ${BUILD#"${ROOT}/"})"
 if clang_build "${ROOT}/fuzz" "${BUILD}" RelWithDebInfo "${log}" test_core_asan; then
@@ -52,7 +56,8 @@ if clang_build "${ROOT}/fuzz" "${BUILD}" RelWithDebInfo "${log}" test_core_asan;
   ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1" \
   LSAN_OPTIONS="suppressions=${ROOT}/scripts/lsan.supp:print_suppressions=1" \
   UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
-    "${BUILD}/test_core_asan" --gtest_output="xml:${xml}" > "${run_log}" 2>&1
+    "${BUILD}/test_core_asan" --gtest_output="xml:${xml}" --gtest_filter="-${ASAN_SKIP}" \
+    > "${run_log}" 2>&1
   rc=$?
   grep -E "^\[  (PASSED|FAILED) |^\[ +FAILED +\]|ERROR: |runtime error|SUMMARY" "${run_log}" | head -n 20
   if [ ${rc} -ne 0 ]; then
