@@ -64,10 +64,10 @@ add_library(mass_spring_core
   src/core/integrator.cpp
   src/core/integrators/implicit_euler.cpp
   src/core/integrators/projective_dynamics.cpp
-  src/core/integrators/vertex_block_descent.cpp
   src/core/integrators/rk4.cpp
   src/core/integrators/symplectic_euler.cpp
   src/core/integrators/velocity_verlet.cpp
+  src/core/integrators/vertex_block_descent.cpp
   src/core/lattice_kernel.cpp
   src/core/mesh_io.cpp
   src/core/model.cpp

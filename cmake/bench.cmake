@@ -53,5 +53,5 @@ target_compile_options(mss_vbd_convergence PRIVATE ${MSS_WARNINGS})
 
 # Installed beside the batch runner, so that an installed package can be measured too
 # (rosrun mass_spring_sim mss_bench_step); scripts/bench.sh runs the ones in devel.
-install(TARGETS mss_bench_alloc mss_bench_memory mss_bench_step
+install(TARGETS mss_bench_alloc mss_bench_memory mss_bench_step mss_vbd_convergence
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
