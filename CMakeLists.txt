@@ -63,6 +63,7 @@ add_library(mass_spring_core
   src/core/grid_kernel.cpp
   src/core/integrator.cpp
   src/core/integrators/implicit_euler.cpp
+  src/core/integrators/multigrid.cpp
   src/core/integrators/projective_dynamics.cpp
   src/core/integrators/rk4.cpp
   src/core/integrators/symplectic_euler.cpp
@@ -135,7 +136,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/main.cpp)
   if(TARGET test_core)
     target_link_libraries(test_core mass_spring_core mass_spring_trade_study)
-    target_include_directories(test_core PRIVATE src/tools)
+    target_include_directories(test_core PRIVATE src/tools src/core/integrators)
     target_compile_options(test_core PRIVATE ${MSS_WARNINGS})
     target_compile_definitions(test_core PRIVATE
       MSS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -127,17 +127,18 @@ const std::vector<mss::IntegratorType> kLadder = {
 const std::vector<int> kLadderClothSizes = {32, 64, 128};
 
 // The large-step rung on the 128^2 cloth at 10x and 100x the central-difference critical step,
-// with 1, 4 and 10 sweeps a step (mss_vbd_convergence says how close each gets to backward
-// Euler): ours_vbd_<sweeps>sw/cloth128_<factor>x.
-const std::vector<int> kVbdSweeps = {1, 4, 10};
+// with 1 to 10 iterations (a multigrid correction and a sweep) a step, and 4 sweeps without the
+// correction (mss_vbd_convergence says how close each gets to backward Euler):
+// ours_vbd_<sweeps>sw/cloth128_<factor>x and ours_vbd_plain_4sw/cloth128_<factor>x.
+const std::vector<int> kVbdSweeps = {1, 2, 3, 4, 10};
 const std::vector<int> kVbdFactors = {10, 100};
-mss::World& vbd_world(int sweeps, int factor) {
-  static std::map<std::pair<int, int>, std::unique_ptr<mss::World>> cache;
-  auto& w = cache[{sweeps, factor}];
+mss::World& vbd_world(int sweeps, int factor, bool multigrid = true) {
+  static std::map<std::tuple<int, int, bool>, std::unique_ptr<mss::World>> cache;
+  auto& w = cache[{sweeps, factor, multigrid}];
   if (!w) {
     w.reset(new mss::World(mss::bench::make_world(
-        "vbd_iterations: " + std::to_string(sweeps) + "\n" +
-        mss::bench::cloth_yaml(cloth_spec(128)))));
+        "vbd_iterations: " + std::to_string(sweeps) + "\nvbd_multigrid: " +
+        (multigrid ? "true" : "false") + "\n" + mss::bench::cloth_yaml(cloth_spec(128)))));
     const double dt_cr = w->critical_time_step_s();
     w->set_integrator(mss::IntegratorType::kVertexBlockDescent);
     if (!w->set_time_step(factor * dt_cr)) std::abort();
@@ -900,6 +901,12 @@ void register_all() {
         bm_world(st, &vbd_world(sweeps, factor));
       })->Unit(benchmark::kMicrosecond);
     }
+  }
+  for (int factor : kVbdFactors) {
+    const std::string name = "ours_vbd_plain_4sw/cloth128_" + std::to_string(factor) + "x";
+    benchmark::RegisterBenchmark(name.c_str(), [factor](benchmark::State& st) {
+      bm_world(st, &vbd_world(4, factor, false));
+    })->Unit(benchmark::kMicrosecond);
   }
   for (int n : kBulletSizes) {
     for (BulletMode mode : {BulletMode::kDeformableExplicit, BulletMode::kDeformableImplicit,

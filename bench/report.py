@@ -370,14 +370,15 @@ def main():
               "cloths and the lattice fast path on the cubes; the cubes on the general "
               "double-precision path, in the same run:\n")
     md.append("### The large-step rung on the 128^2 cloth\n")
-    md.append("vbd at 10x and 100x the central-difference critical step, by sweeps per step, against "
+    md.append("vbd at 10x and 100x the central-difference critical step, by iterations (a multigrid "
+              "correction and a sweep) per step, against "
               "central difference at its automatic step in the same run (ns per spring-step; "
               "simulated seconds per CPU second = dt / (ns x springs); how close each sweep count "
-              "gets to backward Euler: docs/trade_study.md):\n")
+              "gets to backward Euler: docs/large_step.md):\n")
     md.append("| sweeps | 10x: ns | 10x: sim s per CPU s | 100x: ns | 100x: sim s per CPU s |")
     md.append("|---|---|---|---|---|")
     cd128 = runs.get("ours_cd/cloth128")
-    for sweeps in [1, 4, 10]:
+    for sweeps in [1, 2, 3, 4, 10, "plain_4"]:
         cells = []
         for factor in [10, 100]:
             b = runs.get(f"ours_vbd_{sweeps}sw/cloth128_{factor}x")
@@ -386,7 +387,8 @@ def main():
                 continue
             rate = b["dt_s"] / (b["ns_per_spring_step"] * 1e-9 * b["springs"])
             cells += [fmt(b["ns_per_spring_step"]), fmt(rate)]
-        md.append(f"| {sweeps} | " + " | ".join(cells) + " |")
+        label = "4, sweeps alone" if sweeps == "plain_4" else str(sweeps)
+        md.append(f"| {label} | " + " | ".join(cells) + " |")
     if cd128:
         rate = cd128["dt_s"] / (cd128["ns_per_spring_step"] * 1e-9 * cd128["springs"])
         md.append(f"| central difference | {fmt(cd128['ns_per_spring_step'])} ns at dt "

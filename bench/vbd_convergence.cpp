@@ -28,16 +28,17 @@ namespace mss = mass_spring_sim;
 
 namespace {
 
-std::string scene(int n, int sweeps) {
+std::string scene(int n, int sweeps, bool multigrid = true) {
   mss::bench::ClothSpec s;
   s.rows = n;
   s.cols = n;
-  return "vbd_iterations: " + std::to_string(sweeps) + "\n" + mss::bench::cloth_yaml(s);
+  return "vbd_iterations: " + std::to_string(sweeps) + "\nvbd_multigrid: " +
+         (multigrid ? "true" : "false") + "\n" + mss::bench::cloth_yaml(s);
 }
 
 // The cloth after `preroll_s` of central difference at its automatic step, switched to vbd at h.
-mss::World rolled(int n, int sweeps, double preroll_s, double h) {
-  mss::World w = mss::bench::make_world(scene(n, sweeps));
+mss::World rolled(int n, int sweeps, bool multigrid, double preroll_s, double h) {
+  mss::World w = mss::bench::make_world(scene(n, sweeps, multigrid));
   w.step_n(static_cast<int>(std::lround(preroll_s / w.time_step_s())));
   w.set_integrator(mss::IntegratorType::kVertexBlockDescent);
   if (!w.set_time_step(h)) std::abort();
@@ -49,7 +50,8 @@ mss::World rolled(int n, int sweeps, double preroll_s, double h) {
 int main(int argc, char** argv) {
   int n = 128, steps = 50;
   double preroll_s = 0.05, swing_s = 1.0;
-  bool implicit = false;
+  bool implicit = false, plain = true;
+  std::vector<int> swing_sweeps{0, 1, 4, 16, 64};
   std::string out_path = "vbd_convergence.csv";
   for (int k = 1; k < argc; ++k) {
     const std::string a = argv[k];
@@ -57,12 +59,22 @@ int main(int argc, char** argv) {
       n = std::atoi(argv[++k]);
     } else if (a == "--preroll" && k + 1 < argc) {
       preroll_s = std::atof(argv[++k]);
+    } else if (a == "--no_plain") {
+      plain = false;
     } else if (a == "--implicit") {
       implicit = true;
     } else if (a == "--swing" && k + 1 < argc) {
       swing_s = std::atof(argv[++k]);
     } else if (a == "--steps" && k + 1 < argc) {
       steps = std::atoi(argv[++k]);
+    } else if (a == "--swing_sweeps" && k + 1 < argc) {
+      swing_sweeps.clear();
+      for (const char* c = argv[++k]; *c != 0;) {
+        char* end = nullptr;
+        swing_sweeps.push_back(static_cast<int>(std::strtol(c, &end, 10)));
+        c = *end == ',' ? end + 1 : end;
+        if (end == c && *c != 0) break;
+      }
     } else if (a == "--out" && k + 1 < argc) {
       out_path = argv[++k];
     } else {
@@ -73,20 +85,23 @@ int main(int argc, char** argv) {
   }
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress, line by line
   std::ofstream csv(out_path);
-  csv << "n,dt_over_dt_cr,dt,sweeps,distance_m,residual_n,ns_per_spring_step,oracle_error_m\n";
+  csv << "n,dt_over_dt_cr,dt,sweeps,multigrid,distance_m,residual_n,ns_per_spring_step,oracle_error_m\n";
   const double dt_cr = mss::bench::make_world(scene(n, 1)).critical_time_step_s();
   for (double factor : {10.0, 100.0}) {
+    if (steps <= 0) break;  // the swing only
     const double h = factor * dt_cr;
-    mss::World base = rolled(n, 1, preroll_s, h);
+    mss::World base = rolled(n, 1, false, preroll_s, h);
     const auto oracle = mss::tools::backward_euler_step(base, h);
     const double springs = static_cast<double>(base.active_springs().size());
     std::printf("n = %d, h = %.3g s (%g x dt_cr): oracle %d Newton iterations, residual %.2g N, "
                 "error < %.2g m\n", n, h, factor, oracle.newton_iterations, oracle.residual_n,
                 oracle.last_correction_m);
-    std::printf("%7s %12s %12s %14s\n", "sweeps", "distance m", "residual N", "ns/spring-step");
-    for (int sweeps : {1, 2, 4, 8, 16, 32, 64, 128, 256}) {
+    std::printf("%7s %9s %12s %12s %14s\n", "sweeps", "multigrid", "distance m", "residual N",
+                "ns/spring-step");
+    for (int sweeps : {1, 2, 4, 8, 16, 32, 64, 128, 256})
+    for (bool multigrid : {false, true}) {
       if (sweeps > 16 && steps > 5) continue;  // long: the cost per sweep is known by then
-      mss::World w = rolled(n, sweeps, preroll_s, h);
+      mss::World w = rolled(n, sweeps, multigrid, preroll_s, h);
       if (!w.step()) std::abort();
       const double distance = (w.state().x - oracle.x).colwise().norm().maxCoeff();
       // The residual of vbd's answer, from the same start (base has not stepped).
@@ -96,9 +111,10 @@ int main(int argc, char** argv) {
       w.step_n(steps);
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const double ns = s / (steps * springs) * 1e9;
-      std::printf("%7d %12.3g %12.3g %14.1f\n", sweeps, distance, residual, ns);
-      csv << n << "," << factor << "," << h << "," << sweeps << "," << distance << "," << residual
-          << "," << ns << "," << oracle.last_correction_m << "\n";
+      std::printf("%7d %9s %12.3g %12.3g %14.1f\n", sweeps, multigrid ? "yes" : "no", distance,
+                  residual, ns);
+      csv << n << "," << factor << "," << h << "," << sweeps << "," << multigrid << ","
+          << distance << "," << residual << "," << ns << "," << oracle.last_correction_m << "\n";
     }
   }
   if (swing_s <= 0.0) return 0;
@@ -109,8 +125,8 @@ int main(int argc, char** argv) {
     double unstable_at_s = -1.0;  // when World's blow-up monitor rolled the run back, or -1
     std::string reason;
   };
-  auto run = [&](mss::IntegratorType type, double h, int sweeps) {
-    mss::World w = mss::bench::make_world(scene(n, sweeps));
+  auto run = [&](mss::IntegratorType type, double h, int sweeps, bool multigrid) {
+    mss::World w = mss::bench::make_world(scene(n, sweeps, multigrid));
     if (type != mss::IntegratorType::kCentralDifference) {
       w.set_integrator(type);
       if (!w.set_time_step(h)) std::abort();
@@ -133,7 +149,7 @@ int main(int argc, char** argv) {
     while (k + 1 < s.z.size() && s.z[k + 1] <= s.z[k]) ++k;
     return s.t[k];
   };
-  const Swing ref = run(mss::IntegratorType::kCentralDifference, 0.0, 1);
+  const Swing ref = run(mss::IntegratorType::kCentralDifference, 0.0, 1, false);
   auto z_ref = [&](double t) {
     const auto it = std::lower_bound(ref.t.begin(), ref.t.end(), t);
     if (it == ref.t.begin()) return ref.z.front();
@@ -144,26 +160,30 @@ int main(int argc, char** argv) {
   };
   std::printf("\nswing from flat, %g s: central difference at its automatic step, lowest point at "
               "%.4f s\n", swing_s, lowest(ref));
-  std::printf("%-16s %8s %7s %16s %16s  %s\n", "method", "dt/dt_cr", "sweeps",
+  std::printf("%-16s %8s %7s %9s %16s %16s  %s\n", "method", "dt/dt_cr", "sweeps", "multigrid",
               "max |z - z_ref| m", "lowest point s", "blow-up (rolled back; the run stops there)");
-  csv << "\nswing,method,dt_over_dt_cr,sweeps,max_dz_m,lowest_s,lowest_ref_s,unstable_at_s\n";
-  for (double factor : {10.0, 100.0}) {
-    for (int sweeps : {0, 1, 4, 16, 64}) {  // 0: implicit Euler
+  csv << "\nswing,method,dt_over_dt_cr,sweeps,multigrid,max_dz_m,lowest_s,lowest_ref_s,"
+         "unstable_at_s\n";
+  for (double factor : {10.0, 100.0})
+  for (bool multigrid : {false, true}) {
+    for (int sweeps : swing_sweeps) {  // 0: implicit Euler
+      if ((sweeps == 0 && multigrid) || (sweeps > 0 && !multigrid && !plain)) continue;
       // Implicit Euler, and 16 sweeps and more at 10x, take minutes on the 128^2 cloth; the
       // implicit Euler column is in docs/trade_study.md from a run with --implicit.
       if ((sweeps == 0 && !implicit) || (factor == 10.0 && sweeps >= 16)) continue;
       const mss::IntegratorType type = sweeps == 0 ? mss::IntegratorType::kImplicitEuler
                                                    : mss::IntegratorType::kVertexBlockDescent;
-      const Swing s = run(type, factor * dt_cr, std::max(1, sweeps));
+      const Swing s = run(type, factor * dt_cr, std::max(1, sweeps), multigrid);
       double dz = 0.0;
       for (std::size_t k = 0; k < s.t.size(); ++k)
         dz = std::max(dz, std::abs(s.z[k] - z_ref(s.t[k])));
       const std::string name = mss::integrator_name(type);
       const std::string blown =
           s.unstable_at_s < 0 ? "" : "at " + std::to_string(s.unstable_at_s) + " s: " + s.reason;
-      std::printf("%-16s %8g %7d %16.3g %16.4f  %s\n", name.c_str(), factor, sweeps, dz, lowest(s),
-                  blown.c_str());
-      csv << "swing," << name << "," << factor << "," << sweeps << "," << dz << "," << lowest(s)
+      std::printf("%-16s %8g %7d %9s %16.3g %16.4f  %s\n", name.c_str(), factor, sweeps,
+                  multigrid ? "yes" : "no", dz, lowest(s), blown.c_str());
+      csv << "swing," << name << "," << factor << "," << sweeps << "," << multigrid << "," << dz
+          << "," << lowest(s)
           << "," << lowest(ref) << "," << s.unstable_at_s << "\n";
     }
   }

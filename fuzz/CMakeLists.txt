@@ -70,7 +70,8 @@ file(GLOB MSS_CORE_TESTS ${MSS_ROOT}/test/core/test_*.cpp)
 add_executable(test_core_asan ${MSS_CORE_TESTS} ${MSS_ROOT}/test/core/alloc_counter.cpp
                ${MSS_ROOT}/test/core/main.cpp ${MSS_ROOT}/src/tools/trade_study.cpp
                ${MSS_ROOT}/src/tools/backward_euler.cpp)
-target_include_directories(test_core_asan PRIVATE ${MSS_ROOT}/src/tools)
+target_include_directories(test_core_asan PRIVATE ${MSS_ROOT}/src/tools
+                           ${MSS_ROOT}/src/core/integrators)
 target_link_libraries(test_core_asan mss_core_san GTest::GTest Threads::Threads)
 target_compile_definitions(test_core_asan PRIVATE
   MSS_SOURCE_DIR="${MSS_ROOT}"

@@ -7,7 +7,9 @@
 #
 #   scripts/node_rtf.sh [seconds] [threads]     default 20 s per cloth, 1 thread
 #   MSS_RTF_RUNS="64:central_difference 128:symplectic_euler:2" scripts/node_rtf.sh
-# Each run is rows:integrator[:threads] (threads defaults to the second argument).
+#   MSS_RTF_RUNS="128:vbd:1:0.00347:3" scripts/node_rtf.sh     vbd, 3 iterations, 3.47 ms steps
+# Each run is rows:integrator[:threads[:time_step[:vbd_iterations]]] (threads defaults to the
+# second argument, the time step to auto, vbd's iterations to its default).
 #   MSS_RTF_NODE_ARGS="_marker_springs:=false"   extra arguments for every node (e.g. lighter markers)
 #
 # Needs a built workspace (scripts/setup.sh: .ws) or a sourced one. Uses ROS_MASTER_URI's port
@@ -52,15 +54,17 @@ echo "[node_rtf] scripts/node_rtf.sh $*  (MSS_RTF_RUNS=\"${RUNS}\"${MSS_RTF_NODE
 echo "[node_rtf] commit $(git -C "${ROOT}" rev-parse --short HEAD 2>/dev/null || echo unknown), $(date -u '+%Y-%m-%d %H:%M UTC')"
 echo "[node_rtf] load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 for run in ${RUNS}; do
-  IFS=: read -r n integrator run_threads <<<"${run}"
+  IFS=: read -r n integrator run_threads time_step iterations <<<"${run}"
   run_threads="${run_threads:-${THREADS}}"
+  time_step="${time_step:-auto}"
   scene="${TMP}/cloth${n}.yaml"
   cat >"${scene}" <<YAML
 gravity: [0.0, 0.0, -9.81]
 environment_damping: 0.0
 integrator: ${integrator}
 threads: ${run_threads}
-time_step: auto
+time_step: ${time_step}
+${iterations:+vbd_iterations: ${iterations}}
 bodies:
   - {name: cloth, type: cloth, rows: ${n}, cols: ${n}, size: [1.0, 1.0], origin: [0.0, 0.0, 1.0],
      mass: 0.2, stiffness: 500, damping: 0.05, shear: {stiffness: 500, damping: 0.05},
@@ -74,7 +78,7 @@ YAML
   pids+=("${node_pid}")
   for _ in $(seq 1 100); do rostopic list 2>/dev/null | grep -q /mass_spring_node/state && break; sleep 0.2; done
   "${ROOT}/scripts/node_rtf.py" --node /mass_spring_node --seconds "${SECONDS_PER_RUN}" \
-    --label "cloth ${n}^2, ${integrator}, ${run_threads} thread(s), target RTF 1, markers 30 Hz, state 100 Hz" \
+    --label "cloth ${n}^2, ${integrator}${iterations:+ (${iterations} iterations)}, dt ${time_step}, ${run_threads} thread(s), target RTF 1, markers 30 Hz, state 100 Hz" \
     || { echo "[node_rtf] node log:"; tail -n 20 "${TMP}/node${n}.log"; }
   kill "${node_pid}" 2>/dev/null || true
   wait "${node_pid}" 2>/dev/null || true

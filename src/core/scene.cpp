@@ -367,7 +367,8 @@ class Reader {
     if (!root.IsMap()) fail("scene", root, "expected a map with 'bodies', got " + text(root));
     only_keys(root, "", {"frame_id", "gravity", "environment_damping", "integrator", "time_step",
                          "safety_factor", "time_step_bound", "max_time_step",
-                         "projective_iterations", "vbd_iterations", "threads", "fast_path",
+                         "projective_iterations", "vbd_iterations", "vbd_multigrid", "threads",
+                         "fast_path",
                          "obstacles", "bodies"});
     Settings& s = scene_.settings;
     if (root["frame_id"]) s.frame_id = string(root["frame_id"], "frame_id");
@@ -410,6 +411,7 @@ class Reader {
     if (root["vbd_iterations"]) {
       s.vbd_iterations = integer(root["vbd_iterations"], "vbd_iterations");
     }
+    if (root["vbd_multigrid"]) s.vbd_multigrid = boolean(root["vbd_multigrid"], "vbd_multigrid");
     if (root["obstacles"]) {
       const YAML::Node& obs = root["obstacles"];
       if (!obs.IsSequence()) fail("obstacles", obs, "expected a list of obstacles");

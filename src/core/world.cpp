@@ -200,6 +200,7 @@ StepParams World::step_params() const {
   p.gravity_m_per_s2 = model_.settings.gravity_m_per_s2;
   p.projective_iterations = projective_iterations_;
   p.vbd_iterations = model_.settings.vbd_iterations;
+  p.vbd_multigrid = model_.settings.vbd_multigrid;
   p.threads = threads_;
   p.spring_damping = spring_damping_;  // cached with the active springs
   p.fast_path = fast_path_enabled_;

@@ -6,16 +6,36 @@
 
 #include <cmath>
 #include <string>
+#include <tuple>
 #include <utility>
 
 #include "alloc_counter.h"
 #include "backward_euler.h"
+#include "multigrid.h"
 #include "test_util.h"
 
 namespace mass_spring_sim {
 namespace {
 
 using test::model_from_yaml;
+
+// The benchmark's kind of cloth (bench/bench_scenes.h: 1 m, 0.2 kg, k = 500 N/m, d = 0.05 N s/m,
+// two corners pinned), n x n nodes, hung for 0.05 s by central difference and switched to vbd
+// at 100 critical steps, with or without the multigrid correction.
+World soft_cloth(int n, int sweeps, bool multigrid, double factor = 100.0) {
+  const std::string last = std::to_string(n - 1);
+  World w(model_from_yaml(
+      "vbd_iterations: " + std::to_string(sweeps) + "\nvbd_multigrid: " +
+      (multigrid ? "true" : "false") + "\nbodies:\n  - {name: c, type: cloth, rows: " +
+      std::to_string(n) + ", cols: " + std::to_string(n) + ", size: [1.0, 1.0], " +
+      "mass: 0.2, stiffness: 500, damping: 0.05, shear: {stiffness: 500, damping: 0.05}, " +
+      "pinned: [0, " + last + "]}\n"));
+  const double dt_cr = w.critical_time_step_s();
+  w.step_n(static_cast<int>(std::lround(0.05 / w.time_step_s())));
+  w.set_integrator(IntegratorType::kVertexBlockDescent);
+  EXPECT_TRUE(w.set_time_step(factor * dt_cr));
+  return w;
+}
 
 // A damped cloth with spring damping on every spring, two pins and environmental damping:
 // every term of the backward-Euler energy. Stiff enough (k = 5e4 N/m) that 100 critical steps
@@ -79,6 +99,88 @@ TEST(Vbd, MoreSweepsGetCloserToTheAnswer) {
   EXPECT_LT(last, 1e-6);
 }
 
+TEST(Vbd, TheMultigridReachesTheStepWhereSweepsAloneStall) {
+  // At 30 and 100 critical steps the sweeps alone stall on the cloth's slow stretching modes (a
+  // sweep moves them by about one node); with the coarse-grid correction before each sweep the
+  // same 40 iterations get orders of magnitude closer to the oracle's step (measured on this
+  // 64^2 cloth: 1.4e-5 m against 5.4e-9 m at 30x, 3.0e-4 m against 2.4e-6 m at 100x;
+  // bench/vbd_convergence.cpp gives the 128^2 cloth's).
+  const int n = 64;
+  for (const auto& [factor, stalls_above, reaches_below] :
+       {std::tuple{30.0, 2e-6, 5e-8}, std::tuple{100.0, 5e-5, 2e-5}}) {
+    World start = soft_cloth(n, 1, false, factor);
+    const tools::BackwardEulerStep oracle =
+        tools::backward_euler_step(start, start.time_step_s());
+    ASSERT_TRUE(oracle.converged) << factor;
+    double distance[2];
+    for (bool multigrid : {false, true}) {
+      World w = soft_cloth(n, 40, multigrid, factor);
+      ASSERT_TRUE(w.step());
+      distance[multigrid] = (w.state().x - oracle.x).colwise().norm().maxCoeff();
+    }
+    EXPECT_GT(distance[0], stalls_above) << factor;
+    EXPECT_LT(distance[1], reaches_below) << factor;
+  }
+}
+
+TEST(Vbd, TheCoarseCorrectionTakesTheSmoothErrorAndLeavesTheRough) {
+  // A = m/h^2 I + L on a 64 x 64 grid with edges and diagonals (k = 500 N/m, m/h^2 = 1 N/m, the
+  // benchmark cloth's ratio at 100 critical steps), one corner eliminated. For a smooth error x
+  // the correction of its residual A x is x to within a few per cent (measured: 1.6 %); of a
+  // rough one (a checkerboard) it gives back a small part (7 %): the rest is the sweeps' work.
+  const int n = 64, nodes = n * n - 1;  // node 0 eliminated
+  std::vector<Eigen::Triplet<double>> t;
+  auto index = [&](int r, int c) { return r * n + c - 1; };
+  for (int q = 0; q < nodes; ++q) t.emplace_back(q, q, 1.0);
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      for (const auto& [dr, dc] : {std::pair{0, 1}, std::pair{1, 0}, std::pair{1, 1},
+                                   std::pair{1, -1}}) {
+        const int r2 = r + dr, c2 = c + dc;
+        if (r2 >= n || c2 < 0 || c2 >= n) continue;
+        const int a = index(r, c), b = index(r2, c2);
+        if (a >= 0) t.emplace_back(a, a, 500.0);
+        if (b >= 0) t.emplace_back(b, b, 500.0);
+        if (a >= 0 && b >= 0) {
+          t.emplace_back(a, b, -500.0);
+          t.emplace_back(b, a, -500.0);
+        }
+      }
+    }
+  }
+  AggregationMultigrid::Sparse a(nodes, nodes);
+  a.setFromTriplets(t.begin(), t.end());
+  AggregationMultigrid mg;
+  mg.build(a);
+  ASSERT_GE(mg.levels(), 3);
+  // Aggregates of about 3 x 3 nodes.
+  EXPECT_GT(mg.size(1), nodes / 12);
+  EXPECT_LT(mg.size(1), nodes / 6);
+  EXPECT_LE(mg.size(mg.levels() - 1), 64);
+  AggregationMultigrid::Rows3 smooth(nodes, 3), rough(nodes, 3), e(nodes, 3);
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      const int q = index(r, c);
+      if (q < 0) continue;
+      const double x = r / (n - 1.0), y = c / (n - 1.0);
+      smooth.row(q) << std::sin(M_PI * x / 2) * y, x * x, std::sin(M_PI * (x + y) / 4);
+      rough.row(q).setConstant((r + c) % 2 == 0 ? 1.0 : -1.0);
+    }
+  }
+  mg.coarse_correction(a * smooth, e);
+  const double smooth_error = (e - smooth).norm() / smooth.norm();
+  EXPECT_LT(smooth_error, 0.05);
+  mg.coarse_correction(a * rough, e);
+  EXPECT_LT(e.norm(), 0.15 * rough.norm());
+  // A zero residual gives no correction, and a correction allocates nothing.
+  mg.coarse_correction(AggregationMultigrid::Rows3::Zero(nodes, 3), e);
+  EXPECT_EQ(e.cwiseAbs().maxCoeff(), 0.0);
+  AggregationMultigrid::Rows3 r = a * smooth;
+  const std::size_t at = test::allocation_count();
+  mg.coarse_correction(r, e);
+  EXPECT_EQ(test::allocation_count() - at, 0u);
+}
+
 TEST(Vbd, PinsGrabsAndCutsAreHonoured) {
   World w(model_from_yaml(cloth(20)));
   w.set_integrator(IntegratorType::kVertexBlockDescent);
@@ -112,6 +214,9 @@ TEST(Vbd, SweepsOutOfRangeAreRefusedWithTheKey) {
               std::string("inline.yaml:1: vbd_iterations: must be in 1..1000, got ") + bad);
   }
   EXPECT_EQ(test::scene_error("vbd_iterations: 1000\n" + rope), "");
+  EXPECT_EQ(test::scene_error("vbd_multigrid: 3\n" + rope),
+            "inline.yaml:1: vbd_multigrid: expected true or false, got '3'");
+  EXPECT_EQ(test::scene_error("vbd_multigrid: false\n" + rope), "");
 }
 
 }  // namespace

@@ -24,6 +24,7 @@ struct StepParams {
   bool spring_damping = false;  // false: no damping term in the force loop at all
   int projective_iterations = 10;
   int vbd_iterations = 10;  // Gauss-Seidel sweeps per step of vbd
+  bool vbd_multigrid = true;  // a multigrid correction before each sweep of vbd
   int threads = 1;  // of the central-difference force pass (results identical on any count)
   bool fast_path = true;  // central difference may take the grid fast path (grid_kernel.h)
 };

@@ -59,6 +59,8 @@ struct Settings {
   int projective_iterations = 10;
   // Gauss-Seidel sweeps per step of vbd (check_vbd_iterations).
   int vbd_iterations = 10;
+  // vbd corrects between its sweeps by a multigrid cycle (src/core/integrators/multigrid.h).
+  bool vbd_multigrid = true;
   // Threads of the central-difference step (results are identical on any count).
   int threads = 1;
   // The central-difference fast path for cloths on a regular grid (grid_kernel.h): chosen at

@@ -20,15 +20,20 @@
 // into blocks or how many lanes a block has.
 // `vbd_iterations` sweeps per step, from the inertial guess x = y. Unconverged the method stays
 // stable (each node's step lowers G) and more dissipative than backward Euler; converged it is
-// backward Euler, first order. The sweeps' convergence slows as the step grows against the
-// body's slow stretching modes: bench/vbd_convergence.cpp and docs/trade_study.md measure it.
-// A step allocates nothing; prepare() lays the blocks out.
+// backward Euler, first order. The sweeps alone converge slower and slower as the step grows
+// against the body's slow stretching modes (a sweep moves them by about one node); with
+// `vbd_multigrid` (the default) each sweep is preceded by a coarse-grid correction of the
+// residual, smoothed-aggregation multigrid on A = M (1/h^2 + c/h) + L(k + d/h) (multigrid.h),
+// which takes those modes: bench/vbd_convergence.cpp and docs/large_step.md measure both.
+// A step allocates nothing; prepare() lays the blocks out and builds the multigrid.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
+#include "multigrid.h"
 
 namespace mass_spring_sim {
 
@@ -39,8 +44,8 @@ class VertexBlockDescent final : public Integrator {
   IntegratorType type() const override { return IntegratorType::kVertexBlockDescent; }
   double stable_omega_dt(double) const override { return std::numeric_limits<double>::infinity(); }
 
-  void prepare(const Model& model, const Springs& springs, const StepParams&, const State& state,
-               StepScratch& scratch) override {
+  void prepare(const Model& model, const Springs& springs, const StepParams& params,
+               const State& state, StepScratch& scratch) override {
     const int n = model.node_count();
     // Each node's springs: entry e of node i joins it to node nbr[e] by spring spring[e].
     std::vector<int> start(n + 1, 0);
@@ -162,6 +167,7 @@ class VertexBlockDescent final : public Integrator {
     for (Eigen::VectorXd* a : {&px_, &py_, &pz_, &ux_, &uy_, &uz_, &yx_, &yy_, &yz_})
       a->setZero(n + 1);
     if (v_prev_.cols() != n) v_prev_ = state.v;
+    prepare_multigrid(model, springs, params, scratch);
   }
 
   // Called when the world switches to vbd or changes the step: no last acceleration yet.
@@ -217,7 +223,10 @@ class VertexBlockDescent final : public Integrator {
       pz_[i] = start.z();
     }
     v_prev_ = s.v;
-    for (int k = 0; k < p.vbd_iterations; ++k) sweep(p, inv_h);
+    for (int k = 0; k < p.vbd_iterations; ++k) {
+      if (multigrid_on_) correct(model, p, inv_h);
+      sweep(p, inv_h);
+    }
     for (int i = 0; i < n; ++i) {
       if (fixed[i]) continue;
       s.x(0, i) = px_[i];
@@ -233,6 +242,149 @@ class VertexBlockDescent final : public Integrator {
 
  private:
   static constexpr int kLanes = 8;
+
+  // The multigrid of A = M (1/h^2 + c/h) + L(k + d/h) over the free nodes (multigrid.h), when the
+  // scene asks for it.
+  void prepare_multigrid(const Model& model, const Springs& springs, const StepParams& p,
+                         const StepScratch& scratch) {
+    multigrid_on_ = p.vbd_multigrid;
+    if (!multigrid_on_) return;
+    const int n = model.node_count();
+    const double h = p.dt_s;
+    compact_.assign(n, -1);
+    free_nodes_.clear();
+    for (int i = 0; i < n; ++i) {
+      if (!scratch.fixed[i]) {
+        compact_[i] = static_cast<int>(free_nodes_.size());
+        free_nodes_.push_back(i);
+      }
+    }
+    const int nf = static_cast<int>(free_nodes_.size());
+    std::vector<Eigen::Triplet<double>> t;
+    t.reserve(nf + 4 * springs.size());
+    for (int q = 0; q < nf; ++q) {
+      const double m = model.mass[free_nodes_[q]];
+      t.emplace_back(q, q, m / (h * h) + p.environment_damping_per_s * m / h);
+    }
+    for (int s = 0; s < springs.size(); ++s) {
+      const int a = compact_[springs.i[s]], b = compact_[springs.j[s]];
+      const double w = springs.stiffness[s] + springs.damping[s] / h;
+      if (a >= 0) t.emplace_back(a, a, w);
+      if (b >= 0) t.emplace_back(b, b, w);
+      if (a >= 0 && b >= 0) {
+        t.emplace_back(a, b, -w);
+        t.emplace_back(b, a, -w);
+      }
+    }
+    AggregationMultigrid::Sparse a(nf, nf);
+    a.setFromTriplets(t.begin(), t.end());
+    // The springs as runs (a + t, a + t + o), t < length, a < a + o: sorted by offset, then by
+    // the lower node; a cloth's springs make one run per row and family, a mesh's mostly short.
+    std::vector<std::array<int, 3>> order;  // offset, lower node, spring
+    order.reserve(springs.size());
+    for (int sp = 0; sp < springs.size(); ++sp) {
+      const int lo = std::min(springs.i[sp], springs.j[sp]);
+      const int hi = std::max(springs.i[sp], springs.j[sp]);
+      order.push_back({hi - lo, lo, sp});
+    }
+    std::sort(order.begin(), order.end());
+    runs_.clear();
+    run_stiffness_.clear();
+    run_rest_length_.clear();
+    run_damping_.clear();
+    for (std::size_t q = 0; q < order.size(); ++q) {
+      const auto [offset, lo, sp] = order[q];
+      Run* last = runs_.empty() ? nullptr : &runs_.back();
+      if (last == nullptr || last->offset != offset || last->first_node + last->length != lo) {
+        runs_.push_back(Run{lo, offset, 0, static_cast<int>(q)});
+        last = &runs_.back();
+      }
+      ++last->length;
+      run_stiffness_.push_back(springs.stiffness[sp]);
+      run_rest_length_.push_back(springs.rest_length[sp]);
+      run_damping_.push_back(springs.damping[sp]);
+    }
+    for (Eigen::VectorXd* r : {&rx_, &ry_, &rz_}) r->setZero(n + 1);
+    if (nf > 0) multigrid_.build(a);
+    residual_.setZero(nf, 3);
+    correction_.setZero(nf, 3);
+    multigrid_on_ = nf > 0 && multigrid_.levels() > 1;
+  }
+
+  // The coarse-grid correction: the residual -dG/dx (as in block()) at every node, restricted to
+  // the free nodes, solved on the coarse levels, prolonged and added. The springs' part runs over
+  // the runs of springs (a + t, a + t + o) laid out by prepare_multigrid: within a run the
+  // forces are computed for kChunk springs at once and added to the a ends, then to the b ends,
+  // so that each loop writes distinct nodes (and vectorises).
+  void correct(const Model& model, const StepParams& p, double inv_h) {
+    const double inv_h2 = inv_h * inv_h, c = p.environment_damping_per_s;
+    const int n = model.node_count();
+    const double* __restrict px = px_.data();
+    const double* __restrict py = py_.data();
+    const double* __restrict pz = pz_.data();
+    const double* __restrict ux = ux_.data();
+    const double* __restrict uy = uy_.data();
+    const double* __restrict uz = uz_.data();
+    double* __restrict rx = rx_.data();
+    double* __restrict ry = ry_.data();
+    double* __restrict rz = rz_.data();
+    const double* __restrict mass = model.mass.data();
+    for (int i = 0; i < n; ++i) {
+      const double a = mass[i] * inv_h2, b = mass[i] * c * inv_h;
+      rx[i] = a * (yx_[i] - px[i]) - b * (px[i] - ux[i]);
+      ry[i] = a * (yy_[i] - py[i]) - b * (py[i] - uy[i]);
+      rz[i] = a * (yz_[i] - pz[i]) - b * (pz[i] - uz[i]);
+    }
+    double fx[kChunk], fy[kChunk], fz[kChunk];
+    for (const Run& run : runs_) {
+      for (int t0 = 0; t0 < run.length; t0 += kChunk) {
+        const int len = std::min(kChunk, run.length - t0);
+        const int a0 = run.first_node + t0, b0 = a0 + run.offset;
+        const double* __restrict kk = &run_stiffness_[run.first_spring + t0];
+        const double* __restrict l0 = &run_rest_length_[run.first_spring + t0];
+        const double* __restrict dd = &run_damping_[run.first_spring + t0];
+        for (int t = 0; t < len; ++t) {
+          const int a = a0 + t, b = b0 + t;
+          const double r0 = px[a] - px[b], r1 = py[a] - py[b], r2 = pz[a] - pz[b];
+          const double l2 =
+              std::max(r0 * r0 + r1 * r1 + r2 * r2, kMinSpringLength * kMinSpringLength);
+          const double inv_l = 1.0 / std::sqrt(l2);
+          const double e0 = r0 * inv_l, e1 = r1 * inv_l, e2 = r2 * inv_l;
+          const double rel = e0 * ((px[a] - ux[a]) - (px[b] - ux[b])) +
+                             e1 * ((py[a] - uy[a]) - (py[b] - uy[b])) +
+                             e2 * ((pz[a] - uz[a]) - (pz[b] - uz[b]));
+          const double along = kk[t] * (l2 * inv_l - l0[t]) + dd[t] * inv_h * rel;
+          fx[t] = along * e0;
+          fy[t] = along * e1;
+          fz[t] = along * e2;
+        }
+        for (int t = 0; t < len; ++t) {
+          rx[a0 + t] -= fx[t];
+          ry[a0 + t] -= fy[t];
+          rz[a0 + t] -= fz[t];
+        }
+        for (int t = 0; t < len; ++t) {
+          rx[b0 + t] += fx[t];
+          ry[b0 + t] += fy[t];
+          rz[b0 + t] += fz[t];
+        }
+      }
+    }
+    const int nf = static_cast<int>(free_nodes_.size());
+    for (int q = 0; q < nf; ++q) {
+      const int i = free_nodes_[q];
+      residual_(q, 0) = rx[i];
+      residual_(q, 1) = ry[i];
+      residual_(q, 2) = rz[i];
+    }
+    multigrid_.coarse_correction(residual_, correction_);
+    for (int q = 0; q < nf; ++q) {
+      const int i = free_nodes_[q];
+      px_[i] += correction_(q, 0);
+      py_[i] += correction_(q, 1);
+      pz_[i] += correction_(q, 2);
+    }
+  }
 
   // One Gauss-Seidel sweep, colour by colour; the kLanes nodes of a block are independent.
   void sweep(const StepParams& p, double inv_h) {
@@ -352,6 +504,19 @@ class VertexBlockDescent final : public Integrator {
   // Shape N + 1 each [m]: positions, u_t, the inertial target.
   Eigen::VectorXd px_, py_, pz_, ux_, uy_, uz_, yx_, yy_, yz_;
   Eigen::Matrix3Xd v_prev_;  // v_{t-h} [m/s], 3 x N: carried from step to step
+  bool multigrid_on_ = false;
+  static constexpr int kChunk = 64;
+  struct Run {  // springs (first_node + t, first_node + t + offset), t < length
+    int first_node, offset, length;
+    int first_spring;  // their parameters at run_*_[first_spring + t]
+  };
+  std::vector<Run> runs_;
+  std::vector<double> run_stiffness_, run_rest_length_, run_damping_;
+  Eigen::VectorXd rx_, ry_, rz_;  // shape N + 1: -dG/dx at every node [N]
+  std::vector<int> compact_;     // shape N: index among the free nodes, or -1
+  std::vector<int> free_nodes_;  // shape N_free
+  AggregationMultigrid multigrid_;
+  AggregationMultigrid::Rows3 residual_, correction_;  // N_free x 3 [N], [m]
 };
 
 }  // namespace
