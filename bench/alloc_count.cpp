@@ -85,7 +85,8 @@ int main(int argc, char** argv) {
   for (IntegratorType type :
        {IntegratorType::kCentralDifference, IntegratorType::kSymplecticEuler,
         IntegratorType::kVelocityVerlet, IntegratorType::kRk4, IntegratorType::kImplicitEuler,
-        IntegratorType::kProjectiveDynamics, IntegratorType::kVertexBlockDescent}) {
+        IntegratorType::kProjectiveDynamics, IntegratorType::kVertexBlockDescent,
+        IntegratorType::kBdf2}) {
     ok = check("cloth64", mass_spring_sim::bench::cloth_yaml(cloth), type, steps) && ok;
     ok = check("cube8", mass_spring_sim::bench::cube_yaml(8), type, steps) && ok;
   }

@@ -123,7 +123,8 @@ mss::World& cube_world(int n, mss::IntegratorType type = mss::IntegratorType::kC
 const std::vector<mss::IntegratorType> kLadder = {
     mss::IntegratorType::kSymplecticEuler, mss::IntegratorType::kVelocityVerlet,
     mss::IntegratorType::kRk4, mss::IntegratorType::kImplicitEuler,
-    mss::IntegratorType::kProjectiveDynamics, mss::IntegratorType::kVertexBlockDescent};
+    mss::IntegratorType::kProjectiveDynamics, mss::IntegratorType::kVertexBlockDescent,
+    mss::IntegratorType::kBdf2};
 const std::vector<int> kLadderClothSizes = {32, 64, 128};
 
 // The large-step rung on the 128^2 cloth at 10x and 100x the central-difference critical step,

@@ -353,12 +353,12 @@ def main():
     md.append("## The integrator ladder (one core)\n")
     md.append("| scene | " + " | ".join(["central_difference", "symplectic_euler", "velocity_verlet",
                                            "rk4", "implicit_euler", "projective_dynamics",
-                                           "vbd"]) + " |")
-    md.append("|---|---|---|---|---|---|---|---|")
+                                           "vbd", "bdf2"]) + " |")
+    md.append("|---|---|---|---|---|---|---|---|---|")
     for scene in ["cloth32", "cloth64", "cloth128", "cube8", "cube16"]:
         cells = []
         for integ in ["cd", "symplectic_euler", "velocity_verlet", "rk4", "implicit_euler",
-                      "projective_dynamics", "vbd"]:
+                      "projective_dynamics", "vbd", "bdf2"]:
             name = f"ours_{integ}/{scene}"
             b = runs.get(name)
             cells.append(f"{fmt(b['ns_per_spring_step'])} ns, dt {b['dt_s'] * 1e6:.3g} us"

@@ -45,12 +45,159 @@ mss::World rolled(int n, int sweeps, bool multigrid, double preroll_s, double h)
   return w;
 }
 
+// The swing period and its amplitude: the cloth released flat swings about its pinned edge
+// (y = 0); the centre of mass's y crosses 0 twice a period. Crossing times are interpolated
+// linearly between steps (at a crossing y'' ~ 0, so the error is third order in the step).
+struct Swing2 {
+  std::vector<double> crossings;   // times of y_c = 0 [s]
+  std::vector<double> amplitudes;  // largest |y_c| between successive crossings [m]
+  double wall_s = 0.0;
+  bool stable = true;
+};
+
+Swing2 swing_run(int n, mss::IntegratorType type, double h, int iterations, double seconds) {
+  mss::World w = mss::bench::make_world(scene(n, iterations));
+  if (type != mss::IntegratorType::kCentralDifference || h > 0.0) {
+    w.set_integrator(type);
+    if (!w.set_time_step(h)) std::abort();
+  }
+  Swing2 s;
+  double y_last = w.body_center_of_mass(0).y(), t_last = 0.0, peak = 0.0;
+  const int count = static_cast<int>(std::lround(seconds / w.time_step_s()));
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < count; ++k) {
+    if (!w.step()) {
+      s.stable = false;
+      break;
+    }
+    const double y = w.body_center_of_mass(0).y(), t = w.state().time_s;
+    peak = std::max(peak, std::abs(y));
+    if ((y < 0.0) != (y_last < 0.0)) {
+      s.crossings.push_back(t_last + (t - t_last) * y_last / (y_last - y));
+      if (s.crossings.size() > 1) s.amplitudes.push_back(peak);
+      peak = 0.0;
+    }
+    y_last = y;
+    t_last = t;
+  }
+  s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return s;
+}
+
+void period_study(int n, double seconds, bool implicit, std::ofstream& csv) {
+  const double dt_cr = mss::bench::make_world(scene(n, 1)).critical_time_step_s();
+  const auto cd = mss::IntegratorType::kCentralDifference;
+  const Swing2 ref = swing_run(n, cd, 0.0, 1, seconds);
+  const Swing2 half = swing_run(n, cd, 0.45 * dt_cr, 1, seconds);
+  auto period = [](const Swing2& s, std::size_t k) {  // the k-th full period
+    return k + 2 < s.crossings.size() ? s.crossings[k + 2] - s.crossings[k] : NAN;
+  };
+  std::printf("\nswing period, released flat, %g s: central difference at 0.9 dt_cr (the "
+              "reference) and at 0.45 dt_cr (its error)\n", seconds);
+  std::printf("reference periods %.5f s, %.5f s; amplitudes %.4f, %.4f m; error of the "
+              "reference %.1e s\n", period(ref, 0), period(ref, 1),
+              ref.amplitudes.size() > 1 ? ref.amplitudes[1] : NAN,
+              ref.amplitudes.size() > 3 ? ref.amplitudes[3] : NAN,
+              std::abs(period(ref, 0) - period(half, 0)));
+  std::printf("%-16s %8s %10s %12s %12s %14s %14s %12s\n", "method", "dt/dt_cr", "iterations",
+              "period 1 %", "period 2 %", "amplitude 1 %", "amplitude 2 %", "sim s/wall s");
+  csv << "\nperiod,method,dt_over_dt_cr,iterations,period1_s,period2_s,period1_ref_s,"
+         "period2_ref_s,amplitude1_m,amplitude2_m,amplitude1_ref_m,amplitude2_ref_m,"
+         "sim_s_per_wall_s\n";
+  struct Config {
+    mss::IntegratorType type;
+    double factor;
+    int iterations;
+  };
+  const auto vbd = mss::IntegratorType::kVertexBlockDescent;
+  const auto bdf2 = mss::IntegratorType::kBdf2;
+  std::vector<Config> configs = {{vbd, 10, 3},   {vbd, 30, 3},   {vbd, 100, 2},
+                                 {vbd, 100, 3},  {vbd, 100, 4},  {vbd, 100, 30},
+                                 {bdf2, 30, 3},  {bdf2, 100, 2}, {bdf2, 100, 3},
+                                 {bdf2, 100, 4}, {bdf2, 100, 30}};
+  if (implicit) configs.push_back({mss::IntegratorType::kImplicitEuler, 100, 1});
+  for (const Config& c : configs) {
+    const Swing2 s = swing_run(n, c.type, c.factor * dt_cr, c.iterations, seconds);
+    auto rel = [](double a, double b) { return 100.0 * (a - b) / b; };
+    auto amp = [](const Swing2& x, std::size_t k) {
+      return k < x.amplitudes.size() ? x.amplitudes[k] : NAN;
+    };
+    // Amplitudes 1 and 3 are the swings after the first and second full period.
+    std::printf("%-16s %8g %10d %12.2f %12.2f %14.2f %14.2f %12.3f%s\n",
+                mss::integrator_name(c.type).c_str(), c.factor, c.iterations,
+                rel(period(s, 0), period(ref, 0)), rel(period(s, 1), period(ref, 1)),
+                rel(amp(s, 1), amp(ref, 1)), rel(amp(s, 3), amp(ref, 3)),
+                seconds / s.wall_s, s.stable ? "" : "  (rolled back)");
+    csv << "period," << mss::integrator_name(c.type) << "," << c.factor << "," << c.iterations
+        << "," << period(s, 0) << "," << period(s, 1) << "," << period(ref, 0) << ","
+        << period(ref, 1) << "," << amp(s, 1) << "," << amp(s, 3) << "," << amp(ref, 1) << ","
+        << amp(ref, 3) << "," << seconds / s.wall_s << "\n";
+  }
+}
+
+// The settled drape: with C = cM (c = 3 / s) the cloth comes to rest; what a method settles to
+// must be the static equilibrium. The cloth released flat folds as it falls, and where it comes
+// to rest can differ between methods (the springs have many equilibria), so each run is judged
+// against the equilibrium nearest to where it settled, reached from
+// there: backward-Euler steps by the Newton oracle, each converged to 1e-10 N, until they stop.
+void drape_study(int n, double seconds, std::ofstream& csv) {
+  const double dt_cr = mss::bench::make_world(scene(n, 1)).critical_time_step_s();
+  std::printf("\nsettled drape after %g s with c = 3/s: distance to the nearest static "
+              "equilibrium (Newton oracle)\n", seconds);
+  std::printf("%-20s %8s %10s %16s %12s %14s\n", "method", "dt/dt_cr", "iterations",
+              "max distance m", "oracle error", "residual N");
+  csv << "\ndrape,method,dt_over_dt_cr,iterations,max_distance_m,oracle_error_m\n";
+  const auto vbd = mss::IntegratorType::kVertexBlockDescent;
+  const auto cd = mss::IntegratorType::kCentralDifference;
+  struct Config {
+    mss::IntegratorType type;
+    double factor;
+    int iterations;
+  };
+  for (const Config& c : {Config{cd, 0.9, 1}, Config{vbd, 10, 3}, Config{vbd, 100, 2},
+                          Config{vbd, 100, 3}}) {
+    mss::World w = mss::bench::make_world(scene(n, c.iterations));
+    if (!w.set_environment_damping(3.0)) std::abort();
+    if (c.type != cd) {
+      w.set_integrator(c.type);
+      if (!w.set_time_step(c.factor * dt_cr)) std::abort();
+    }
+    w.step_n(static_cast<int>(std::lround(seconds / w.time_step_s())));
+    // Backward-Euler steps of 50 ms by the Newton oracle from where the run settled, until a
+    // step moves no node by more than 1e-9 m: the equilibrium nearest to it.
+    const Eigen::Matrix3Xd at_rest = w.state().x;
+    mss::World& settled = w;
+    settled.set_integrator(mss::IntegratorType::kImplicitEuler);
+    if (!settled.set_time_step(0.05)) std::abort();
+    mss::tools::BackwardEulerStep eq;
+    for (int k = 0; k < 400; ++k) {
+      eq = mss::tools::backward_euler_step(settled, 0.05);
+      if (!eq.converged) break;
+      const double moved = (eq.x - settled.state().x).colwise().norm().maxCoeff();
+      mss::WorldState st = settled.world_state();
+      st.state.x = eq.x;
+      st.state.x_prev = eq.x;
+      st.state.v.setZero();
+      if (!settled.set_state(st)) std::abort();
+      if (moved < 1e-9) break;
+    }
+    const double d = (at_rest - eq.x).colwise().norm().maxCoeff();
+    const std::string name = mss::integrator_name(c.type);
+    std::printf("%-20s %8g %10d %16.3g %12.2g %14.2g%s\n", name.c_str(), c.factor,
+                c.iterations, d, eq.last_correction_m, eq.residual_n,
+                eq.converged ? "" : "  (oracle did not converge)");
+    csv << "drape," << name << "," << c.factor << "," << c.iterations << "," << d << ","
+        << eq.last_correction_m << "\n";
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int n = 128, steps = 50;
   double preroll_s = 0.05, swing_s = 1.0;
   bool implicit = false, plain = true;
+  double period_s = 0.0, drape_s = 0.0;
   std::vector<int> swing_sweeps{0, 1, 4, 16, 64};
   std::string out_path = "vbd_convergence.csv";
   for (int k = 1; k < argc; ++k) {
@@ -59,6 +206,10 @@ int main(int argc, char** argv) {
       n = std::atoi(argv[++k]);
     } else if (a == "--preroll" && k + 1 < argc) {
       preroll_s = std::atof(argv[++k]);
+    } else if (a == "--period" && k + 1 < argc) {
+      period_s = std::atof(argv[++k]);
+    } else if (a == "--drape" && k + 1 < argc) {
+      drape_s = std::atof(argv[++k]);
     } else if (a == "--no_plain") {
       plain = false;
     } else if (a == "--implicit") {
@@ -79,7 +230,8 @@ int main(int argc, char** argv) {
       out_path = argv[++k];
     } else {
       std::fprintf(stderr, "usage: mss_vbd_convergence [--n N] [--preroll S] [--steps N] "
-                           "[--swing S] [--implicit] [--out F]\n");
+                           "[--swing S] [--swing_sweeps 1,4] [--no_plain] [--implicit] "
+                           "[--period S] [--drape S] [--out F]\n");
       return 2;
     }
   }
@@ -117,6 +269,8 @@ int main(int argc, char** argv) {
           << distance << "," << residual << "," << ns << "," << oracle.last_correction_m << "\n";
     }
   }
+  if (period_s > 0.0) period_study(n, period_s, implicit, csv);
+  if (drape_s > 0.0) drape_study(n, drape_s, csv);
   if (swing_s <= 0.0) return 0;
   // The swing. A run's z(t) is sampled at its own steps; the reference's, every 1 ms, is
   // interpolated linearly between its steps (dt_cr / 0.9 apart: far below what is judged).

@@ -27,6 +27,7 @@ STYLE = {
     "implicit_euler": ("#9467bd", "v"),
     "projective_dynamics": ("#8c564b", "P"),
     "vbd": ("#e377c2", "X"),
+    "bdf2": ("#7f7f7f", "P"),
 }
 
 

@@ -15,6 +15,7 @@ std::unique_ptr<Integrator> make_rk4();
 std::unique_ptr<Integrator> make_implicit_euler();
 std::unique_ptr<Integrator> make_projective_dynamics();
 std::unique_ptr<Integrator> make_vertex_block_descent();
+std::unique_ptr<Integrator> make_bdf2();  // vertex_block_descent.cpp
 
 std::unique_ptr<Integrator> make_integrator(IntegratorType type) {
   switch (type) {
@@ -25,6 +26,7 @@ std::unique_ptr<Integrator> make_integrator(IntegratorType type) {
     case IntegratorType::kImplicitEuler: return make_implicit_euler();
     case IntegratorType::kProjectiveDynamics: return make_projective_dynamics();
     case IntegratorType::kVertexBlockDescent: return make_vertex_block_descent();
+    case IntegratorType::kBdf2: return make_bdf2();
   }
   return make_central_difference();
 }

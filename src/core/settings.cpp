@@ -20,6 +20,7 @@ constexpr IntegratorName kIntegratorNames[] = {
     {IntegratorType::kImplicitEuler, "implicit_euler"},
     {IntegratorType::kProjectiveDynamics, "projective_dynamics"},
     {IntegratorType::kVertexBlockDescent, "vbd"},
+    {IntegratorType::kBdf2, "bdf2"},
 };
 
 constexpr const char* kBoundNames[] = {"current_configuration", "any_configuration"};

@@ -34,6 +34,7 @@ const std::vector<Rung>& ladder() {
   //   converged backward Euler nor any other scheme of a definite order: none is claimed.
   // - vbd (integrators/vertex_block_descent.cpp): backward Euler by a fixed number of
   //   Gauss-Seidel sweeps of vertex block descent per step, not converged either: none claimed.
+  // - bdf2 (the same file): BDF2 by the same fixed number of iterations: none claimed here.
   // Columns: order, with spring damping, of a period; unit, first factor, levels, quick levels.
   static const std::vector<Rung> kLadder = {
       {IntegratorType::kCentralDifference, 2, 1, 2, false, 0.9, 6, 3,
@@ -49,6 +50,8 @@ const std::vector<Rung>& ladder() {
        "none: fixed local/global iterations, not a converged backward Euler"},
       {IntegratorType::kVertexBlockDescent, 0, 0, 0, true, 16, 8, 3,
        "none: fixed Gauss-Seidel sweeps, not a converged backward Euler"},
+      {IntegratorType::kBdf2, 0, 0, 0, true, 16, 8, 3,
+       "none: fixed sweeps (2 when converged: test_integrators.cpp)"},
   };
   return kLadder;
 }

@@ -20,7 +20,7 @@ using test::model_from_yaml;
 const IntegratorType kAll[] = {IntegratorType::kCentralDifference, IntegratorType::kSymplecticEuler,
                                IntegratorType::kVelocityVerlet,    IntegratorType::kRk4,
                                IntegratorType::kImplicitEuler,     IntegratorType::kProjectiveDynamics,
-                               IntegratorType::kVertexBlockDescent};
+                               IntegratorType::kVertexBlockDescent, IntegratorType::kBdf2};
 
 // Damped oscillator: mass 0.5 kg on a 200 N/m spring to a pin, 5 cm from rest, environmental
 // damping c = 1/s (zeta = 0.025): y = a0 e^{-zeta w t} (cos(wd t) + zeta w / wd sin(wd t)).
@@ -56,7 +56,8 @@ TEST(Ladder, OrdersOfAccuracyOnTheDampedOscillator) {
                           Expect{IntegratorType::kVelocityVerlet, 2}, Expect{IntegratorType::kRk4, 4},
                           Expect{IntegratorType::kImplicitEuler, 1},
                           Expect{IntegratorType::kProjectiveDynamics, 1},
-                          Expect{IntegratorType::kVertexBlockDescent, 1}}) {
+                          Expect{IntegratorType::kVertexBlockDescent, 1},
+                          Expect{IntegratorType::kBdf2, 2}}) {
     const double dt = e.order == 4 ? 4e-3 : 5e-4;
     const double e1 = oscillator_error(e.type, dt);
     const double e2 = oscillator_error(e.type, dt / 2);
@@ -157,7 +158,8 @@ TEST(Ladder, MeasuredStabilityLimitsMatchTheory) {
     const double expected = t == IntegratorType::kRk4 ? 2.0 * std::sqrt(2.0) / omega
                             : (t == IntegratorType::kImplicitEuler ||
                                t == IntegratorType::kProjectiveDynamics ||
-                               t == IntegratorType::kVertexBlockDescent)
+                               t == IntegratorType::kVertexBlockDescent ||
+                               t == IntegratorType::kBdf2)
                                 ? std::numeric_limits<double>::infinity()
                                 : 2.0 / omega;
     EXPECT_EQ(w.critical_time_step_s(), expected) << integrator_name(t);
@@ -224,7 +226,7 @@ bodies:
   - {name: c, type: cloth, rows: 12, cols: 12, mass: 0.1, stiffness: 100000, damping: 0.5,
      shear: {stiffness: 40000}, pinned: [0, 11]})";
   for (IntegratorType t : {IntegratorType::kImplicitEuler, IntegratorType::kProjectiveDynamics,
-                           IntegratorType::kVertexBlockDescent}) {
+                           IntegratorType::kVertexBlockDescent, IntegratorType::kBdf2}) {
     World explicit_world(model_from_yaml(stiff));
     const double dt_cr = explicit_world.critical_time_step_s();
     for (double factor : {10.0, 100.0}) {
@@ -262,7 +264,8 @@ bodies:
      pinned: [0, 9]})"));
   w.step_n(300);
   for (IntegratorType t : {IntegratorType::kRk4, IntegratorType::kProjectiveDynamics,
-                           IntegratorType::kVertexBlockDescent, IntegratorType::kImplicitEuler, IntegratorType::kVelocityVerlet,
+                           IntegratorType::kVertexBlockDescent, IntegratorType::kBdf2,
+                           IntegratorType::kImplicitEuler, IntegratorType::kVelocityVerlet,
                            IntegratorType::kSymplecticEuler, IntegratorType::kCentralDifference}) {
     const Eigen::Matrix3Xd x = w.state().x, v = w.state().v;
     w.set_integrator(t);
@@ -338,7 +341,7 @@ TEST(Ladder, EveryNameParses) {
   EXPECT_FALSE(s.ok);
   EXPECT_NE(s.message.find("unknown integrator 'leapfrog' (expected one of: central_difference, "
                            "symplectic_euler, velocity_verlet, rk4, implicit_euler, "
-                           "projective_dynamics, vbd)"),
+                           "projective_dynamics, vbd, bdf2)"),
             std::string::npos)
       << s.message;
   EXPECT_EQ(w.integrator(), IntegratorType::kCentralDifference);

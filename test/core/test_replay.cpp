@@ -100,7 +100,7 @@ constexpr IntegratorType kAll[] = {
     IntegratorType::kCentralDifference, IntegratorType::kSymplecticEuler,
     IntegratorType::kVelocityVerlet,    IntegratorType::kRk4,
     IntegratorType::kImplicitEuler,     IntegratorType::kProjectiveDynamics,
-    IntegratorType::kVertexBlockDescent};
+    IntegratorType::kVertexBlockDescent, IntegratorType::kBdf2};
 
 TEST(Replay, CommandLogOnAFreshWorldGivesTheSameHash) {
   World live(model_from_yaml(kScene));

@@ -99,6 +99,35 @@ TEST(Vbd, MoreSweepsGetCloserToTheAnswer) {
   EXPECT_LT(last, 1e-6);
 }
 
+TEST(Vbd, ConvergedBdf2IsBackwardEulersStepFromItsOwnStart) {
+  // BDF2's step of h is backward Euler's of 2h/3 from u^ = (4 u_t - u_{t-h}) / 3 with velocity
+  // v^ = (4 v_t - v_{t-h}) / 3 (vertex_block_descent.cpp): the Newton oracle from (u^, v^)
+  // gives it. On the swinging cloth after a first bdf2 step (so that the history is its own).
+  World w = swinging(1000, 10.0);
+  w.set_integrator(IntegratorType::kBdf2);
+  const double h = w.time_step_s();
+  ASSERT_TRUE(w.step());
+  const Eigen::Matrix3Xd u_prev = w.state().x_prev, v_prev = w.world_state().carried.at(0);
+  // Where bdf2 starts from, as a world of its own.
+  World start = swinging(1000, 10.0);
+  WorldState st = w.world_state();
+  st.state.x = (4.0 * w.state().x - u_prev) / 3.0;
+  st.state.v = (4.0 * w.state().v - v_prev) / 3.0;
+  ASSERT_TRUE(start.set_state(st));
+  const tools::BackwardEulerStep oracle = tools::backward_euler_step(start, 2.0 * h / 3.0);
+  ASSERT_TRUE(oracle.converged);
+  ASSERT_TRUE(w.step());
+  EXPECT_GT((w.state().x - w.state().x_prev).colwise().norm().maxCoeff(), 1e-4);
+  // Free nodes only: the oracle holds the prescribed ones at u^, bdf2 at their targets.
+  double distance = 0.0;
+  for (int i = 0; i < w.state().x.cols(); ++i) {
+    if (!w.state().pinned[i]) {
+      distance = std::max(distance, (w.state().x.col(i) - oracle.x.col(i)).norm());
+    }
+  }
+  EXPECT_LT(distance, 1e-9);
+}
+
 TEST(Vbd, TheMultigridReachesTheStepWhereSweepsAloneStall) {
   // At 30 and 100 critical steps the sweeps alone stall on the cloth's slow stretching modes (a
   // sweep moves them by about one node); with the coarse-grid correction before each sweep the

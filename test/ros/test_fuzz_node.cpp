@@ -538,7 +538,7 @@ const std::vector<std::string> kBodies = {"cloth", "cube", "rope"};
 const std::vector<std::string> kFrames = {"world", "cloth", "cube", "no_such_frame"};
 const std::vector<std::string> kIntegrators = {"central_difference", "symplectic_euler",
                                                "velocity_verlet", "rk4", "implicit_euler",
-                                               "projective_dynamics", "vbd"};
+                                               "projective_dynamics", "vbd", "bdf2"};
 
 bool known(const std::vector<std::string>& names, const std::string& s) {
   return std::find(names.begin(), names.end(), s) != names.end();

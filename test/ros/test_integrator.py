@@ -15,7 +15,7 @@ from mass_spring_sim.srv import SetIntegrator, Step  # noqa: E402
 
 N = util.NODE
 METHODS = ('symplectic_euler', 'velocity_verlet', 'rk4', 'implicit_euler', 'projective_dynamics',
-           'vbd', 'central_difference')
+           'vbd', 'bdf2', 'central_difference')
 
 
 class IntegratorTest(unittest.TestCase):

@@ -18,6 +18,7 @@ enum class IntegratorType {
   kImplicitEuler,       // "implicit_euler": linearised backward Euler (Baraff and Witkin 1998)
   kProjectiveDynamics,  // "projective_dynamics": Liu, Bargteil, O'Brien and Kavan (2013)
   kVertexBlockDescent,  // "vbd": backward Euler by vertex block descent (Chen et al. 2024)
+  kBdf2,                // "bdf2": second-order backward differences, solved as vbd is
 };
 
 // Which configuration the automatic time step must be stable for (stability.h).

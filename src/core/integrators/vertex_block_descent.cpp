@@ -26,6 +26,13 @@
 // residual, smoothed-aggregation multigrid on A = M (1/h^2 + c/h) + L(k + d/h) (multigrid.h),
 // which takes those modes: bench/vbd_convergence.cpp and docs/large_step.md measure both.
 // A step allocates nothing; prepare() lays the blocks out and builds the multigrid.
+//
+// The same solver gives `bdf2`, the second-order backward differentiation formula,
+//   (3 u_{t+h} - 4 u_t + u_{t-h}) / (2h) = v_{t+h},  M (3 v_{t+h} - 4 v_t + v_{t-h}) / (2h) = f,
+// which is backward Euler's problem above with the step he = 2h/3 from u^ = (4 u_t - u_{t-h})/3
+// with velocity v^ = (4 v_t - v_{t-h})/3: G with y = u^ + he v^ + he^2 g and u = u^, and then
+// v_{t+h} = (x - u^) / he. Second order (converged), A-stable; it damps the top modes like
+// backward Euler but the slow ones far less (docs/large_step.md measures the swing).
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -41,7 +48,10 @@ namespace {
 
 class VertexBlockDescent final : public Integrator {
  public:
-  IntegratorType type() const override { return IntegratorType::kVertexBlockDescent; }
+  explicit VertexBlockDescent(bool bdf2) : bdf2_(bdf2) {}
+  IntegratorType type() const override {
+    return bdf2_ ? IntegratorType::kBdf2 : IntegratorType::kVertexBlockDescent;
+  }
   double stable_omega_dt(double) const override { return std::numeric_limits<double>::infinity(); }
 
   void prepare(const Model& model, const Springs& springs, const StepParams& params,
@@ -170,10 +180,13 @@ class VertexBlockDescent final : public Integrator {
     prepare_multigrid(model, springs, params, scratch);
   }
 
-  // Called when the world switches to vbd or changes the step: no last acceleration yet.
-  void restart(const Model&, const Springs&, const StepParams&, State& state,
+  // Called when the world switches to the method or changes the step: no last acceleration
+  // yet, and for BDF2 a history of constant velocity, u_{t-h} = u_t - h v_t, v_{t-h} = v_t (the
+  // first step is then first order; the scheme stays second order).
+  void restart(const Model&, const Springs&, const StepParams& p, State& state,
                StepScratch&) override {
     v_prev_ = state.v;
+    if (bdf2_) state.x_prev = state.x - p.dt_s * state.v;
   }
   // v_{t-h}, for the start of the next step's sweeps.
   std::vector<Eigen::Matrix3Xd> carried() const override { return {v_prev_}; }
@@ -184,37 +197,48 @@ class VertexBlockDescent final : public Integrator {
   bool step(const Model& model, const Springs&, const StepParams& p, State& s,
             StepScratch& scratch) override {
     const double h = p.dt_s;
-    const double inv_h = 1.0 / h;
+    // BDF2 is backward Euler's problem with the step 2h/3 from u^ = (4 u_t - u_{t-h}) / 3 with
+    // velocity v^ = (4 v_t - v_{t-h}) / 3 (see the file's head).
+    const double he = bdf2_ ? 2.0 * h / 3.0 : h;
+    const double inv_h = 1.0 / h, inv_he = 1.0 / he;
     const int n = model.node_count();
     const std::vector<std::uint8_t>& fixed = scratch.fixed;
+    // The sweeps work on their own copies, one array per coordinate (and the spare slot n):
+    // positions p, u (u_t; BDF2: u^) and the inertial target y = u + he v + he^2 g. The sweeps
+    // start from u + he v + he^2 a~ with a~ the part of gravity the node's last acceleration
+    // (v_t - v_{t-h}) / h took along it, clamped to [0, 1] of g (the paper's adaptive start): a
+    // node held up by its springs does not start a free fall that few sweeps would not undo.
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d u =
+          bdf2_ ? Eigen::Vector3d((4.0 * s.x.col(i) - s.x_prev.col(i)) / 3.0)
+                : Eigen::Vector3d(s.x.col(i));
+      ux_[i] = u.x();
+      uy_[i] = u.y();
+      uz_[i] = u.z();
+    }
     s.x_prev = s.x;  // u_t
     // Prescribed nodes sit at their targets during the sweeps (cut ones stay where they are).
     for (int i : scratch.fixed_nodes) {
       if (s.alive[i] && (s.pinned[i] || s.grabbed[i])) s.x.col(i) = s.target.col(i);
     }
-    // The sweeps work on their own copies, one array per coordinate (and the spare slot n):
-    // positions p, u_t and the inertial target y = u_t + h v_t + h^2 g. The sweeps start from
-    // u_t + h v_t + h^2 a~ with a~ the part of gravity the node's last acceleration
-    // (v_t - v_{t-h}) / h took along it, clamped to [0, 1] of g (the paper's adaptive start): a
-    // node held up by its springs does not start a free fall that few sweeps would not undo.
     const Eigen::Vector3d g = p.gravity_m_per_s2;
     const double g2 = g.squaredNorm();
     for (int i = 0; i < n; ++i) {
-      ux_[i] = s.x_prev(0, i);
-      uy_[i] = s.x_prev(1, i);
-      uz_[i] = s.x_prev(2, i);
       if (fixed[i]) {
         yx_[i] = px_[i] = s.x(0, i);
         yy_[i] = py_[i] = s.x(1, i);
         yz_[i] = pz_[i] = s.x(2, i);
         continue;
       }
-      const Eigen::Vector3d drift = s.x.col(i) + h * s.v.col(i);
-      const Eigen::Vector3d y = drift + (h * h) * g;
+      const Eigen::Vector3d v =
+          bdf2_ ? Eigen::Vector3d((4.0 * s.v.col(i) - v_prev_.col(i)) / 3.0)
+                : Eigen::Vector3d(s.v.col(i));
+      const Eigen::Vector3d drift = Eigen::Vector3d(ux_[i], uy_[i], uz_[i]) + he * v;
+      const Eigen::Vector3d y = drift + (he * he) * g;
       const double along =
           g2 > 0.0 ? std::clamp((s.v.col(i) - v_prev_.col(i)).dot(g) * inv_h / g2, 0.0, 1.0)
                    : 0.0;
-      const Eigen::Vector3d start = drift + (h * h * along) * g;
+      const Eigen::Vector3d start = drift + (he * he * along) * g;
       yx_[i] = y.x();
       yy_[i] = y.y();
       yz_[i] = y.z();
@@ -224,15 +248,17 @@ class VertexBlockDescent final : public Integrator {
     }
     v_prev_ = s.v;
     for (int k = 0; k < p.vbd_iterations; ++k) {
-      if (multigrid_on_) correct(model, p, inv_h);
-      sweep(p, inv_h);
+      if (multigrid_on_) correct(model, p, inv_he);
+      sweep(p, inv_he);
     }
     for (int i = 0; i < n; ++i) {
       if (fixed[i]) continue;
       s.x(0, i) = px_[i];
       s.x(1, i) = py_[i];
       s.x(2, i) = pz_[i];
-      s.v.col(i) = (s.x.col(i) - s.x_prev.col(i)) * inv_h;
+      s.v(0, i) = (px_[i] - ux_[i]) * inv_he;
+      s.v(1, i) = (py_[i] - uy_[i]) * inv_he;
+      s.v(2, i) = (pz_[i] - uz_[i]) * inv_he;
     }
     apply_prescribed(s, scratch, h);
     s.time_s += h;
@@ -250,7 +276,7 @@ class VertexBlockDescent final : public Integrator {
     multigrid_on_ = p.vbd_multigrid;
     if (!multigrid_on_) return;
     const int n = model.node_count();
-    const double h = p.dt_s;
+    const double h = bdf2_ ? 2.0 * p.dt_s / 3.0 : p.dt_s;  // the step of the energy (step())
     compact_.assign(n, -1);
     free_nodes_.clear();
     for (int i = 0; i < n; ++i) {
@@ -504,6 +530,7 @@ class VertexBlockDescent final : public Integrator {
   // Shape N + 1 each [m]: positions, u_t, the inertial target.
   Eigen::VectorXd px_, py_, pz_, ux_, uy_, uz_, yx_, yy_, yz_;
   Eigen::Matrix3Xd v_prev_;  // v_{t-h} [m/s], 3 x N: carried from step to step
+  const bool bdf2_;          // BDF2 rather than backward Euler
   bool multigrid_on_ = false;
   static constexpr int kChunk = 64;
   struct Run {  // springs (first_node + t, first_node + t + offset), t < length
@@ -522,7 +549,9 @@ class VertexBlockDescent final : public Integrator {
 }  // namespace
 
 std::unique_ptr<Integrator> make_vertex_block_descent() {
-  return std::make_unique<VertexBlockDescent>();
+  return std::make_unique<VertexBlockDescent>(false);
 }
+
+std::unique_ptr<Integrator> make_bdf2() { return std::make_unique<VertexBlockDescent>(true); }
 
 }  // namespace mass_spring_sim
