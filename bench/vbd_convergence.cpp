@@ -8,10 +8,16 @@
 // Then the swing: the cloth released flat for `--swing` s, its centre of mass's height z(t)
 // against central difference at its automatic step (the reference): the largest |z - z_ref|
 // and the time of the first lowest point, for vbd at 10x and 100x and, with --implicit, implicit
-// Euler at 100x (`--swing 0` leaves the swing out).
+// Euler at 100x (`--swing 0` leaves the swing out; `--steps 0` the one-step table).
+// With --period S, --small_period S and --drape S, what a user of a large step looks at, for vbd
+// and bdf2 at several steps and iteration counts: the swing period and amplitude of the cloth
+// released flat and of its first mode pushed from the hanging drape (the periods between
+// crossings of the centre of mass's y, against central difference, whose own error is stated),
+// and the distance of the settled drape from the nearest static equilibrium.
 //
 //   mss_vbd_convergence [--n 128] [--preroll 0.05] [--steps 50] [--swing 1.0] [--implicit]
-//                       [--out vbd.csv]
+//                       [--swing_sweeps 0,1,4,16,64] [--no_plain] [--period S]
+//                       [--small_period S] [--drape S] [--out vbd.csv]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -55,14 +61,17 @@ struct Swing2 {
   bool stable = true;
 };
 
-Swing2 swing_run(int n, mss::IntegratorType type, double h, int iterations, double seconds) {
+// From `start` (null: released flat), crossings of y_c = y0.
+Swing2 swing_run(int n, mss::IntegratorType type, double h, int iterations, double seconds,
+                 const mss::WorldState* start = nullptr, double y0 = 0.0) {
   mss::World w = mss::bench::make_world(scene(n, iterations));
+  if (start != nullptr && !w.set_state(*start)) std::abort();
   if (type != mss::IntegratorType::kCentralDifference || h > 0.0) {
     w.set_integrator(type);
     if (!w.set_time_step(h)) std::abort();
   }
   Swing2 s;
-  double y_last = w.body_center_of_mass(0).y(), t_last = 0.0, peak = 0.0;
+  double y_last = w.body_center_of_mass(0).y() - y0, t_last = w.state().time_s, peak = 0.0;
   const int count = static_cast<int>(std::lround(seconds / w.time_step_s()));
   const auto t0 = std::chrono::steady_clock::now();
   for (int k = 0; k < count; ++k) {
@@ -70,7 +79,7 @@ Swing2 swing_run(int n, mss::IntegratorType type, double h, int iterations, doub
       s.stable = false;
       break;
     }
-    const double y = w.body_center_of_mass(0).y(), t = w.state().time_s;
+    const double y = w.body_center_of_mass(0).y() - y0, t = w.state().time_s;
     peak = std::max(peak, std::abs(y));
     if ((y < 0.0) != (y_last < 0.0)) {
       s.crossings.push_back(t_last + (t - t_last) * y_last / (y_last - y));
@@ -84,24 +93,45 @@ Swing2 swing_run(int n, mss::IntegratorType type, double h, int iterations, doub
   return s;
 }
 
-void period_study(int n, double seconds, bool implicit, std::ofstream& csv) {
+// small: from the hanging drape (5 s with c = 3/s), every free node pushed at 0.1 m/s along y
+// and c = 0: the first swing mode at a small amplitude. Otherwise released flat (a swing of 90
+// degrees that folds the cloth).
+void period_study(int n, double seconds, bool implicit, bool small, std::ofstream& csv) {
   const double dt_cr = mss::bench::make_world(scene(n, 1)).critical_time_step_s();
   const auto cd = mss::IntegratorType::kCentralDifference;
-  const Swing2 ref = swing_run(n, cd, 0.0, 1, seconds);
-  const Swing2 half = swing_run(n, cd, 0.45 * dt_cr, 1, seconds);
+  mss::WorldState pushed;
+  double y0 = 0.0;
+  if (small) {
+    mss::World w = mss::bench::make_world(scene(n, 1));
+    if (!w.set_environment_damping(3.0)) std::abort();
+    w.step_n(static_cast<int>(std::lround(5.0 / w.time_step_s())));
+    y0 = w.body_center_of_mass(0).y();
+    if (!w.set_environment_damping(0.0)) std::abort();
+    pushed = w.world_state();
+    for (int i = 0; i < pushed.state.v.cols(); ++i)
+      if (!pushed.state.pinned[i]) pushed.state.v(1, i) += 0.1;
+    pushed.state.x_prev = pushed.state.x - w.time_step_s() * pushed.state.v;
+  }
+  const mss::WorldState* start = small ? &pushed : nullptr;
+  const Swing2 ref = swing_run(n, cd, 0.0, 1, seconds, start, y0);
+  const Swing2 half = swing_run(n, cd, 0.45 * dt_cr, 1, seconds, start, y0);
   auto period = [](const Swing2& s, std::size_t k) {  // the k-th full period
     return k + 2 < s.crossings.size() ? s.crossings[k + 2] - s.crossings[k] : NAN;
   };
-  std::printf("\nswing period, released flat, %g s: central difference at 0.9 dt_cr (the "
-              "reference) and at 0.45 dt_cr (its error)\n", seconds);
-  std::printf("reference periods %.5f s, %.5f s; amplitudes %.4f, %.4f m; error of the "
-              "reference %.1e s\n", period(ref, 0), period(ref, 1),
-              ref.amplitudes.size() > 1 ? ref.amplitudes[1] : NAN,
-              ref.amplitudes.size() > 3 ? ref.amplitudes[3] : NAN,
-              std::abs(period(ref, 0) - period(half, 0)));
+  auto amp = [](const Swing2& x, std::size_t k) {
+    return k < x.amplitudes.size() ? x.amplitudes[k] : NAN;
+  };
+  std::printf("\nswing period, %s, %g s: central difference at 0.9 dt_cr (the reference) and "
+              "at 0.45 dt_cr (its error)\n",
+              small ? "pushed at 0.1 m/s from the hanging drape" : "released flat", seconds);
+  std::printf("reference periods %.5f s, %.5f s (error %.1e, %.1e s); amplitudes %.4f, %.4f m "
+              "(error %.1e, %.1e m)\n", period(ref, 0), period(ref, 1),
+              std::abs(period(ref, 0) - period(half, 0)),
+              std::abs(period(ref, 1) - period(half, 1)), amp(ref, 1), amp(ref, 3),
+              std::abs(amp(ref, 1) - amp(half, 1)), std::abs(amp(ref, 3) - amp(half, 3)));
   std::printf("%-16s %8s %10s %12s %12s %14s %14s %12s\n", "method", "dt/dt_cr", "iterations",
               "period 1 %", "period 2 %", "amplitude 1 %", "amplitude 2 %", "sim s/wall s");
-  csv << "\nperiod,method,dt_over_dt_cr,iterations,period1_s,period2_s,period1_ref_s,"
+  csv << "\n" << (small ? "small_" : "") << "period,method,dt_over_dt_cr,iterations,period1_s,period2_s,period1_ref_s,"
          "period2_ref_s,amplitude1_m,amplitude2_m,amplitude1_ref_m,amplitude2_ref_m,"
          "sim_s_per_wall_s\n";
   struct Config {
@@ -117,18 +147,15 @@ void period_study(int n, double seconds, bool implicit, std::ofstream& csv) {
                                  {bdf2, 100, 4}, {bdf2, 100, 30}};
   if (implicit) configs.push_back({mss::IntegratorType::kImplicitEuler, 100, 1});
   for (const Config& c : configs) {
-    const Swing2 s = swing_run(n, c.type, c.factor * dt_cr, c.iterations, seconds);
+    const Swing2 s = swing_run(n, c.type, c.factor * dt_cr, c.iterations, seconds, start, y0);
     auto rel = [](double a, double b) { return 100.0 * (a - b) / b; };
-    auto amp = [](const Swing2& x, std::size_t k) {
-      return k < x.amplitudes.size() ? x.amplitudes[k] : NAN;
-    };
     // Amplitudes 1 and 3 are the swings after the first and second full period.
     std::printf("%-16s %8g %10d %12.2f %12.2f %14.2f %14.2f %12.3f%s\n",
                 mss::integrator_name(c.type).c_str(), c.factor, c.iterations,
                 rel(period(s, 0), period(ref, 0)), rel(period(s, 1), period(ref, 1)),
                 rel(amp(s, 1), amp(ref, 1)), rel(amp(s, 3), amp(ref, 3)),
                 seconds / s.wall_s, s.stable ? "" : "  (rolled back)");
-    csv << "period," << mss::integrator_name(c.type) << "," << c.factor << "," << c.iterations
+    csv << (small ? "small_" : "") << "period," << mss::integrator_name(c.type) << "," << c.factor << "," << c.iterations
         << "," << period(s, 0) << "," << period(s, 1) << "," << period(ref, 0) << ","
         << period(ref, 1) << "," << amp(s, 1) << "," << amp(s, 3) << "," << amp(ref, 1) << ","
         << amp(ref, 3) << "," << seconds / s.wall_s << "\n";
@@ -197,7 +224,7 @@ int main(int argc, char** argv) {
   int n = 128, steps = 50;
   double preroll_s = 0.05, swing_s = 1.0;
   bool implicit = false, plain = true;
-  double period_s = 0.0, drape_s = 0.0;
+  double period_s = 0.0, small_period_s = 0.0, drape_s = 0.0;
   std::vector<int> swing_sweeps{0, 1, 4, 16, 64};
   std::string out_path = "vbd_convergence.csv";
   for (int k = 1; k < argc; ++k) {
@@ -208,6 +235,8 @@ int main(int argc, char** argv) {
       preroll_s = std::atof(argv[++k]);
     } else if (a == "--period" && k + 1 < argc) {
       period_s = std::atof(argv[++k]);
+    } else if (a == "--small_period" && k + 1 < argc) {
+      small_period_s = std::atof(argv[++k]);
     } else if (a == "--drape" && k + 1 < argc) {
       drape_s = std::atof(argv[++k]);
     } else if (a == "--no_plain") {
@@ -231,7 +260,7 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr, "usage: mss_vbd_convergence [--n N] [--preroll S] [--steps N] "
                            "[--swing S] [--swing_sweeps 1,4] [--no_plain] [--implicit] "
-                           "[--period S] [--drape S] [--out F]\n");
+                           "[--period S] [--small_period S] [--drape S] [--out F]\n");
       return 2;
     }
   }
@@ -269,7 +298,8 @@ int main(int argc, char** argv) {
           << distance << "," << residual << "," << ns << "," << oracle.last_correction_m << "\n";
     }
   }
-  if (period_s > 0.0) period_study(n, period_s, implicit, csv);
+  if (period_s > 0.0) period_study(n, period_s, implicit, false, csv);
+  if (small_period_s > 0.0) period_study(n, small_period_s, implicit, true, csv);
   if (drape_s > 0.0) drape_study(n, drape_s, csv);
   if (swing_s <= 0.0) return 0;
   // The swing. A run's z(t) is sampled at its own steps; the reference's, every 1 ms, is

@@ -85,19 +85,49 @@ class VertexBlockDescent final : public Integrator {
       colour[i] = c;
       colours = std::max(colours, c + 1);
     }
-    // The nodes colour by colour (index order within one), kLanes to a block; prescribed nodes
-    // take their lane with a free flag of 0 (their update is not applied), so that a cloth's
-    // blocks keep their place in the grid. A block whose lanes are nodes i0, i0 + 2, ...,
-    // i0 + 2 (kLanes - 1) and whose springs go to the same offsets o from each lane (a cloth's
-    // row: i0 + o + 2 l, all inside the arrays) is strided: its entries are its offsets, and a
-    // lane without a spring at an offset gets k = 0 there. Any other block lists each lane's
-    // springs entry by entry, padded to its largest count with k = 0 entries on the spare slot
-    // n of the sweep's own arrays, which also pads a colour's last block.
+    // The sweeps' arrays hold the nodes colour by colour (index order within one): node i sits
+    // at slot_[i]. A cloth row's nodes of one colour, every other node, are then consecutive,
+    // and so are their neighbours of each other colour: a block's loads are contiguous.
+    slot_.assign(n, 0);
+    node_of_slot_.assign(n, 0);
+    {
+      int next = 0;
+      for (int c = 0; c < colours; ++c) {
+        for (int i = 0; i < n; ++i) {
+          if (colour[i] != c) continue;
+          slot_[i] = next;
+          node_of_slot_[next++] = i;
+        }
+      }
+    }
+    // The incidence by slot: entry e of slot q joins it to slot nbr[e] by spring spring[e].
+    {
+      std::vector<int> by_start(n + 1, 0), by_nbr(start[n]), by_spring(start[n]);
+      for (int q = 0; q < n; ++q) {
+        const int i = node_of_slot_[q];
+        by_start[q + 1] = by_start[q] + (start[i + 1] - start[i]);
+        for (int e = start[i]; e < start[i + 1]; ++e) {
+          by_nbr[by_start[q] + e - start[i]] = slot_[nbr[e]];
+          by_spring[by_start[q] + e - start[i]] = spring[e];
+        }
+      }
+      start.swap(by_start);
+      nbr.swap(by_nbr);
+      spring.swap(by_spring);
+    }
+    // The slots colour by colour, kLanes to a block; prescribed nodes take their lane with a
+    // free flag of 0 (their update is not applied), so that a cloth's blocks keep their place in
+    // the grid. A block whose lanes are slots q0, q0 + 1, ..., q0 + kLanes - 1 and whose springs
+    // go to the same offsets o from each lane (a cloth's row: q0 + o + l, all inside the arrays)
+    // is contiguous: its entries are its offsets, and a lane without a spring at an offset gets
+    // k = 0 there. Any other block lists each lane's springs entry by entry, padded to its
+    // largest count with k = 0 entries on the spare slot n of the sweep's own arrays, which also
+    // pads a colour's last block.
     dummy_ = n;
     block_node_.clear();
     block_mass_.clear();
     block_free_.clear();
-    block_strided_.clear();
+    block_contiguous_.clear();
     block_start_.assign(1, 0);
     entry_offset_.clear();
     other_.clear();
@@ -117,34 +147,34 @@ class VertexBlockDescent final : public Integrator {
     for (int c = 0; c < colours; ++c) {
       std::vector<int> nodes;
       for (int i = 0; i < n; ++i)
-        if (colour[i] == c) nodes.push_back(i);
+        if (colour[i] == c) nodes.push_back(slot_[i]);
       for (std::size_t b = 0; b < nodes.size(); b += kLanes) {
         int lane_node[kLanes];
-        bool strided = b + kLanes <= nodes.size();
+        bool contiguous = b + kLanes <= nodes.size();
         for (int l = 0; l < kLanes; ++l) {
           const int i = b + l < nodes.size() ? nodes[b + l] : dummy_;
           lane_node[l] = i;
           block_node_.push_back(i);
-          block_mass_.push_back(i < n ? model.mass[i] : 1.0);
-          block_free_.push_back(i < n && !scratch.fixed[i] ? 1.0 : 0.0);
-          if (strided && i != lane_node[0] + 2 * l) strided = false;
+          block_mass_.push_back(i < n ? model.mass[node_of_slot_[i]] : 1.0);
+          block_free_.push_back(i < n && !scratch.fixed[node_of_slot_[i]] ? 1.0 : 0.0);
+          if (contiguous && i != lane_node[0] + l) contiguous = false;
         }
         // The offsets of the lanes' springs, each at most once per lane.
         std::vector<int> offsets;
-        for (int l = 0; strided && l < kLanes; ++l) {
+        for (int l = 0; contiguous && l < kLanes; ++l) {
           std::vector<int> own;
           for (int e = start[lane_node[l]]; e < start[lane_node[l] + 1]; ++e)
             own.push_back(nbr[e] - lane_node[l]);
           std::sort(own.begin(), own.end());
-          if (std::adjacent_find(own.begin(), own.end()) != own.end()) strided = false;
+          if (std::adjacent_find(own.begin(), own.end()) != own.end()) contiguous = false;
           offsets.insert(offsets.end(), own.begin(), own.end());
         }
         std::sort(offsets.begin(), offsets.end());
         offsets.erase(std::unique(offsets.begin(), offsets.end()), offsets.end());
         for (int o : offsets)
-          if (lane_node[0] + o < 0 || lane_node[kLanes - 1] + o >= n) strided = false;
-        block_strided_.push_back(strided ? 1 : 0);
-        if (strided) {
+          if (lane_node[0] + o < 0 || lane_node[kLanes - 1] + o >= n) contiguous = false;
+        block_contiguous_.push_back(contiguous ? 1 : 0);
+        if (contiguous) {
           for (int o : offsets) {
             int others[kLanes], lane_spring[kLanes];
             for (int l = 0; l < kLanes; ++l) {
@@ -181,12 +211,16 @@ class VertexBlockDescent final : public Integrator {
   }
 
   // Called when the world switches to the method or changes the step: no last acceleration
-  // yet, and for BDF2 a history of constant velocity, u_{t-h} = u_t - h v_t, v_{t-h} = v_t (the
-  // first step is then first order; the scheme stays second order).
-  void restart(const Model&, const Springs&, const StepParams& p, State& state,
-               StepScratch&) override {
+  // yet. BDF2 needs u_{t-h} and v_{t-h} to second order (a first-order start would leave the
+  // whole run first order): from the acceleration a_t, u_t - h v_t + h^2/2 a_t and v_t - h a_t.
+  void restart(const Model& model, const Springs& springs, const StepParams& p, State& state,
+               StepScratch& scratch) override {
     v_prev_ = state.v;
-    if (bdf2_) state.x_prev = state.x - p.dt_s * state.v;
+    if (!bdf2_) return;
+    Eigen::Matrix3Xd a(3, state.x.cols());
+    accelerations(model, springs, p, state.x, state.v, scratch, a);
+    state.x_prev = state.x - p.dt_s * state.v + (0.5 * p.dt_s * p.dt_s) * a;
+    v_prev_ = state.v - p.dt_s * a;
   }
   // v_{t-h}, for the start of the next step's sweeps.
   std::vector<Eigen::Matrix3Xd> carried() const override { return {v_prev_}; }
@@ -212,9 +246,10 @@ class VertexBlockDescent final : public Integrator {
       const Eigen::Vector3d u =
           bdf2_ ? Eigen::Vector3d((4.0 * s.x.col(i) - s.x_prev.col(i)) / 3.0)
                 : Eigen::Vector3d(s.x.col(i));
-      ux_[i] = u.x();
-      uy_[i] = u.y();
-      uz_[i] = u.z();
+      const int q = slot_[i];
+      ux_[q] = u.x();
+      uy_[q] = u.y();
+      uz_[q] = u.z();
     }
     s.x_prev = s.x;  // u_t
     // Prescribed nodes sit at their targets during the sweeps (cut ones stay where they are).
@@ -224,27 +259,28 @@ class VertexBlockDescent final : public Integrator {
     const Eigen::Vector3d g = p.gravity_m_per_s2;
     const double g2 = g.squaredNorm();
     for (int i = 0; i < n; ++i) {
+      const int q = slot_[i];
       if (fixed[i]) {
-        yx_[i] = px_[i] = s.x(0, i);
-        yy_[i] = py_[i] = s.x(1, i);
-        yz_[i] = pz_[i] = s.x(2, i);
+        yx_[q] = px_[q] = s.x(0, i);
+        yy_[q] = py_[q] = s.x(1, i);
+        yz_[q] = pz_[q] = s.x(2, i);
         continue;
       }
       const Eigen::Vector3d v =
           bdf2_ ? Eigen::Vector3d((4.0 * s.v.col(i) - v_prev_.col(i)) / 3.0)
                 : Eigen::Vector3d(s.v.col(i));
-      const Eigen::Vector3d drift = Eigen::Vector3d(ux_[i], uy_[i], uz_[i]) + he * v;
+      const Eigen::Vector3d drift = Eigen::Vector3d(ux_[q], uy_[q], uz_[q]) + he * v;
       const Eigen::Vector3d y = drift + (he * he) * g;
       const double along =
           g2 > 0.0 ? std::clamp((s.v.col(i) - v_prev_.col(i)).dot(g) * inv_h / g2, 0.0, 1.0)
                    : 0.0;
       const Eigen::Vector3d start = drift + (he * he * along) * g;
-      yx_[i] = y.x();
-      yy_[i] = y.y();
-      yz_[i] = y.z();
-      px_[i] = start.x();
-      py_[i] = start.y();
-      pz_[i] = start.z();
+      yx_[q] = y.x();
+      yy_[q] = y.y();
+      yz_[q] = y.z();
+      px_[q] = start.x();
+      py_[q] = start.y();
+      pz_[q] = start.z();
     }
     v_prev_ = s.v;
     for (int k = 0; k < p.vbd_iterations; ++k) {
@@ -253,12 +289,13 @@ class VertexBlockDescent final : public Integrator {
     }
     for (int i = 0; i < n; ++i) {
       if (fixed[i]) continue;
-      s.x(0, i) = px_[i];
-      s.x(1, i) = py_[i];
-      s.x(2, i) = pz_[i];
-      s.v(0, i) = (px_[i] - ux_[i]) * inv_he;
-      s.v(1, i) = (py_[i] - uy_[i]) * inv_he;
-      s.v(2, i) = (pz_[i] - uz_[i]) * inv_he;
+      const int q = slot_[i];
+      s.x(0, i) = px_[q];
+      s.x(1, i) = py_[q];
+      s.x(2, i) = pz_[q];
+      s.v(0, i) = (px_[q] - ux_[q]) * inv_he;
+      s.v(1, i) = (py_[q] - uy_[q]) * inv_he;
+      s.v(2, i) = (pz_[q] - uz_[q]) * inv_he;
     }
     apply_prescribed(s, scratch, h);
     s.time_s += h;
@@ -309,8 +346,8 @@ class VertexBlockDescent final : public Integrator {
     std::vector<std::array<int, 3>> order;  // offset, lower node, spring
     order.reserve(springs.size());
     for (int sp = 0; sp < springs.size(); ++sp) {
-      const int lo = std::min(springs.i[sp], springs.j[sp]);
-      const int hi = std::max(springs.i[sp], springs.j[sp]);
+      const int lo = std::min(slot_[springs.i[sp]], slot_[springs.j[sp]]);
+      const int hi = std::max(slot_[springs.i[sp]], slot_[springs.j[sp]]);
       order.push_back({hi - lo, lo, sp});
     }
     std::sort(order.begin(), order.end());
@@ -331,6 +368,10 @@ class VertexBlockDescent final : public Integrator {
       run_damping_.push_back(springs.damping[sp]);
     }
     for (Eigen::VectorXd* r : {&rx_, &ry_, &rz_}) r->setZero(n + 1);
+    mass_slot_.assign(n + 1, 0.0);
+    for (int i = 0; i < n; ++i) mass_slot_[slot_[i]] = model.mass[i];
+    free_slot_.resize(nf);
+    for (int q = 0; q < nf; ++q) free_slot_[q] = slot_[free_nodes_[q]];
     if (nf > 0) multigrid_.build(a);
     residual_.setZero(nf, 3);
     correction_.setZero(nf, 3);
@@ -354,7 +395,7 @@ class VertexBlockDescent final : public Integrator {
     double* __restrict rx = rx_.data();
     double* __restrict ry = ry_.data();
     double* __restrict rz = rz_.data();
-    const double* __restrict mass = model.mass.data();
+    const double* __restrict mass = mass_slot_.data();
     for (int i = 0; i < n; ++i) {
       const double a = mass[i] * inv_h2, b = mass[i] * c * inv_h;
       rx[i] = a * (yx_[i] - px[i]) - b * (px[i] - ux[i]);
@@ -398,14 +439,14 @@ class VertexBlockDescent final : public Integrator {
     }
     const int nf = static_cast<int>(free_nodes_.size());
     for (int q = 0; q < nf; ++q) {
-      const int i = free_nodes_[q];
+      const int i = free_slot_[q];
       residual_(q, 0) = rx[i];
       residual_(q, 1) = ry[i];
       residual_(q, 2) = rz[i];
     }
     multigrid_.coarse_correction(residual_, correction_);
     for (int q = 0; q < nf; ++q) {
-      const int i = free_nodes_[q];
+      const int i = free_slot_[q];
       px_[i] += correction_(q, 0);
       py_[i] += correction_(q, 1);
       pz_[i] += correction_(q, 2);
@@ -416,7 +457,7 @@ class VertexBlockDescent final : public Integrator {
   void sweep(const StepParams& p, double inv_h) {
     const int blocks = static_cast<int>(block_start_.size()) - 1;
     for (int b = 0; b < blocks; ++b) {
-      if (block_strided_[b]) {
+      if (block_contiguous_[b]) {
         block<true>(p, inv_h, b);
       } else {
         block<false>(p, inv_h, b);
@@ -424,9 +465,9 @@ class VertexBlockDescent final : public Integrator {
     }
   }
 
-  // The Newton steps of block b's nodes (Strided: nodes i0 + 2 l, springs to i0 + o + 2 l, so
-  // that the compiler loads them as strided vectors instead of gathering).
-  template <bool Strided>
+  // The Newton steps of block b's nodes (Contiguous: slots i0 + l, springs to i0 + o + l, so
+  // that the compiler loads them as contiguous vectors instead of gathering).
+  template <bool Contiguous>
   void block(const StepParams& p, double inv_h, int b) {
     const double inv_h2 = inv_h * inv_h, c = p.environment_damping_per_s;
     double* __restrict px = px_.data();
@@ -446,7 +487,7 @@ class VertexBlockDescent final : public Integrator {
     double f0[kLanes], f1[kLanes], f2[kLanes];
     double h00[kLanes], h11[kLanes], h22[kLanes], h01[kLanes], h02[kLanes], h12[kLanes];
     for (int l = 0; l < kLanes; ++l) {
-      const int i = Strided ? i0 + 2 * l : node[l];
+      const int i = Contiguous ? i0 + l : node[l];
       xi[l] = px[i];
       yi[l] = py[i];
       zi[l] = pz[i];
@@ -469,7 +510,7 @@ class VertexBlockDescent final : public Integrator {
       const double* __restrict dd = &damping_[e * kLanes];
 #pragma GCC ivdep
       for (int l = 0; l < kLanes; ++l) {
-        const int j = Strided ? i0 + off + 2 * l : o[l];
+        const int j = Contiguous ? i0 + off + l : o[l];
         const double r0 = xi[l] - px[j], r1 = yi[l] - py[j], r2 = zi[l] - pz[j];
         // A spring of no length has no direction: its terms stay finite and k = 0 entries
         // (padding) add exactly nothing.
@@ -510,7 +551,7 @@ class VertexBlockDescent final : public Integrator {
       const double c12 = h01[l] * h02[l] - h00[l] * h12[l];
       const double c22 = h00[l] * h11[l] - h01[l] * h01[l];
       const double scale = free[l] / (h00[l] * c00 + h01[l] * c01 + h02[l] * c02);
-      const int i = Strided ? i0 + 2 * l : node[l];
+      const int i = Contiguous ? i0 + l : node[l];
       px[i] = xi[l] + (c00 * f0[l] + c01 * f1[l] + c02 * f2[l]) * scale;
       py[i] = yi[l] + (c01 * f0[l] + c11 * f1[l] + c12 * f2[l]) * scale;
       pz[i] = zi[l] + (c02 * f0[l] + c12 * f1[l] + c22 * f2[l]) * scale;
@@ -518,12 +559,14 @@ class VertexBlockDescent final : public Integrator {
   }
 
   int dummy_ = 0;                    // the spare slot n of the sweep's arrays
+  std::vector<int> slot_;            // shape N: node i's slot in the sweep's arrays
+  std::vector<int> node_of_slot_;    // shape N: the node at each slot
   std::vector<int> block_node_;      // shape blocks x kLanes: the block's nodes (or dummy_)
   std::vector<double> block_mass_;   // shape blocks x kLanes [kg]
   std::vector<double> block_free_;   // shape blocks x kLanes: 1 free, 0 prescribed or padding
-  std::vector<std::uint8_t> block_strided_;  // shape blocks
+  std::vector<std::uint8_t> block_contiguous_;  // shape blocks
   std::vector<int> block_start_;     // shape blocks + 1: block b's entries [start[b], start[b+1])
-  std::vector<int> entry_offset_;    // shape entries: a strided block's offset o
+  std::vector<int> entry_offset_;    // shape entries: a contiguous block's offset o
   // Per entry and lane (shape entries x kLanes): the other node, k [N/m], l0 [m], d [N s/m].
   std::vector<int> other_;
   std::vector<double> stiffness_, rest_length_, damping_;
@@ -542,6 +585,8 @@ class VertexBlockDescent final : public Integrator {
   Eigen::VectorXd rx_, ry_, rz_;  // shape N + 1: -dG/dx at every node [N]
   std::vector<int> compact_;     // shape N: index among the free nodes, or -1
   std::vector<int> free_nodes_;  // shape N_free
+  std::vector<int> free_slot_;   // shape N_free: their slots
+  std::vector<double> mass_slot_;  // shape N + 1: m by slot [kg]
   AggregationMultigrid multigrid_;
   AggregationMultigrid::Rows3 residual_, correction_;  // N_free x 3 [N], [m]
 };
