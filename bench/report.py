@@ -373,9 +373,9 @@ def main():
     md.append("vbd at 10x and 100x the central-difference critical step, by iterations (a multigrid "
               "correction and a sweep) per step, against "
               "central difference at its automatic step in the same run (ns per spring-step; "
-              "simulated seconds per CPU second = dt / (ns x springs); how close each sweep count "
+              "simulated seconds per CPU second = dt / (ns x springs); how close each count "
               "gets to backward Euler: docs/large_step.md):\n")
-    md.append("| sweeps | 10x: ns | 10x: sim s per CPU s | 100x: ns | 100x: sim s per CPU s |")
+    md.append("| iterations | 10x: ns | 10x: sim s per CPU s | 100x: ns | 100x: sim s per CPU s |")
     md.append("|---|---|---|---|---|")
     cd128 = runs.get("ours_cd/cloth128")
     for sweeps in [1, 2, 3, 4, 10, "plain_4"]:

@@ -210,6 +210,40 @@ TEST(Vbd, TheCoarseCorrectionTakesTheSmoothErrorAndLeavesTheRough) {
   EXPECT_EQ(test::allocation_count() - at, 0u);
 }
 
+TEST(Vbd, ALatticeCoarsensAsACloth) {
+  // A node of a cube lattice has 26 springs: each is a small part of its diagonal, but all of
+  // them are strong connections (strength is relative to the row's largest), so the aggregates
+  // are 3 x 3 x 3 blocks. (Measured against sqrt(a_ii a_jj), none was strong: 729 nodes gave
+  // 645 aggregates and a coarse level of 184 entries a row, 7x the cost of the sweeps.)
+  const int n = 9, nodes = n * n * n;
+  std::vector<Eigen::Triplet<double>> t;
+  for (int q = 0; q < nodes; ++q) t.emplace_back(q, q, 1.0);
+  for (int a = 0; a < nodes; ++a) {
+    const int x = a % n, y = (a / n) % n, z = a / (n * n);
+    for (int dz = -1; dz <= 1; ++dz) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int x2 = x + dx, y2 = y + dy, z2 = z + dz;
+          if (x2 < 0 || y2 < 0 || z2 < 0 || x2 >= n || y2 >= n || z2 >= n) continue;
+          const int b = x2 + n * (y2 + n * z2);
+          if (b <= a) continue;
+          const double k = 100.0 / (dx * dx + dy * dy + dz * dz);  // weaker diagonals
+          t.emplace_back(a, a, k);
+          t.emplace_back(b, b, k);
+          t.emplace_back(a, b, -k);
+          t.emplace_back(b, a, -k);
+        }
+      }
+    }
+  }
+  AggregationMultigrid::Sparse a(nodes, nodes);
+  a.setFromTriplets(t.begin(), t.end());
+  AggregationMultigrid mg;
+  mg.build(a);
+  ASSERT_GE(mg.levels(), 2);
+  EXPECT_LE(mg.size(1), nodes / 15);
+}
+
 TEST(Vbd, PinsGrabsAndCutsAreHonoured) {
   World w(model_from_yaml(cloth(20)));
   w.set_integrator(IntegratorType::kVertexBlockDescent);

@@ -2,6 +2,7 @@
 #include "multigrid.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 
 namespace mass_spring_sim {
@@ -61,18 +62,22 @@ void gauss_seidel(const Sparse& a, const Eigen::VectorXd& inv_diag, const Rows3&
   }
 }
 
-// The aggregates of a's strong graph (|a_ij| >= theta sqrt(a_ii a_jj)): first every node whose
-// strong neighbours are all still free starts one with them; a node left over joins the
-// aggregate of its strongest aggregated neighbour; what is left then starts its own. Returns the
-// count; agg[i] is node i's aggregate.
-int aggregate(const Sparse& a, const Eigen::VectorXd& diag, double theta, std::vector<int>& agg) {
+// The aggregates of a's strong graph (|a_ij| >= theta max_k |a_ik| over row i's off-diagonal
+// entries: relative to the row's largest, so that a lattice node with 26 springs is as connected
+// as a cloth node with 8): first every node whose strong neighbours are all still free starts
+// one with them; a node left over joins the aggregate of its strongest aggregated neighbour;
+// what is left then starts its own. Returns the count; agg[i] is node i's aggregate.
+int aggregate(const Sparse& a, double theta, std::vector<int>& agg) {
   const int n = static_cast<int>(a.rows());
   const int* outer = a.outerIndexPtr();
   const int* inner = a.innerIndexPtr();
   const double* value = a.valuePtr();
+  std::vector<double> row_max(n, 0.0);
+  for (int i = 0; i < n; ++i)
+    for (int k = outer[i]; k < outer[i + 1]; ++k)
+      if (inner[k] != i) row_max[i] = std::max(row_max[i], std::abs(value[k]));
   auto strong = [&](int i, int k) {
-    const int j = inner[k];
-    return j != i && std::abs(value[k]) >= theta * std::sqrt(diag[i] * diag[j]);
+    return inner[k] != i && row_max[i] > 0.0 && std::abs(value[k]) >= theta * row_max[i];
   };
   agg.assign(n, -1);
   int count = 0;
@@ -124,7 +129,7 @@ void AggregationMultigrid::build(const Sparse& a, int coarsest_size) {
     fine.r.setZero(n, 3);
     if (n <= coarsest_size) break;
     std::vector<int> agg;
-    const int nc = aggregate(fine.a, diag, 0.08, agg);
+    const int nc = aggregate(fine.a, 0.25, agg);
     if (nc >= n * 9 / 10 || nc == 0) break;  // no longer shrinking: solve here
     std::vector<Eigen::Triplet<double>> t;
     t.reserve(n);
