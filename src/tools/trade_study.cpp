@@ -33,8 +33,15 @@ const std::vector<Rung>& ladder() {
   // - projective dynamics: a fixed number of local/global iterations per step, so neither a
   //   converged backward Euler nor any other scheme of a definite order: none is claimed.
   // - vbd (integrators/vertex_block_descent.cpp): backward Euler by a fixed number of
-  //   Gauss-Seidel sweeps of vertex block descent per step, not converged either: none claimed.
-  // - bdf2 (the same file): BDF2 by the same fixed number of iterations: none claimed here.
+  //   iterations (a multigrid correction and a Gauss-Seidel sweep of vertex block descent) per
+  //   step: converged at the three smallest steps of every problem here, so first order like
+  //   implicit Euler (measured before the multigrid, the sweeps alone were not: none claimed).
+  // - bdf2 (the same file): BDF2 by the same iterations. Second order on every smooth problem of
+  //   the full study (1.87 to 2.18), but its start takes a prescribed node as at rest before the
+  //   run: where a drag begins with the run the first step's damping force is off by O(1) for
+  //   one step, a first-order error that a short run shows (the quick drag_mid_5: 1.18). None
+  //   claimed until the start knows the prescribed motion; test_integrators.cpp checks 2 on the
+  //   oscillator.
   // Columns: order, with spring damping, of a period; unit, first factor, levels, quick levels.
   static const std::vector<Rung> kLadder = {
       {IntegratorType::kCentralDifference, 2, 1, 2, false, 0.9, 6, 3,
@@ -48,10 +55,10 @@ const std::vector<Rung>& ladder() {
        "1; none claimed for a period (its swing decays before the slope settles)"},
       {IntegratorType::kProjectiveDynamics, 0, 0, 0, true, 16, 8, 3,
        "none: fixed local/global iterations, not a converged backward Euler"},
-      {IntegratorType::kVertexBlockDescent, 0, 0, 0, true, 16, 8, 3,
-       "none: fixed Gauss-Seidel sweeps, not a converged backward Euler"},
+      {IntegratorType::kVertexBlockDescent, 1, 1, 0, true, 16, 8, 3,
+       "1 (backward Euler, converged at the smallest steps); none claimed for a period"},
       {IntegratorType::kBdf2, 0, 0, 0, true, 16, 8, 3,
-       "none: fixed sweeps (2 when converged: test_integrators.cpp)"},
+       "none: 2 on smooth problems, but a drag that begins with the run starts it at first order"},
   };
   return kLadder;
 }
