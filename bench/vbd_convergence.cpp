@@ -131,7 +131,8 @@ void period_study(int n, double seconds, bool implicit, bool small, std::ofstrea
               std::abs(amp(ref, 1) - amp(half, 1)), std::abs(amp(ref, 3) - amp(half, 3)));
   std::printf("%-16s %8s %10s %12s %12s %14s %14s %12s\n", "method", "dt/dt_cr", "iterations",
               "period 1 %", "period 2 %", "amplitude 1 %", "amplitude 2 %", "sim s/wall s");
-  csv << "\n" << (small ? "small_" : "") << "period,method,dt_over_dt_cr,iterations,period1_s,period2_s,period1_ref_s,"
+  csv << "\n" << (small ? "small_" : "")
+      << "period,method,dt_over_dt_cr,iterations,period1_s,period2_s,period1_ref_s,"
          "period2_ref_s,amplitude1_m,amplitude2_m,amplitude1_ref_m,amplitude2_ref_m,"
          "sim_s_per_wall_s\n";
   struct Config {
@@ -155,7 +156,8 @@ void period_study(int n, double seconds, bool implicit, bool small, std::ofstrea
                 rel(period(s, 0), period(ref, 0)), rel(period(s, 1), period(ref, 1)),
                 rel(amp(s, 1), amp(ref, 1)), rel(amp(s, 3), amp(ref, 3)),
                 seconds / s.wall_s, s.stable ? "" : "  (rolled back)");
-    csv << (small ? "small_" : "") << "period," << mss::integrator_name(c.type) << "," << c.factor << "," << c.iterations
+    csv << (small ? "small_" : "") << "period," << mss::integrator_name(c.type) << ","
+        << c.factor << "," << c.iterations
         << "," << period(s, 0) << "," << period(s, 1) << "," << period(ref, 0) << ","
         << period(ref, 1) << "," << amp(s, 1) << "," << amp(s, 3) << "," << amp(ref, 1) << ","
         << amp(ref, 3) << "," << seconds / s.wall_s << "\n";
@@ -171,9 +173,10 @@ void drape_study(int n, double seconds, std::ofstream& csv) {
   const double dt_cr = mss::bench::make_world(scene(n, 1)).critical_time_step_s();
   std::printf("\nsettled drape after %g s with c = 3/s: distance to the nearest static "
               "equilibrium (Newton oracle)\n", seconds);
-  std::printf("%-20s %8s %10s %16s %12s %14s\n", "method", "dt/dt_cr", "iterations",
-              "max distance m", "oracle error", "residual N");
-  csv << "\ndrape,method,dt_over_dt_cr,iterations,max_distance_m,oracle_error_m\n";
+  std::printf("%-20s %8s %10s %12s %12s %16s %12s %12s\n", "method", "dt/dt_cr", "iterations",
+              "speed m/s", "residual N", "max distance m", "oracle err", "oracle res N");
+  csv << "\ndrape,method,dt_over_dt_cr,iterations,speed_m_per_s,static_residual_n,"
+         "max_distance_m,oracle_error_m\n";
   const auto vbd = mss::IntegratorType::kVertexBlockDescent;
   const auto cd = mss::IntegratorType::kCentralDifference;
   struct Config {
@@ -193,6 +196,16 @@ void drape_study(int n, double seconds, std::ofstream& csv) {
     // Backward-Euler steps of 50 ms by the Newton oracle from where the run settled, until a
     // step moves no node by more than 1e-9 m: the equilibrium nearest to it.
     const Eigen::Matrix3Xd at_rest = w.state().x;
+    // Where it settled: its largest node speed, and the largest static residual there (the
+    // backward-Euler residual of a 100 s step from rest, inertia 1e-9 of the springs').
+    const double speed = w.state().v.colwise().norm().maxCoeff();
+    mss::WorldState still = w.world_state();
+    still.state.v.setZero();
+    still.state.x_prev = still.state.x;
+    mss::World& at = w;
+    if (!at.set_state(still)) std::abort();
+    const double static_residual =
+        mss::tools::backward_euler_residual(at, 100.0, at_rest).cwiseAbs().maxCoeff();
     mss::World& settled = w;
     settled.set_integrator(mss::IntegratorType::kImplicitEuler);
     if (!settled.set_time_step(0.05)) std::abort();
@@ -210,11 +223,11 @@ void drape_study(int n, double seconds, std::ofstream& csv) {
     }
     const double d = (at_rest - eq.x).colwise().norm().maxCoeff();
     const std::string name = mss::integrator_name(c.type);
-    std::printf("%-20s %8g %10d %16.3g %12.2g %14.2g%s\n", name.c_str(), c.factor,
-                c.iterations, d, eq.last_correction_m, eq.residual_n,
+    std::printf("%-20s %8g %10d %12.2g %12.2g %16.3g %12.2g %12.2g%s\n", name.c_str(), c.factor,
+                c.iterations, speed, static_residual, d, eq.last_correction_m, eq.residual_n,
                 eq.converged ? "" : "  (oracle did not converge)");
-    csv << "drape," << name << "," << c.factor << "," << c.iterations << "," << d << ","
-        << eq.last_correction_m << "\n";
+    csv << "drape," << name << "," << c.factor << "," << c.iterations << "," << speed << ","
+        << static_residual << "," << d << "," << eq.last_correction_m << "\n";
   }
 }
 
@@ -266,7 +279,8 @@ int main(int argc, char** argv) {
   }
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress, line by line
   std::ofstream csv(out_path);
-  csv << "n,dt_over_dt_cr,dt,sweeps,multigrid,distance_m,residual_n,ns_per_spring_step,oracle_error_m\n";
+  csv << "n,dt_over_dt_cr,dt,sweeps,multigrid,distance_m,residual_n,ns_per_spring_step,"
+         "oracle_error_m\n";
   const double dt_cr = mss::bench::make_world(scene(n, 1)).critical_time_step_s();
   for (double factor : {10.0, 100.0}) {
     if (steps <= 0) break;  // the swing only

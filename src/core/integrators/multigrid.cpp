@@ -115,6 +115,40 @@ int aggregate(const Sparse& a, double theta, std::vector<int>& agg) {
 
 }  // namespace
 
+FreeNodeSystem free_node_system(const Model& model, const Springs& springs,
+                                const std::vector<std::uint8_t>& fixed, double h_s,
+                                double c_per_s, double damping_per_h) {
+  FreeNodeSystem sys;
+  const int n = model.node_count();
+  sys.compact.assign(n, -1);
+  for (int i = 0; i < n; ++i) {
+    if (!fixed[i]) {
+      sys.compact[i] = static_cast<int>(sys.free_nodes.size());
+      sys.free_nodes.push_back(i);
+    }
+  }
+  const int nf = static_cast<int>(sys.free_nodes.size());
+  std::vector<Eigen::Triplet<double>> t;
+  t.reserve(nf + 4 * springs.size());
+  for (int q = 0; q < nf; ++q) {
+    const double m = model.mass[sys.free_nodes[q]];
+    t.emplace_back(q, q, m / (h_s * h_s) + c_per_s * m / h_s);
+  }
+  for (int s = 0; s < springs.size(); ++s) {
+    const int a = sys.compact[springs.i[s]], b = sys.compact[springs.j[s]];
+    const double w = springs.stiffness[s] + damping_per_h * springs.damping[s];
+    if (a >= 0) t.emplace_back(a, a, w);
+    if (b >= 0) t.emplace_back(b, b, w);
+    if (a >= 0 && b >= 0) {
+      t.emplace_back(a, b, -w);
+      t.emplace_back(b, a, -w);
+    }
+  }
+  sys.a.resize(nf, nf);
+  sys.a.setFromTriplets(t.begin(), t.end());
+  return sys;
+}
+
 void AggregationMultigrid::build(const Sparse& a, int coarsest_size) {
   levels_.clear();
   levels_.push_back(Level{});

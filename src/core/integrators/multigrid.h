@@ -16,9 +16,24 @@
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
+#include <cstdint>
 #include <vector>
 
+#include "mass_spring_sim/core/model.h"
+
 namespace mass_spring_sim {
+
+// The scalar system of the large-step rungs over the free nodes (fixed[i] = 1: prescribed, left
+// out): A = M (1/h^2 + c/h) + L, L the springs' graph Laplacian with weights k + damping_per_h d
+// (projective dynamics: 0; vbd: 1/h). compact[i] is node i's row, or -1.
+struct FreeNodeSystem {
+  std::vector<int> compact;     // shape N
+  std::vector<int> free_nodes;  // shape N_free: the node of each row
+  Eigen::SparseMatrix<double> a;
+};
+FreeNodeSystem free_node_system(const Model& model, const Springs& springs,
+                                const std::vector<std::uint8_t>& fixed, double h_s,
+                                double c_per_s, double damping_per_h);
 
 class AggregationMultigrid {
  public:

@@ -15,9 +15,11 @@
 #include <Eigen/SparseCore>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
+#include "multigrid.h"
 
 namespace mass_spring_sim {
 
@@ -32,35 +34,12 @@ class ProjectiveDynamics final : public Integrator {
 
   void prepare(const Model& model, const Springs& springs, const StepParams& p, const State&,
                StepScratch& scratch) override {
-    const int n = model.node_count();
-    const double h = p.dt_s;
-    compact_.assign(n, -1);
-    free_nodes_.clear();
-    for (int i = 0; i < n; ++i) {
-      if (!scratch.fixed[i]) {
-        compact_[i] = static_cast<int>(free_nodes_.size());
-        free_nodes_.push_back(i);
-      }
-    }
+    FreeNodeSystem sys =
+        free_node_system(model, springs, scratch.fixed, p.dt_s, p.environment_damping_per_s, 0.0);
+    compact_ = std::move(sys.compact);
+    free_nodes_ = std::move(sys.free_nodes);
     const int nf = static_cast<int>(free_nodes_.size());
-    std::vector<Eigen::Triplet<double>> t;
-    t.reserve(nf + 4 * springs.size());
-    for (int q = 0; q < nf; ++q) {
-      const double m = model.mass[free_nodes_[q]];
-      t.emplace_back(q, q, m / (h * h) + p.environment_damping_per_s * m / h);
-    }
-    for (int s = 0; s < springs.size(); ++s) {
-      const int a = compact_[springs.i[s]], b = compact_[springs.j[s]];
-      const double k = springs.stiffness[s];
-      if (a >= 0) t.emplace_back(a, a, k);
-      if (b >= 0) t.emplace_back(b, b, k);
-      if (a >= 0 && b >= 0) {
-        t.emplace_back(a, b, -k);
-        t.emplace_back(b, a, -k);
-      }
-    }
-    SparseMatrix a(nf, nf);
-    a.setFromTriplets(t.begin(), t.end());
+    const SparseMatrix& a = sys.a;
     if (nf > 0) llt_.compute(a);
     base_.setZero(nf, 3);
     rhs_.setZero(nf, 3);

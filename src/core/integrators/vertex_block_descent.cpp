@@ -37,6 +37,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
@@ -314,33 +315,12 @@ class VertexBlockDescent final : public Integrator {
     if (!multigrid_on_) return;
     const int n = model.node_count();
     const double h = bdf2_ ? 2.0 * p.dt_s / 3.0 : p.dt_s;  // the step of the energy (step())
-    compact_.assign(n, -1);
-    free_nodes_.clear();
-    for (int i = 0; i < n; ++i) {
-      if (!scratch.fixed[i]) {
-        compact_[i] = static_cast<int>(free_nodes_.size());
-        free_nodes_.push_back(i);
-      }
-    }
+    FreeNodeSystem sys = free_node_system(model, springs, scratch.fixed, h,
+                                          p.environment_damping_per_s, 1.0 / h);
+    compact_ = std::move(sys.compact);
+    free_nodes_ = std::move(sys.free_nodes);
     const int nf = static_cast<int>(free_nodes_.size());
-    std::vector<Eigen::Triplet<double>> t;
-    t.reserve(nf + 4 * springs.size());
-    for (int q = 0; q < nf; ++q) {
-      const double m = model.mass[free_nodes_[q]];
-      t.emplace_back(q, q, m / (h * h) + p.environment_damping_per_s * m / h);
-    }
-    for (int s = 0; s < springs.size(); ++s) {
-      const int a = compact_[springs.i[s]], b = compact_[springs.j[s]];
-      const double w = springs.stiffness[s] + springs.damping[s] / h;
-      if (a >= 0) t.emplace_back(a, a, w);
-      if (b >= 0) t.emplace_back(b, b, w);
-      if (a >= 0 && b >= 0) {
-        t.emplace_back(a, b, -w);
-        t.emplace_back(b, a, -w);
-      }
-    }
-    AggregationMultigrid::Sparse a(nf, nf);
-    a.setFromTriplets(t.begin(), t.end());
+    const AggregationMultigrid::Sparse a = sys.a;
     // The springs as runs (a + t, a + t + o), t < length, a < a + o: sorted by offset, then by
     // the lower node; a cloth's springs make one run per row and family, a mesh's mostly short.
     std::vector<std::array<int, 3>> order;  // offset, lower node, spring
