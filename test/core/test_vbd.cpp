@@ -152,6 +152,19 @@ TEST(Vbd, TheMultigridReachesTheStepWhereSweepsAloneStall) {
   }
 }
 
+TEST(Vbd, AFewIterationsAtALargeStepComeToRest) {
+  // The cloth released flat with C = cM (c = 3/s) at 100 critical steps and 3 iterations comes
+  // to rest. Started from u_t + h v_t, the iterations carried a ripple along the slack top edge
+  // between the pins into every step (measured on the 128^2 cloth: 1.5 m/s after 10 s);
+  // started from the velocity's smooth part they do not (1.4e-3 m/s; here 7.5e-4 m/s).
+  World w = soft_cloth(64, 3, true);  // at 100 critical steps
+  ASSERT_TRUE(w.set_environment_damping(3.0));
+  const int steps = static_cast<int>(std::lround(10.0 / w.time_step_s()));
+  ASSERT_EQ(w.step_n(steps), steps);
+  EXPECT_LT(w.state().v.colwise().norm().maxCoeff(), 5e-3);
+  EXPECT_EQ(w.instability_events(), 0);
+}
+
 TEST(Vbd, TheCoarseCorrectionTakesTheSmoothErrorAndLeavesTheRough) {
   // A = m/h^2 I + L on a 64 x 64 grid with edges and diagonals (k = 500 N/m, m/h^2 = 1 N/m, the
   // benchmark cloth's ratio at 100 critical steps), one corner eliminated. For a smooth error x

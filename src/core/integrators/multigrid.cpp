@@ -199,6 +199,11 @@ void AggregationMultigrid::build(const Sparse& a, int coarsest_size) {
   // such as nodes without springs) leaves one level: no correction.
   if (levels_.back().a.rows() > 16 * coarsest_size) levels_.resize(1);
   coarsest_inverse_.resize(0, 0);
+  inv_column_sum_.resize(0);
+  if (levels_.size() > 1) {
+    const Eigen::VectorXd ones = Eigen::VectorXd::Ones(levels_[0].a.rows());
+    inv_column_sum_ = (levels_[0].pt * ones).cwiseInverse();
+  }
   if (levels_.size() > 1) coarsest_inverse_ = Eigen::MatrixXd(levels_.back().a).inverse();
 }
 
@@ -217,6 +222,17 @@ void AggregationMultigrid::cycle(int level) {
   cycle(level + 1);
   multiply(l.p, next.x, l.x, true);
   gauss_seidel(l.a, l.inv_diag, l.b, l.x, false);
+}
+
+void AggregationMultigrid::smooth_part(const Rows3& v, Rows3& out) {
+  if (levels_.size() < 2) {
+    out = v;
+    return;
+  }
+  Level& next = levels_[1];
+  multiply(levels_[0].pt, v, next.b, false);
+  for (int j = 0; j < next.b.rows(); ++j) next.b.row(j) *= inv_column_sum_[j];
+  multiply(levels_[0].p, next.b, out, false);
 }
 
 void AggregationMultigrid::coarse_correction(const Rows3& r, Rows3& e) {

@@ -48,6 +48,10 @@ class AggregationMultigrid {
   // with one V-cycle (symmetric Gauss-Seidel, one sweep before and after) for the coarse system.
   // Without a coarse level, e = 0.
   void coarse_correction(const Rows3& r, Rows3& e);
+  // out = P c with c_J = sum_i P_iJ v_i / sum_i P_iJ: v's part on the coarse space, the
+  // prolongation of its weighted average over each aggregate's support (a translation is kept).
+  // Without a coarse level, out = v.
+  void smooth_part(const Rows3& v, Rows3& out);
   int levels() const { return static_cast<int>(levels_.size()); }
   int size(int level) const { return static_cast<int>(levels_[level].a.rows()); }
 
@@ -61,6 +65,7 @@ class AggregationMultigrid {
   void cycle(int level);
 
   std::vector<Level> levels_;
+  Eigen::VectorXd inv_column_sum_;  // 1 / sum_i P_iJ of the first prolongation
   Eigen::MatrixXd coarsest_inverse_;
 };
 

@@ -18,7 +18,8 @@
 // order), and swept colour by colour, eight nodes of a colour at a time in vector lanes: within
 // a colour the updates are independent, so the result does not depend on how a colour is cut
 // into blocks or how many lanes a block has.
-// `vbd_iterations` sweeps per step, from the inertial guess x = y. Unconverged the method stays
+// `vbd_iterations` sweeps per step, from the inertial guess (with the multigrid, from the
+// velocity's smooth part: see step()). Unconverged the method stays
 // stable (each node's step lowers G) and more dissipative than backward Euler; converged it is
 // backward Euler, first order. The sweeps alone converge slower and slower as the step grows
 // against the body's slow stretching modes (a sweep moves them by about one node); with
@@ -259,6 +260,20 @@ class VertexBlockDescent final : public Integrator {
     }
     const Eigen::Vector3d g = p.gravity_m_per_s2;
     const double g2 = g.squaredNorm();
+    // With the multigrid, the iterations start from the velocity's smooth part
+    // (AggregationMultigrid::smooth_part): a rough motion that the start carried into every
+    // step, a few iterations did not take out (docs/large_step.md: a ripple along a slack edge
+    // that kept running at 1.5 m/s), and BDF2's recurrence fed it into the next two steps. The
+    // inertial target y keeps the whole velocity.
+    if (multigrid_on_) {
+      for (std::size_t k = 0; k < free_nodes_.size(); ++k) {
+        const int i = free_nodes_[k];
+        const Eigen::Vector3d v = bdf2_ ? Eigen::Vector3d((4.0 * s.v.col(i) - v_prev_.col(i)) / 3.0)
+                                        : Eigen::Vector3d(s.v.col(i));
+        start_velocity_.row(k) = v.transpose();
+      }
+      multigrid_.smooth_part(start_velocity_, smooth_velocity_);
+    }
     for (int i = 0; i < n; ++i) {
       const int q = slot_[i];
       if (fixed[i]) {
@@ -270,8 +285,10 @@ class VertexBlockDescent final : public Integrator {
       const Eigen::Vector3d v =
           bdf2_ ? Eigen::Vector3d((4.0 * s.v.col(i) - v_prev_.col(i)) / 3.0)
                 : Eigen::Vector3d(s.v.col(i));
-      const Eigen::Vector3d drift = Eigen::Vector3d(ux_[q], uy_[q], uz_[q]) + he * v;
-      const Eigen::Vector3d y = drift + (he * he) * g;
+      const Eigen::Vector3d y = Eigen::Vector3d(ux_[q], uy_[q], uz_[q]) + he * v + (he * he) * g;
+      const Eigen::Vector3d v_start =
+          multigrid_on_ ? Eigen::Vector3d(smooth_velocity_.row(compact_[i]).transpose()) : v;
+      const Eigen::Vector3d drift = Eigen::Vector3d(ux_[q], uy_[q], uz_[q]) + he * v_start;
       const double along =
           g2 > 0.0 ? std::clamp((s.v.col(i) - v_prev_.col(i)).dot(g) * inv_h / g2, 0.0, 1.0)
                    : 0.0;
@@ -355,6 +372,8 @@ class VertexBlockDescent final : public Integrator {
     if (nf > 0) multigrid_.build(a);
     residual_.setZero(nf, 3);
     correction_.setZero(nf, 3);
+    start_velocity_.setZero(nf, 3);
+    smooth_velocity_.setZero(nf, 3);
     multigrid_on_ = nf > 0 && multigrid_.levels() > 1;
   }
 
@@ -569,6 +588,7 @@ class VertexBlockDescent final : public Integrator {
   std::vector<double> mass_slot_;  // shape N + 1: m by slot [kg]
   AggregationMultigrid multigrid_;
   AggregationMultigrid::Rows3 residual_, correction_;  // N_free x 3 [N], [m]
+  AggregationMultigrid::Rows3 start_velocity_, smooth_velocity_;  // N_free x 3 [m/s]
 };
 
 }  // namespace
