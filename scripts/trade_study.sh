@@ -19,5 +19,5 @@ status=0
 # 3: an order check failed; the files are complete and the summary marks it.
 if [ "${status}" -ne 0 ] && [ "${status}" -ne 3 ]; then exit "${status}"; fi
 python3 scripts/plot_trade.py docs/trade/trade.csv docs/trade docs/trade_study.md \
-  --command "scripts/trade_study.sh $*" --commit "$(git rev-parse --short HEAD)"
+  --command "scripts/trade_study.sh${*:+ $*}" --commit "$(git rev-parse --short HEAD)"
 exit "${status}"
