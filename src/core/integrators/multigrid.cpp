@@ -203,8 +203,8 @@ void AggregationMultigrid::build(const Sparse& a, int coarsest_size) {
   if (levels_.size() > 1) {
     const Eigen::VectorXd ones = Eigen::VectorXd::Ones(levels_[0].a.rows());
     inv_column_sum_ = (levels_[0].pt * ones).cwiseInverse();
+    coarsest_inverse_ = Eigen::MatrixXd(levels_.back().a).inverse();
   }
-  if (levels_.size() > 1) coarsest_inverse_ = Eigen::MatrixXd(levels_.back().a).inverse();
 }
 
 void AggregationMultigrid::cycle(int level) {

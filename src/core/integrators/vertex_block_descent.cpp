@@ -260,18 +260,19 @@ class VertexBlockDescent final : public Integrator {
     }
     const Eigen::Vector3d g = p.gravity_m_per_s2;
     const double g2 = g.squaredNorm();
+    // The velocity the step starts from: v_t (BDF2: v^).
+    auto start_of = [&](int i) {
+      return bdf2_ ? Eigen::Vector3d((4.0 * s.v.col(i) - v_prev_.col(i)) / 3.0)
+                   : Eigen::Vector3d(s.v.col(i));
+    };
     // With the multigrid, the iterations start from the velocity's smooth part
     // (AggregationMultigrid::smooth_part): a rough motion that the start carried into every
     // step, a few iterations did not take out (docs/large_step.md: a ripple along a slack edge
     // that kept running at 1.5 m/s), and BDF2's recurrence fed it into the next two steps. The
     // inertial target y keeps the whole velocity.
     if (multigrid_on_) {
-      for (std::size_t k = 0; k < free_nodes_.size(); ++k) {
-        const int i = free_nodes_[k];
-        const Eigen::Vector3d v = bdf2_ ? Eigen::Vector3d((4.0 * s.v.col(i) - v_prev_.col(i)) / 3.0)
-                                        : Eigen::Vector3d(s.v.col(i));
-        start_velocity_.row(k) = v.transpose();
-      }
+      for (std::size_t k = 0; k < free_nodes_.size(); ++k)
+        start_velocity_.row(k) = start_of(free_nodes_[k]).transpose();
       multigrid_.smooth_part(start_velocity_, smooth_velocity_);
     }
     for (int i = 0; i < n; ++i) {
@@ -282,9 +283,7 @@ class VertexBlockDescent final : public Integrator {
         yz_[q] = pz_[q] = s.x(2, i);
         continue;
       }
-      const Eigen::Vector3d v =
-          bdf2_ ? Eigen::Vector3d((4.0 * s.v.col(i) - v_prev_.col(i)) / 3.0)
-                : Eigen::Vector3d(s.v.col(i));
+      const Eigen::Vector3d v = start_of(i);
       const Eigen::Vector3d y = Eigen::Vector3d(ux_[q], uy_[q], uz_[q]) + he * v + (he * he) * g;
       const Eigen::Vector3d v_start =
           multigrid_on_ ? Eigen::Vector3d(smooth_velocity_.row(compact_[i]).transpose()) : v;
