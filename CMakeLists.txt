@@ -131,6 +131,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_thread_choice.cpp
     test/core/test_vbd.cpp
     test/core/test_trade_study.cpp
+    test/core/test_recorded_bits.cpp
     src/tools/backward_euler.cpp
     test/core/alloc_counter.cpp
     test/core/main.cpp)
