@@ -75,6 +75,7 @@ add_library(mass_spring_core
   src/core/modes.cpp
   src/core/scene.cpp
   src/core/settings.cpp
+  src/core/checks.cpp
   src/core/stability.cpp
   src/core/state_file.cpp
   src/core/thread_choice.cpp

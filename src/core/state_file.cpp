@@ -194,7 +194,7 @@ Status decode(const Model& model, const std::string& bytes, WorldState* out) {
   r.value(&w.instability_events);
   if (!r.ok() || r.position() != bytes.size() - 8) return Status::error("malformed (layout)");
   // The range of scenes and live tuning; World::set_state checks the other values.
-  if (Status st = Settings::check_safety_factor(w.safety_factor); !st) return st;
+  if (Status st = check_safety_factor(w.safety_factor); !st) return st;
   *out = std::move(w);
   return Status::success();
 }

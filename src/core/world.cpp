@@ -35,11 +35,6 @@ constexpr int kCheckEvery = 32;
 // 128 steps) evaluates it: a gain that is slow is not urgent, and a fast one trips the growth
 // rate, which every check still tests.
 constexpr int kTotalEnergyEvery = 4;
-// Largest factor set_spring_scale() takes on a body's stiffness or damping. omega_max grows as
-// sqrt(k) and the damped limit (Eq. 9 with the correction) shrinks as 1/xi for large xi, so a
-// factor of 1e6 already divides the critical step by 1e3 (stiffness) or more (damping): beyond
-// it the substeps of one outer step explode and the loop stops answering.
-constexpr double kMaxSpringScale = 1e6;
 constexpr int kGrowthChecks = 3;
 constexpr double kGrowthFactor = 4.0;
 constexpr double kEnergyGainFactor = 10.0;
@@ -281,9 +276,7 @@ Status World::set_integrator(const std::string& name) {
 }
 
 Status World::set_threads(int threads) {
-  if (threads < 1 || threads > 64) {
-    return Status::error("threads: must be in 1..64, got " + std::to_string(threads));
-  }
+  if (Status st = check_threads(threads); !st) return st;
   threads_ = threads;
   // The fast path splits its rows per thread when prepared: no allocation in the next step.
   integrator_->prepare(model_, active_, step_params(), state_, scratch_);
@@ -296,20 +289,13 @@ void World::set_fast_path(bool enabled) {
 }
 
 Status World::set_projective_iterations(int iterations) {
-  if (iterations < 1 || iterations > 1000) {
-    return Status::error("projective_iterations: must be in 1..1000, got " +
-                         std::to_string(iterations));
-  }
+  if (Status st = check_projective_iterations(iterations); !st) return st;
   projective_iterations_ = iterations;
   return Status::success();
 }
 
 Status World::set_time_step(double dt_s, std::string* warning) {
-  if (!std::isfinite(dt_s) || dt_s <= 0.0) {
-    std::ostringstream m;
-    m << "time_step: must be > 0 s and finite, got " << dt_s;
-    return Status::error(m.str());
-  }
+  if (Status st = check_time_step(dt_s); !st) return st;
   dt_auto_ = false;
   if (warning) {
     warning->clear();
@@ -595,14 +581,6 @@ int World::step_n(int n) {
 // ---------------------------------------------------------------------------------------------
 // Operations
 
-Status check_position(const Eigen::Vector3d& p, const std::string& field) {
-  if (p.allFinite() && p.cwiseAbs().maxCoeff() <= kMaxCoordinateM) return Status::success();
-  std::ostringstream m;
-  m << field << ": must be finite and within " << kMaxCoordinateM << " m, got (" << p.x() << ", "
-    << p.y() << ", " << p.z() << ")";
-  return Status::error(m.str());
-}
-
 Status World::resolve(const std::string& body, int node, int* global) const {
   const int b = model_.find_body(body);
   if (b < 0) return Status::error("unknown body '" + body + "'");
@@ -759,25 +737,7 @@ Status World::cut(const std::string& body, const std::vector<int>& nodes, int* s
 Status World::check_spring_scale(const std::string& body, double stiffness_scale,
                                  double damping_scale) const {
   if (model_.find_body(body) < 0) return Status::error("unknown body '" + body + "'");
-  if (!std::isfinite(stiffness_scale) || stiffness_scale <= 0.0) {
-    std::ostringstream m;
-    m << "stiffness_scale: must be > 0, got " << stiffness_scale;
-    return Status::error(m.str());
-  }
-  if (!std::isfinite(damping_scale) || damping_scale < 0.0) {
-    std::ostringstream m;
-    m << "damping_scale: must be >= 0, got " << damping_scale;
-    return Status::error(m.str());
-  }
-  if (stiffness_scale > kMaxSpringScale || damping_scale > kMaxSpringScale) {
-    const bool k = stiffness_scale > kMaxSpringScale;
-    std::ostringstream m;
-    m << (k ? "stiffness_scale" : "damping_scale") << ": must be at most " << kMaxSpringScale
-      << " (the critical step would shrink more than 1000 times), got "
-      << (k ? stiffness_scale : damping_scale);
-    return Status::error(m.str());
-  }
-  return Status::success();
+  return check_spring_scales(stiffness_scale, damping_scale);
 }
 
 Status World::set_spring_scale(const std::string& body, double stiffness_scale,
@@ -791,26 +751,12 @@ Status World::set_spring_scale(const std::string& body, double stiffness_scale,
   return Status::success();
 }
 
-Status World::check_environment_damping(double c_per_s) {
-  if (!std::isfinite(c_per_s) || c_per_s < 0.0) {
-    std::ostringstream m;
-    m << "environment_damping: must be >= 0 1/s, got " << c_per_s;
-    return Status::error(m.str());
-  }
-  return Status::success();
-}
-
 Status World::set_environment_damping(double c_per_s) {
   if (Status st = check_environment_damping(c_per_s); !st) return st;
   environment_damping_per_s_ = c_per_s;
   on_change();  // projective dynamics factorises with c
   return Status::success();
 }
-
-// Bounded below like the spring scales above: a factor of 1e-300 (valid in (0, 1]) asked for
-// 2^31 - 1 substeps per outer step, and the node's loop froze inside one outer step. The one
-// range of scene files, state files and live tuning.
-Status World::check_safety_factor(double factor) { return Settings::check_safety_factor(factor); }
 
 Status World::set_safety_factor(double factor) {
   if (Status st = check_safety_factor(factor); !st) return st;
@@ -1191,38 +1137,21 @@ Status World::set_state(const WorldState& w) {
   if (Status st = check_scalar("time", s.time_s, s.time_s >= 0.0, ">= 0 s and finite"); !st)
     return st;
   if (s.step < 0) return Status::error("step: must be >= 0, got " + std::to_string(s.step));
-  if (Status st = check_scalar("time_step", w.time_step_s, w.time_step_s > 0.0, "> 0 s and finite");
-      !st)
-    return st;
-  if (Status st = check_scalar("recovery_scale", w.recovery_scale,
-                               w.recovery_scale >= 1.0 / 64.0 && w.recovery_scale <= 1.0,
-                               "in [1/64, 1]");
-      !st)
-    return st;
+  if (Status st = check_time_step(w.time_step_s); !st) return st;
+  if (Status st = check_recovery_scale(w.recovery_scale); !st) return st;
   if (w.stiffness_scale.size() != nb || w.damping_scale.size() != nb) {
     return Status::error("stiffness_scale, damping_scale: one per body expected (" +
                          std::to_string(nb) + "), got " + std::to_string(w.stiffness_scale.size()) +
                          " and " + std::to_string(w.damping_scale.size()));
   }
   for (std::size_t b = 0; b < nb; ++b) {
-    if (Status st = check_scalar("stiffness_scale", w.stiffness_scale[b], w.stiffness_scale[b] > 0.0,
-                                 "> 0");
-        !st)
-      return st;
-    if (Status st = check_scalar("damping_scale", w.damping_scale[b], w.damping_scale[b] >= 0.0,
-                                 ">= 0");
-        !st)
-      return st;
+    if (Status st = check_spring_scales(w.stiffness_scale[b], w.damping_scale[b]); !st) {
+      return Status::error(st.message + " (body '" + model_.bodies[b].name + "')");
+    }
   }
-  if (Status st = check_scalar("environment_damping", w.environment_damping_per_s,
-                               w.environment_damping_per_s >= 0.0, ">= 0 1/s");
-      !st)
-    return st;
+  if (Status st = check_environment_damping(w.environment_damping_per_s); !st) return st;
   if (Status st = check_safety_factor(w.safety_factor); !st) return st;
-  if (w.projective_iterations < 1 || w.projective_iterations > 1000) {
-    return Status::error("projective_iterations: must be in 1..1000, got " +
-                         std::to_string(w.projective_iterations));
-  }
+  if (Status st = check_projective_iterations(w.projective_iterations); !st) return st;
   // The estimate may be +inf (no spring limits the step), never NaN or negative.
   if (!(w.stability.omega_max_rad_per_s >= 0.0) || !std::isfinite(w.stability.omega_max_rad_per_s) ||
       !(w.stability.damping_ratio >= 0.0) || !(w.stability.critical_time_step_s > 0.0)) {

@@ -97,8 +97,8 @@ void Tuning::on_global(TuningConfig& config, std::uint32_t /*level*/) {
   in_callback_ = true;
   const TuningConfig was = global_in_force();
   // Check every field first: a request with one bad field applies nothing.
-  Status st = World::check_environment_damping(config.environment_damping);
-  if (st) st = World::check_safety_factor(config.safety_factor);
+  Status st = check_environment_damping(config.environment_damping);
+  if (st) st = check_safety_factor(config.safety_factor);
   if (st) st = World::check_integrator(config.integrator);
   if (!st) {
     reject("~tuning", st.message);

@@ -370,5 +370,66 @@ TEST(SetState, BadInputIsRefusedNamingTheFieldAndChangesNothing) {
   EXPECT_EQ(w.state_hash(), before);
 }
 
+// A value has one range whichever way it comes in: a state file takes exactly what live tuning
+// takes and refuses what it refuses, with the same message (checks.h). A stiffness scale above
+// the live bound of 1e6 was once loaded from a state file that tuning would have refused.
+TEST(SetState, TakesWhatTheLiveSettersTakeAndNoMore) {
+  World w(model_from_yaml(kScene));
+  w.step_n(20);
+  const WorldState good = w.world_state();
+  const std::uint64_t before = w.state_hash();
+  World live(model_from_yaml(kScene));
+  const double inf = std::numeric_limits<double>::infinity();
+  for (double k : {-1.0, 0.0, 1e-9, 1.0, 1e6, 1.0000001e6, 2e6, inf, std::nan("")}) {
+    for (double d : {-1.0, 0.0, 1e6, 1e7}) {
+      WorldState state = good;
+      state.stiffness_scale[1] = k;
+      state.damping_scale[1] = d;
+      const Status loaded = w.set_state(state);
+      const Status tuned = live.check_spring_scale("r", k, d);
+      EXPECT_EQ(loaded.ok, tuned.ok) << k << " " << d;
+      if (!tuned.ok) {
+        EXPECT_EQ(loaded.message, tuned.message + " (body 'r')");
+        EXPECT_EQ(w.state_hash(), before) << k << " " << d;
+      }
+      ASSERT_TRUE(w.set_state(good));
+    }
+  }
+  WorldState big = good;
+  big.stiffness_scale[0] = 2e6;
+  EXPECT_EQ(w.set_state(big).message,
+            "stiffness_scale: must be at most 1e+06 (the critical step would shrink more than "
+            "1000 times), got 2e+06 (body 'c')");
+  for (double c : {-1.0, 0.0, 3.0, inf}) {
+    WorldState state = good;
+    state.environment_damping_per_s = c;
+    const Status loaded = w.set_state(state);
+    EXPECT_EQ(loaded.message, live.set_environment_damping(c).message) << c;
+    ASSERT_TRUE(w.set_state(good));
+  }
+  for (double f : {0.0, 1e-4, 1e-3, 0.5, 1.5}) {
+    WorldState state = good;
+    state.safety_factor = f;
+    const Status loaded = w.set_state(state);
+    EXPECT_EQ(loaded.message, live.set_safety_factor(f).message) << f;
+    ASSERT_TRUE(w.set_state(good));
+  }
+  for (int i : {0, 1, 1000, 1001}) {
+    WorldState state = good;
+    state.projective_iterations = i;
+    const Status loaded = w.set_state(state);
+    EXPECT_EQ(loaded.message, live.set_projective_iterations(i).message) << i;
+    ASSERT_TRUE(w.set_state(good));
+  }
+  for (double dt : {-1e-3, 0.0, 1e-4, inf}) {
+    WorldState state = good;
+    state.time_step_s = dt;
+    const Status loaded = w.set_state(state);
+    EXPECT_EQ(loaded.message, live.set_time_step(dt).message) << dt;
+    ASSERT_TRUE(w.set_state(good));
+  }
+  EXPECT_EQ(w.state_hash(), before);
+}
+
 }  // namespace
 }  // namespace mass_spring_sim

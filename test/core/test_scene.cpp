@@ -134,7 +134,7 @@ INSTANTIATE_TEST_SUITE_P(
 
 // The safety factor has one range everywhere, [0.001, 1]: scene files, state files and live
 // tuning (a factor of 1e-300 once asked for 2^31 - 1 substeps per outer step), with the same
-// messages as World::check_safety_factor.
+// messages (checks.h).
 TEST(SceneSettings, SafetyFactorHasTheRangeOfLiveTuning) {
   const std::string rope = "bodies: [{name: r, type: rope, nodes: 2, node_mass: 1, stiffness: 1}]\n";
   const std::string tiny = scene_error("safety_factor: 1e-4\n" + rope);
@@ -150,12 +150,12 @@ TEST(SceneSettings, SafetyFactorHasTheRangeOfLiveTuning) {
   const double inf = std::numeric_limits<double>::infinity();
   for (double f : {std::nan(""), -inf, -1.0, -0.0, 0.0, std::numeric_limits<double>::denorm_min(),
                    1e-300, 1e-4, 9.99e-4, 1e-3, 0.5, 1.0, 1.0000001, 1.5, inf}) {
-    const Status settings = Settings::check_safety_factor(f), world = World::check_safety_factor(f);
-    EXPECT_EQ(settings.ok, world.ok) << f;
-    EXPECT_EQ(settings.message, world.message) << f;
+    World world(test::model_from_yaml(rope));
+    const Status live = world.set_safety_factor(f);
     Settings s;
     s.safety_factor = f;
-    EXPECT_EQ(s.validate().message, settings.message) << f;
+    EXPECT_EQ(s.validate().ok, live.ok) << f;
+    EXPECT_EQ(s.validate().message, live.message) << f;
   }
 }
 

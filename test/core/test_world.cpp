@@ -240,18 +240,18 @@ TEST(Tuning, ChecksAgreeWithTheSettersAndTheGettersShowWhatIsInForce) {
   EXPECT_NE(w.check_spring_scale("rope", 1.0, 1e7).message.find("damping_scale: must be at most"),
             std::string::npos);
   EXPECT_TRUE(w.check_spring_scale("rope", 1e6, 1e6));
-  EXPECT_EQ(World::check_safety_factor(0.0).message, w.set_safety_factor(0.0).message);
-  EXPECT_EQ(World::check_environment_damping(std::numeric_limits<double>::infinity()).message,
+  EXPECT_EQ(check_safety_factor(0.0).message, w.set_safety_factor(0.0).message);
+  EXPECT_EQ(check_environment_damping(std::numeric_limits<double>::infinity()).message,
             w.set_environment_damping(std::numeric_limits<double>::infinity()).message);
   EXPECT_TRUE(w.check_spring_scale("rope", 2.0, 0.0));
-  EXPECT_TRUE(World::check_safety_factor(1.0));
+  EXPECT_TRUE(check_safety_factor(1.0));
   // Bounded below: 1e-300 is in (0, 1] but asked for 2^31 - 1 substeps per outer step.
   EXPECT_EQ(w.set_safety_factor(1e-300).message,
             "safety_factor: must be at least 0.001 (the substeps would grow more than 1000 "
             "times), got 1e-300");
-  EXPECT_FALSE(World::check_safety_factor(std::numeric_limits<double>::denorm_min()));
-  EXPECT_TRUE(World::check_safety_factor(1e-3));
-  EXPECT_TRUE(World::check_environment_damping(0.0));
+  EXPECT_FALSE(check_safety_factor(std::numeric_limits<double>::denorm_min()));
+  EXPECT_TRUE(check_safety_factor(1e-3));
+  EXPECT_TRUE(check_environment_damping(0.0));
   EXPECT_TRUE(Snapshot(w) == before);
   // Accepted values are what the getters report; reset() keeps them (tuning outlives a reset).
   ASSERT_TRUE(w.set_spring_scale("rope", 2.0, 0.5));

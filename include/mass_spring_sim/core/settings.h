@@ -50,15 +50,15 @@ struct Settings {
   // Time step in seconds; <= 0 with time_step_auto = true means safety_factor * dt_cr.
   bool time_step_auto = true;
   double time_step_s = 0.0;
-  // In [kMinSafetyFactor, 1] (check_safety_factor).
+  // In [kMinSafetyFactor, 1] (checks.h).
   double safety_factor = 0.9;
   TimeStepBound time_step_bound = TimeStepBound::kCurrentConfiguration;
   // Upper bound for an automatic step when the scene has no spring that limits it, and the
   // automatic step of the unconditionally stable integrators (s).
   double max_time_step_s = 1e-3;
-  // Local/global iterations per step of projective_dynamics (>= 1).
+  // Local/global iterations per step of projective_dynamics (1..1000).
   int projective_iterations = 10;
-  // Gauss-Seidel sweeps per step of vbd (check_vbd_iterations).
+  // Gauss-Seidel sweeps per step of vbd (1..1000).
   int vbd_iterations = 10;
   // vbd corrects between its sweeps by a multigrid cycle (src/core/integrators/multigrid.h).
   bool vbd_multigrid = true;
@@ -69,18 +69,8 @@ struct Settings {
   // positions in double. false: always the general double-precision path.
   bool fast_path = true;
 
-  // Checks every value; the message names the key and the value. Changes nothing.
+  // Checks every value (the ranges of checks.h); the message names the key and the value.
   Status validate() const;
-
-  // The least safety factor: the automatic step at most 1000 times below that of factor 1 (a
-  // factor of 1e-300, valid in (0, 1], once asked for 2^31 - 1 substeps per outer step and the
-  // node's loop froze). One range for every way in: scene files (validate), state files
-  // (decode_state) and live tuning (World::check_safety_factor, whose messages are the same).
-  static constexpr double kMinSafetyFactor = 1e-3;
-  // [kMinSafetyFactor, 1]; the message names the field and the value.
-  static Status check_safety_factor(double factor);
-  // vbd_iterations in 1..1000; the message names the key and the value.
-  static Status check_vbd_iterations(int iterations);
 };
 
 }  // namespace mass_spring_sim

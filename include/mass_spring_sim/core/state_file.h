@@ -28,7 +28,7 @@ std::size_t max_state_file_bytes(const Model& model);
 std::string encode_state(const World& world);
 // Decodes bytes written by encode_state for `model`; errors name what is wrong (not a state
 // file, version, byte order, another scene, truncated, checksum, a safety factor outside the
-// range of Settings::check_safety_factor). The other values are checked by set_state.
+// range of check_safety_factor in checks.h). The other values are checked by set_state.
 Status decode_state(const Model& model, const std::string& bytes, WorldState* out);
 
 // Writes the world's state to `path` (through a temporary file in the same directory, renamed

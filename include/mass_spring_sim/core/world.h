@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "mass_spring_sim/core/checks.h"
 #include "mass_spring_sim/core/diagnostics.h"
 #include "mass_spring_sim/core/integrator.h"
 #include "mass_spring_sim/core/model.h"
@@ -62,16 +63,6 @@ struct WorldState {
   double reference_scale_j = 0.0;
   int instability_events = 0;
 };
-
-// Largest |coordinate| [m] of a position a command may give (pin positions, grab targets,
-// obstacle poses, query points). Far beyond any scene that keeps the precision it needs (README:
-// 1e-10 m at 1e6 m), yet squared distances (<= 1e19 m^2) and elastic energies k l^2 / 2 stay many
-// orders of magnitude below overflow, so no command can push a finite request into Inf.
-constexpr double kMaxCoordinateM = 1e9;
-
-// Ok when every component of `p` is finite and |p_i| <= kMaxCoordinateM; otherwise an error
-// naming `field` and the value: "target: must be finite and within 1e+09 m, got (nan, 0, 0)".
-Status check_position(const Eigen::Vector3d& p, const std::string& field);
 
 class World {
  public:
@@ -185,12 +176,11 @@ class World {
   Status set_spring_scale(const std::string& body, double stiffness_scale, double damping_scale);
   Status set_environment_damping(double c_per_s);
   Status set_safety_factor(double factor);
-  // What the three setters check, alone: a caller that applies several changes at once checks
-  // them all first, so that nothing changes when one is wrong.
+  // What set_spring_scale checks (the body, then check_spring_scales), alone: a caller that
+  // applies several changes at once checks them all first (with checks.h for the other two), so
+  // that nothing changes when one is wrong.
   Status check_spring_scale(const std::string& body, double stiffness_scale,
                             double damping_scale) const;
-  static Status check_environment_damping(double c_per_s);
-  static Status check_safety_factor(double factor);
   // The values in force (scene values until set; reset() keeps them).
   double stiffness_scale(int body) const { return stiffness_scale_[static_cast<std::size_t>(body)]; }
   double damping_scale(int body) const { return damping_scale_[static_cast<std::size_t>(body)]; }

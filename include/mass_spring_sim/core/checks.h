@@ -1,0 +1,51 @@
+// The ranges of the values that come from outside: one check per value, used by every way in
+// (a scene file through Settings::validate, a live setter of World, a state file through
+// World::set_state), so that the three cannot drift apart. Each returns ok, or an error that
+// names the field and the value: "safety_factor: must be in (0, 1], got 2". None changes anything.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+#include "mass_spring_sim/core/status.h"
+
+namespace mass_spring_sim {
+
+// Largest |coordinate| [m] of a position a command may give (pin positions, grab targets,
+// obstacle poses, query points). Far beyond any scene that keeps the precision it needs (README:
+// 1e-10 m at 1e6 m), yet squared distances (<= 1e19 m^2) and elastic energies k l^2 / 2 stay many
+// orders of magnitude below overflow, so no command can push a finite request into Inf.
+constexpr double kMaxCoordinateM = 1e9;
+
+// The least safety factor: the automatic step at most 1000 times below that of factor 1 (a
+// factor of 1e-300, valid in (0, 1], once asked for 2^31 - 1 substeps per outer step and the
+// node's loop froze).
+constexpr double kMinSafetyFactor = 1e-3;
+
+// Largest factor live tuning puts on a body's spring stiffness or damping. omega_max grows as
+// sqrt(k) and the damped limit (Eq. 9 with the correction) shrinks as 1/xi for large xi, so a
+// factor of 1e6 already divides the critical step by 1e3 (stiffness) or more (damping): beyond
+// it the substeps of one outer step explode and the loop stops answering.
+constexpr double kMaxSpringScale = 1e6;
+
+// Every component finite and |p_i| <= kMaxCoordinateM: "target: must be finite and within
+// 1e+09 m, got (nan, 0, 0)".
+Status check_position(const Eigen::Vector3d& p, const std::string& field);
+
+// time_step [s]: > 0 and finite.
+Status check_time_step(double dt_s);
+// safety_factor: in [kMinSafetyFactor, 1].
+Status check_safety_factor(double factor);
+// environment_damping [1/s]: >= 0 and finite.
+Status check_environment_damping(double c_per_s);
+// stiffness_scale in (0, kMaxSpringScale], damping_scale in [0, kMaxSpringScale].
+Status check_spring_scales(double stiffness_scale, double damping_scale);
+// projective_iterations, vbd_iterations: in 1..1000.
+Status check_projective_iterations(int iterations);
+Status check_vbd_iterations(int iterations);
+// threads: in 1..64.
+Status check_threads(int threads);
+// recovery_scale (World::recover halves it from 1): in [1/64, 1].
+Status check_recovery_scale(double scale);
+
+}  // namespace mass_spring_sim
