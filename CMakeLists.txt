@@ -77,6 +77,10 @@ add_library(mass_spring_core
   src/core/settings.cpp
   src/core/checks.cpp
   src/core/stability.cpp
+  src/core/stages/blowup.cpp
+  src/core/stages/contact.cpp
+  src/core/stages/reactions.cpp
+  src/core/stages/tearing.cpp
   src/core/state_file.cpp
   src/core/thread_choice.cpp
   src/core/world.cpp)

@@ -53,6 +53,21 @@ inline void spring_loop(const Springs& springs, const Eigen::Matrix3Xd& x, bool 
 
 }  // namespace
 
+Eigen::Vector3d spring_force_on_j(const Springs& springs, int s, const Eigen::Matrix3Xd& x,
+                                  const Eigen::Matrix3Xd& v) {
+  const int i = springs.i[s], j = springs.j[s];
+  const Eigen::Vector3d r = x.col(i) - x.col(j);
+  const double l = std::sqrt(r.x() * r.x() + r.y() * r.y() + r.z() * r.z());
+  if (l < kMinSpringLength) return Eigen::Vector3d::Zero();
+  const double inv_l = 1.0 / l;
+  const Eigen::Vector3d dv = v.col(i) - v.col(j);
+  // Eq. 1, k (l - l0), positive in tension, plus Eq. 2, d ((v_i - v_j) . e).
+  const double magnitude = springs.stiffness[s] * (l - springs.rest_length[s]) +
+                           springs.damping[s] * dv.dot(r) * inv_l;
+  return Eigen::Vector3d(magnitude * r.x() * inv_l, magnitude * r.y() * inv_l,
+                         magnitude * r.z() * inv_l);
+}
+
 void add_spring_forces(const Springs& springs, const Eigen::Matrix3Xd& x,
                        const Eigen::Matrix3Xd& x_prev, double inv_dt, bool with_damping,
                        Eigen::Matrix3Xd& f) {

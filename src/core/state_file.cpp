@@ -185,13 +185,13 @@ Status decode(const Model& model, const std::string& bytes, WorldState* out) {
   r.value(&w.stability.critical_time_step_s);
   w.obstacle_poses.resize(model.obstacles.size());
   for (Eigen::Isometry3d& pose : w.obstacle_poses) r.value(&pose.matrix());
-  r.value(&w.last_check_energy_j);
-  r.value(&w.growth_checks);
+  r.value(&w.monitor.last_check_energy_j);
+  r.value(&w.monitor.growth_checks);
   r.value(&flag);
-  w.energy_reference_pending = flag != 0;
-  r.value(&w.reference_energy_j);
-  r.value(&w.reference_scale_j);
-  r.value(&w.instability_events);
+  w.monitor.energy_reference_pending = flag != 0;
+  r.value(&w.monitor.reference_energy_j);
+  r.value(&w.monitor.reference_scale_j);
+  r.value(&w.monitor.instability_events);
   if (!r.ok() || r.position() != bytes.size() - 8) return Status::error("malformed (layout)");
   // The range of scenes and live tuning; World::set_state checks the other values.
   if (Status st = check_safety_factor(w.safety_factor); !st) return st;
@@ -251,12 +251,12 @@ std::string encode_state(const World& world) {
   out.value(w.stability.damping_ratio);
   out.value(w.stability.critical_time_step_s);
   for (const Eigen::Isometry3d& pose : w.obstacle_poses) out.value(pose.matrix());
-  out.value(w.last_check_energy_j);
-  out.value(static_cast<std::int32_t>(w.growth_checks));
-  out.value(static_cast<std::uint8_t>(w.energy_reference_pending));
-  out.value(w.reference_energy_j);
-  out.value(w.reference_scale_j);
-  out.value(static_cast<std::int32_t>(w.instability_events));
+  out.value(w.monitor.last_check_energy_j);
+  out.value(static_cast<std::int32_t>(w.monitor.growth_checks));
+  out.value(static_cast<std::uint8_t>(w.monitor.energy_reference_pending));
+  out.value(w.monitor.reference_energy_j);
+  out.value(w.monitor.reference_scale_j);
+  out.value(static_cast<std::int32_t>(w.monitor.instability_events));
   Fnv1a sum;
   sum.bytes(out.bytes().data(), out.bytes().size());
   out.value(sum.get());

@@ -28,6 +28,12 @@ void add_spring_forces_at_velocity(const Springs& springs, const Eigen::Matrix3X
                                    const Eigen::Matrix3Xd& v, bool with_damping,
                                    Eigen::Matrix3Xd& f);
 
+// Eqs. 1-2 for spring `s` of `springs` alone, at velocities `v` [m/s] (3 x N): the force on its
+// j end [N], the i end taking its negative; zero below kMinSpringLength. The arithmetic of the
+// loops above, for code that needs one spring's force (the reactions of a group of nodes).
+Eigen::Vector3d spring_force_on_j(const Springs& springs, int s, const Eigen::Matrix3Xd& x,
+                                  const Eigen::Matrix3Xd& v);
+
 // Which springs touch each node, for the gather form of the force pass: the springs of node n
 // are entries [offsets[n], offsets[n+1]) of `end` (ascending spring index), each entry 2 s + 1
 // where n is spring s's j end (its force counts +F_s) and 2 s where n is its i end (-F_s). The

@@ -24,54 +24,23 @@
 #include "mass_spring_sim/core/stability.h"
 #include "mass_spring_sim/core/state.h"
 #include "mass_spring_sim/core/status.h"
+#include "mass_spring_sim/core/world_state.h"
 
 namespace mass_spring_sim {
 
-// What happened when a step was refused or rolled back.
-struct InstabilityReport {
-  bool unstable = false;
-  std::int64_t step = 0;       // step index at which it was detected
-  double time_s = 0.0;
-  std::string reason;          // "non-finite position" or "energy growth ..."
-};
-
-// Everything that decides the next steps besides the constant model: what save_state writes and
-// set_state restores, so that a loaded state continues bit for bit like the saved one. Besides
-// the State: the settings that operations change, the critical-step estimate (taken at the state
-// of the last operation, so it cannot be recomputed from this one), the integrator's carried
-// fields and the blow-up detector's reference. Not included: the thread count (results do not
-// depend on it) and the roll-back point (after loading, it is the loaded state).
-struct WorldState {
-  State state;
-  IntegratorType integrator = IntegratorType::kCentralDifference;
-  std::vector<Eigen::Matrix3Xd> carried;  // Integrator::carried(), each 3 x N
-  double time_step_s = 0.0;               // dt [s], > 0
-  bool time_step_auto = true;
-  double recovery_scale = 1.0;            // in [1/64, 1]
-  std::vector<double> stiffness_scale;    // per body, > 0
-  std::vector<double> damping_scale;      // per body, >= 0
-  double environment_damping_per_s = 0.0;
-  double safety_factor = 0.9;
-  int projective_iterations = 10;
-  StabilityEstimate stability;
-  std::vector<Eigen::Isometry3d> obstacle_poses;  // per obstacle
-  // Blow-up detector (World::check_energy).
-  double last_check_energy_j = 0.0;
-  int growth_checks = 0;
-  bool energy_reference_pending = false;
-  double reference_energy_j = 0.0;
-  double reference_scale_j = 0.0;
-  int instability_events = 0;
-};
+class BlowUpMonitor;  // src/core/stages/blowup.h
 
 class World {
  public:
   // Builds the state from the model (initial positions, velocities, pins) and picks the time
   // step. The model must come from build_model() (it is trusted).
   explicit World(Model model);
+  World(World&&) noexcept;
+  World& operator=(World&&) noexcept;
+  ~World();
 
   const Model& model() const { return model_; }
-  const State& state() const { return state_; }
+  const State& state() const { return d_.state; }
 
   // --- integrator (integrator.h) -------------------------------------------------------------
   IntegratorType integrator() const { return integrator_->type(); }
@@ -104,15 +73,15 @@ class World {
   }
 
   // --- time step ----------------------------------------------------------------------------
-  double time_step_s() const { return dt_s_; }
-  const StabilityEstimate& stability() const { return stability_; }
-  double critical_time_step_s() const { return stability_.critical_time_step_s; }
+  double time_step_s() const { return d_.time_step_s; }
+  const StabilityEstimate& stability() const { return d_.stability; }
+  double critical_time_step_s() const { return d_.stability.critical_time_step_s; }
   // Fixed step [s] (> 0, finite). A step above the critical one is accepted (stability studies
   // need it); `warning` is set then.
   Status set_time_step(double dt_s, std::string* warning = nullptr);
   // Back to safety_factor * dt_cr, re-estimated whenever pins, cuts or parameters change.
   void set_time_step_auto();
-  bool time_step_auto() const { return dt_auto_; }
+  bool time_step_auto() const { return d_.time_step_auto; }
   // The integrator's own critical step: stable_omega_dt(xi) / omega_max (+inf for the
   // unconditionally stable methods); the stability() estimate holds omega_max and xi.
   // Number of substeps of at most the automatic step that fit `outer_step_s` (>= 1; saturates
@@ -137,20 +106,17 @@ class World {
   // becomes automatic and is halved (down to 1/64 of the automatic step) until reset().
   // Returns what was done, for diagnostics and events.
   std::string recover();
-  double recovery_scale() const { return recovery_scale_; }
+  double recovery_scale() const { return d_.recovery_scale; }
 
   // The blow-up check of step(), run now (step() runs it every 32 steps): a short run ends with
   // it. Returns false, rolled back and counted like step(), when the state is unstable.
   bool check_stability();
-  // The energies that the check sums [J], with the bits of diagnostics(): kinetic and
-  // gravitational, and with `total` elastic (0 without: a pass over the springs). Summed in chunks (forces.h, kEnergyChunk),
-  // each on the thread of the last step whose cache holds it (Integrator::run_on_team).
-  struct EnergySums {
-    double kinetic_j = 0.0, elastic_j = 0.0, gravitational_j = 0.0;
-  };
+  // The energies that the check sums, each chunk on the thread of the last step whose cache
+  // holds it (Integrator::run_on_team); `total`: the elastic energy too.
+  using EnergySums = mass_spring_sim::EnergySums;
   EnergySums check_energy_sums(bool total);
   const InstabilityReport& instability() const { return instability_; }
-  int instability_events() const { return instability_events_; }
+  int instability_events() const { return d_.monitor.instability_events; }
 
   // --- operations (validated; nothing changes on error) -------------------------------------
   // Global index of local node `node` of `body`, or an error naming them. Lists of nodes may
@@ -182,10 +148,12 @@ class World {
   Status check_spring_scale(const std::string& body, double stiffness_scale,
                             double damping_scale) const;
   // The values in force (scene values until set; reset() keeps them).
-  double stiffness_scale(int body) const { return stiffness_scale_[static_cast<std::size_t>(body)]; }
-  double damping_scale(int body) const { return damping_scale_[static_cast<std::size_t>(body)]; }
-  double environment_damping_per_s() const { return environment_damping_per_s_; }
-  double safety_factor() const { return safety_factor_; }
+  double stiffness_scale(int body) const {
+    return d_.stiffness_scale[static_cast<std::size_t>(body)];
+  }
+  double damping_scale(int body) const { return d_.damping_scale[static_cast<std::size_t>(body)]; }
+  double environment_damping_per_s() const { return d_.environment_damping_per_s; }
+  double safety_factor() const { return d_.safety_factor; }
 
   // --- tearing, tool contact, reactions -----------------------------------------------------
   // Springs (model indices) that broke since the last call, in the order they broke; the step
@@ -194,7 +162,7 @@ class World {
   // Moves obstacle `name` rigidly: its shape at `pose` (rotation, then translation) applied to
   // the scene's shape. Contact is enforced every step, so a fast tool does not tunnel.
   Status set_obstacle_pose(const std::string& name, const Eigen::Isometry3d& pose);
-  const std::vector<Eigen::Isometry3d>& obstacle_poses() const { return obstacle_pose_; }
+  const std::vector<Eigen::Isometry3d>& obstacle_poses() const { return d_.obstacle_poses; }
   // The load the body puts on a group of its nodes (pinned or grabbed): the force
   // sum (f_springs + m g) over the group [N] and its moment about the group's centroid [N m].
   // A cloth hanging at rest loads its pins with exactly its weight.
@@ -237,59 +205,35 @@ class World {
   void restart_scheme();
   void take_snapshot();
   void roll_back();
-  // What step() does after the integrator's step: contact, tearing, the blow-up checks.
+  // What step() does after the integrator's step: the stages (src/core/stages/) the scene
+  // declares (contact, tearing), then the blow-up checks.
   bool finish_step(bool finite);
+  void check_tearing();
+  // The blow-up monitor's check (stages/blowup.h); `total`: also the total-energy bound (a pass
+  // over the springs), asked for on every kTotalEnergyEvery-th check only.
+  std::string check_energy(bool total = true);
+  void reset_energy_reference();
   // Counts and describes a detected blow-up, then rolls back.
   void report_instability(const std::string& reason);
   StepParams step_params() const;
   Status check_nodes(const std::string& body, const std::vector<int>& nodes, int* b) const;
-
   double auto_time_step_s() const;
 
   Model model_;
+  WorldState d_;  // the mutable data (world_state.h); `carried` is held by integrator_
   std::unique_ptr<Integrator> integrator_;
-  int projective_iterations_ = 10;
-  double recovery_scale_ = 1.0;  // factor on the automatic step after recover()
   int threads_ = 1;
   bool fast_path_enabled_ = true;
-  State state_;
-  State snapshot_;  // last state known good (instability roll-back)
-  Springs active_;
+  // Derived from d_, rebuilt by the operations:
+  State snapshot_;                   // last state known good (instability roll-back)
+  Springs active_;                   // live springs with the current scales
   std::vector<int> active_index_;    // model index of each active spring
   bool spring_damping_ = false;      // some active spring has damping
-  std::vector<int> torn_;            // springs torn since take_torn_springs()
-  std::vector<Eigen::Isometry3d> obstacle_pose_;  // per obstacle
-  void check_tearing();
-  void apply_contact();
-  void remove_dead_triangles();
   std::vector<int> live_triangles_;
-  std::vector<double> stiffness_scale_;  // per body
-  std::vector<double> damping_scale_;    // per body
-  double environment_damping_per_s_ = 0.0;
-  double safety_factor_ = 0.9;
   StepScratch scratch_;
-  StabilityEstimate stability_;
-  bool dt_auto_ = true;
-  double dt_s_ = 1e-3;
-  // Blow-up detection (world.cpp, check_energy): kinetic-energy growth rate, and total energy
-  // gained without anything doing work, against the reference taken after the last operation.
-  // `total`: also the total-energy bound (a pass over the springs); step() asks for it on
-  // every kTotalEnergyEvery-th check only.
-  std::string check_energy(bool total = true);
-  // The thread of each node chunk and, with `springs`, of each spring chunk of the active
-  // springs: the thread whose last step updated its (first) node.
-  void assign_chunk_threads(bool springs);
-  std::vector<double> chunk_kinetic_j_, chunk_gravitational_j_, chunk_elastic_j_;
-  std::vector<int> node_chunk_thread_, spring_chunk_thread_;
-  void reset_energy_reference();
-  void take_energy_reference();
-  double last_check_energy_j_ = 0.0;
-  int growth_checks_ = 0;
-  bool energy_reference_pending_ = true;
-  double reference_energy_j_ = 0.0;
-  double reference_scale_j_ = 0.0;
+  std::vector<int> torn_;            // springs torn since take_torn_springs()
   InstabilityReport instability_;
-  int instability_events_ = 0;
+  std::unique_ptr<BlowUpMonitor> monitor_;  // its chunk slots; its memory is d_.monitor
 };
 
 }  // namespace mass_spring_sim
