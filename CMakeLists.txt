@@ -6,7 +6,7 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
-# Our own code builds with warnings as errors (STYLE.md, principle 10).
+# Our own code builds with warnings as errors.
 # (-Wmaybe-uninitialized stays a warning: GCC 12 reports false positives inside its own AVX-512
 # intrinsics as Eigen uses them.)
 set(MSS_WARNINGS -Wall -Wextra -Wpedantic -Werror -Wno-error=maybe-uninitialized)

@@ -1,4 +1,4 @@
-// Heap allocations per step once a scene is built (STYLE.md principle 3). Every global
+// Heap allocations per step once a scene is built (the step allocates nothing). Every global
 // operator new is replaced by a counting one; the program builds the scene, then counts the
 // allocations made by World::step over many steps (which include the periodic energy check and
 // snapshot, every 32 steps). Prints one line per scene; exits 1 if any step allocated.
@@ -68,9 +68,11 @@ bool check(const std::string& name, const std::string& yaml, mass_spring_sim::In
     total += a;
     if (a > worst) worst = a;
   }
-  std::printf("%-12s %-20s %6d steps: %ld allocations in total, %.3f per step, at most %ld in one step "
-              "(first step after build: %ld)\n",
-              name.c_str(), mass_spring_sim::integrator_name(type).c_str(), steps, total, static_cast<double>(total) / steps, worst, first);
+  std::printf(
+      "%-12s %-20s %6d steps: %ld allocations in total, %.3f per step, at most %ld in one step "
+      "(first step after build: %ld)\n",
+      name.c_str(), mass_spring_sim::integrator_name(type).c_str(), steps, total,
+      static_cast<double>(total) / steps, worst, first);
   return total == 0 && first == 0;
 }
 

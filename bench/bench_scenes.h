@@ -5,7 +5,8 @@
 // evenly, edge springs along the cell edges and both shear diagonals of every cell, all with the
 // same stiffness and damping (Bullet's btDeformableMassSpringForce has one stiffness per force, so
 // a uniform value keeps the comparison exact), two corners of row 0 pinned, gravity -9.81 m/s^2,
-// no environmental damping. Springs: 2 rows cols - rows - cols (edges) + 2 (rows-1)(cols-1) (shear).
+// no environmental damping. Springs: 2 rows cols - rows - cols (edges) plus
+// 2 (rows-1)(cols-1) (shear).
 #pragma once
 
 #include <sstream>

@@ -1,4 +1,4 @@
-// Step benchmarks (STYLE.md principle 9: first-class, not tests). One program, one run:
+// Step benchmarks (first-class programs, never run by the tests). One program, one run:
 //   ours_cd/...            World::step (central difference) on cloths and cubes (the grid and
 //                          the lattice fast path, see fast_path counter)
 //   ours_cd_general/...    the same cloths and cubes on the general double-precision path
@@ -736,7 +736,8 @@ class RatioReporter : public benchmark::ConsoleReporter {
       auto it = r.counters.find("ns_per_spring_step");
       std::string name = r.benchmark_name();
       const std::string suffix = "/real_time";
-      if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
+      if (name.size() > suffix.size() &&
+          name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
         name.resize(name.size() - suffix.size());
       }
       if (it != r.counters.end() && !r.error_occurred) ns_[name] = it->second.value;
@@ -744,7 +745,8 @@ class RatioReporter : public benchmark::ConsoleReporter {
     ConsoleReporter::ReportRuns(runs);
   }
   void print_ratios() const {
-    std::printf("\n== ratios from this run (ns per spring-step; >1 means the first is slower) ==\n");
+    std::printf(
+        "\n== ratios from this run (ns per spring-step; >1 means the first is slower) ==\n");
     std::printf("%-10s %10s %10s %10s %10s %10s %12s %12s\n", "cloth", "ours", "probe_f32",
                 "probe_f64", "ours/f32", "ours/f64", "f32 2t gain", "bullet_ex/ours");
     for (int n : kClothSizes) {
@@ -805,9 +807,10 @@ class RatioReporter : public benchmark::ConsoleReporter {
     for (int n : kBulletSizes) {
       const std::string s = "/cloth" + std::to_string(n);
       const double ours = get("ours_cd" + s);
-      std::printf("cloth %d^2: bullet/ours  deformable explicit %.1f, implicit %.1f, softbody %.1f\n",
-                  n, get("bullet_deformable_explicit" + s) / ours,
-                  get("bullet_deformable_implicit" + s) / ours, get("bullet_softbody" + s) / ours);
+      std::printf(
+          "cloth %d^2: bullet/ours  deformable explicit %.1f, implicit %.1f, softbody %.1f\n", n,
+          get("bullet_deformable_explicit" + s) / ours,
+          get("bullet_deformable_implicit" + s) / ours, get("bullet_softbody" + s) / ours);
     }
   }
 

@@ -12,7 +12,8 @@ namespace mass_spring_sim {
 namespace bench {
 
 enum class BulletMode {
-  kDeformableExplicit,  // btDeformableMultiBodyDynamicsWorld + btDeformableMassSpringForce, explicit
+  // btDeformableMultiBodyDynamicsWorld + btDeformableMassSpringForce, explicit
+  kDeformableExplicit,
   kDeformableImplicit,  // the same, implicit (backward Euler, Newton + CG), with projection
   kSoftBody,            // classic btSoftBody links in btSoftRigidDynamicsWorld
 };

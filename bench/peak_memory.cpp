@@ -51,8 +51,10 @@ int main(int argc, char** argv) {
   const double s = w.model().spring_count(), n = w.model().node_count();
   const double per_spring = (2 * 4 + 4 * 8 + 1) + (2 * 4 + 3 * 8 + 4) + 3 * 8 + 2 * 4 + 2;
   const double per_node = 2 * 4 * 24 + 2 * 24 + 24 + 2 * 8 + 4 + 4 + 8;
-  std::printf("general path arrays: about %.1f MB (springs %.1f MB at %.0f B each, nodes %.1f MB at %.0f B each)\n",
-              (s * per_spring + n * per_node) / 1048576.0, s * per_spring / 1048576.0, per_spring,
-              n * per_node / 1048576.0, per_node);
+  std::printf(
+      "general path arrays: about %.1f MB (springs %.1f MB at %.0f B each, nodes %.1f MB at %.0f B "
+      "each)\n",
+      (s * per_spring + n * per_node) / 1048576.0, s * per_spring / 1048576.0, per_spring,
+      n * per_node / 1048576.0, per_node);
   return 0;
 }

@@ -1,4 +1,4 @@
-# Benchmarks (STYLE.md principle 9): built in the normal build, never run by the tests.
+# Benchmarks: built in the normal build, never run by the tests.
 # Included from the top-level CMakeLists.txt after the core library:
 #   include(cmake/bench.cmake OPTIONAL)
 # Targets:

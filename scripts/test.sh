@@ -40,6 +40,8 @@ if [ ${build_rc} -ne 0 ]; then
 fi
 # catkin_lint -W2 on the package (docs/reliability.md): one case, failed when it reports anything.
 /usr/bin/python3 scripts/catkin_lint.py --junit "${RESULTS}/mass_spring_sim/lint-catkin_lint.xml" || true
+# The code's shape (docs/architecture.md): line limit, citations, function lengths.
+/usr/bin/python3 scripts/check_shape.py --junit "${RESULTS}/mass_spring_sim/lint-code_shape.xml" || true
 # The judge of this run, count_results.py, is tested itself (test/tools/test_count_results.py).
 /usr/bin/python3 test/tools/test_count_results.py "${RESULTS}/mass_spring_sim" || true
 # Core tests under ASan + UBSan and a 60 s fuzz burst of the scene loader (clang, plain CMake in
@@ -61,7 +63,8 @@ fi
 # as a failed case (count_results.py --expect). One per rostest and launch check declared in
 # cmake/ros_tests.cmake, plus the gtests, the lint, the sanitizer runs and the end-to-end tests.
 expected=(mass_spring_sim/gtest-test_core.xml mass_spring_sim/gtest-test_ros_layer.xml
-          mass_spring_sim/lint-catkin_lint.xml mass_spring_sim/tools-count_results.xml
+          mass_spring_sim/lint-catkin_lint.xml mass_spring_sim/lint-code_shape.xml
+          mass_spring_sim/tools-count_results.xml
           mass_spring_sim/gtest-test_core_asan.xml
           mass_spring_sim/tsan-canary.xml mass_spring_sim/gtest-test_core_tsan.xml
           e2e/e2e-rviz.xml e2e/readme-commands.xml)

@@ -293,10 +293,12 @@ void build_cloth(const BodySpec& input, BodyBuilder& bb, Body& body, const Check
       const bool row_border = r == 0 || r == rows - 1;
       const bool col_border = c == 0 || c == cols - 1;
       if (c + 1 < cols) {
-        bb.add_spring(id(r, c), id(r, c + 1), row_border ? border : spec.edges, SpringFamily::kEdge);
+        bb.add_spring(id(r, c), id(r, c + 1), row_border ? border : spec.edges,
+                      SpringFamily::kEdge);
       }
       if (r + 1 < rows) {
-        bb.add_spring(id(r, c), id(r + 1, c), col_border ? border : spec.edges, SpringFamily::kEdge);
+        bb.add_spring(id(r, c), id(r + 1, c), col_border ? border : spec.edges,
+                      SpringFamily::kEdge);
       }
     }
   }
@@ -533,7 +535,8 @@ void build_mesh(const Scene& scene, const BodySpec& spec, BodyBuilder& bb, const
       mesh = load_obj(path, name, ml);
     } else {
       const auto dot = name.find_last_of('.');
-      mesh = load_tetgen(path.substr(0, path.size() - (name.size() - dot)), name.substr(0, dot), ml);
+      mesh =
+          load_tetgen(path.substr(0, path.size() - (name.size() - dot)), name.substr(0, dot), ml);
     }
   } catch (const SceneError& e) {
     check.fail("file", e.what());
@@ -553,8 +556,8 @@ void build_mesh(const Scene& scene, const BodySpec& spec, BodyBuilder& bb, const
   } else if (spec.density_kg_per_m3) {
     check.fail("density", "needs a material (youngs_modulus), or give mass");
   }
-  check.require(spec.edges.enabled || material, "stiffness", "missing: mesh springs need a stiffness",
-                "none");
+  check.require(spec.edges.enabled || material, "stiffness",
+                "missing: mesh springs need a stiffness", "none");
   const int nv = static_cast<int>(mesh.vertices.size());
   std::vector<Eigen::Vector3d> x(nv);
   for (int v = 0; v < nv; ++v) x[v] = spec.origin_m + spec.mesh_scale * mesh.vertices[v];
@@ -584,8 +587,8 @@ void build_mesh(const Scene& scene, const BodySpec& spec, BodyBuilder& bb, const
   }
   for (int v = 0; v < nv; ++v) {
     if (!(share[v] > 0.0)) {
-      check.fail("file", mesh.vertex_file + ":" + std::to_string(mesh.vertex_line[v]) + ": vertex " +
-                             std::to_string(v) + " belongs to no " +
+      check.fail("file", mesh.vertex_file + ":" + std::to_string(mesh.vertex_line[v]) +
+                             ": vertex " + std::to_string(v) + " belongs to no " +
                              (tets ? "tetrahedron" : "face") + " (it would have no mass)");
     }
   }
@@ -727,7 +730,8 @@ void apply_damping_ratio(const Scene& scene, int b, const SceneLimits& limits, M
     }
   }
   int free_nodes = 0;
-  for (int n = 0; n < body.node_count; ++n) free_nodes += !model->initially_pinned[body.first_node + n];
+  for (int n = 0; n < body.node_count; ++n)
+    free_nodes += !model->initially_pinned[body.first_node + n];
   check.require(free_nodes <= limits.max_modal_nodes, "damping_ratio",
                 "needs a body of at most " + std::to_string(limits.max_modal_nodes) +
                     " free nodes (its lowest mode is solved for at load)",
@@ -774,7 +778,8 @@ Model build_model(const Scene& scene, const SceneLimits& limits) {
     const BodySpec& spec = scene.bodies[b];
     Checker check(scene, static_cast<int>(b));
     if (spec.name.empty()) check.fail("name", "missing: every body needs a name");
-    if (!names.insert(spec.name).second) check.fail("name", "duplicate body name '" + spec.name + "'");
+    if (!names.insert(spec.name).second)
+      check.fail("name", "duplicate body name '" + spec.name + "'");
     check.finite(spec.origin_m, "origin");
     check.finite(spec.initial_velocity_m_per_s, "velocity");
     check.non_negative(spec.body_tear_strain, "tear_strain", "(strain)");
@@ -853,7 +858,8 @@ Model build_model(const Scene& scene, const SceneLimits& limits) {
       throw SceneError(scene.where(path + "." + key) + path + "." + key + ": " + what);
     };
     if (o.name.empty()) fail("name", "missing: every obstacle needs a name");
-    if (!obstacle_names.insert(o.name).second) fail("name", "duplicate obstacle name '" + o.name + "'");
+    if (!obstacle_names.insert(o.name).second)
+      fail("name", "duplicate obstacle name '" + o.name + "'");
     if (!o.point.allFinite() || !o.end.allFinite() || !o.normal.allFinite()) {
       fail(o.type == ObstacleType::kPlane ? "point" : "radius", "must be finite");
     }
@@ -867,7 +873,8 @@ Model build_model(const Scene& scene, const SceneLimits& limits) {
     }
     model.obstacles.push_back(o);
   }
-  for (double t : model.springs.tear_length) model.has_tearing = model.has_tearing || std::isfinite(t);
+  for (double t : model.springs.tear_length)
+    model.has_tearing = model.has_tearing || std::isfinite(t);
   const int n = model.node_count();
   model.initial_positions.resize(3, n);
   model.initial_velocities.resize(3, n);
@@ -877,7 +884,8 @@ Model build_model(const Scene& scene, const SceneLimits& limits) {
   }
   // Damping matched to the lowest mode needs the whole body: masses, springs, pins, positions.
   for (std::size_t b = 0; b < scene.bodies.size(); ++b) {
-    if (scene.bodies[b].damping_ratio) apply_damping_ratio(scene, static_cast<int>(b), limits, &model);
+    if (scene.bodies[b].damping_ratio)
+      apply_damping_ratio(scene, static_cast<int>(b), limits, &model);
   }
   return model;
 }

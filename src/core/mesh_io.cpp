@@ -163,10 +163,12 @@ Mesh load_tetgen(const std::string& stem_path, const std::string& stem_name,
              std::to_string(limits.max_vertices));
     }
     if (attributes < 0 || attributes > 1000) r.fail("header: bad attribute count " + tok[2]);
-    if (markers != 0 && markers != 1) r.fail("header: boundary markers must be 0 or 1, got " + tok[3]);
+    if (markers != 0 && markers != 1)
+      r.fail("header: boundary markers must be 0 or 1, got " + tok[3]);
     const std::size_t width = static_cast<std::size_t>(4 + attributes + markers);
     for (long p = 0; p < points; ++p) {
-      if (!r.next(&tok)) r.fail("ends after " + std::to_string(p) + " of " + std::to_string(points) + " points");
+      if (!r.next(&tok))
+        r.fail("ends after " + std::to_string(p) + " of " + std::to_string(points) + " points");
       if (tok.size() != width) {
         r.fail("point: expected " + std::to_string(width) + " values (index x y z" +
                (attributes ? " attributes" : "") + (markers ? " marker" : "") + "), got " +
@@ -174,7 +176,8 @@ Mesh load_tetgen(const std::string& stem_path, const std::string& stem_name,
       }
       const long index = r.integer(tok[0], "point index");
       if (p == 0) {
-        if (index != 0 && index != 1) r.fail("the first point must be numbered 0 or 1, got " + tok[0]);
+        if (index != 0 && index != 1)
+          r.fail("the first point must be numbered 0 or 1, got " + tok[0]);
         first_index = static_cast<int>(index);
       }
       if (index != first_index + p) {
@@ -185,7 +188,8 @@ Mesh load_tetgen(const std::string& stem_path, const std::string& stem_name,
                                  r.number(tok[3], what));
       mesh.vertex_line.push_back(r.line());
     }
-    if (r.next(&tok)) r.fail("more lines than the " + std::to_string(points) + " points of the header");
+    if (r.next(&tok))
+      r.fail("more lines than the " + std::to_string(points) + " points of the header");
   }
   const long count = static_cast<long>(mesh.vertices.size());
   {

@@ -84,7 +84,8 @@ LowestMode lowest_elastic_mode(const Model& model, int body) {
   }
   Eigen::VectorXd m_diag(dofs);
   for (int n = 0; n < b.node_count; ++n) {
-    if (free_index[n] >= 0) m_diag.segment<3>(free_index[n]).setConstant(model.mass[b.first_node + n]);
+    if (free_index[n] >= 0)
+      m_diag.segment<3>(free_index[n]).setConstant(model.mass[b.first_node + n]);
   }
   // K over the free degrees of freedom, one 3x3 block per spring and node pair.
   const Eigen::Matrix3Xd x = model.initial_positions.middleCols(b.first_node, b.node_count);

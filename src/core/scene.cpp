@@ -178,7 +178,8 @@ class Reader {
     if (node["name"]) spec.name = string(node["name"], path + ".name");
     mark(path + ".name", node);
     if (node["origin"]) spec.origin_m = vec3(node["origin"], path + ".origin");
-    if (node["velocity"]) spec.initial_velocity_m_per_s = vec3(node["velocity"], path + ".velocity");
+    if (node["velocity"])
+      spec.initial_velocity_m_per_s = vec3(node["velocity"], path + ".velocity");
     if (node["mass"]) spec.mass_kg = number(node["mass"], path + ".mass");
     if (node["node_mass"]) spec.node_mass_kg = number(node["node_mass"], path + ".node_mass");
     mark(path + ".mass", node["mass"] ? node["mass"] : node);
@@ -347,7 +348,8 @@ class Reader {
         o.point = vec3(node["center"], path + ".center");
       } else {
         only_keys(node, path, {"name", "type", "a", "b", "radius", "frame_id"});
-        if (!node["a"] || !node["b"]) fail(path + ".a", node, "missing: a capsule needs ends a and b");
+        if (!node["a"] || !node["b"])
+          fail(path + ".a", node, "missing: a capsule needs ends a and b");
         o.point = vec3(node["a"], path + ".a");
         o.end = vec3(node["b"], path + ".b");
       }
@@ -422,7 +424,8 @@ class Reader {
     if (!root["bodies"]) fail("bodies", root, "missing (a list of bodies)");
     const YAML::Node& bodies = root["bodies"];
     mark("bodies", bodies);
-    if (!bodies.IsSequence()) fail("bodies", bodies, "expected a list of bodies, got " + text(bodies));
+    if (!bodies.IsSequence())
+      fail("bodies", bodies, "expected a list of bodies, got " + text(bodies));
     for (std::size_t b = 0; b < bodies.size(); ++b) {
       scene_.bodies.push_back(body(bodies[b], "bodies[" + std::to_string(b) + "]"));
     }

@@ -29,7 +29,8 @@ struct Header {
 // Bytes after the header for these counts (the layout of write_body below).
 std::size_t body_bytes(const Header& h) {
   const std::size_t n = static_cast<std::size_t>(h.nodes), s = static_cast<std::size_t>(h.springs);
-  const std::size_t b = static_cast<std::size_t>(h.bodies), o = static_cast<std::size_t>(h.obstacles);
+  const std::size_t b = static_cast<std::size_t>(h.bodies),
+                    o = static_cast<std::size_t>(h.obstacles);
   return 8 + 8                                          // time, step
          + 4 * 24 * n                                   // x, x_prev, v, target
          + 3 * n + s                                    // pinned, alive, grabbed, spring_alive
@@ -140,7 +141,8 @@ Status decode(const Model& model, const std::string& bytes, WorldState* out) {
   const std::size_t expected = kHeaderBytes + body_bytes(h);
   if (bytes.size() != expected) {
     return Status::error(std::to_string(bytes.size()) + " bytes, this scene's state has " +
-                         std::to_string(expected) + (bytes.size() < expected ? " (truncated)" : ""));
+                         std::to_string(expected) +
+                         (bytes.size() < expected ? " (truncated)" : ""));
   }
   Fnv1a sum;
   sum.bytes(bytes.data(), bytes.size() - 8);

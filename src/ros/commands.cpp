@@ -16,7 +16,8 @@ Event make_event(const World& world, const std::string& what, const std::string&
 
 Event make_event(const World& world, const Command& c, const CommandResult& result) {
   std::string detail;
-  if (c.type == Command::Type::kCut) detail = "springs_removed=" + std::to_string(result.springs_removed);
+  if (c.type == Command::Type::kCut)
+    detail = "springs_removed=" + std::to_string(result.springs_removed);
   if (c.type == Command::Type::kSetIntegrator) detail = c.name;
   Event e = make_event(world, command_name(c.type), detail);
   e.body = c.type == Command::Type::kObstaclePose ? c.name : c.body;
@@ -55,7 +56,8 @@ EventKind classify(const Event& e, Command* c, std::string* error) {
     c->name = e.body;
     c->values.clear();
     for (int r = 0; r < 3; ++r)
-      for (int k = 0; k < 4; ++k) c->pose.matrix()(r, k) = e.values[static_cast<std::size_t>(4 * r + k)];
+      for (int k = 0; k < 4; ++k)
+        c->pose.matrix()(r, k) = e.values[static_cast<std::size_t>(4 * r + k)];
   }
   return EventKind::kCommand;
 }

@@ -184,9 +184,10 @@ void Interaction::update_pin_handles() {
     handle.color = rgba(1.0f, 0.45f, 0.0f, 1.0f);  // opaque, to win rviz's pick
     control.markers.push_back(handle);
     im.controls.push_back(control);
-    server_->insert(im, [this, b, n](const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
-      on_pin_feedback(b, n, f);
-    });
+    server_->insert(im,
+                    [this, b, n](const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
+                      on_pin_feedback(b, n, f);
+                    });
     handles_[w.first] = w.second;
   }
 }
@@ -259,13 +260,15 @@ void Interaction::restore_pose(const std::string& marker) {
                                                                   : Eigen::Vector3d::Zero()));
 }
 
-void Interaction::on_body_feedback(int b, const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
+void Interaction::on_body_feedback(int b,
+                                   const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
   if (!accept(*f)) return;
   const std::string& name = world_->model().bodies[static_cast<std::size_t>(b)].name;
   switch (f->event_type) {
     case InteractiveMarkerFeedback::MOUSE_DOWN: {
       if (!f->mouse_point_valid) {
-        ROS_WARN_THROTTLE(1.0, "interaction: click on '%s' without a 3-D point, ignored", name.c_str());
+        ROS_WARN_THROTTLE(1.0, "interaction: click on '%s' without a 3-D point, ignored",
+                          name.c_str());
         return;
       }
       const Eigen::Vector3d click = to_eigen(f->mouse_point);
@@ -273,9 +276,11 @@ void Interaction::on_body_feedback(int b, const visualization_msgs::InteractiveM
       if (n < 0) return;
       // A press while another drag is on (a lost MOUSE_UP): that drag ends here, released.
       if (drag_.active) {
-        pending_.push_back(Command{Command::Type::kRelease,
-                                   world_->model().bodies[static_cast<std::size_t>(drag_.body)].name,
-                                   {drag_.node}, {}});
+        pending_.push_back(
+            Command{Command::Type::kRelease,
+                    world_->model().bodies[static_cast<std::size_t>(drag_.body)].name,
+                    {drag_.node},
+                    {}});
         const int previous = drag_.body;
         drag_ = Drag();
         if (previous != b) insert_body_marker(previous);
@@ -284,7 +289,8 @@ void Interaction::on_body_feedback(int b, const visualization_msgs::InteractiveM
       drag_.marker = name;
       drag_.body = b;
       drag_.node = n;
-      drag_.node_start = world_->state().x.col(world_->model().bodies[static_cast<std::size_t>(b)].first_node + n);
+      drag_.node_start =
+          world_->state().x.col(world_->model().bodies[static_cast<std::size_t>(b)].first_node + n);
       drag_.pose_start = drag_.pose_current = to_eigen_pos(f->pose);
       pending_.push_back(Command{Command::Type::kGrab, name, {n}, {drag_.node_start}});
       insert_body_marker(b);  // only the grabbed node's sphere follows the mouse
@@ -312,7 +318,8 @@ void Interaction::on_body_feedback(int b, const visualization_msgs::InteractiveM
   }
 }
 
-void Interaction::on_pin_feedback(int b, int n, const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
+void Interaction::on_pin_feedback(int b, int n,
+                                  const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
   if (!accept(*f)) return;
   const std::string& body = world_->model().bodies[static_cast<std::size_t>(b)].name;
   const Eigen::Vector3d p = to_eigen_pos(f->pose);
@@ -341,7 +348,8 @@ void Interaction::on_menu(int b, const visualization_msgs::InteractiveMarkerFeed
     return;
   }
   if (!f->mouse_point_valid) {
-    ROS_WARN_THROTTLE(1.0, "interaction: menu on '%s' without a 3-D point, ignored", body.name.c_str());
+    ROS_WARN_THROTTLE(1.0, "interaction: menu on '%s' without a 3-D point, ignored",
+                      body.name.c_str());
     return;
   }
   const Eigen::Vector3d p = to_eigen(f->mouse_point);

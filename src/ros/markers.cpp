@@ -70,7 +70,8 @@ void capture(const World& world, MarkerInput& out, const MarkerStyle& style) {
   const std::vector<int>& live = world.live_triangles();
   out.triangles.resize(live.size());
   const auto& all = world.model().triangles;
-  for (std::size_t k = 0; k < live.size(); ++k) out.triangles[k] = all[static_cast<std::size_t>(live[k])];
+  for (std::size_t k = 0; k < live.size(); ++k)
+    out.triangles[k] = all[static_cast<std::size_t>(live[k])];
 }
 
 MarkerBuilder::MarkerBuilder(const Model& model, MarkerStyle style)
@@ -158,7 +159,8 @@ void MarkerBuilder::build(const MarkerInput& in, const std::string& frame_id,
   for (const auto& tri : in.triangles) {
     const Eigen::Vector3d a = x.col(tri[0]), b = x.col(tri[1]), c = x.col(tri[2]);
     if (!a.allFinite() || !b.allFinite() || !c.allFinite()) continue;
-    Marker& m = list(static_cast<std::size_t>(node_body_[static_cast<std::size_t>(tri[0])]), kSurface);
+    Marker& m =
+        list(static_cast<std::size_t>(node_body_[static_cast<std::size_t>(tri[0])]), kSurface);
     m.points.push_back(to_point(a));
     m.points.push_back(to_point(b));
     m.points.push_back(to_point(c));

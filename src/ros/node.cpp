@@ -102,7 +102,8 @@ Status SimulationNode::init() {
   services_.push_back(pnh_.advertiseService("grab", &SimulationNode::on_grab, this));
   services_.push_back(pnh_.advertiseService("release", &SimulationNode::on_release, this));
   services_.push_back(pnh_.advertiseService("cut", &SimulationNode::on_cut, this));
-  services_.push_back(pnh_.advertiseService("nearest_node", &SimulationNode::on_nearest_node, this));
+  services_.push_back(
+      pnh_.advertiseService("nearest_node", &SimulationNode::on_nearest_node, this));
   services_.push_back(pnh_.advertiseService("step", &SimulationNode::on_step, this));
   services_.push_back(pnh_.advertiseService("load_scene", &SimulationNode::on_load_scene, this));
   services_.push_back(pnh_.advertiseService("reset", &SimulationNode::on_reset, this));
@@ -314,7 +315,8 @@ void SimulationNode::follow_tf() {
     // A node cut since it was attached leaves the attachment.
     for (std::size_t k = 0; k < at.nodes.size();) {
       int g = 0;
-      if (world_->resolve(at.body, at.nodes[k], &g) && world_->state().alive[static_cast<std::size_t>(g)]) {
+      if (world_->resolve(at.body, at.nodes[k], &g) &&
+          world_->state().alive[static_cast<std::size_t>(g)]) {
         ++k;
       } else {
         at.nodes.erase(at.nodes.begin() + static_cast<std::ptrdiff_t>(k));
@@ -364,8 +366,10 @@ void SimulationNode::advertise_reactions() {
   for (const Body& body : world_->model().bodies) {
     std::vector<ros::Publisher> pubs;
     try {
-      pubs.push_back(pnh_.advertise<geometry_msgs::WrenchStamped>("reaction/" + body.name + "/pins", 10));
-      pubs.push_back(pnh_.advertise<geometry_msgs::WrenchStamped>("reaction/" + body.name + "/grab", 10));
+      pubs.push_back(
+          pnh_.advertise<geometry_msgs::WrenchStamped>("reaction/" + body.name + "/pins", 10));
+      pubs.push_back(
+          pnh_.advertise<geometry_msgs::WrenchStamped>("reaction/" + body.name + "/grab", 10));
     } catch (const ros::InvalidNameException& e) {
       ROS_WARN("no reaction topics for body '%s': %s", body.name.c_str(), e.what());
       pubs.clear();
@@ -421,7 +425,8 @@ void SimulationNode::publish_event(Event event) {
   event.header.frame_id = frame_id_;
   event.state_hash = world_->state_hash();
   events_pub_.publish(event);
-  if (replay_active_ && (event.what == "instability" || event.what == "tear")) replay_outcome(event);
+  if (replay_active_ && (event.what == "instability" || event.what == "tear"))
+    replay_outcome(event);
 }
 
 // --- replay -----------------------------------------------------------------------------------
@@ -474,7 +479,8 @@ void SimulationNode::replay_due() {
       const std::int64_t window = e.what == "tear" ? 0 : kInstabilityWindowSteps;
       if (step > e.step + window) {
         return end_replay("diverged: " + which + " at step " + std::to_string(e.step) +
-                          " did not happen in the replay (now at step " + std::to_string(step) + ")");
+                          " did not happen in the replay (now at step " + std::to_string(step) +
+                          ")");
       }
       return;
     }
@@ -522,7 +528,8 @@ void SimulationNode::replay_due() {
 void SimulationNode::replay_outcome(const Event& produced) {
   const std::string which = "'" + produced.what + "' at step " + std::to_string(produced.step);
   if (replay_next_ >= replay_events_.size())
-    return end_replay("diverged: the replay produced " + which + ", the recording has no more events");
+    return end_replay("diverged: the replay produced " + which +
+                      ", the recording has no more events");
   const Event& e = replay_events_[replay_next_];
   if (e.what != produced.what || e.step != produced.step || e.detail != produced.detail ||
       e.state_hash != produced.state_hash) {
@@ -813,8 +820,8 @@ bool SimulationNode::on_cut(Cut::Request& req, Cut::Response& res) {
     res.success = false;
     return true;
   }
-  const CommandResult r = execute(
-      Command{Command::Type::kCut, req.body, std::vector<int>(req.nodes.begin(), req.nodes.end()), {}});
+  const CommandResult r = execute(Command{
+      Command::Type::kCut, req.body, std::vector<int>(req.nodes.begin(), req.nodes.end()), {}});
   res.success = r.status.ok;
   res.message = r.status.message;
   res.springs_removed = r.status ? r.springs_removed : 0;
@@ -1015,7 +1022,8 @@ bool SimulationNode::on_attach(Attach::Request& req, Attach::Response& res) {
     publish_event(e);
     attachments_.push_back(std::move(at));
     res.success = true;
-    res.message = "attached " + std::to_string(req.nodes.size()) + " nodes to '" + req.frame_id + "'";
+    res.message =
+        "attached " + std::to_string(req.nodes.size()) + " nodes to '" + req.frame_id + "'";
   }
   return true;
 }

@@ -51,9 +51,9 @@ void append_obstacle_markers(const World& world, const std::string& frame_id,
     const double d = 2.0 * o.radius_m;
     switch (o.type) {
       case ObstacleType::kPlane:
-        out.markers.push_back(shape(frame_id, stamp, id, Marker::CUBE, pose * o.point,
-                                    z_onto(pose.linear() * o.normal),
-                                    {kPlaneMarkerSizeM, kPlaneMarkerSizeM, kPlaneMarkerThicknessM}));
+        out.markers.push_back(shape(
+            frame_id, stamp, id, Marker::CUBE, pose * o.point, z_onto(pose.linear() * o.normal),
+            {kPlaneMarkerSizeM, kPlaneMarkerSizeM, kPlaneMarkerThicknessM}));
         break;
       case ObstacleType::kSphere:
         out.markers.push_back(shape(frame_id, stamp, id, Marker::SPHERE, pose * o.point,

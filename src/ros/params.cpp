@@ -26,7 +26,8 @@ Status NodeParams::validate() const {
   if (!std::isfinite(outer_step_s) || outer_step_s <= 0.0 || outer_step_s > 0.1)
     return Status::error(describe("outer_step", outer_step_s, "in (0, 0.1] s"));
   if (!std::isfinite(real_time_factor) || real_time_factor < 0.0)
-    return Status::error(describe("real_time_factor", real_time_factor, ">= 0 (0: as fast as possible)"));
+    return Status::error(
+        describe("real_time_factor", real_time_factor, ">= 0 (0: as fast as possible)"));
   if (!std::isfinite(clock_start_s) || clock_start_s <= 1.0)
     return Status::error(describe("clock_start", clock_start_s,
                                   "> 1 s (interactive markers drop feedback before 1 s)"));

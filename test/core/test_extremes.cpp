@@ -43,7 +43,8 @@ Outcome run(World& w, int steps) {
 
 std::string cloth(double stiffness, double node_mass, const std::string& extra = "") {
   std::ostringstream s;
-  s << "environment_damping: 0.5\n" << extra << "bodies:\n  - {name: c, type: cloth, rows: 8, cols: 8,"
+  s << "environment_damping: 0.5\n"
+    << extra << "bodies:\n  - {name: c, type: cloth, rows: 8, cols: 8,"
     << " size: [0.5, 0.5], node_mass: " << node_mass << ", stiffness: " << stiffness
     << ", damping: " << 1e-4 * stiffness << ", shear: {stiffness: " << 0.4 * stiffness
     << "}, pinned: [0, 7]}\n";
@@ -135,8 +136,8 @@ TEST(Extremes, VerySmallMasses) {
 
 TEST(Extremes, FarFromTheOrigin) {
   // A chain 10^6 m from the origin settles where the same chain at the origin does, within the
-  // limit that the precision of its coordinates sets (below). (A falling cloth would not do as a test:
-  // its flutter amplifies any rounding difference.)
+  // limit that the precision of its coordinates sets (below). (A falling cloth would not do as a
+  // test: its flutter amplifies any rounding difference.)
   const char* chain = R"(
 environment_damping: 3
 bodies: [{name: r, type: rope, nodes: 8, start: [0, 0, 0], end: [0.7, 0, 0], node_mass: 0.01,
@@ -148,7 +149,8 @@ bodies: [{name: r, type: rope, nodes: 8, start: [0, 0, 0], end: [0.7, 0, 0], nod
   const int steps = static_cast<int>(20.0 / near.time_step_s());
   ASSERT_EQ(near.step_n(steps), steps);
   ASSERT_EQ(far.step_n(steps), steps);
-  const double diff = ((far.state().x.array() - 1e6).matrix() - near.state().x).cwiseAbs().maxCoeff();
+  const double diff =
+      ((far.state().x.array() - 1e6).matrix() - near.state().x).cwiseAbs().maxCoeff();
   // At 10^6 m a coordinate's ulp is 1.2e-10 m, and an update u_{t+dt} - u_t smaller than half of
   // it is lost: the slowest mode (omega_1 dt ~ 1e-2 here) stops creeping toward equilibrium
   // when dt^2 a < ulp/2, i.e. ulp / (omega_1 dt)^2 ~ 1e-6..1e-5 m short of it. Measured:

@@ -56,8 +56,10 @@ TEST(FastPath, TakenOnlyForEdgeAndShearCloths) {
   EXPECT_TRUE(World(model_from_yaml(cloth + "}]")).fast_path_active());  // edges only
   EXPECT_FALSE(World(model_from_yaml(cloth + ", bend: {stiffness: 10}}]")).fast_path_active());
   EXPECT_FALSE(World(model_from_yaml("fast_path: false\n" + cloth + "}]")).fast_path_active());
-  EXPECT_FALSE(World(model_from_yaml(
-      "bodies: [{name: r, type: rope, nodes: 5, node_mass: 0.1, stiffness: 10}]")).fast_path_active());
+  EXPECT_FALSE(
+      World(model_from_yaml(
+                "bodies: [{name: r, type: rope, nodes: 5, node_mass: 0.1, stiffness: 10}]"))
+          .fast_path_active());
   // A cube takes the lattice fast path (test_lattice_path.cpp).
   EXPECT_TRUE(World(model_from_yaml(
       "bodies: [{name: b, type: cube, cells: [2, 2, 2], size: [0.1, 0.1, 0.1], mass: 1,"

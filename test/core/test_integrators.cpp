@@ -17,10 +17,11 @@ namespace {
 
 using test::model_from_yaml;
 
-const IntegratorType kAll[] = {IntegratorType::kCentralDifference, IntegratorType::kSymplecticEuler,
-                               IntegratorType::kVelocityVerlet,    IntegratorType::kRk4,
-                               IntegratorType::kImplicitEuler,     IntegratorType::kProjectiveDynamics,
-                               IntegratorType::kVertexBlockDescent, IntegratorType::kBdf2};
+const IntegratorType kAll[] = {
+    IntegratorType::kCentralDifference,  IntegratorType::kSymplecticEuler,
+    IntegratorType::kVelocityVerlet,     IntegratorType::kRk4,
+    IntegratorType::kImplicitEuler,      IntegratorType::kProjectiveDynamics,
+    IntegratorType::kVertexBlockDescent, IntegratorType::kBdf2};
 
 // Damped oscillator: mass 0.5 kg on a 200 N/m spring to a pin, 5 cm from rest, environmental
 // damping c = 1/s (zeta = 0.025): y = a0 e^{-zeta w t} (cos(wd t) + zeta w / wd sin(wd t)).
@@ -51,13 +52,11 @@ TEST(Ladder, OrdersOfAccuracyOnTheDampedOscillator) {
     IntegratorType type;
     double order;
   };
-  for (const Expect& e : {Expect{IntegratorType::kCentralDifference, 2},
-                          Expect{IntegratorType::kSymplecticEuler, 1},
-                          Expect{IntegratorType::kVelocityVerlet, 2}, Expect{IntegratorType::kRk4, 4},
-                          Expect{IntegratorType::kImplicitEuler, 1},
-                          Expect{IntegratorType::kProjectiveDynamics, 1},
-                          Expect{IntegratorType::kVertexBlockDescent, 1},
-                          Expect{IntegratorType::kBdf2, 2}}) {
+  for (const Expect& e :
+       {Expect{IntegratorType::kCentralDifference, 2}, Expect{IntegratorType::kSymplecticEuler, 1},
+        Expect{IntegratorType::kVelocityVerlet, 2}, Expect{IntegratorType::kRk4, 4},
+        Expect{IntegratorType::kImplicitEuler, 1}, Expect{IntegratorType::kProjectiveDynamics, 1},
+        Expect{IntegratorType::kVertexBlockDescent, 1}, Expect{IntegratorType::kBdf2, 2}}) {
     const double dt = e.order == 4 ? 4e-3 : 5e-4;
     const double e1 = oscillator_error(e.type, dt);
     const double e2 = oscillator_error(e.type, dt / 2);
@@ -79,7 +78,8 @@ bool chain_stable(IntegratorType type, double omega_dt, int steps) {
     s << (i ? ", " : "") << "[" << i * spacing + u << ", 0, 0, " << m << "]";
   }
   s << "]\n    springs: [";
-  for (int i = 0; i <= N; ++i) s << (i ? ", " : "") << "[" << i << ", " << i + 1 << ", " << k << ", 0, " << spacing << "]";
+  for (int i = 0; i <= N; ++i)
+    s << (i ? ", " : "") << "[" << i << ", " << i + 1 << ", " << k << ", 0, " << spacing << "]";
   s << "]\n    pinned: [0, " << N + 1 << "]\n";
   World w(model_from_yaml(s.str()));
   w.set_integrator(type);
@@ -152,7 +152,8 @@ TEST(Ladder, MeasuredStabilityLimitsMatchTheory) {
   EXPECT_NEAR(measured_limit(IntegratorType::kRk4) / (2.0 * std::sqrt(2.0)), 1.0, 0.02);
   // And each method's critical step knows its own limit.
   for (IntegratorType t : kAll) {
-    World w(model_from_yaml("bodies: [{name: r, type: rope, nodes: 4, node_mass: 0.1, stiffness: 10}]"));
+    World w(model_from_yaml(
+        "bodies: [{name: r, type: rope, nodes: 4, node_mass: 0.1, stiffness: 10}]"));
     w.set_integrator(t);
     const double omega = w.stability().omega_max_rad_per_s;
     const double expected = t == IntegratorType::kRk4 ? 2.0 * std::sqrt(2.0) / omega
@@ -246,7 +247,8 @@ TEST(Ladder, EveryMethodHangsTheChainAtTheExactStaticDrop) {
   // The static answer does not depend on the method: m g / k * (N - 1) N / 2.
   for (IntegratorType t : kAll) {
     World w(model_from_yaml(
-        "environment_damping: 4\nprojective_iterations: 50\nvbd_iterations: 50\nbodies: [{name: c, type: rope, "
+        "environment_damping: 4\nprojective_iterations: 50\nvbd_iterations: 50\nbodies: [{name: c, "
+        "type: rope, "
         "nodes: 6, start: [0, 0, 0], end: [0, 0, -0.5], node_mass: 0.05, stiffness: 40, "
         "pinned: [0]}]"));
     w.set_integrator(t);
@@ -286,7 +288,8 @@ TEST(Ladder, ExplicitStepsAllocateNothing) {
   // Once a scene is built, a step of an explicit method allocates no heap memory. (The counter
   // counts: building a world allocates.)
   const std::size_t at_start = test::allocation_count();
-  World probe(model_from_yaml("bodies: [{name: r, type: rope, nodes: 3, node_mass: 1, stiffness: 1}]"));
+  World probe(
+      model_from_yaml("bodies: [{name: r, type: rope, nodes: 3, node_mass: 1, stiffness: 1}]"));
   EXPECT_GT(test::allocation_count(), at_start + 10);
   for (IntegratorType t : {IntegratorType::kCentralDifference, IntegratorType::kSymplecticEuler,
                            IntegratorType::kVelocityVerlet, IntegratorType::kRk4}) {
@@ -336,7 +339,8 @@ TEST(Ladder, EveryNameParses) {
     ASSERT_TRUE(parse_integrator(integrator_name(t), &back));
     EXPECT_EQ(back, t);
   }
-  World w(model_from_yaml("bodies: [{name: r, type: rope, nodes: 3, node_mass: 0.1, stiffness: 10}]"));
+  World w(
+      model_from_yaml("bodies: [{name: r, type: rope, nodes: 3, node_mass: 0.1, stiffness: 10}]"));
   const Status s = w.set_integrator("leapfrog");
   EXPECT_FALSE(s.ok);
   EXPECT_NE(s.message.find("unknown integrator 'leapfrog' (expected one of: central_difference, "

@@ -97,7 +97,8 @@ TEST(LatticePath, UniformFamiliesKeepOneValueAndFloatOffsets) {
   // double (spring_row.h): 4 bytes a slot per family stored, the plane buffers the same for
   // any family count. 10 families fewer: 10 x (120 nodes + 16 slots of padding) x 4 bytes.
   const Model all = model_from_yaml(kHangingBlock);
-  const Model edges = model_from_yaml(block_with("edges: true, face_diagonals: false, space_diagonals: false"));
+  const Model edges =
+      model_from_yaml(block_with("edges: true, face_diagonals: false, space_diagonals: false"));
   LatticeKernel a, e;
   ASSERT_TRUE(a.build(all, all.springs));
   ASSERT_TRUE(e.build(edges, edges.springs));

@@ -39,7 +39,8 @@ Dense dense_system(const Model& m) {
   for (int k = 0; k < dofs; ++k) d.M(k, k) = m.mass[d.node_of_dof[k]];
   for (int s = 0; s < m.spring_count(); ++s) {
     const int a = m.springs.i[s], b = m.springs.j[s];
-    const Eigen::Vector3d e = (m.initial_positions.col(a) - m.initial_positions.col(b)).normalized();
+    const Eigen::Vector3d e =
+        (m.initial_positions.col(a) - m.initial_positions.col(b)).normalized();
     const Eigen::Matrix3d ks = m.springs.stiffness[s] * e * e.transpose();
     if (index[a] >= 0) d.K.block<3, 3>(index[a], index[a]) += ks;
     if (index[b] >= 0) d.K.block<3, 3>(index[b], index[b]) += ks;
@@ -64,7 +65,8 @@ Decay measure_decay(World& w, const Dense& d, double lambda1) {
   Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> eig(d.K, d.M);
   std::vector<Eigen::VectorXd> phi;
   for (int k = 0; k < eig.eigenvalues().size(); ++k) {
-    if (std::abs(eig.eigenvalues()[k] - lambda1) < 1e-6 * lambda1) phi.push_back(eig.eigenvectors().col(k));
+    if (std::abs(eig.eigenvalues()[k] - lambda1) < 1e-6 * lambda1)
+      phi.push_back(eig.eigenvectors().col(k));
   }
   EXPECT_FALSE(phi.empty());
   const Model& m = w.model();
@@ -152,9 +154,10 @@ TEST(Materials, LowestModeOfAFreeBodyDeflatesItsRigidMotions) {
   EXPECT_LT(eig.eigenvalues()[5], 1e-9 * eig.eigenvalues()[6]);
   EXPECT_NEAR(std::sqrt(eig.eigenvalues()[6]) / m0.omega_rad_per_s, 1.0, 1e-8);
   EXPECT_EQ(lowest_elastic_mode(model_from_yaml(cube + ", pinned: [0]}]"), 0).rigid_modes, 3);
-  EXPECT_EQ(lowest_elastic_mode(model_from_yaml(cube + ", pinned: [0, 1, 2, 3, 4, 5, 6, 7, 8]}]"), 0)
-                .rigid_modes,
-            0);
+  EXPECT_EQ(
+      lowest_elastic_mode(model_from_yaml(cube + ", pinned: [0, 1, 2, 3, 4, 5, 6, 7, 8]}]"), 0)
+          .rigid_modes,
+      0);
 }
 
 TEST(Materials, DampingRatioErrors) {
@@ -433,8 +436,9 @@ int count_family(const Model& m, SpringFamily f) {
 TEST(Meshes, ObjSurfacesGiveOneSpringPerEdgeAndBendingAcrossEdges) {
   // Icosphere (scripts/make_meshes.py): 42 vertices, 80 triangles, closed, so E = 3F/2 = 120
   // edges, each shared by two triangles: 120 bending pairs.
-  const Model ico = mesh_model("bodies: [{name: organ, type: mesh, file: icosphere.obj, scale: 0.05, "
-                               "origin: [0, 0, 1], mass: 0.2, stiffness: 50, bend: {stiffness: 5}}]");
+  const Model ico = mesh_model(
+      "bodies: [{name: organ, type: mesh, file: icosphere.obj, scale: 0.05, "
+      "origin: [0, 0, 1], mass: 0.2, stiffness: 50, bend: {stiffness: 5}}]");
   EXPECT_EQ(ico.node_count(), 42);
   EXPECT_EQ(ico.spring_count(), 240);
   EXPECT_EQ(count_family(ico, SpringFamily::kEdge), 120);
@@ -511,19 +515,21 @@ bodies: [{name: tissue, type: mesh, file: tissue_block.node, youngs_modulus: 1.0
   EXPECT_GT(c.poisson_ratio, 0.2 - 1e-3);
   EXPECT_LT(c.poisson_ratio, 0.25);
   // Material errors name the key.
-  EXPECT_NE(mesh_error("bodies: [{name: t, type: mesh, file: tissue_block.node, youngs_modulus: 1e4,"
-                       " density: 1000, poisson_ratio: 0.4}]")
-                .find("bodies[0].poisson_ratio: a tetrahedral spring mesh can only represent a "
-                      "Poisson's ratio of 1/4"),
-            std::string::npos);
+  EXPECT_NE(
+      mesh_error("bodies: [{name: t, type: mesh, file: tissue_block.node, youngs_modulus: 1e4,"
+                 " density: 1000, poisson_ratio: 0.4}]")
+          .find("bodies[0].poisson_ratio: a tetrahedral spring mesh can only represent a "
+                "Poisson's ratio of 1/4"),
+      std::string::npos);
   EXPECT_NE(mesh_error("bodies: [{name: d, type: mesh, file: disc.obj, youngs_modulus: 1e4, "
                        "density: 1000}]")
                 .find("bodies[0].thickness: missing: a material surface mesh needs a thickness"),
             std::string::npos);
   // A surface with a material: k = E t sum A_T / l^2, sqrt(3)/4 E t for an equilateral triangle
   // inside a mesh (two triangles per edge: twice that).
-  const Model disc = mesh_model("bodies: [{name: d, type: mesh, file: disc.obj, youngs_modulus: 1e4,"
-                                " thickness: 0.001, density: 1000}]");
+  const Model disc = mesh_model(
+      "bodies: [{name: d, type: mesh, file: disc.obj, youngs_modulus: 1e4,"
+      " thickness: 0.001, density: 1000}]");
   EXPECT_GT(disc.springs.stiffness[0], 0.0);
 }
 
@@ -553,7 +559,8 @@ TEST(Meshes, BrokenFilesAreRefusedNamingTheFileAndLine) {
             "have no mass)");
   EXPECT_EQ(obj_error("v 0 0 0\ncurv 0 1\n"),
             "inline.yaml:1: bodies[0].file: mss_bad.obj:2: unknown OBJ statement 'curv'");
-  EXPECT_EQ(obj_error("v 0 0 0\n"), "inline.yaml:1: bodies[0].file: mss_bad.obj: no face (f) in the mesh file");
+  EXPECT_EQ(obj_error("v 0 0 0\n"),
+            "inline.yaml:1: bodies[0].file: mss_bad.obj: no face (f) in the mesh file");
   // Negative (relative) indices and v/t/n forms are read.
   EXPECT_EQ(obj_error("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf -3/1 -2/1/1 -1//1\n"), "");
 
@@ -565,8 +572,9 @@ TEST(Meshes, BrokenFilesAreRefusedNamingTheFileAndLine) {
   };
   const std::string nodes = "4 3 0 0\n1 0 0 0\n2 1 0 0\n3 0 1 0\n4 0 0 1\n";
   EXPECT_EQ(tet_error(nodes, "1 4 0\n1 1 2 3 4\n"), "");
-  EXPECT_EQ(tet_error(nodes, "1 4 0\n1 1 2 3 5\n"),
-            "inline.yaml:1: bodies[0].file: mss_bad.ele:2: tetrahedron 1: node 5 out of range 1..4");
+  EXPECT_EQ(
+      tet_error(nodes, "1 4 0\n1 1 2 3 5\n"),
+      "inline.yaml:1: bodies[0].file: mss_bad.ele:2: tetrahedron 1: node 5 out of range 1..4");
   EXPECT_EQ(tet_error(nodes, "1 10 0\n"),
             "inline.yaml:1: bodies[0].file: mss_bad.ele:1: header: only 4-node tetrahedra are "
             "supported, got 10");
@@ -577,8 +585,9 @@ TEST(Meshes, BrokenFilesAreRefusedNamingTheFileAndLine) {
             "repeated nodes)");
   EXPECT_EQ(tet_error("4 2 0 0\n", "1 4 0\n1 1 2 3 4\n"),
             "inline.yaml:1: bodies[0].file: mss_bad.node:1: header: dimension must be 3, got 2");
-  EXPECT_EQ(tet_error("# points\n4 3 0 0\n1 0 0 0\n2 1 0 0\n3 0 1 0\n5 0 0 1\n", "1 4 0\n1 1 2 3 4\n"),
-            "inline.yaml:1: bodies[0].file: mss_bad.node:6: point numbered 5, expected 4");
+  EXPECT_EQ(
+      tet_error("# points\n4 3 0 0\n1 0 0 0\n2 1 0 0\n3 0 1 0\n5 0 0 1\n", "1 4 0\n1 1 2 3 4\n"),
+      "inline.yaml:1: bodies[0].file: mss_bad.node:6: point numbered 5, expected 4");
   EXPECT_EQ(mesh_error("bodies: [{name: m, type: mesh, file: nothere.obj, mass: 1, stiffness: 1}]"),
             "inline.yaml:1: bodies[0].file: nothere.obj: cannot open mesh file (no such regular "
             "file)");
@@ -592,10 +601,11 @@ TEST(Meshes, BrokenFilesAreRefusedNamingTheFileAndLine) {
             "inline.yaml:1: bodies[0].file: expected a .obj, .node or .ele file, got 'mesh.stl'");
   EXPECT_EQ(mesh_error("bodies: [{name: m, type: mesh, file: disc.obj, mass: 1}]"),
             "inline.yaml:1: bodies[0].stiffness: missing (N/m, or a material: youngs_modulus)");
-  EXPECT_EQ(mesh_error("bodies: [{name: m, type: mesh, file: tissue_block.node, mass: 1, stiffness: 1, "
-                       "bend: {stiffness: 1}}]"),
-            "inline.yaml:1: bodies[0].bend: bending springs are for surface meshes (.obj), not "
-            "tetrahedra");
+  EXPECT_EQ(
+      mesh_error("bodies: [{name: m, type: mesh, file: tissue_block.node, mass: 1, stiffness: 1, "
+                 "bend: {stiffness: 1}}]"),
+      "inline.yaml:1: bodies[0].bend: bending springs are for surface meshes (.obj), not "
+      "tetrahedra");
 }
 
 TEST(Meshes, MeshSizeCountsAgainstTheSceneLimits) {
@@ -617,12 +627,13 @@ TEST(Meshes, MeshSizeCountsAgainstTheSceneLimits) {
   // Counted with the bodies before it.
   limits.max_springs = 5000;
   limits.max_nodes = 140;
-  EXPECT_NE(mesh_error("bodies: [{name: a, type: mesh, file: icosphere.obj, mass: 1, stiffness: 1},"
-                       " {name: b, type: mesh, file: tissue_block.node, mass: 1, stiffness: 1}]",
-                       "", limits)
-                .find("bodies[1].file: tissue_block.node:3: header: 105 points, more than the scene "
-                      "limit 98"),
-            std::string::npos);
+  EXPECT_NE(
+      mesh_error("bodies: [{name: a, type: mesh, file: icosphere.obj, mass: 1, stiffness: 1},"
+                 " {name: b, type: mesh, file: tissue_block.node, mass: 1, stiffness: 1}]",
+                 "", limits)
+          .find("bodies[1].file: tissue_block.node:3: header: 105 points, more than the scene "
+                "limit 98"),
+      std::string::npos);
 }
 
 TEST(Meshes, DampingRatioOnATetrahedralMesh) {

@@ -1,5 +1,6 @@
-// The integrator against answers known exactly for the discrete model (PHYSICS.md, reference
-// problems 1-5).
+// The integrator against answers known exactly for the discrete model: a damped oscillator, a
+// fixed-fixed chain's eigenfrequencies, a hanging chain's static drop, a free cube's ballistic
+// path and momentum, a free cloth's energy.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -80,7 +81,8 @@ double measured_omega(World& w, int node_global, double rest_x, int steps) {
     EXPECT_TRUE(w.step());
     const double y = w.state().x(0, node_global) - rest_x;
     const double t = w.state().time_s;
-    if ((last_y < 0.0) != (y < 0.0)) crossings.push_back(last_t + (t - last_t) * last_y / (last_y - y));
+    if ((last_y < 0.0) != (y < 0.0))
+      crossings.push_back(last_t + (t - last_t) * last_y / (last_y - y));
     last_y = y;
     last_t = t;
   }
@@ -102,13 +104,15 @@ TEST(FixedFixedChain, EigenfrequenciesMatchTheDiscreteFormula) {
       s << (i ? ", " : "") << "[" << i * spacing + u << ", 0, 0, " << m << "]";
     }
     s << "]\n    springs: [";
-    for (int i = 0; i <= N; ++i) s << (i ? ", " : "") << "[" << i << ", " << i + 1 << ", " << k << ", 0, " << spacing << "]";
+    for (int i = 0; i <= N; ++i)
+      s << (i ? ", " : "") << "[" << i << ", " << i + 1 << ", " << k << ", 0, " << spacing << "]";
     s << "]\n    pinned: [0, " << N + 1 << "]\n";
     World w(model_from_yaml(s.str()));
     const double exact = 2.0 * std::sqrt(k / m) * std::sin(mode * M_PI / (2.0 * (N + 1)));
     ASSERT_TRUE(w.set_time_step(1e-3 / exact));
     const int node = 2;  // not a node of the mode's nodal lines for modes 1 and 3 with N = 10
-    const double omega = measured_omega(w, node, node * spacing, static_cast<int>(6 * 2 * M_PI / 1e-3));
+    const double omega =
+        measured_omega(w, node, node * spacing, static_cast<int>(6 * 2 * M_PI / 1e-3));
     EXPECT_NEAR(omega / exact, 1.0, 1e-4) << "mode " << mode;
   }
 }

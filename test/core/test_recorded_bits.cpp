@@ -83,7 +83,8 @@ std::uint64_t session(IntegratorType integrator, int threads) {
   run(10, make(Command::Type::kPin, "c", {99}, {Eigen::Vector3d(0.62, 0.62, 0.95)}));
   Command tool = make(Command::Type::kObstaclePose, {}, {});
   tool.name = "tool";
-  tool.pose = Eigen::Translation3d(0.0, 0.0, 0.25) * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX());
+  tool.pose =
+      Eigen::Translation3d(0.0, 0.0, 0.25) * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX());
   run(15, tool);
   run(15, make(Command::Type::kCut, "c", {44, 45}));
   run(10, make(Command::Type::kGrab, "r", {4, 5},

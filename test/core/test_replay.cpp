@@ -64,7 +64,8 @@ std::vector<Logged> session(World& w, IntegratorType integrator, bool variant = 
   run(10, make(Command::Type::kPin, "c", {99}, {Eigen::Vector3d(0.62, 0.62, 0.95)}));
   Command tool = make(Command::Type::kObstaclePose, {}, {});
   tool.name = "tool";
-  tool.pose = Eigen::Translation3d(0.0, 0.0, 0.25) * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX());
+  tool.pose =
+      Eigen::Translation3d(0.0, 0.0, 0.25) * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX());
   run(15, tool);
   run(15, make(Command::Type::kCut, "c", {44, 45}));
   run(10, make(Command::Type::kGrab, "r", {4, 5},
@@ -259,7 +260,8 @@ TEST_F(StateFileOnDisk, RoundTripAndRefusals) {
     EXPECT_EQ(into.state_hash(), before);
   };
   // Another scene: other sizes, or the same sizes with another stiffness.
-  refused(file, "saved for another scene", "bodies: [{name: c, type: cloth, rows: 4, cols: 4, stiffness: 10, mass: 1}]");
+  refused(file, "saved for another scene",
+          "bodies: [{name: c, type: cloth, rows: 4, cols: 4, stiffness: 10, mass: 1}]");
   std::string stiffer = kScene;
   stiffer.replace(stiffer.find("stiffness: 200"), 14, "stiffness: 201");
   refused(file, "saved for another scene", stiffer);

@@ -60,7 +60,6 @@ TEST_P(BadScenes, ErrorNamesKeyValueAndLine) {
   }
 }
 
-
 INSTANTIATE_TEST_SUITE_P(
     Scene, BadScenes,
     ::testing::Values(
@@ -76,8 +75,9 @@ INSTANTIATE_TEST_SUITE_P(
         BadScene{"bodies:\n  - name: c\n    type: cloth\n    rows: 3\n    cols: 3\n    mass: -1\n"
                  "    stiffness: 5\n",
                  {":6:", "bodies[0].mass", "must be > 0 kg", "-1"}},
-        BadScene{"bodies:\n  - name: c\n    type: cloth\n    rows: 3\n    cols: 3\n    stiffness: 5\n",
-                 {"bodies[0].mass", "missing"}},
+        BadScene{
+            "bodies:\n  - name: c\n    type: cloth\n    rows: 3\n    cols: 3\n    stiffness: 5\n",
+            {"bodies[0].mass", "missing"}},
         BadScene{"bodies:\n  - name: c\n    type: cloth\n    rows: 3\n    cols: 3\n    mass: 1\n"
                  "    node_mass: 1\n    stiffness: 5\n",
                  {"not both"}},
@@ -85,7 +85,8 @@ INSTANTIATE_TEST_SUITE_P(
                  {"inline.yaml:4:", "bodies[0].rows", "expected a number, got 'three'"}},
         BadScene{"bodies:\n  - name: c\n    type: cloth\n    rows: 2.5\n    cols: 3\n",
                  {"bodies[0].rows", "expected an integer, got '2.5'"}},
-        BadScene{"bodies:\n  - name: c\n    type: blob\n", {":3:", "bodies[0].type", "unknown body type 'blob'"}},
+        BadScene{"bodies:\n  - name: c\n    type: blob\n",
+                 {":3:", "bodies[0].type", "unknown body type 'blob'"}},
         BadScene{"bodies:\n  - name: c\n    type: cloth\n    rows: 3\n    cols: 3\n    mass: 1\n"
                  "    stiffness: 5\n    pinned: [0, 9]\n",
                  {":8:", "bodies[0].pinned[1]", "out of range 0..8", "got 9"}},
@@ -95,13 +96,17 @@ INSTANTIATE_TEST_SUITE_P(
         BadScene{"bodies:\n  - name: c\n    type: cloth\n    rows: 3\n    cols: 3\n    mass: .nan\n"
                  "    stiffness: 5\n",
                  {"bodies[0].mass", "must be > 0 kg", "nan"}},
-        BadScene{"time_step: -0.001\nbodies: [{name: r, type: rope, nodes: 2, node_mass: 1, stiffness: 1}]\n",
+        BadScene{"time_step: -0.001\nbodies: [{name: r, type: rope, nodes: 2, node_mass: 1, "
+                 "stiffness: 1}]\n",
                  {"inline.yaml:1:", "time_step", "must be > 0", "-0.001"}},
-        BadScene{"time_step: fast\nbodies: []\n", {"inline.yaml:1:", "time_step", "expected a number, got 'fast'"}},
+        BadScene{"time_step: fast\nbodies: []\n",
+                 {"inline.yaml:1:", "time_step", "expected a number, got 'fast'"}},
         BadScene{"integrator: rk9\nbodies: []\n", {"inline.yaml:1:", "unknown integrator 'rk9'"}},
-        BadScene{"environment_damping: -2\nbodies: [{name: r, type: rope, nodes: 2, node_mass: 1, stiffness: 1}]\n",
+        BadScene{"environment_damping: -2\nbodies: [{name: r, type: rope, nodes: 2, node_mass: 1, "
+                 "stiffness: 1}]\n",
                  {"inline.yaml:1:", "environment_damping", "must be >= 0", "-2"}},
-        BadScene{"gravity: [0, 0]\nbodies: []\n", {"inline.yaml:1:", "gravity", "expected a list of 3 numbers"}},
+        BadScene{"gravity: [0, 0]\nbodies: []\n",
+                 {"inline.yaml:1:", "gravity", "expected a list of 3 numbers"}},
         BadScene{"bodies: []\n", {"bodies", "no body declared"}},
         BadScene{"frame_id: world\n", {"bodies", "missing"}},
         BadScene{"bodies:\n  - {name: c, type: cloth, rows: 3, cols: 3, mass: 1, stiffness: 5\n",
@@ -113,8 +118,9 @@ INSTANTIATE_TEST_SUITE_P(
         BadScene{"bodies:\n  - name: t\n    type: custom\n    nodes: [[0, 0, 0, 1], [1, 0, 0, 1]]\n"
                  "    springs: [[0, 2, 10, 0]]\n",
                  {":5:", "bodies[0].springs[0][1]", "out of range 0..1", "got 2"}},
-        BadScene{"bodies:\n  - name: t\n    type: custom\n    nodes: [[0, 0, 0, 1], [1, 0, 0, 0]]\n",
-                 {"bodies[0].nodes[1][3]", "must be > 0 kg"}},
+        BadScene{
+            "bodies:\n  - name: t\n    type: custom\n    nodes: [[0, 0, 0, 1], [1, 0, 0, 0]]\n",
+            {"bodies[0].nodes[1][3]", "must be > 0 kg"}},
         BadScene{"bodies:\n  - name: t\n    type: custom\n    nodes: [[0, 0, 0, 1], [1, 0, 0, 1]]\n"
                  "    springs: [[0, 1, 10]]\n",
                  {"bodies[0].springs[0]", "expected [i, j, stiffness, damping]"}},
@@ -125,7 +131,8 @@ INSTANTIATE_TEST_SUITE_P(
                  {"bodies[0].cells[1]", "must be >= 1, got 0"}},
         BadScene{"bodies:\n  - {name: b, type: cube, cells: [2, 2, 2], mass: 1}\n",
                  {"bodies[0].stiffness", "missing"}},
-        BadScene{"bodies:\n  - {name: r, type: rope, nodes: 3, start: [0, 0, 0], end: [0, 0, 0], mass: 1,"
+        BadScene{"bodies:\n  - {name: r, type: rope, nodes: 3, start: [0, 0, 0], end: [0, 0, 0], "
+                 "mass: 1,"
                  " stiffness: 1}\n",
                  {"bodies[0].end", "must differ from start"}},
         BadScene{"bodies:\n  - {name: c, type: cloth, rows: 3, cols: 3, mass: 1, stiffness: 1,"
@@ -136,7 +143,8 @@ INSTANTIATE_TEST_SUITE_P(
 // tuning (a factor of 1e-300 once asked for 2^31 - 1 substeps per outer step), with the same
 // messages (checks.h).
 TEST(SceneSettings, SafetyFactorHasTheRangeOfLiveTuning) {
-  const std::string rope = "bodies: [{name: r, type: rope, nodes: 2, node_mass: 1, stiffness: 1}]\n";
+  const std::string rope =
+      "bodies: [{name: r, type: rope, nodes: 2, node_mass: 1, stiffness: 1}]\n";
   const std::string tiny = scene_error("safety_factor: 1e-4\n" + rope);
   EXPECT_EQ(tiny, "inline.yaml:1: safety_factor: must be at least 0.001 (the substeps would grow "
                   "more than 1000 times), got 0.0001");

@@ -112,7 +112,8 @@ TEST(CriticalStep, ShippedScenesAreWithinABoundOfTheTruth) {
   for (const char* scene : {"config/cloth.yaml", "config/cube.yaml"}) {
     World w(build_model(load_scene_file(test::source_path(scene))));
     std::vector<std::uint8_t> fixed(w.state().pinned);
-    const double dense = test::dense_omega_max(w.active_springs(), w.model().mass, fixed, w.state().x);
+    const double dense =
+        test::dense_omega_max(w.active_springs(), w.model().mass, fixed, w.state().x);
     const double ratio = w.stability().omega_max_rad_per_s / dense;
     EXPECT_GE(ratio, 1.0) << scene;
     EXPECT_LE(ratio, 1.5) << scene;

@@ -117,10 +117,11 @@ bodies: [{name: c, type: cloth, rows: 10, cols: 10, size: [0.5, 0.5], origin: [0
   EXPECT_FALSE(w.set_obstacle_pose("scalpel", Eigen::Isometry3d::Identity()).ok);
   EXPECT_EQ(w.set_obstacle_pose("tool", Eigen::Isometry3d(Eigen::Translation3d(0, 5e9, 0))).message,
             "pose of obstacle 'tool': must be finite and within 1e+09 m, got (0, 5e+09, 0)");
-  EXPECT_NE(test::scene_error("obstacles: [{name: s, type: sphere, center: [0, 0, 0], radius: -1}]\n"
-                              "bodies: [{name: r, type: rope, nodes: 3, node_mass: 1, stiffness: 1}]")
-                .find("obstacles[0].radius: must be > 0 m, got -1"),
-            std::string::npos);
+  EXPECT_NE(
+      test::scene_error("obstacles: [{name: s, type: sphere, center: [0, 0, 0], radius: -1}]\n"
+                        "bodies: [{name: r, type: rope, nodes: 3, node_mass: 1, stiffness: 1}]")
+          .find("obstacles[0].radius: must be > 0 m, got -1"),
+      std::string::npos);
 }
 
 TEST(Contact, ClothDrapesOverASphere) {
@@ -190,15 +191,17 @@ bodies:
   const double stiffness = -f.x() / 0.03;
   EXPECT_NEAR(stiffness / (100.0 * 0.5 / 3.0), 1.0, 0.05) << stiffness;
   // Only Poisson's ratio 1/3 can be represented: anything else is refused, naming why.
-  EXPECT_NE(test::scene_error("bodies: [{name: c, type: cloth, rows: 3, cols: 3, youngs_modulus: 1e5,"
-                              " thickness: 0.001, density: 1000, poisson_ratio: 0.45}]")
-                .find("bodies[0].poisson_ratio: a spring lattice (edges and both diagonals) can "
-                      "only represent a Poisson's ratio of 1/3"),
-            std::string::npos);
-  EXPECT_NE(test::scene_error("bodies: [{name: c, type: cloth, rows: 3, cols: 3, youngs_modulus: 1e5,"
-                              " density: 1000}]")
-                .find("bodies[0].thickness: missing"),
-            std::string::npos);
+  EXPECT_NE(
+      test::scene_error("bodies: [{name: c, type: cloth, rows: 3, cols: 3, youngs_modulus: 1e5,"
+                        " thickness: 0.001, density: 1000, poisson_ratio: 0.45}]")
+          .find("bodies[0].poisson_ratio: a spring lattice (edges and both diagonals) can "
+                "only represent a Poisson's ratio of 1/3"),
+      std::string::npos);
+  EXPECT_NE(
+      test::scene_error("bodies: [{name: c, type: cloth, rows: 3, cols: 3, youngs_modulus: 1e5,"
+                        " density: 1000}]")
+          .find("bodies[0].thickness: missing"),
+      std::string::npos);
 }
 
 // Compression of a material cube between two frictionless planes (test::compression_test): the
@@ -242,7 +245,8 @@ TEST(Materials, CubeMaterialConstantsAndErrors) {
   // quarter; an inner face diagonal 1/5 E h, one on the surface half; space diagonals 3/20 E h.
   auto stiffness = [&m](int a, int b) {
     for (int s = 0; s < m.spring_count(); ++s) {
-      if ((m.springs.i[s] == a && m.springs.j[s] == b) || (m.springs.i[s] == b && m.springs.j[s] == a)) {
+      if ((m.springs.i[s] == a && m.springs.j[s] == b) ||
+          (m.springs.i[s] == b && m.springs.j[s] == a)) {
         return m.springs.stiffness[s];
       }
     }

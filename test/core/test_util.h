@@ -80,8 +80,8 @@ inline double dense_omega_max(const Springs& s, const std::vector<double>& mass,
     const double l = r.norm();
     const Eigen::Vector3d e = r / l;
     const Eigen::Matrix3d P = e * e.transpose();
-    const Eigen::Matrix3d Ks =
-        s.stiffness[k] * P + s.stiffness[k] * (1.0 - s.rest_length[k] / l) * (Eigen::Matrix3d::Identity() - P);
+    const Eigen::Matrix3d Ks = s.stiffness[k] * P + s.stiffness[k] * (1.0 - s.rest_length[k] / l) *
+                                                        (Eigen::Matrix3d::Identity() - P);
     K.block<3, 3>(3 * a, 3 * a) += Ks;
     K.block<3, 3>(3 * b, 3 * b) += Ks;
     K.block<3, 3>(3 * a, 3 * b) -= Ks;

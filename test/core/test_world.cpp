@@ -78,18 +78,19 @@ TEST(Pin, RejectsBadInputAndChangesNothing) {
   expect_rejected(w, w.pin("cloth", {1, 100}, true), "node index 100 out of range", before);
   expect_rejected(w, w.pin("cloth", {-1}, true), "node index -1 out of range", before);
   expect_rejected(w, w.pin("cloth", {}, true), "nodes: empty", before);
-  expect_rejected(w, w.pin("cloth", {1, 2}, true, {Eigen::Vector3d(0, 0, 0)}), "positions: 1 given for 2",
-                  before);
+  expect_rejected(w, w.pin("cloth", {1, 2}, true, {Eigen::Vector3d(0, 0, 0)}),
+                  "positions: 1 given for 2", before);
   expect_rejected(w, w.pin("cloth", {1}, true, {Eigen::Vector3d(0, nan, 0)}),
                   "positions[0]: must be finite and within 1e+09 m, got (0, nan, 0)", before);
   // Finite but absurd: 1e300 m would overflow squared lengths and energies to Inf.
-  expect_rejected(w, w.pin("cloth", {1, 2}, true, {Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, -1e300)}),
-                  "positions[1]: must be finite and within 1e+09 m, got (0, 0, -1e+300)", before);
+  expect_rejected(
+      w, w.pin("cloth", {1, 2}, true, {Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, -1e300)}),
+      "positions[1]: must be finite and within 1e+09 m, got (0, 0, -1e+300)", before);
   // A list longer than the body (100 nodes) can only repeat nodes: refused before the loop.
   expect_rejected(w, w.pin("cloth", std::vector<int>(101, 1), true),
                   "nodes: 101 given, more than the 100 nodes of body 'cloth'", before);
-  expect_rejected(w, w.pin("cloth", {1}, false, {Eigen::Vector3d(0, 0, 0)}), "only allowed when pinning",
-                  before);
+  expect_rejected(w, w.pin("cloth", {1}, false, {Eigen::Vector3d(0, 0, 0)}),
+                  "only allowed when pinning", before);
 }
 
 TEST(Grab, NodeFollowsTheTargetUntilReleased) {

@@ -615,7 +615,8 @@ Expect state_file_path(Random& r, bool write, std::string* path) {
     case 3: *path = kOutside; return named(dir + *path, " resolves to");
     case 4: *path = "/dev/null"; return named(*path, " resolves to");
     case 5: *path = ".";
-      return named(dir + *path, write ? ": exists and is not a regular file" : ": not a regular file");
+      return named(dir + *path,
+                   write ? ": exists and is not a regular file" : ": not a regular file");
     case 6: *path = "no_such_dir/x.state";
       return named(dir + *path, write ? ": no such directory" : ": no such file");
     case 7: *path = std::string(5000, 'x') + ".state"; return named(dir + *path, "");
@@ -686,8 +687,10 @@ TuningRequest global_tuning(Random& r) {
   }
   if (safety) {
     const bool ok = r.chance(0.7);
-    t.doubles["safety_factor"] = ok ? r.uniform(0.1, 1.0) : bad_double(r, {0.0, -0.0, 1.0000001, 1.5, 1e300, 1e-300, 9.9e-4,
-                                                      std::numeric_limits<double>::denorm_min()});
+    t.doubles["safety_factor"] =
+        ok ? r.uniform(0.1, 1.0)
+           : bad_double(r, {0.0, -0.0, 1.0000001, 1.5, 1e300, 1e-300, 9.9e-4,
+                            std::numeric_limits<double>::denorm_min()});
     if (!ok && first_bad.empty()) first_bad = "safety_factor";
   }
   for (const auto& kv : t.doubles) set_double(t.config, kv.first, kv.second);
@@ -754,7 +757,8 @@ bool shows_values_in_force(const dynamic_reconfigure::Config& c, bool body, std:
     if (!get_double(c, "stiffness_scale", &a) || !get_double(c, "damping_scale", &b))
       return *why = "scales missing", false;
     if (!(a > 0.0 && a <= kMaxSpringScale && b >= 0.0 && b <= kMaxSpringScale))
-      return *why = "scales (" + std::to_string(a) + ", " + std::to_string(b) + ") not valid", false;
+      return *why = "scales (" + std::to_string(a) + ", " + std::to_string(b) + ") not valid",
+             false;
     return true;
   }
   std::string integ;
@@ -762,8 +766,9 @@ bool shows_values_in_force(const dynamic_reconfigure::Config& c, bool body, std:
       !get_str(c, "integrator", &integ))
     return *why = "fields missing", false;
   if (!(std::isfinite(a) && a >= 0.0 && b > 0.0 && b <= 1.0 && known(kIntegrators, integ)))
-    return *why = "values (" + std::to_string(a) + ", " + std::to_string(b) + ", '" + shorten(integ) +
-                  "') not valid", false;
+    return *why = "values (" + std::to_string(a) + ", " + std::to_string(b) + ", '" +
+                  shorten(integ) + "') not valid",
+           false;
   return true;
 }
 
@@ -777,7 +782,8 @@ std::string judge_tuning(const TuningRequest& t, const dynamic_reconfigure::Conf
     double shown = 0.0;
     get_double(answer, kv.first, &shown);
     if (t.expect.valid() && shown != kv.second)
-      return "valid " + kv.first + " " + std::to_string(kv.second) + " shown as " + std::to_string(shown);
+      return "valid " + kv.first + " " + std::to_string(kv.second) + " shown as " +
+             std::to_string(shown);
     if (!t.expect.valid() && shown == kv.second)
       return "rejected request (" + t.expect.field + "), but " + kv.first + " " +
              std::to_string(kv.second) + " was applied";
@@ -785,7 +791,8 @@ std::string judge_tuning(const TuningRequest& t, const dynamic_reconfigure::Conf
   if (t.expect.valid() && !t.integrator.empty()) {
     std::string shown;
     get_str(answer, "integrator", &shown);
-    if (shown != t.integrator) return "valid integrator '" + t.integrator + "' shown as '" + shown + "'";
+    if (shown != t.integrator)
+      return "valid integrator '" + t.integrator + "' shown as '" + shown + "'";
   }
   if (t.expect.valid() && t.has_paused) {
     bool shown = false;
@@ -795,7 +802,7 @@ std::string judge_tuning(const TuningRequest& t, const dynamic_reconfigure::Conf
   return "";
 }
 
-// --- the generators, one per service ---------------------------------------------------------------
+// --- the generators, one per service ---------------------------------------------------------
 
 // Calls service `name` of type Srv `n` times with requests from `make`; judges every answer.
 // `before`, when given, runs before each request (a valid grab before a release: the success
@@ -960,10 +967,12 @@ struct Generators {
     if (Expect e = nodes_fault(q.nodes); !e.valid()) return e;
     if (q.positions.empty()) return valid();
     if (!q.pinned) return fault("positions", "positions: only allowed when pinning");
-    if (q.positions.size() != q.nodes.size()) return fault("positions", "positions: " + std::to_string(q.positions.size()) + " given for");
+    if (q.positions.size() != q.nodes.size())
+      return fault("positions", "positions: " + std::to_string(q.positions.size()) + " given for");
     for (std::size_t k = 0; k < q.positions.size(); ++k)
       if (!valid_position(q.positions[k]))
-        return fault("positions", "positions[" + std::to_string(k) + "]: must be finite and within");
+        return fault("positions",
+                     "positions[" + std::to_string(k) + "]: must be finite and within");
     return valid();
   }, {}, {}, {}};
 
@@ -984,15 +993,21 @@ struct Generators {
     return nodes_fault({q.node}, "node");
   }, {" is not grabbed"}, {}, {}};
 
-  Fuzzer<Cut> cut{"cut", [](Random& r, Cut::Request& q) {
-    q.body = r.name(kBodies);
-    q.nodes = r.indices();
-    if (q.nodes.size() > 3 && r.chance(0.9)) q.nodes.resize(3);  // keep some cloth
-    if (Expect e = body_fault(q.body); !e.valid()) return e;
-    return nodes_fault(q.nodes);
-  }, {}, {}, [](const Cut::Request&, const Cut::Response& res) {
-    return res.springs_removed >= 0 ? std::string() : "springs_removed " + std::to_string(res.springs_removed);
-  }};
+  Fuzzer<Cut> cut{"cut",
+                  [](Random& r, Cut::Request& q) {
+                    q.body = r.name(kBodies);
+                    q.nodes = r.indices();
+                    if (q.nodes.size() > 3 && r.chance(0.9)) q.nodes.resize(3);  // keep some cloth
+                    if (Expect e = body_fault(q.body); !e.valid()) return e;
+                    return nodes_fault(q.nodes);
+                  },
+                  {},
+                  {},
+                  [](const Cut::Request&, const Cut::Response& res) {
+                    return res.springs_removed >= 0
+                               ? std::string()
+                               : "springs_removed " + std::to_string(res.springs_removed);
+                  }};
 
   // An answer names a live node of a body of the scenes, at a finite distance (the paused check
   // compares it with ~state exactly).
@@ -1002,8 +1017,10 @@ struct Generators {
   }, {"no live node"}, {}, [](const NearestNode::Request&, const NearestNode::Response& res) {
     const int count = res.body == "cloth" ? 400 : res.body == "cube" ? 125 : 0;
     if (count == 0) return "body '" + shorten(res.body) + "'";
-    if (res.node < 0 || res.node >= count) return "node " + std::to_string(res.node) + " of '" + res.body + "'";
-    if (!std::isfinite(res.distance) || res.distance < 0.0) return "distance " + std::to_string(res.distance);
+    if (res.node < 0 || res.node >= count)
+      return "node " + std::to_string(res.node) + " of '" + res.body + "'";
+    if (!std::isfinite(res.distance) || res.distance < 0.0)
+      return "distance " + std::to_string(res.distance);
     return std::string();
   }};
 
@@ -1043,7 +1060,8 @@ struct Generators {
   Fuzzer<SetIntegrator> set_integrator{"set_integrator", [](Random& r, SetIntegrator::Request& q) {
     q.integrator = r.chance(0.6) ? r.pick(kIntegrators) : r.name(kIntegrators);
     return known(kIntegrators, q.integrator)
-               ? valid() : fault("integrator", "integrator: unknown integrator '" + q.integrator + "'");
+               ? valid()
+               : fault("integrator", "integrator: unknown integrator '" + q.integrator + "'");
   }, {}, {}, {}};
 
   // on_attach's order: nodes empty, detach_force, frame_id empty, the frame, then per node: the
@@ -1055,7 +1073,8 @@ struct Generators {
     q.frame_id = r.name(kFrames);
     q.detach_force = r.chance(0.5) ? r.uniform(0.0, 10.0) : r.value(10.0);
     if (q.nodes.empty()) return fault("nodes", "nodes: empty");
-    if (!std::isfinite(q.detach_force) || q.detach_force < 0.0) return fault("detach_force", "detach_force: must be >= 0");
+    if (!std::isfinite(q.detach_force) || q.detach_force < 0.0)
+      return fault("detach_force", "detach_force: must be >= 0");
     if (q.frame_id.empty()) return fault("frame_id", "frame_id: empty");
     if (!known(kFrames, q.frame_id) || q.frame_id == "no_such_frame")
       return fault("frame_id", "frame '" + q.frame_id + "'");
@@ -1064,8 +1083,10 @@ struct Generators {
     std::sort(sorted.begin(), sorted.end());
     const auto twice = std::adjacent_find(sorted.begin(), sorted.end());
     for (int n : q.nodes) {
-      if (n < 0 || n >= kMaxNodes) return fault("nodes", "node index " + std::to_string(n) + " out of range");
-      if (twice != sorted.end() && n == *twice) return fault("nodes", "node " + std::to_string(n) + " given twice");
+      if (n < 0 || n >= kMaxNodes)
+        return fault("nodes", "node index " + std::to_string(n) + " out of range");
+      if (twice != sorted.end() && n == *twice)
+        return fault("nodes", "node " + std::to_string(n) + " given twice");
     }
     return valid();
   }, {"already grabbed", "frame 'cloth' not available", "frame 'cube' not available"}, {}, {}};
@@ -1076,7 +1097,8 @@ struct Generators {
     if (r.chance(0.7)) q.nodes = r.indices();
     if (Expect e = body_fault(q.body); !e.valid()) return e;
     for (int n : q.nodes)
-      if (n < 0 || n >= kMaxNodes) return fault("nodes", "node index " + std::to_string(n) + " out of range");
+      if (n < 0 || n >= kMaxNodes)
+        return fault("nodes", "node index " + std::to_string(n) + " out of range");
     return valid();
   }, {"no attached node of '"}, {}, {}};
 
@@ -1120,7 +1142,8 @@ void print(const ServiceRun& k) {
               static_cast<long long>(k.no_server_absent),
               static_cast<long long>(k.no_server_load), static_cast<long long>(k.call_failed),
               static_cast<long long>(k.defects), k.seconds, k.sent / std::max(k.seconds, 1e-9));
-  if (!k.by_field.empty()) std::printf("[fuzz]   refused, by field:%s\n", to_string(k.by_field).c_str());
+  if (!k.by_field.empty())
+    std::printf("[fuzz]   refused, by field:%s\n", to_string(k.by_field).c_str());
 }
 
 void expect_clean(const ServiceRun& k) {
@@ -1305,7 +1328,8 @@ TEST(FuzzNode, RandomRequestsAndFeedbackNeverCrashOrPublishNonFinite) {
   std::string why;
   EXPECT_TRUE(same_world(*before, *after, &why)) << "invalid requests changed the world: " << why;
   EXPECT_EQ(watch.received("events"), events_before) << "invalid requests published events";
-  EXPECT_FALSE(std::filesystem::exists(dir + "/" + kOutside)) << "~save_state wrote outside ~state_dir";
+  EXPECT_FALSE(std::filesystem::exists(dir + "/" + kOutside))
+      << "~save_state wrote outside ~state_dir";
   Reconfigure get_global2, get_cloth2;
   ASSERT_TRUE(ros::service::call(kNode + "/tuning/set_parameters", get_global2));
   ASSERT_TRUE(ros::service::call(kNode + "/tuning/cloth/set_parameters", get_cloth2));
@@ -1344,7 +1368,8 @@ TEST(FuzzNode, RandomRequestsAndFeedbackNeverCrashOrPublishNonFinite) {
       ASSERT_LT(nn.response.node, 400);
       const auto& p = nn.request.point;
       auto dist = [&p](const geometry_msgs::Point& x) {
-        return std::sqrt((x.x - p.x) * (x.x - p.x) + (x.y - p.y) * (x.y - p.y) + (x.z - p.z) * (x.z - p.z));
+        return std::sqrt((x.x - p.x) * (x.x - p.x) + (x.y - p.y) * (x.y - p.y) +
+                         (x.z - p.z) * (x.z - p.z));
       };
       double best = std::numeric_limits<double>::infinity();
       for (std::size_t i = 0; i < after->positions.size(); ++i)
@@ -1406,11 +1431,11 @@ TEST(FuzzNode, RandomRequestsAndFeedbackNeverCrashOrPublishNonFinite) {
   }
   std::printf("[fuzz] tuning rejections logged:%s\n", to_string(logged).c_str());
   std::printf("[fuzz] nearest_node checked against ~state: %d\n", nearest_checked);
-  std::printf("[fuzz] received:%s\n[fuzz] non-finite:%s (critical_time_step = +inf, allowed: %lld)\n"
-              "[fuzz] seq gaps:%s\n",
-              to_string(watch.received()).c_str(), to_string(watch.bad()).c_str(),
-              static_cast<long long>(watch.infinite_critical_steps()),
-              to_string(watch.gaps()).c_str());
+  std::printf(
+      "[fuzz] received:%s\n[fuzz] non-finite:%s (critical_time_step = +inf, allowed: %lld)\n"
+      "[fuzz] seq gaps:%s\n",
+      to_string(watch.received()).c_str(), to_string(watch.bad()).c_str(),
+      static_cast<long long>(watch.infinite_critical_steps()), to_string(watch.gaps()).c_str());
   EXPECT_EQ(feedback_sent, feedback);
   EXPECT_TRUE(watch.bad().empty()) << "non-finite values published:" << to_string(watch.bad());
   EXPECT_TRUE(watch.gaps().empty()) << "messages lost or out of order:" << to_string(watch.gaps());

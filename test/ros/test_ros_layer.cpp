@@ -248,7 +248,8 @@ TEST(Params, SceneLimitsAreValidated) {
   EXPECT_EQ(p.validate().message, "~max_scene_bytes: must be >= 1 byte, got 0");
   p = rl::NodeParams();
   p.scene_dirs_malformed = true;
-  EXPECT_EQ(p.validate().message, "~scene_dirs: must be a directory name or a list of them (strings)");
+  EXPECT_EQ(p.validate().message,
+            "~scene_dirs: must be a directory name or a list of them (strings)");
 }
 
 // --- AllowedDirectories (file_access.h): a scratch tree of real files, links and a FIFO ----------
@@ -338,7 +339,8 @@ TEST_F(FileAccess, MissingSpecialTooLargeAndMalformedAreRefused) {
   EXPECT_EQ(read(missing).message, "path: '" + missing + "': no such file");
   // Outside, a missing file is refused as outside: nothing is said about what exists there.
   const std::string missing_out = (root_ / "outside" / "none.yaml").string();
-  EXPECT_EQ(read(missing_out).message, outside_message(missing_out, root_ / "outside" / "none.yaml"));
+  EXPECT_EQ(read(missing_out).message,
+            outside_message(missing_out, root_ / "outside" / "none.yaml"));
   const std::string fifo = (allowed_ / "fifo").string();
   EXPECT_EQ(read(fifo).message, "path: '" + fifo + "': not a regular file");
   const std::string dir = (allowed_ / "sub").string();

@@ -7,7 +7,9 @@
 #include <Eigen/Core>
 #include <string>
 
+#include "mass_spring_sim/core/model.h"
 #include "mass_spring_sim/core/status.h"
+#include "mass_spring_sim/core/world_state.h"
 
 namespace mass_spring_sim {
 
@@ -47,5 +49,11 @@ Status check_vbd_iterations(int iterations);
 Status check_threads(int threads);
 // recovery_scale (World::recover halves it from 1): in [1/64, 1].
 Status check_recovery_scale(double scale);
+
+// A WorldState of `model`, as World::set_state takes it: sizes (3 x N, N, S, one per body and
+// per obstacle), finiteness, flags 0 or 1, a cut node neither pinned nor grabbed, no live spring
+// on a cut node, every setting in the range of its check above, the carried fields of its
+// integrator. The message names the field: "x: 3 x 12 given, the scene has 3 x 400".
+Status check_world_state(const Model& model, const WorldState& w);
 
 }  // namespace mass_spring_sim

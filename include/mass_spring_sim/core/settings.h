@@ -1,5 +1,5 @@
 // World-wide settings of a scene: one struct, units in the names, defaults in one place,
-// one validate() (STYLE.md principle 5). The scene loader reads YAML onto these defaults.
+// one validate() over the ranges of checks.h. The scene loader reads YAML onto these defaults.
 #pragma once
 
 #include <Eigen/Core>

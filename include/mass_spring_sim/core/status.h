@@ -1,5 +1,6 @@
 // Result of an operation on user input: ok, or a message that names what was wrong.
-// Bad input never throws out of the World API and never changes anything (STYLE.md, failure kind 1).
+// Bad input never throws out of the World API and never changes anything: every operation
+// validates first (world.h).
 #pragma once
 
 #include <string>

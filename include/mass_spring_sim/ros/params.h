@@ -1,5 +1,5 @@
 // Parameters of mass_spring_node: one struct, units in the names, defaults in one place, one
-// validate() (STYLE.md principle 5). ROS parameters are read onto the defaults, then validated
+// validate(). ROS parameters are read onto the defaults, then validated
 // once; an error names the parameter and the value.
 #pragma once
 

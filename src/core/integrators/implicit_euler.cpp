@@ -1,5 +1,6 @@
 // Linearised backward Euler (Baraff and Witkin, "Large steps in cloth simulation", SIGGRAPH 1998):
-//   (M - dt D - dt^2 K) dv = dt (f_t + dt K v_t),   v_{t+dt} = v_t + dv,   u_{t+dt} = u_t + dt v_{t+dt}
+//   (M - dt D - dt^2 K) dv = dt (f_t + dt K v_t),
+//   v_{t+dt} = v_t + dv,   u_{t+dt} = u_t + dt v_{t+dt}
 // with K = df/du and D = df/dv at (u_t, v_t). Here, per spring (e = current direction, l, l0):
 //   -df_i/du_i = k [e e^T + max(0, 1 - l0/l) (I - e e^T)],   -df_i/dv_i = d e e^T,
 // and the environmental damping -c M. The geometric term is clamped at zero in compression, as

@@ -71,8 +71,9 @@ class ProjectiveDynamics final : public Integrator {
         // Local step: the closest spring of rest length l0 to the current one.
         const Eigen::Vector3d r = s.x.col(i) - s.x.col(j);
         const double l = r.norm();
-        const Eigen::Vector3d d = l > kMinSpringLength ? Eigen::Vector3d(r * (springs.rest_length[k] / l))
-                                                       : Eigen::Vector3d::Zero();
+        const Eigen::Vector3d d = l > kMinSpringLength
+                                      ? Eigen::Vector3d(r * (springs.rest_length[k] / l))
+                                      : Eigen::Vector3d::Zero();
         const double kk = springs.stiffness[k];
         const int a = compact_[i], b = compact_[j];
         // Global right-hand side J d, plus the fixed neighbours moved over from L x.
