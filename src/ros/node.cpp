@@ -98,22 +98,23 @@ Status SimulationNode::init() {
   tuning_ = std::make_unique<Tuning>(pnh_, std::move(hooks));
   swap_in(std::move(world), scene_path_);
 
-  services_.push_back(pnh_.advertiseService("pin", &SimulationNode::on_pin, this));
-  services_.push_back(pnh_.advertiseService("grab", &SimulationNode::on_grab, this));
-  services_.push_back(pnh_.advertiseService("release", &SimulationNode::on_release, this));
-  services_.push_back(pnh_.advertiseService("cut", &SimulationNode::on_cut, this));
-  services_.push_back(
-      pnh_.advertiseService("nearest_node", &SimulationNode::on_nearest_node, this));
-  services_.push_back(pnh_.advertiseService("step", &SimulationNode::on_step, this));
-  services_.push_back(pnh_.advertiseService("load_scene", &SimulationNode::on_load_scene, this));
-  services_.push_back(pnh_.advertiseService("reset", &SimulationNode::on_reset, this));
-  services_.push_back(pnh_.advertiseService("pause", &SimulationNode::on_pause, this));
-  services_.push_back(
-      pnh_.advertiseService("set_integrator", &SimulationNode::on_set_integrator, this));
-  services_.push_back(pnh_.advertiseService("attach", &SimulationNode::on_attach, this));
-  services_.push_back(pnh_.advertiseService("detach", &SimulationNode::on_detach, this));
-  services_.push_back(pnh_.advertiseService("save_state", &SimulationNode::on_save_state, this));
-  services_.push_back(pnh_.advertiseService("load_state", &SimulationNode::on_load_state, this));
+  // The services that change the world are refused while a replay runs (it takes its commands
+  // from the recording only); the queries and pause are served.
+  constexpr bool kRefused = true, kServed = false;
+  serve("pin", &SimulationNode::on_pin, kRefused);
+  serve("grab", &SimulationNode::on_grab, kRefused);
+  serve("release", &SimulationNode::on_release, kRefused);
+  serve("cut", &SimulationNode::on_cut, kRefused);
+  serve("nearest_node", &SimulationNode::on_nearest_node, kServed);
+  serve("step", &SimulationNode::on_step, kRefused);
+  serve("load_scene", &SimulationNode::on_load_scene, kRefused);
+  serve("reset", &SimulationNode::on_reset, kRefused);
+  serve("pause", &SimulationNode::on_pause, kServed);
+  serve("set_integrator", &SimulationNode::on_set_integrator, kRefused);
+  serve("attach", &SimulationNode::on_attach, kRefused);
+  serve("detach", &SimulationNode::on_detach, kRefused);
+  serve("save_state", &SimulationNode::on_save_state, kServed);
+  serve("load_state", &SimulationNode::on_load_state, kRefused);
   if (!params_.replay_bag.empty()) {
     if (Status st = open_replay(params_.replay_bag); !st) return st;
   }
@@ -779,10 +780,6 @@ void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat)
 // The World validates every field of a command (body, indices, list lengths, positions: finite
 // and within kMaxCoordinateM) and changes nothing on error; the services only translate.
 bool SimulationNode::on_pin(Pin::Request& req, Pin::Response& res) {
-  if (refuse_during_replay(&res.message)) {
-    res.success = false;
-    return true;
-  }
   Command c{req.pinned ? Command::Type::kPin : Command::Type::kUnpin, req.body,
             std::vector<int>(req.nodes.begin(), req.nodes.end()), {}};
   for (const auto& p : req.positions) c.positions.push_back(to_eigen(p));
@@ -793,10 +790,6 @@ bool SimulationNode::on_pin(Pin::Request& req, Pin::Response& res) {
 }
 
 bool SimulationNode::on_grab(Grab::Request& req, Grab::Response& res) {
-  if (refuse_during_replay(&res.message)) {
-    res.success = false;
-    return true;
-  }
   const Status st =
       execute(Command{Command::Type::kGrab, req.body, {req.node}, {to_eigen(req.target)}}).status;
   res.success = st.ok;
@@ -805,10 +798,6 @@ bool SimulationNode::on_grab(Grab::Request& req, Grab::Response& res) {
 }
 
 bool SimulationNode::on_release(Release::Request& req, Release::Response& res) {
-  if (refuse_during_replay(&res.message)) {
-    res.success = false;
-    return true;
-  }
   const Status st = execute(Command{Command::Type::kRelease, req.body, {req.node}, {}}).status;
   res.success = st.ok;
   res.message = st.message;
@@ -816,10 +805,6 @@ bool SimulationNode::on_release(Release::Request& req, Release::Response& res) {
 }
 
 bool SimulationNode::on_cut(Cut::Request& req, Cut::Response& res) {
-  if (refuse_during_replay(&res.message)) {
-    res.success = false;
-    return true;
-  }
   const CommandResult r = execute(Command{
       Command::Type::kCut, req.body, std::vector<int>(req.nodes.begin(), req.nodes.end()), {}});
   res.success = r.status.ok;
@@ -848,10 +833,6 @@ bool SimulationNode::on_nearest_node(NearestNode::Request& req, NearestNode::Res
 }
 
 bool SimulationNode::on_step(Step::Request& req, Step::Response& res) {
-  if (refuse_during_replay(&res.message)) {
-    res.success = false;
-    return true;
-  }
   res.success = false;
   res.steps_taken = 0;
   if (!paused_) {
@@ -879,10 +860,6 @@ bool SimulationNode::on_step(Step::Request& req, Step::Response& res) {
 bool SimulationNode::on_load_scene(LoadScene::Request& req, LoadScene::Response& res) {
   // Untrusted path: resolved (package://), checked against ~scene_dirs and ~max_scene_bytes,
   // then only the canonical file is opened; the scene is built within ~max_nodes/~max_springs.
-  if (refuse_during_replay(&res.message)) {
-    res.success = false;
-    return true;
-  }
   std::unique_ptr<World> world;
   std::string file;
   Status st = req.path.empty() ? Status::error("path: empty") : Status::success();
@@ -908,10 +885,6 @@ bool SimulationNode::on_load_scene(LoadScene::Request& req, LoadScene::Response&
 }
 
 bool SimulationNode::on_reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
-  if (refuse_during_replay(&res.message)) {
-    res.success = false;
-    return true;
-  }
   world_->reset();
   attachments_.clear();  // reset released every grab
   scene_fixed_dt_ = !world_->time_step_auto();  // reset undoes a recovery (scene's own step)
@@ -952,10 +925,6 @@ bool SimulationNode::on_pause(std_srvs::SetBool::Request& req, std_srvs::SetBool
 
 bool SimulationNode::on_set_integrator(SetIntegrator::Request& req,
                                        SetIntegrator::Response& res) {
-  if (refuse_during_replay(&res.message)) {
-    res.success = false;
-    return true;
-  }
   const Status st = switch_integrator(req.integrator);
   res.success = st.ok;
   res.message = st ? "integrator: " + req.integrator : st.message;
@@ -963,10 +932,6 @@ bool SimulationNode::on_set_integrator(SetIntegrator::Request& req,
 }
 
 bool SimulationNode::on_attach(Attach::Request& req, Attach::Response& res) {
-  if (refuse_during_replay(&res.message)) {
-    res.success = false;
-    return true;
-  }
   res.success = false;
   Attachment at;
   at.body = req.body;
@@ -1057,10 +1022,6 @@ std::vector<int> SimulationNode::detach(const std::string& body, const std::vect
 }
 
 bool SimulationNode::on_detach(Detach::Request& req, Detach::Response& res) {
-  if (refuse_during_replay(&res.message)) {
-    res.success = false;
-    return true;
-  }
   // The body and every index are checked like ~release's (an unknown body or an index outside
   // it is an error naming it, not "nothing matches"); a cut node may still be asked for.
   res.success = false;
@@ -1129,10 +1090,6 @@ bool SimulationNode::on_save_state(SaveState::Request& req, SaveState::Response&
 }
 
 bool SimulationNode::on_load_state(LoadState::Request& req, LoadState::Response& res) {
-  if (refuse_during_replay(&res.message)) {
-    res.success = false;
-    return true;
-  }
   std::string file;
   Status st = state_path(req.path, false, &file);
   if (st) st = load_state_file(*world_, file);

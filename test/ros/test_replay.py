@@ -19,13 +19,14 @@ import rosgraph
 import rospy
 import rostest
 from geometry_msgs.msg import Point
-from std_srvs.srv import SetBool
+from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import InteractiveMarkerFeedback as Feedback
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import mss_test_util as util  # noqa: E402
-from mass_spring_sim.srv import (Attach, Cut, Detach, LoadState, Pin,  # noqa: E402
-                                 SaveState, SetIntegrator, Step)
+from mass_spring_sim.srv import (Attach, Cut, Detach, Grab, LoadScene,  # noqa: E402
+                                 LoadState, NearestNode, Pin, Release, SaveState,
+                                 SetIntegrator, Step)
 
 N = util.NODE
 EVENTS = N + '/events'
@@ -115,7 +116,25 @@ class ReplayTest(unittest.TestCase):
         self.assertTrue(self.set_integrator('velocity_verlet').success)
         self.step(20)
 
-    def replay(self, bag, name):
+    def check_refusals(self, node):
+        """While a replay runs (paused here, before it starts), every service that changes the
+        world answers the replay's refusal and changes nothing; the queries are served."""
+        refusal = 'replaying a recorded session (~replay): commands are refused until it ends'
+        requests = [('pin', Pin, ('cloth', [3], True, [])), ('grab', Grab, ()),
+                    ('release', Release, ()), ('cut', Cut, ('cloth', [3])),
+                    ('step', Step, (1,)), ('load_scene', LoadScene, (self.scene,)),
+                    ('reset', Trigger, ()), ('set_integrator', SetIntegrator, ('rk4',)),
+                    ('attach', Attach, ('cloth', [3], 'tool', 0.0)),
+                    ('detach', Detach, ('cloth', [])), ('load_state', LoadState, ('x.state',))]
+        for name, srv, args in requests:
+            r = rospy.ServiceProxy(node + '/' + name, srv)(*args)
+            self.assertFalse(r.success, name)
+            self.assertEqual(r.message, refusal, name)
+        near = rospy.ServiceProxy(node + '/nearest_node', NearestNode)(Point(0.0, 0.0, 1.0))
+        self.assertTrue(near.success, near.message)
+        self.assertEqual(near.body, 'cloth')
+
+    def replay(self, bag, name, check_refusals=False):
         """Runs a replay node on `bag`; returns (its events, its 'replay' event: how it ended,
         with the step and state hash at the end)."""
         node = '/' + name
@@ -132,6 +151,8 @@ class ReplayTest(unittest.TestCase):
             while listener.sub.get_num_connections() == 0 and time.time() < deadline:
                 time.sleep(0.05)
             self.assertGreater(listener.sub.get_num_connections(), 0, 'no connection to ' + node)
+            if check_refusals:
+                self.check_refusals(node)
             self.assertTrue(rospy.ServiceProxy(node + '/pause', SetBool)(False).success)
             done = listener.wait_for(lambda e: e.what == 'replay', 90.0)
         finally:
@@ -165,7 +186,7 @@ class ReplayTest(unittest.TestCase):
         self.assertIn(final.header.seq, seqs)
         self.assertNotEqual(recorded[0].state_hash, final.state_hash)
 
-        events, done = self.replay(bag, 'replay_node')
+        events, done = self.replay(bag, 'replay_node', check_refusals=True)
         self.assertTrue(done.detail.startswith('replay done'), done.detail)
         # It ends where the recording ends: after the last event (tf may have moved the probe
         # after the last ~step, at the same step index).

@@ -129,6 +129,22 @@ class SimulationNode {
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   // Services (member functions: advertiseService with lambdas is ambiguous in roscpp).
+  // Advertises ~<name> with `handler`. With `refused_during_replay`, a request that comes while a
+  // replay runs is answered success = false with the replay's message, and `handler` is not
+  // called (the one place of that refusal).
+  template <typename Req, typename Res>
+  void serve(const char* name, bool (SimulationNode::*handler)(Req&, Res&),
+             bool refused_during_replay) {
+    boost::function<bool(Req&, Res&)> call = [this, handler, refused_during_replay](Req& req,
+                                                                                   Res& res) {
+      if (refused_during_replay && refuse_during_replay(&res.message)) {
+        res.success = false;
+        return true;
+      }
+      return (this->*handler)(req, res);
+    };
+    services_.push_back(pnh_.advertiseService<Req, Res>(name, call));
+  }
   bool on_pin(Pin::Request& req, Pin::Response& res);
   bool on_grab(Grab::Request& req, Grab::Response& res);
   bool on_release(Release::Request& req, Release::Response& res);
