@@ -58,9 +58,12 @@ catkin_package(
 add_library(mass_spring_core
   src/core/builders.cpp
   src/core/central_difference.cpp
+  src/core/checks.cpp
   src/core/command.cpp
+  src/core/fast_path/grid_kernel.cpp
+  src/core/fast_path/lattice_kernel.cpp
+  src/core/fast_path/thread_choice.cpp
   src/core/forces.cpp
-  src/core/grid_kernel.cpp
   src/core/integrator.cpp
   src/core/integrators/implicit_euler.cpp
   src/core/integrators/multigrid.cpp
@@ -69,22 +72,22 @@ add_library(mass_spring_core
   src/core/integrators/symplectic_euler.cpp
   src/core/integrators/velocity_verlet.cpp
   src/core/integrators/vertex_block_descent.cpp
-  src/core/lattice_kernel.cpp
   src/core/mesh_io.cpp
   src/core/model.cpp
   src/core/modes.cpp
   src/core/scene.cpp
   src/core/settings.cpp
-  src/core/checks.cpp
   src/core/stability.cpp
   src/core/stages/blowup.cpp
   src/core/stages/contact.cpp
   src/core/stages/reactions.cpp
   src/core/stages/tearing.cpp
   src/core/state_file.cpp
-  src/core/thread_choice.cpp
   src/core/world.cpp)
 target_include_directories(mass_spring_core PUBLIC include)
+# The core's internals (fast_path/, stages/, integrators/) are not installed; its tests and
+# benchmarks reach them through this directory.
+target_include_directories(mass_spring_core PRIVATE src/core)
 target_include_directories(mass_spring_core SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 target_link_libraries(mass_spring_core PUBLIC yaml-cpp OpenMP::OpenMP_CXX)
 target_compile_options(mass_spring_core PRIVATE ${MSS_WARNINGS})
@@ -142,7 +145,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/main.cpp)
   if(TARGET test_core)
     target_link_libraries(test_core mass_spring_core mass_spring_trade_study)
-    target_include_directories(test_core PRIVATE src/tools src/core/integrators)
+    target_include_directories(test_core PRIVATE src/tools src/core)
     target_compile_options(test_core PRIVATE ${MSS_WARNINGS})
     target_compile_definitions(test_core PRIVATE
       MSS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

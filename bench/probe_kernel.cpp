@@ -3,7 +3,7 @@
 // whose layout depends on those flags crosses into the other files.
 #include "probe_kernel.h"
 
-#include "mass_spring_sim/core/line_vector.h"
+#include "fast_path/line_vector.h"
 
 #include <sched.h>
 #include <unistd.h>

@@ -31,7 +31,7 @@ endif()
 add_library(mss_bench_probe STATIC bench/probe_kernel.cpp)
 target_compile_options(mss_bench_probe PRIVATE ${MSS_WARNINGS} -O3 -march=native -fno-math-errno)
 # line_vector.h only (no Eigen, no core library).
-target_include_directories(mss_bench_probe PRIVATE include)
+target_include_directories(mss_bench_probe PRIVATE include src/core)
 
 add_executable(mss_bench_step bench/bench_step.cpp bench/bullet_peer.cpp)
 target_link_libraries(mss_bench_step mss_bench_probe mass_spring_core benchmark::benchmark

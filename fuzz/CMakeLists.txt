@@ -39,9 +39,10 @@ add_compile_options(-O1 -g -fno-math-errno -Wall -Wextra -Wpedantic)
 add_compile_options(${MSS_SAN_FLAGS})
 add_link_options(${MSS_SAN_FLAGS})
 
-file(GLOB MSS_CORE_SOURCES ${MSS_ROOT}/src/core/*.cpp ${MSS_ROOT}/src/core/integrators/*.cpp)
+# Every source of the core, its private folders (integrators/, stages/, fast_path/) included.
+file(GLOB_RECURSE MSS_CORE_SOURCES ${MSS_ROOT}/src/core/*.cpp)
 add_library(mss_core_san STATIC ${MSS_CORE_SOURCES})
-target_include_directories(mss_core_san PUBLIC ${MSS_ROOT}/include)
+target_include_directories(mss_core_san PUBLIC ${MSS_ROOT}/include ${MSS_ROOT}/src/core)
 target_include_directories(mss_core_san SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 target_link_libraries(mss_core_san PUBLIC yaml-cpp OpenMP::OpenMP_CXX)
 # Coverage feedback for libFuzzer in the code under test; the runtime is linked only into
@@ -70,8 +71,7 @@ file(GLOB MSS_CORE_TESTS ${MSS_ROOT}/test/core/test_*.cpp)
 add_executable(test_core_asan ${MSS_CORE_TESTS} ${MSS_ROOT}/test/core/alloc_counter.cpp
                ${MSS_ROOT}/test/core/main.cpp ${MSS_ROOT}/src/tools/trade_study.cpp
                ${MSS_ROOT}/src/tools/backward_euler.cpp)
-target_include_directories(test_core_asan PRIVATE ${MSS_ROOT}/src/tools
-                           ${MSS_ROOT}/src/core/integrators)
+target_include_directories(test_core_asan PRIVATE ${MSS_ROOT}/src/tools)
 target_link_libraries(test_core_asan mss_core_san GTest::GTest Threads::Threads)
 target_compile_definitions(test_core_asan PRIVATE
   MSS_SOURCE_DIR="${MSS_ROOT}"

@@ -47,9 +47,10 @@ add_compile_options(-O1 -gline-tables-only -fno-math-errno -Wall -Wextra)
 add_compile_options(${MSS_TSAN_FLAGS})
 add_link_options(${MSS_TSAN_FLAGS})
 
-file(GLOB MSS_CORE_SOURCES ${MSS_ROOT}/src/core/*.cpp ${MSS_ROOT}/src/core/integrators/*.cpp)
+# Every source of the core, its private folders (integrators/, stages/, fast_path/) included.
+file(GLOB_RECURSE MSS_CORE_SOURCES ${MSS_ROOT}/src/core/*.cpp)
 add_library(mss_core_tsan STATIC ${MSS_CORE_SOURCES})
-target_include_directories(mss_core_tsan PUBLIC ${MSS_ROOT}/include)
+target_include_directories(mss_core_tsan PUBLIC ${MSS_ROOT}/include ${MSS_ROOT}/src/core)
 target_include_directories(mss_core_tsan SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 target_link_libraries(mss_core_tsan PUBLIC yaml-cpp OpenMP::OpenMP_CXX)
 

@@ -4,9 +4,9 @@
 #include <cmath>
 
 #include "mass_spring_sim/core/forces.h"
-#include "mass_spring_sim/core/grid_kernel.h"
-#include "mass_spring_sim/core/lattice_kernel.h"
-#include "mass_spring_sim/core/thread_choice.h"
+#include "fast_path/grid_kernel.h"
+#include "fast_path/lattice_kernel.h"
+#include "fast_path/thread_choice.h"
 
 namespace mass_spring_sim {
 

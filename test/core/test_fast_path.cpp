@@ -22,8 +22,8 @@
 
 #include "alloc_counter.h"
 #include "mass_spring_sim/core/forces.h"
-#include "mass_spring_sim/core/grid_kernel.h"
-#include "mass_spring_sim/core/thread_choice.h"
+#include "fast_path/grid_kernel.h"
+#include "fast_path/thread_choice.h"
 #include "test_util.h"
 
 namespace mass_spring_sim {

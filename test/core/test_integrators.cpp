@@ -9,7 +9,7 @@
 #include <utility>
 
 #include "alloc_counter.h"
-#include "mass_spring_sim/core/thread_choice.h"
+#include "fast_path/thread_choice.h"
 #include "test_util.h"
 
 namespace mass_spring_sim {

@@ -13,7 +13,7 @@
 #include <utility>
 
 #include "alloc_counter.h"
-#include "mass_spring_sim/core/lattice_kernel.h"
+#include "fast_path/lattice_kernel.h"
 #include "test_util.h"
 
 namespace mass_spring_sim {

@@ -12,7 +12,7 @@
 #include <sched.h>
 #endif
 
-#include "mass_spring_sim/core/thread_choice.h"
+#include "fast_path/thread_choice.h"
 
 namespace mass_spring_sim {
 namespace {

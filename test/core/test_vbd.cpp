@@ -11,7 +11,7 @@
 
 #include "alloc_counter.h"
 #include "backward_euler.h"
-#include "multigrid.h"
+#include "integrators/multigrid.h"
 #include "test_util.h"
 
 namespace mass_spring_sim {

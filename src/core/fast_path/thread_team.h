@@ -20,8 +20,8 @@
 #include <utility>
 #include <vector>
 
-#include "mass_spring_sim/core/line_vector.h"
-#include "mass_spring_sim/core/thread_choice.h"
+#include "fast_path/line_vector.h"
+#include "fast_path/thread_choice.h"
 
 namespace mass_spring_sim {
 

@@ -1,4 +1,4 @@
-#include "mass_spring_sim/core/thread_choice.h"
+#include "fast_path/thread_choice.h"
 
 #include <algorithm>
 #include <thread>

@@ -6,7 +6,7 @@
 #include <chrono>
 #include <utility>
 
-#include "mass_spring_sim/core/line_vector.h"
+#include "fast_path/line_vector.h"
 
 namespace mass_spring_sim {
 

@@ -1,10 +1,10 @@
-#include "mass_spring_sim/core/lattice_kernel.h"
+#include "fast_path/lattice_kernel.h"
 
 #include <algorithm>
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
-#include "mass_spring_sim/core/thread_team.h"
+#include "fast_path/thread_team.h"
 
 namespace mass_spring_sim {
 

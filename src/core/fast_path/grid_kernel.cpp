@@ -1,12 +1,12 @@
-#include "mass_spring_sim/core/grid_kernel.h"
+#include "fast_path/grid_kernel.h"
 
 #include <algorithm>
 #include <type_traits>
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
-#include "mass_spring_sim/core/spring_row.h"
-#include "mass_spring_sim/core/thread_team.h"
+#include "fast_path/spring_row.h"
+#include "fast_path/thread_team.h"
 
 namespace mass_spring_sim {
 

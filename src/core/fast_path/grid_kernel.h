@@ -54,10 +54,10 @@
 #include <utility>
 #include <vector>
 
-#include "mass_spring_sim/core/line_vector.h"
+#include "fast_path/line_vector.h"
 #include "mass_spring_sim/core/model.h"
-#include "mass_spring_sim/core/spring_row.h"
-#include "mass_spring_sim/core/thread_choice.h"
+#include "fast_path/spring_row.h"
+#include "fast_path/thread_choice.h"
 
 namespace mass_spring_sim {
 
