@@ -8,8 +8,9 @@
 - cited_files: every file a C++ comment names (a .md, .h, .cpp, .py, .sh or .cmake) is in the
   repository, so that a reader can follow each citation.
 - function_length: no function in src/ longer than 80 lines, except those listed in LONG below,
-  none of which may grow. Shortening one means lowering (or removing) its entry; --list prints
-  the lengths as the check measures them.
+  none of which may grow; an entry that is longer than its function, or whose function is gone
+  or within the limit, fails too, so that the list shrinks with the code. --list prints the
+  lengths as the check measures them.
 
 A function, as measured: a definition that starts in column 0 and ends at the next line that is
 '}' alone in column 0 (the project's layout, Google style: namespaces are not indented), from
@@ -26,21 +27,14 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CODE_DIRS = ("src", "include", "test", "bench", "fuzz")
 MAX_COLUMNS = 100
 MAX_FUNCTION_LINES = 80
-# The functions over the limit when the check came in, at the lengths they had: they may shrink,
-# not grow (issue 23 asks for none over 80).
+# The functions over the limit, at their lengths: they may shrink, not grow (the aim is none).
 LONG = {
-    ("src/core/builders.cpp", "build_mesh"): 146,
-    ("src/core/builders.cpp", "build_cube"): 130,
-    ("src/core/builders.cpp", "build_model"): 127,
-    ("src/core/mesh_io.cpp", "load_tetgen"): 121,
     ("src/tools/mass_spring_run.cpp", "main"): 113,
-    ("src/core/modes.cpp", "lowest_elastic_mode"): 110,
     ("src/core/fast_path/lattice_kernel.cpp", "LatticeKernel::sweep"): 98,
     ("src/core/fast_path/grid_kernel.cpp", "GridKernel::sweep_rows"): 92,
     ("src/core/fast_path/grid_kernel.cpp", "GridKernel::step_n"): 91,
     ("src/tools/mass_spring_trade.cpp", "main"): 90,
     ("src/tools/trade_study.cpp", "run_problem"): 87,
-    ("src/core/builders.cpp", "build_cloth"): 84,
 }
 CITED = re.compile(r"(?<![\w/.-])([\w./-]*[\w-]\.(?:md|h|cpp|py|sh|cmake))\b")
 DEFINITION_EXCLUDED = re.compile(
@@ -113,13 +107,25 @@ def functions(path):
 
 def long_functions(files):
     out = []
+    seen = {}
     for f in code_files(files):
         if not f.startswith("src/") or not f.endswith(".cpp"):
             continue
         for name, first, length in functions(f):
+            seen[(f, name)] = max(length, seen.get((f, name), 0))
             allowed = LONG.get((f, name), MAX_FUNCTION_LINES)
             if length > allowed:
                 out.append("%s:%d: %s is %d lines (at most %d)" % (f, first, name, length, allowed))
+    # The list shrinks with the code: an entry whose function is gone or now within the limit,
+    # or shorter than listed, is reported so that the entry is lowered or removed.
+    for (f, name), allowed in sorted(LONG.items()):
+        length = seen.get((f, name))
+        if length is None or length <= MAX_FUNCTION_LINES:
+            out.append("%s: %s is listed in LONG (%d) but is %s: remove the entry"
+                       % (f, name, allowed, "gone" if length is None else "%d lines" % length))
+        elif length < allowed:
+            out.append("%s: %s is listed in LONG at %d but is %d lines: lower the entry"
+                       % (f, name, allowed, length))
     return out
 
 

@@ -242,47 +242,10 @@ void material_cube(const BodySpec& spec, BodySpec* out, const Checker& check) {
   out->space_diagonals = SpringParams{true, 0.15 * eh, d, tear};
 }
 
-void build_cloth(const BodySpec& input, BodyBuilder& bb, Body& body, const Checker& check,
-                 const SceneLimits& limits) {
-  BodySpec spec = input;
-  check.require(spec.rows >= 2, "rows", "must be >= 2", spec.rows);
-  check.require(spec.cols >= 2, "cols", "must be >= 2", spec.cols);
-  check.positive(spec.cloth_size_m.x(), "size[0]", "m");
-  check.positive(spec.cloth_size_m.y(), "size[1]", "m");
-  const bool material = spec.youngs_modulus_pa.has_value();
-  if (material) material_cloth(input, &spec, check);
-  check.require(spec.edges.enabled, "stiffness", "missing: edge springs need a stiffness", "none");
-  {
-    const double r = spec.rows, c = spec.cols;
-    const double springs = r * (c - 1) + c * (r - 1) +
-                           (spec.shear.enabled ? 2 * (r - 1) * (c - 1) : 0.0) +
-                           (spec.bend.enabled ? r * (c - 2) + c * (r - 2) : 0.0);
-    check_size(bb.model, limits, check, "rows",
-               "rows x cols " + std::to_string(spec.rows) + " x " + std::to_string(spec.cols),
-               r * c, springs);
-  }
-  if (!material && spec.density_kg_per_m3) {
-    check.fail("density", "needs a material (youngs_modulus), or give mass");
-  }
+// The cloth's springs and surface triangles over its rows x cols grid of nodes (row-major).
+void add_cloth_springs(const BodySpec& spec, bool material, BodyBuilder& bb) {
   const int rows = spec.rows;
   const int cols = spec.cols;
-  const double dx = spec.cloth_size_m.x() / (cols - 1);
-  const double dy = spec.cloth_size_m.y() / (rows - 1);
-  // With a density, lumped by area (material_cloth): node (r, c) gets rho t dx dy / 4 from each
-  // of its cells_r(r) cells_c(c) adjacent cells, so the nodes sum to rho t (rows - 1)(cols - 1)
-  // dx dy = rho t A. Otherwise every node the same mass.
-  const bool by_area = material && spec.density_kg_per_m3;
-  const double m = by_area ? 0.0 : node_mass(spec, rows * cols, check);
-  const double quarter = by_area ? *spec.density_kg_per_m3 * *spec.thickness_m * (dx * dy) / 4.0
-                                 : 0.0;
-  auto cells_r = [rows](int r) { return (r > 0) + (r < rows - 1); };
-  auto cells_c = [cols](int c) { return (c > 0) + (c < cols - 1); };
-  for (int r = 0; r < rows; ++r) {
-    for (int c = 0; c < cols; ++c) {
-      bb.add_node(spec.origin_m + Eigen::Vector3d(c * dx, r * dy, 0.0),
-                  by_area ? quarter * (cells_r(r) * cells_c(c)) : m);
-    }
-  }
   auto id = [cols](int r, int c) { return r * cols + c; };
   // Edge springs along the cell edges (paper Fig. 1). With a material, a border edge has one
   // adjacent cell instead of two and half the stiffness (material_cloth).
@@ -324,71 +287,95 @@ void build_cloth(const BodySpec& input, BodyBuilder& bb, Body& body, const Check
       bb.add_triangle(id(r, c), id(r + 1, c + 1), id(r + 1, c));
     }
   }
-  body.grid = {{rows, cols, 0}};
 }
 
-void build_cube(const BodySpec& input, BodyBuilder& bb, Body& body, const Checker& check,
-                const SceneLimits& limits) {
+void build_cloth(const BodySpec& input, BodyBuilder& bb, Body& body, const Checker& check,
+                 const SceneLimits& limits) {
   BodySpec spec = input;
-  const int nx = spec.cells[0], ny = spec.cells[1], nz = spec.cells[2];
-  check.require(nx >= 1, "cells[0]", "must be >= 1", nx);
-  check.require(ny >= 1, "cells[1]", "must be >= 1", ny);
-  check.require(nz >= 1, "cells[2]", "must be >= 1", nz);
-  check.positive(spec.cube_size_m.x(), "size[0]", "m");
-  check.positive(spec.cube_size_m.y(), "size[1]", "m");
-  check.positive(spec.cube_size_m.z(), "size[2]", "m");
+  check.require(spec.rows >= 2, "rows", "must be >= 2", spec.rows);
+  check.require(spec.cols >= 2, "cols", "must be >= 2", spec.cols);
+  check.positive(spec.cloth_size_m.x(), "size[0]", "m");
+  check.positive(spec.cloth_size_m.y(), "size[1]", "m");
   const bool material = spec.youngs_modulus_pa.has_value();
-  if (material) material_cube(input, &spec, check);
-  if (!spec.edges.enabled && !spec.face_diagonals.enabled && !spec.space_diagonals.enabled) {
-    check.fail("edges", "a cube needs at least one spring family (edges, face_diagonals, "
-                        "space_diagonals) and a stiffness");
-  }
+  if (material) material_cloth(input, &spec, check);
+  check.require(spec.edges.enabled, "stiffness", "missing: edge springs need a stiffness", "none");
   {
-    const double x = nx, y = ny, z = nz;
-    const double edges = x * (y + 1) * (z + 1) + (x + 1) * y * (z + 1) + (x + 1) * (y + 1) * z;
-    const double faces = 2 * ((x + 1) * y * z + x * (y + 1) * z + x * y * (z + 1));
-    const double springs = (spec.edges.enabled ? edges : 0.0) +
-                           (spec.face_diagonals.enabled ? faces : 0.0) +
-                           (spec.space_diagonals.enabled ? 4 * x * y * z : 0.0);
-    check_size(bb.model, limits, check, "cells",
-               "cells " + std::to_string(nx) + " x " + std::to_string(ny) + " x " +
-                   std::to_string(nz),
-               (x + 1) * (y + 1) * (z + 1), springs);
+    const double r = spec.rows, c = spec.cols;
+    const double springs = r * (c - 1) + c * (r - 1) +
+                           (spec.shear.enabled ? 2 * (r - 1) * (c - 1) : 0.0) +
+                           (spec.bend.enabled ? r * (c - 2) + c * (r - 2) : 0.0);
+    check_size(bb.model, limits, check, "rows",
+               "rows x cols " + std::to_string(spec.rows) + " x " + std::to_string(spec.cols),
+               r * c, springs);
   }
   if (!material && spec.density_kg_per_m3) {
     check.fail("density", "needs a material (youngs_modulus), or give mass");
   }
-  const int count = (nx + 1) * (ny + 1) * (nz + 1);
-  const Eigen::Vector3d h(spec.cube_size_m.x() / nx, spec.cube_size_m.y() / ny,
-                          spec.cube_size_m.z() / nz);
-  auto id = [nx, ny](int i, int j, int k) { return (k * (ny + 1) + j) * (nx + 1) + i; };
-  // cells_x(i): cells along x that touch lattice plane i (1 on the block's faces, 2 inside).
-  auto cells_x = [nx](int i) { return (i > 0) + (i < nx); };
-  auto cells_y = [ny](int j) { return (j > 0) + (j < ny); };
-  auto cells_z = [nz](int k) { return (k > 0) + (k < nz); };
-  // With a density, lumped by volume (material_cube): node (i, j, k) gets rho V_cell / 8 from
-  // each of its cells_x(i) cells_y(j) cells_z(k) adjacent cells; sum_i cells_x(i) = 2 nx, so
-  // the nodes sum to rho nx ny nz V_cell = rho V. Otherwise every node the same mass.
-  const bool by_volume = material && spec.density_kg_per_m3;
-  const double m = by_volume ? 0.0 : node_mass(spec, count, check);
-  const double eighth =
-      by_volume ? *spec.density_kg_per_m3 * (h.x() * h.y() * h.z()) / 8.0 : 0.0;
-  for (int k = 0; k <= nz; ++k) {
-    for (int j = 0; j <= ny; ++j) {
-      for (int i = 0; i <= nx; ++i) {
-        bb.add_node(spec.origin_m + Eigen::Vector3d(i * h.x(), j * h.y(), k * h.z()),
-                    by_volume ? eighth * (cells_x(i) * cells_y(j) * cells_z(k)) : m);
-      }
+  const int rows = spec.rows;
+  const int cols = spec.cols;
+  const double dx = spec.cloth_size_m.x() / (cols - 1);
+  const double dy = spec.cloth_size_m.y() / (rows - 1);
+  // With a density, lumped by area (material_cloth): node (r, c) gets rho t dx dy / 4 from each
+  // of its cells_r(r) cells_c(c) adjacent cells, so the nodes sum to rho t (rows - 1)(cols - 1)
+  // dx dy = rho t A. Otherwise every node the same mass.
+  const bool by_area = material && spec.density_kg_per_m3;
+  const double m = by_area ? 0.0 : node_mass(spec, rows * cols, check);
+  const double quarter = by_area ? *spec.density_kg_per_m3 * *spec.thickness_m * (dx * dy) / 4.0
+                                 : 0.0;
+  auto cells_r = [rows](int r) { return (r > 0) + (r < rows - 1); };
+  auto cells_c = [cols](int c) { return (c > 0) + (c < cols - 1); };
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      bb.add_node(spec.origin_m + Eigen::Vector3d(c * dx, r * dy, 0.0),
+                  by_area ? quarter * (cells_r(r) * cells_c(c)) : m);
     }
   }
-  // Each family is generated over the lattice, not per cell, so that a spring shared by two
-  // cells is created once (paper Fig. 2). With a material, a spring gets the share of the cells
-  // it borders (material_cube): `cells` of them out of `full` inside the block.
+  add_cloth_springs(spec, material, bb);
+  body.grid = {{rows, cols, 0}};
+}
+
+// The cube's lattice: node (i, j, k) of (nx + 1) (ny + 1) (nz + 1), x fastest; cells_x(i) is the
+// number of cells along x that touch lattice plane i (1 on the block's faces, 2 inside).
+struct CubeLattice {
+  int nx, ny, nz;
+  int id(int i, int j, int k) const { return (k * (ny + 1) + j) * (nx + 1) + i; }
+  int cells_x(int i) const { return (i > 0) + (i < nx); }
+  int cells_y(int j) const { return (j > 0) + (j < ny); }
+  int cells_z(int k) const { return (k > 0) + (k < nz); }
+};
+
+// The cube's cells, size and families, and its node and spring counts against the limits.
+void check_cube(const BodySpec& spec, const BodyBuilder& bb, const Checker& check,
+                const SceneLimits& limits) {
+  const int nx = spec.cells[0], ny = spec.cells[1], nz = spec.cells[2];
+  if (!spec.edges.enabled && !spec.face_diagonals.enabled && !spec.space_diagonals.enabled) {
+    check.fail("edges", "a cube needs at least one spring family (edges, face_diagonals, "
+                        "space_diagonals) and a stiffness");
+  }
+  const double x = nx, y = ny, z = nz;
+  const double edges = x * (y + 1) * (z + 1) + (x + 1) * y * (z + 1) + (x + 1) * (y + 1) * z;
+  const double faces = 2 * ((x + 1) * y * z + x * (y + 1) * z + x * y * (z + 1));
+  const double springs = (spec.edges.enabled ? edges : 0.0) +
+                         (spec.face_diagonals.enabled ? faces : 0.0) +
+                         (spec.space_diagonals.enabled ? 4 * x * y * z : 0.0);
+  check_size(bb.model, limits, check, "cells",
+             "cells " + std::to_string(nx) + " x " + std::to_string(ny) + " x " +
+                 std::to_string(nz),
+             (x + 1) * (y + 1) * (z + 1), springs);
+}
+
+// Each family is generated over the lattice, not per cell, so that a spring shared by two cells
+// is created once (paper Fig. 2). With a material, a spring gets the share of the cells it
+// borders (material_cube): `cells` of them out of `full` inside the block.
+void add_cube_springs(const BodySpec& spec, const CubeLattice& c, bool material,
+                      BodyBuilder& bb) {
   auto share = [material](const SpringParams& p, int cells, int full) {
     SpringParams q = p;
     if (material) q.stiffness_n_per_m *= static_cast<double>(cells) / full;
     return q;
   };
+  const int nx = c.nx, ny = c.ny, nz = c.nz;
+  auto id = [&c](int i, int j, int k) { return c.id(i, j, k); };
   if (spec.edges.enabled) {
     const SpringParams& p = spec.edges;
     const SpringFamily f = SpringFamily::kEdge;
@@ -396,9 +383,12 @@ void build_cube(const BodySpec& input, BodyBuilder& bb, Body& body, const Checke
       for (int j = 0; j <= ny; ++j)
         for (int i = 0; i <= nx; ++i) {  // an edge touches up to 4 cells
           const int a = id(i, j, k);
-          if (i < nx) bb.add_spring(a, id(i + 1, j, k), share(p, cells_y(j) * cells_z(k), 4), f);
-          if (j < ny) bb.add_spring(a, id(i, j + 1, k), share(p, cells_x(i) * cells_z(k), 4), f);
-          if (k < nz) bb.add_spring(a, id(i, j, k + 1), share(p, cells_x(i) * cells_y(j), 4), f);
+          if (i < nx)
+            bb.add_spring(a, id(i + 1, j, k), share(p, c.cells_y(j) * c.cells_z(k), 4), f);
+          if (j < ny)
+            bb.add_spring(a, id(i, j + 1, k), share(p, c.cells_x(i) * c.cells_z(k), 4), f);
+          if (k < nz)
+            bb.add_spring(a, id(i, j, k + 1), share(p, c.cells_x(i) * c.cells_y(j), 4), f);
         }
   }
   if (spec.face_diagonals.enabled) {
@@ -407,17 +397,17 @@ void build_cube(const BodySpec& input, BodyBuilder& bb, Body& body, const Checke
       for (int j = 0; j <= ny; ++j)
         for (int i = 0; i <= nx; ++i) {  // a face touches up to 2 cells
           if (j < ny && k < nz) {  // face normal to x
-            const SpringParams p = share(spec.face_diagonals, cells_x(i), 2);
+            const SpringParams p = share(spec.face_diagonals, c.cells_x(i), 2);
             bb.add_spring(id(i, j, k), id(i, j + 1, k + 1), p, f);
             bb.add_spring(id(i, j + 1, k), id(i, j, k + 1), p, f);
           }
           if (i < nx && k < nz) {  // face normal to y
-            const SpringParams p = share(spec.face_diagonals, cells_y(j), 2);
+            const SpringParams p = share(spec.face_diagonals, c.cells_y(j), 2);
             bb.add_spring(id(i, j, k), id(i + 1, j, k + 1), p, f);
             bb.add_spring(id(i + 1, j, k), id(i, j, k + 1), p, f);
           }
           if (i < nx && j < ny) {  // face normal to z
-            const SpringParams p = share(spec.face_diagonals, cells_z(k), 2);
+            const SpringParams p = share(spec.face_diagonals, c.cells_z(k), 2);
             bb.add_spring(id(i, j, k), id(i + 1, j + 1, k), p, f);
             bb.add_spring(id(i + 1, j, k), id(i, j + 1, k), p, f);
           }
@@ -435,10 +425,15 @@ void build_cube(const BodySpec& input, BodyBuilder& bb, Body& body, const Checke
           bb.add_spring(id(i, j, k + 1), id(i + 1, j + 1, k), p, f);
         }
   }
-  // Surface: two triangles per boundary quad, wound so the normal points out of the cube.
-  auto quad = [&bb](int a, int b, int c, int d) {  // a-b-c-d counter-clockwise seen from outside
-    bb.add_triangle(a, b, c);
-    bb.add_triangle(a, c, d);
+}
+
+// Surface: two triangles per boundary quad, wound so the normal points out of the cube.
+void add_cube_surface(const CubeLattice& c, BodyBuilder& bb) {
+  const int nx = c.nx, ny = c.ny, nz = c.nz;
+  auto id = [&c](int i, int j, int k) { return c.id(i, j, k); };
+  auto quad = [&bb](int a, int b, int q, int d) {  // a-b-q-d counter-clockwise from outside
+    bb.add_triangle(a, b, q);
+    bb.add_triangle(a, q, d);
   };
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i) {
@@ -455,6 +450,45 @@ void build_cube(const BodySpec& input, BodyBuilder& bb, Body& body, const Checke
       quad(id(0, j, k), id(0, j, k + 1), id(0, j + 1, k + 1), id(0, j + 1, k));      // -x
       quad(id(nx, j, k), id(nx, j + 1, k), id(nx, j + 1, k + 1), id(nx, j, k + 1));  // +x
     }
+}
+
+void build_cube(const BodySpec& input, BodyBuilder& bb, Body& body, const Checker& check,
+                const SceneLimits& limits) {
+  BodySpec spec = input;
+  const int nx = spec.cells[0], ny = spec.cells[1], nz = spec.cells[2];
+  check.require(nx >= 1, "cells[0]", "must be >= 1", nx);
+  check.require(ny >= 1, "cells[1]", "must be >= 1", ny);
+  check.require(nz >= 1, "cells[2]", "must be >= 1", nz);
+  check.positive(spec.cube_size_m.x(), "size[0]", "m");
+  check.positive(spec.cube_size_m.y(), "size[1]", "m");
+  check.positive(spec.cube_size_m.z(), "size[2]", "m");
+  const bool material = spec.youngs_modulus_pa.has_value();
+  if (material) material_cube(input, &spec, check);
+  check_cube(spec, bb, check, limits);
+  if (!material && spec.density_kg_per_m3) {
+    check.fail("density", "needs a material (youngs_modulus), or give mass");
+  }
+  const CubeLattice c{nx, ny, nz};
+  const int count = (nx + 1) * (ny + 1) * (nz + 1);
+  const Eigen::Vector3d h(spec.cube_size_m.x() / nx, spec.cube_size_m.y() / ny,
+                          spec.cube_size_m.z() / nz);
+  // With a density, lumped by volume (material_cube): node (i, j, k) gets rho V_cell / 8 from
+  // each of its cells_x(i) cells_y(j) cells_z(k) adjacent cells; sum_i cells_x(i) = 2 nx, so
+  // the nodes sum to rho nx ny nz V_cell = rho V. Otherwise every node the same mass.
+  const bool by_volume = material && spec.density_kg_per_m3;
+  const double m = by_volume ? 0.0 : node_mass(spec, count, check);
+  const double eighth =
+      by_volume ? *spec.density_kg_per_m3 * (h.x() * h.y() * h.z()) / 8.0 : 0.0;
+  for (int k = 0; k <= nz; ++k) {
+    for (int j = 0; j <= ny; ++j) {
+      for (int i = 0; i <= nx; ++i) {
+        bb.add_node(spec.origin_m + Eigen::Vector3d(i * h.x(), j * h.y(), k * h.z()),
+                    by_volume ? eighth * (c.cells_x(i) * c.cells_y(j) * c.cells_z(k)) : m);
+      }
+    }
+  }
+  add_cube_springs(spec, c, material, bb);
+  add_cube_surface(c, bb);
   body.grid = {{nx + 1, ny + 1, nz + 1}};
 }
 
@@ -481,6 +515,122 @@ void build_rope(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker
   body.grid = {{n, 0, 0}};
 }
 
+// The mesh file of `spec`, read within what the scene may still hold (a large file fails while
+// it is being read). Only files inside the scene's own directory: a scene (or a ~load_scene
+// request) must not make the loader read, and quote in its errors, files elsewhere.
+Mesh read_mesh(const Scene& scene, const BodySpec& spec, const BodyBuilder& bb,
+               const Checker& check, const SceneLimits& limits) {
+  if (spec.mesh_file.empty()) check.fail("file", "must name a .obj, .node or .ele file");
+  check.positive(spec.mesh_scale, "scale", "(factor)");
+  const std::string& name = spec.mesh_file;
+  // No absolute path, no "..".
+  if (name.front() == '/' || name == ".." || name.rfind("../", 0) == 0 ||
+      name.find("/../") != std::string::npos ||
+      (name.size() >= 3 && name.compare(name.size() - 3, 3, "/..") == 0)) {
+    check.fail("file", "must be a path inside the scene file's directory (relative, without "
+                       "'..'), got '" + name + "'");
+  }
+  const std::string path = scene.directory.empty() ? name : scene.directory + "/" + name;
+  std::string lower = name;
+  std::transform(lower.begin(), lower.end(), lower.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  auto ends_with = [&lower](const std::string& e) {
+    return lower.size() >= e.size() && lower.compare(lower.size() - e.size(), e.size(), e) == 0;
+  };
+  const bool obj = ends_with(".obj");
+  if (!obj && !ends_with(".node") && !ends_with(".ele")) {
+    check.fail("file", "expected a .obj, .node or .ele file, got '" + name + "'");
+  }
+  constexpr double kIntMax = static_cast<double>(std::numeric_limits<int>::max());
+  MeshLimits ml;
+  ml.max_vertices = static_cast<std::int64_t>(std::max(
+      0.0, std::min(static_cast<double>(limits.max_nodes), kIntMax) - bb.model.node_count()));
+  ml.max_elements = std::min<std::int64_t>(limits.max_springs, std::numeric_limits<int>::max());
+  Mesh mesh;
+  try {
+    if (obj) {
+      mesh = load_obj(path, name, ml);
+    } else {
+      const auto dot = name.find_last_of('.');
+      mesh =
+          load_tetgen(path.substr(0, path.size() - (name.size() - dot)), name.substr(0, dot), ml);
+    }
+  } catch (const SceneError& e) {
+    check.fail("file", e.what());
+  }
+  return mesh;
+}
+
+// The element measure (V_T of the tetrahedra, else A_T of the triangles) summed per unique edge,
+// and each node's lumping share (V_T / 4, A_T / 3 of each element at it).
+void element_measures(const Mesh& mesh, const std::vector<Eigen::Vector3d>& x,
+                      std::map<std::pair<int, int>, double>* edges, std::vector<double>* share) {
+  auto add_edge = [edges](int a, int b, double measure) {
+    (*edges)[{std::min(a, b), std::max(a, b)}] += measure;
+  };
+  if (!mesh.tetrahedra.empty()) {
+    for (const auto& t : mesh.tetrahedra) {
+      const double volume =
+          std::abs((x[t[1]] - x[t[0]]).cross(x[t[2]] - x[t[0]]).dot(x[t[3]] - x[t[0]])) / 6.0;
+      for (int a = 0; a < 4; ++a) {
+        (*share)[t[a]] += volume / 4.0;
+        for (int b = a + 1; b < 4; ++b) add_edge(t[a], t[b], volume);
+      }
+    }
+    return;
+  }
+  for (const auto& t : mesh.triangles) {
+    const double area = 0.5 * (x[t[1]] - x[t[0]]).cross(x[t[2]] - x[t[0]]).norm();
+    for (int a = 0; a < 3; ++a) {
+      (*share)[t[a]] += area / 3.0;
+      add_edge(t[a], t[(a + 1) % 3], area);
+    }
+  }
+}
+
+// Bending (surfaces): across every edge shared by exactly two triangles, a spring between the
+// two vertices opposite it, unless they are already joined by an edge spring.
+std::vector<std::pair<int, int>> bend_pairs(const Mesh& mesh,
+                                            const std::map<std::pair<int, int>, double>& edges) {
+  std::map<std::pair<int, int>, std::vector<int>> opposite;
+  for (const auto& t : mesh.triangles) {
+    for (int a = 0; a < 3; ++a) {
+      const int i = t[a], j = t[(a + 1) % 3];
+      opposite[{std::min(i, j), std::max(i, j)}].push_back(t[(a + 2) % 3]);
+    }
+  }
+  std::vector<std::pair<int, int>> bends;
+  std::set<std::pair<int, int>> seen;
+  for (const auto& kv : opposite) {
+    if (kv.second.size() != 2) continue;  // a border or non-manifold edge
+    const std::pair<int, int> p{std::min(kv.second[0], kv.second[1]),
+                                std::max(kv.second[0], kv.second[1])};
+    if (p.first == p.second || edges.count(p) || !seen.insert(p).second) continue;
+    bends.push_back(p);
+  }
+  return bends;
+}
+
+// Node masses: density x share with a material and a density, else the body's mass spread by
+// share (mass) or node_mass each.
+std::vector<double> mesh_masses(const BodySpec& spec, const std::vector<double>& share,
+                                bool material, bool tets, const Checker& check) {
+  const int nv = static_cast<int>(share.size());
+  double total_share = 0.0;
+  for (double w : share) total_share += w;
+  std::vector<double> m(nv);
+  if (material && spec.density_kg_per_m3) {
+    const double per_share = *spec.density_kg_per_m3 * (tets ? 1.0 : *spec.thickness_m);
+    for (int v = 0; v < nv; ++v) m[v] = per_share * share[v];
+  } else {
+    const double node = node_mass(spec, nv, check);  // checks mass / node_mass
+    for (int v = 0; v < nv; ++v) {
+      m[v] = spec.mass_kg ? *spec.mass_kg * share[v] / total_share : node;
+    }
+  }
+  return m;
+}
+
 // A mesh body (scene key `file`): nodes at the file's vertices, one spring per unique element
 // edge, the surface triangles of the file (OBJ) or the boundary faces of the tetrahedra.
 //
@@ -501,46 +651,8 @@ void build_rope(const BodySpec& spec, BodyBuilder& bb, Body& body, const Checker
 // and deviates (the shipped block: README, "Meshes"). Other Poisson's ratios are refused.
 void build_mesh(const Scene& scene, const BodySpec& spec, BodyBuilder& bb, const Checker& check,
                 const SceneLimits& limits) {
-  if (spec.mesh_file.empty()) check.fail("file", "must name a .obj, .node or .ele file");
-  check.positive(spec.mesh_scale, "scale", "(factor)");
+  const Mesh mesh = read_mesh(scene, spec, bb, check, limits);
   const std::string& name = spec.mesh_file;
-  // Inside the scene's own directory only: a scene (or a ~load_scene request) must not make the
-  // loader read, and quote in its errors, files elsewhere. No absolute path, no "..".
-  if (name.front() == '/' || name == ".." || name.rfind("../", 0) == 0 ||
-      name.find("/../") != std::string::npos ||
-      (name.size() >= 3 && name.compare(name.size() - 3, 3, "/..") == 0)) {
-    check.fail("file", "must be a path inside the scene file's directory (relative, without "
-                       "'..'), got '" + name + "'");
-  }
-  const std::string path = scene.directory.empty() ? name : scene.directory + "/" + name;
-  std::string lower = name;
-  std::transform(lower.begin(), lower.end(), lower.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  auto ends_with = [&lower](const std::string& e) {
-    return lower.size() >= e.size() && lower.compare(lower.size() - e.size(), e.size(), e) == 0;
-  };
-  const bool obj = ends_with(".obj");
-  if (!obj && !ends_with(".node") && !ends_with(".ele")) {
-    check.fail("file", "expected a .obj, .node or .ele file, got '" + name + "'");
-  }
-  // What the scene may still hold, so that a large file fails while it is being read.
-  constexpr double kIntMax = static_cast<double>(std::numeric_limits<int>::max());
-  MeshLimits ml;
-  ml.max_vertices = static_cast<std::int64_t>(std::max(
-      0.0, std::min(static_cast<double>(limits.max_nodes), kIntMax) - bb.model.node_count()));
-  ml.max_elements = std::min<std::int64_t>(limits.max_springs, std::numeric_limits<int>::max());
-  Mesh mesh;
-  try {
-    if (obj) {
-      mesh = load_obj(path, name, ml);
-    } else {
-      const auto dot = name.find_last_of('.');
-      mesh =
-          load_tetgen(path.substr(0, path.size() - (name.size() - dot)), name.substr(0, dot), ml);
-    }
-  } catch (const SceneError& e) {
-    check.fail("file", e.what());
-  }
   const bool tets = !mesh.tetrahedra.empty();
   const bool material = spec.youngs_modulus_pa.has_value();
   if (material) {
@@ -561,30 +673,9 @@ void build_mesh(const Scene& scene, const BodySpec& spec, BodyBuilder& bb, const
   const int nv = static_cast<int>(mesh.vertices.size());
   std::vector<Eigen::Vector3d> x(nv);
   for (int v = 0; v < nv; ++v) x[v] = spec.origin_m + spec.mesh_scale * mesh.vertices[v];
-  // Element measure (V_T or A_T) per unique edge, and per node (the lumping share).
   std::map<std::pair<int, int>, double> edges;
   std::vector<double> share(nv, 0.0);
-  auto add_edge = [&edges](int a, int b, double measure) {
-    edges[{std::min(a, b), std::max(a, b)}] += measure;
-  };
-  if (tets) {
-    for (const auto& t : mesh.tetrahedra) {
-      const double volume =
-          std::abs((x[t[1]] - x[t[0]]).cross(x[t[2]] - x[t[0]]).dot(x[t[3]] - x[t[0]])) / 6.0;
-      for (int a = 0; a < 4; ++a) {
-        share[t[a]] += volume / 4.0;
-        for (int b = a + 1; b < 4; ++b) add_edge(t[a], t[b], volume);
-      }
-    }
-  } else {
-    for (const auto& t : mesh.triangles) {
-      const double area = 0.5 * (x[t[1]] - x[t[0]]).cross(x[t[2]] - x[t[0]]).norm();
-      for (int a = 0; a < 3; ++a) {
-        share[t[a]] += area / 3.0;
-        add_edge(t[a], t[(a + 1) % 3], area);
-      }
-    }
-  }
+  element_measures(mesh, x, &edges, &share);
   for (int v = 0; v < nv; ++v) {
     if (!(share[v] > 0.0)) {
       check.fail("file", mesh.vertex_file + ":" + std::to_string(mesh.vertex_line[v]) +
@@ -592,42 +683,14 @@ void build_mesh(const Scene& scene, const BodySpec& spec, BodyBuilder& bb, const
                              (tets ? "tetrahedron" : "face") + " (it would have no mass)");
     }
   }
-  // Bending (surfaces): across every edge shared by exactly two triangles, a spring between
-  // the two vertices opposite it, unless they are already joined.
   std::vector<std::pair<int, int>> bends;
   if (spec.bend.enabled) {
     if (tets) check.fail("bend", "bending springs are for surface meshes (.obj), not tetrahedra");
-    std::map<std::pair<int, int>, std::vector<int>> opposite;
-    for (const auto& t : mesh.triangles) {
-      for (int a = 0; a < 3; ++a) {
-        const int i = t[a], j = t[(a + 1) % 3];
-        opposite[{std::min(i, j), std::max(i, j)}].push_back(t[(a + 2) % 3]);
-      }
-    }
-    std::set<std::pair<int, int>> seen;
-    for (const auto& kv : opposite) {
-      if (kv.second.size() != 2) continue;  // a border or non-manifold edge
-      const std::pair<int, int> p{std::min(kv.second[0], kv.second[1]),
-                                  std::max(kv.second[0], kv.second[1])};
-      if (p.first == p.second || edges.count(p) || !seen.insert(p).second) continue;
-      bends.push_back(p);
-    }
+    bends = bend_pairs(mesh, edges);
   }
   check_size(bb.model, limits, check, "file", name, nv,
              static_cast<double>(edges.size() + bends.size()));
-  // Masses.
-  double total_share = 0.0;
-  for (double w : share) total_share += w;
-  std::vector<double> m(nv);
-  if (material && spec.density_kg_per_m3) {
-    const double per_share = *spec.density_kg_per_m3 * (tets ? 1.0 : *spec.thickness_m);
-    for (int v = 0; v < nv; ++v) m[v] = per_share * share[v];
-  } else {
-    const double node = node_mass(spec, nv, check);  // checks mass / node_mass
-    for (int v = 0; v < nv; ++v) {
-      m[v] = spec.mass_kg ? *spec.mass_kg * share[v] / total_share : node;
-    }
-  }
+  const std::vector<double> m = mesh_masses(spec, share, material, tets, check);
   for (int v = 0; v < nv; ++v) {
     if (!(std::isfinite(m[v]) && m[v] > 0.0)) check.fail("mass", "gives a node no positive mass");
     bb.add_node(x[v], m[v]);
@@ -762,94 +825,54 @@ std::string Scene::where(const std::string& key) const {
   return source + ":" + std::to_string(it->second) + ": ";
 }
 
-Model build_model(const Scene& scene, const SceneLimits& limits) {
-  Status s = scene.settings.validate();
-  if (!s) {
-    const std::string key = s.message.substr(0, s.message.find(':'));
-    throw SceneError(scene.where(key) + s.message);
-  }
-  if (scene.bodies.empty()) throw SceneError(scene.where("bodies") + "bodies: no body declared");
-  Model model;
-  model.settings = scene.settings;
-  std::vector<Eigen::Vector3d> positions;
-  std::vector<Eigen::Vector3d> velocities;
-  std::set<std::string> names;
-  for (std::size_t b = 0; b < scene.bodies.size(); ++b) {
-    const BodySpec& spec = scene.bodies[b];
-    Checker check(scene, static_cast<int>(b));
-    if (spec.name.empty()) check.fail("name", "missing: every body needs a name");
-    if (!names.insert(spec.name).second)
-      check.fail("name", "duplicate body name '" + spec.name + "'");
-    check.finite(spec.origin_m, "origin");
-    check.finite(spec.initial_velocity_m_per_s, "velocity");
-    check.non_negative(spec.body_tear_strain, "tear_strain", "(strain)");
-    check.family(spec.edges, "edges");
-    check.family(spec.shear, "shear");
-    check.family(spec.bend, "bend");
-    check.family(spec.face_diagonals, "face_diagonals");
-    check.family(spec.space_diagonals, "space_diagonals");
+namespace {
 
-    Body body;
-    body.name = spec.name;
-    body.type = spec.type;
-    body.first_node = model.node_count();
-    body.first_spring = model.spring_count();
-    body.first_triangle = static_cast<int>(model.triangles.size());
-    BodyBuilder bb{model, body.first_node, {}};
-    switch (spec.type) {
-      case BodyType::kCloth: build_cloth(spec, bb, body, check, limits); break;
-      case BodyType::kCube: build_cube(spec, bb, body, check, limits); break;
-      case BodyType::kRope: build_rope(spec, bb, body, check, limits); break;
-      case BodyType::kCustom: build_custom(spec, bb, check, limits); break;
-      case BodyType::kMesh: build_mesh(scene, spec, bb, check, limits); break;
-    }
-    body.node_count = model.node_count() - body.first_node;
-    // Finite values can still give non-finite geometry: origin + size, or a squared distance in
-    // a rest length, overflows for sizes near 1e308 (found by fuzz/fuzz_scene.cpp: cube size
-    // [0.21e308, 0.1, 0.2] gave infinite face-diagonal rest lengths, then NaN forces).
-    {
-      const char* extent = spec.type == BodyType::kRope     ? "end"
-                           : spec.type == BodyType::kCustom ? "nodes"
-                           : spec.type == BodyType::kMesh   ? "scale"
-                                                            : "size";
-      for (const Eigen::Vector3d& x : bb.positions) {
-        if (!x.allFinite()) check.fail(extent, "node positions overflow (not finite)");
-      }
-      for (int k = body.first_spring; k < model.spring_count(); ++k) {
-        if (!std::isfinite(model.springs.rest_length[k])) {
-          check.fail(extent, "spring rest lengths overflow (not finite)");
-        }
-      }
-      // A positive node mass can still be too small to invert: 1 / m is +inf below ~5.6e-309 kg
-      // (found by fuzz/fuzz_scene.cpp: node_mass 0.011e-320, a denormal, passed "> 0").
-      const char* mass_key = spec.node_mass_kg ? "node_mass"
-                             : spec.mass_kg    ? "mass"
-                                               : "density";
-      for (int n = body.first_node; n < model.node_count(); ++n) {
-        if (!std::isfinite(model.inv_mass[n])) {
-          std::ostringstream m;
-          m << "node mass " << model.mass[n] << " kg is too small (1 / m is not finite)";
-          check.fail(mass_key, m.str());
-        }
-      }
-    }
-    positions.insert(positions.end(), bb.positions.begin(), bb.positions.end());
-    body.spring_count = model.spring_count() - body.first_spring;
-    body.triangle_count = static_cast<int>(model.triangles.size()) - body.first_triangle;
-    for (int k = 0; k < body.node_count; ++k) {
-      Eigen::Vector3d v = spec.initial_velocity_m_per_s;
-      if (!spec.custom_velocities.empty()) v += spec.custom_velocities[k];
-      velocities.push_back(v);
-    }
-    model.initially_pinned.resize(model.node_count(), 0);
-    for (std::size_t k = 0; k < spec.pinned.size(); ++k) {
-      const int p = spec.pinned[k];
-      check.require(p >= 0 && p < body.node_count, "pinned[" + std::to_string(k) + "]",
-                    "node index out of range 0.." + std::to_string(body.node_count - 1), p);
-      model.initially_pinned[body.first_node + p] = 1;
-    }
-    model.bodies.push_back(body);
+// The body's own keys: a unique name, a finite origin and velocity, the spring families.
+void check_body_spec(const BodySpec& spec, const Checker& check, std::set<std::string>* names) {
+  if (spec.name.empty()) check.fail("name", "missing: every body needs a name");
+  if (!names->insert(spec.name).second)
+    check.fail("name", "duplicate body name '" + spec.name + "'");
+  check.finite(spec.origin_m, "origin");
+  check.finite(spec.initial_velocity_m_per_s, "velocity");
+  check.non_negative(spec.body_tear_strain, "tear_strain", "(strain)");
+  check.family(spec.edges, "edges");
+  check.family(spec.shear, "shear");
+  check.family(spec.bend, "bend");
+  check.family(spec.face_diagonals, "face_diagonals");
+  check.family(spec.space_diagonals, "space_diagonals");
+}
+
+// What a built body's finite keys can still make non-finite. Origin + size, or a squared
+// distance in a rest length, overflows for sizes near 1e308 (found by fuzz/fuzz_scene.cpp: cube
+// size [0.21e308, 0.1, 0.2] gave infinite face-diagonal rest lengths, then NaN forces); a
+// positive node mass can be too small to invert: 1 / m is +inf below ~5.6e-309 kg (found by
+// fuzz/fuzz_scene.cpp: node_mass 0.011e-320, a denormal, passed "> 0").
+void check_body_values(const BodySpec& spec, const BodyBuilder& bb, const Body& body,
+                       const Model& model, const Checker& check) {
+  const char* extent = spec.type == BodyType::kRope     ? "end"
+                       : spec.type == BodyType::kCustom ? "nodes"
+                       : spec.type == BodyType::kMesh   ? "scale"
+                                                        : "size";
+  for (const Eigen::Vector3d& x : bb.positions) {
+    if (!x.allFinite()) check.fail(extent, "node positions overflow (not finite)");
   }
+  for (int k = body.first_spring; k < model.spring_count(); ++k) {
+    if (!std::isfinite(model.springs.rest_length[k])) {
+      check.fail(extent, "spring rest lengths overflow (not finite)");
+    }
+  }
+  const char* mass_key = spec.node_mass_kg ? "node_mass" : spec.mass_kg ? "mass" : "density";
+  for (int n = body.first_node; n < model.node_count(); ++n) {
+    if (!std::isfinite(model.inv_mass[n])) {
+      std::ostringstream m;
+      m << "node mass " << model.mass[n] << " kg is too small (1 / m is not finite)";
+      check.fail(mass_key, m.str());
+    }
+  }
+}
+
+// The scene's obstacles: unique names, finite shapes, unit plane normals, positive radii.
+void add_obstacles(const Scene& scene, Model* model) {
   std::set<std::string> obstacle_names;
   for (std::size_t k = 0; k < scene.obstacles.size(); ++k) {
     Obstacle o = scene.obstacles[k];
@@ -871,8 +894,63 @@ Model build_model(const Scene& scene, const SceneLimits& limits) {
       m << "must be > 0 m, got " << o.radius_m;
       fail("radius", m.str());
     }
-    model.obstacles.push_back(o);
+    model->obstacles.push_back(o);
   }
+}
+
+}  // namespace
+
+Model build_model(const Scene& scene, const SceneLimits& limits) {
+  Status s = scene.settings.validate();
+  if (!s) {
+    const std::string key = s.message.substr(0, s.message.find(':'));
+    throw SceneError(scene.where(key) + s.message);
+  }
+  if (scene.bodies.empty()) throw SceneError(scene.where("bodies") + "bodies: no body declared");
+  Model model;
+  model.settings = scene.settings;
+  std::vector<Eigen::Vector3d> positions;
+  std::vector<Eigen::Vector3d> velocities;
+  std::set<std::string> names;
+  for (std::size_t b = 0; b < scene.bodies.size(); ++b) {
+    const BodySpec& spec = scene.bodies[b];
+    Checker check(scene, static_cast<int>(b));
+    check_body_spec(spec, check, &names);
+
+    Body body;
+    body.name = spec.name;
+    body.type = spec.type;
+    body.first_node = model.node_count();
+    body.first_spring = model.spring_count();
+    body.first_triangle = static_cast<int>(model.triangles.size());
+    BodyBuilder bb{model, body.first_node, {}};
+    switch (spec.type) {
+      case BodyType::kCloth: build_cloth(spec, bb, body, check, limits); break;
+      case BodyType::kCube: build_cube(spec, bb, body, check, limits); break;
+      case BodyType::kRope: build_rope(spec, bb, body, check, limits); break;
+      case BodyType::kCustom: build_custom(spec, bb, check, limits); break;
+      case BodyType::kMesh: build_mesh(scene, spec, bb, check, limits); break;
+    }
+    body.node_count = model.node_count() - body.first_node;
+    check_body_values(spec, bb, body, model, check);
+    positions.insert(positions.end(), bb.positions.begin(), bb.positions.end());
+    body.spring_count = model.spring_count() - body.first_spring;
+    body.triangle_count = static_cast<int>(model.triangles.size()) - body.first_triangle;
+    for (int k = 0; k < body.node_count; ++k) {
+      Eigen::Vector3d v = spec.initial_velocity_m_per_s;
+      if (!spec.custom_velocities.empty()) v += spec.custom_velocities[k];
+      velocities.push_back(v);
+    }
+    model.initially_pinned.resize(model.node_count(), 0);
+    for (std::size_t k = 0; k < spec.pinned.size(); ++k) {
+      const int p = spec.pinned[k];
+      check.require(p >= 0 && p < body.node_count, "pinned[" + std::to_string(k) + "]",
+                    "node index out of range 0.." + std::to_string(body.node_count - 1), p);
+      model.initially_pinned[body.first_node + p] = 1;
+    }
+    model.bodies.push_back(body);
+  }
+  add_obstacles(scene, &model);
   for (double t : model.springs.tear_length)
     model.has_tearing = model.has_tearing || std::isfinite(t);
   const int n = model.node_count();

@@ -139,108 +139,115 @@ Mesh load_obj(const std::string& path, const std::string& name, const MeshLimits
   return mesh;
 }
 
-Mesh load_tetgen(const std::string& stem_path, const std::string& stem_name,
-                 const MeshLimits& limits) {
-  Mesh mesh;
-  const std::string node_name = stem_name + ".node";
-  mesh.vertex_file = node_name;
+namespace {
+
+// The .node file: vertices of `mesh` (and the line each is on); returns the first index, 0 or 1.
+int read_tetgen_nodes(const std::string& path, const std::string& node_name,
+                      const MeshLimits& limits, Mesh* out) {
+  Mesh& mesh = *out;
   int first_index = 0;
-  {
-    LineReader r(stem_path + ".node", node_name);
-    std::vector<std::string> tok;
-    if (!r.next(&tok)) r.fail("empty file: expected '<points> 3 <attributes> <markers>'");
-    if (tok.size() < 2 || tok.size() > 4) {
-      r.fail("header: expected '<points> 3 <attributes> <markers>'");
-    }
-    const long points = r.integer(tok[0], "header: point count");
-    const long dim = r.integer(tok[1], "header: dimension");
-    const long attributes = tok.size() > 2 ? r.integer(tok[2], "header: attributes") : 0;
-    const long markers = tok.size() > 3 ? r.integer(tok[3], "header: boundary markers") : 0;
-    if (dim != 3) r.fail("header: dimension must be 3, got " + tok[1]);
-    if (points < 4) r.fail("header: a tetrahedral mesh needs at least 4 points, got " + tok[0]);
-    if (points > limits.max_vertices) {
-      r.fail("header: " + tok[0] + " points, more than the scene limit " +
-             std::to_string(limits.max_vertices));
-    }
-    if (attributes < 0 || attributes > 1000) r.fail("header: bad attribute count " + tok[2]);
-    if (markers != 0 && markers != 1)
-      r.fail("header: boundary markers must be 0 or 1, got " + tok[3]);
-    const std::size_t width = static_cast<std::size_t>(4 + attributes + markers);
-    for (long p = 0; p < points; ++p) {
-      if (!r.next(&tok))
-        r.fail("ends after " + std::to_string(p) + " of " + std::to_string(points) + " points");
-      if (tok.size() != width) {
-        r.fail("point: expected " + std::to_string(width) + " values (index x y z" +
-               (attributes ? " attributes" : "") + (markers ? " marker" : "") + "), got " +
-               std::to_string(tok.size()));
-      }
-      const long index = r.integer(tok[0], "point index");
-      if (p == 0) {
-        if (index != 0 && index != 1)
-          r.fail("the first point must be numbered 0 or 1, got " + tok[0]);
-        first_index = static_cast<int>(index);
-      }
-      if (index != first_index + p) {
-        r.fail("point numbered " + tok[0] + ", expected " + std::to_string(first_index + p));
-      }
-      const std::string what = "point " + tok[0];
-      mesh.vertices.emplace_back(r.number(tok[1], what), r.number(tok[2], what),
-                                 r.number(tok[3], what));
-      mesh.vertex_line.push_back(r.line());
-    }
-    if (r.next(&tok))
-      r.fail("more lines than the " + std::to_string(points) + " points of the header");
+  LineReader r(path, node_name);
+  std::vector<std::string> tok;
+  if (!r.next(&tok)) r.fail("empty file: expected '<points> 3 <attributes> <markers>'");
+  if (tok.size() < 2 || tok.size() > 4) {
+    r.fail("header: expected '<points> 3 <attributes> <markers>'");
   }
+  const long points = r.integer(tok[0], "header: point count");
+  const long dim = r.integer(tok[1], "header: dimension");
+  const long attributes = tok.size() > 2 ? r.integer(tok[2], "header: attributes") : 0;
+  const long markers = tok.size() > 3 ? r.integer(tok[3], "header: boundary markers") : 0;
+  if (dim != 3) r.fail("header: dimension must be 3, got " + tok[1]);
+  if (points < 4) r.fail("header: a tetrahedral mesh needs at least 4 points, got " + tok[0]);
+  if (points > limits.max_vertices) {
+    r.fail("header: " + tok[0] + " points, more than the scene limit " +
+           std::to_string(limits.max_vertices));
+  }
+  if (attributes < 0 || attributes > 1000) r.fail("header: bad attribute count " + tok[2]);
+  if (markers != 0 && markers != 1)
+    r.fail("header: boundary markers must be 0 or 1, got " + tok[3]);
+  const std::size_t width = static_cast<std::size_t>(4 + attributes + markers);
+  for (long p = 0; p < points; ++p) {
+    if (!r.next(&tok))
+      r.fail("ends after " + std::to_string(p) + " of " + std::to_string(points) + " points");
+    if (tok.size() != width) {
+      r.fail("point: expected " + std::to_string(width) + " values (index x y z" +
+             (attributes ? " attributes" : "") + (markers ? " marker" : "") + "), got " +
+             std::to_string(tok.size()));
+    }
+    const long index = r.integer(tok[0], "point index");
+    if (p == 0) {
+      if (index != 0 && index != 1)
+        r.fail("the first point must be numbered 0 or 1, got " + tok[0]);
+      first_index = static_cast<int>(index);
+    }
+    if (index != first_index + p) {
+      r.fail("point numbered " + tok[0] + ", expected " + std::to_string(first_index + p));
+    }
+    const std::string what = "point " + tok[0];
+    mesh.vertices.emplace_back(r.number(tok[1], what), r.number(tok[2], what),
+                               r.number(tok[3], what));
+    mesh.vertex_line.push_back(r.line());
+  }
+  if (r.next(&tok))
+    r.fail("more lines than the " + std::to_string(points) + " points of the header");
+  return first_index;
+}
+
+// The .ele file: tetrahedra of `mesh` over its vertices, numbered from `first_index`.
+void read_tetgen_elements(const std::string& path, const std::string& ele_name,
+                          const MeshLimits& limits, int first_index, Mesh* out) {
+  Mesh& mesh = *out;
   const long count = static_cast<long>(mesh.vertices.size());
-  {
-    const std::string ele_name = stem_name + ".ele";
-    LineReader r(stem_path + ".ele", ele_name);
-    std::vector<std::string> tok;
-    if (!r.next(&tok)) r.fail("empty file: expected '<tetrahedra> 4 <attributes>'");
-    if (tok.size() < 2 || tok.size() > 3) r.fail("header: expected '<tetrahedra> 4 <attributes>'");
-    const long tets = r.integer(tok[0], "header: tetrahedron count");
-    const long corners = r.integer(tok[1], "header: nodes per tetrahedron");
-    const long attributes = tok.size() > 2 ? r.integer(tok[2], "header: attributes") : 0;
-    if (corners != 4) r.fail("header: only 4-node tetrahedra are supported, got " + tok[1]);
-    if (tets < 1) r.fail("header: needs at least one tetrahedron, got " + tok[0]);
-    if (tets > limits.max_elements) {
-      r.fail("header: " + tok[0] + " tetrahedra, more than the scene limit " +
-             std::to_string(limits.max_elements));
-    }
-    if (attributes < 0 || attributes > 1000) r.fail("header: bad attribute count " + tok[2]);
-    const std::size_t width = static_cast<std::size_t>(5 + attributes);
-    for (long e = 0; e < tets; ++e) {
-      if (!r.next(&tok)) {
-        r.fail("ends after " + std::to_string(e) + " of " + std::to_string(tets) + " tetrahedra");
-      }
-      const std::string what = "tetrahedron " + tok[0];
-      if (tok.size() != width) {
-        r.fail(what + ": expected " + std::to_string(width) + " values (index n1 n2 n3 n4" +
-               (attributes ? " attributes" : "") + "), got " + std::to_string(tok.size()));
-      }
-      r.integer(tok[0], "tetrahedron index");
-      std::array<int, 4> t{};
-      for (int c = 0; c < 4; ++c) {
-        const long n = r.integer(tok[1 + c], what);
-        if (n < first_index || n >= first_index + count) {
-          r.fail(what + ": node " + tok[1 + c] + " out of range " +
-                 range(first_index, first_index + count - 1));
-        }
-        t[c] = static_cast<int>(n - first_index);
-      }
-      const Eigen::Vector3d& a = mesh.vertices[t[0]];
-      const double volume6 = (mesh.vertices[t[1]] - a)
-                                 .cross(mesh.vertices[t[2]] - a)
-                                 .dot(mesh.vertices[t[3]] - a);
-      if (!(std::abs(volume6) > 0.0)) r.fail(what + ": has zero volume (flat or repeated nodes)");
-      mesh.tetrahedra.push_back(t);
-    }
-    if (r.next(&tok)) {
-      r.fail("more lines than the " + std::to_string(tets) + " tetrahedra of the header");
-    }
+  LineReader r(path, ele_name);
+  std::vector<std::string> tok;
+  if (!r.next(&tok)) r.fail("empty file: expected '<tetrahedra> 4 <attributes>'");
+  if (tok.size() < 2 || tok.size() > 3) r.fail("header: expected '<tetrahedra> 4 <attributes>'");
+  const long tets = r.integer(tok[0], "header: tetrahedron count");
+  const long corners = r.integer(tok[1], "header: nodes per tetrahedron");
+  const long attributes = tok.size() > 2 ? r.integer(tok[2], "header: attributes") : 0;
+  if (corners != 4) r.fail("header: only 4-node tetrahedra are supported, got " + tok[1]);
+  if (tets < 1) r.fail("header: needs at least one tetrahedron, got " + tok[0]);
+  if (tets > limits.max_elements) {
+    r.fail("header: " + tok[0] + " tetrahedra, more than the scene limit " +
+           std::to_string(limits.max_elements));
   }
-  // Boundary: faces used by exactly one tetrahedron, wound with the normal away from the
-  // tetrahedron's fourth node.
+  if (attributes < 0 || attributes > 1000) r.fail("header: bad attribute count " + tok[2]);
+  const std::size_t width = static_cast<std::size_t>(5 + attributes);
+  for (long e = 0; e < tets; ++e) {
+    if (!r.next(&tok)) {
+      r.fail("ends after " + std::to_string(e) + " of " + std::to_string(tets) + " tetrahedra");
+    }
+    const std::string what = "tetrahedron " + tok[0];
+    if (tok.size() != width) {
+      r.fail(what + ": expected " + std::to_string(width) + " values (index n1 n2 n3 n4" +
+             (attributes ? " attributes" : "") + "), got " + std::to_string(tok.size()));
+    }
+    r.integer(tok[0], "tetrahedron index");
+    std::array<int, 4> t{};
+    for (int c = 0; c < 4; ++c) {
+      const long n = r.integer(tok[1 + c], what);
+      if (n < first_index || n >= first_index + count) {
+        r.fail(what + ": node " + tok[1 + c] + " out of range " +
+               range(first_index, first_index + count - 1));
+      }
+      t[c] = static_cast<int>(n - first_index);
+    }
+    const Eigen::Vector3d& a = mesh.vertices[t[0]];
+    const double volume6 = (mesh.vertices[t[1]] - a)
+                               .cross(mesh.vertices[t[2]] - a)
+                               .dot(mesh.vertices[t[3]] - a);
+    if (!(std::abs(volume6) > 0.0)) r.fail(what + ": has zero volume (flat or repeated nodes)");
+    mesh.tetrahedra.push_back(t);
+  }
+  if (r.next(&tok)) {
+    r.fail("more lines than the " + std::to_string(tets) + " tetrahedra of the header");
+  }
+}
+
+// Boundary: faces used by exactly one tetrahedron, wound with the normal away from the
+// tetrahedron's fourth node.
+void add_boundary_faces(Mesh* out) {
+  Mesh& mesh = *out;
   std::map<std::array<int, 3>, std::pair<int, std::array<int, 3>>> faces;  // sorted -> (uses, face)
   for (const auto& t : mesh.tetrahedra) {
     for (int o = 0; o < 4; ++o) {
@@ -258,6 +265,18 @@ Mesh load_tetgen(const std::string& stem_path, const std::string& stem_name,
   for (const auto& kv : faces) {
     if (kv.second.first == 1) mesh.triangles.push_back(kv.second.second);
   }
+}
+
+}  // namespace
+
+Mesh load_tetgen(const std::string& stem_path, const std::string& stem_name,
+                 const MeshLimits& limits) {
+  Mesh mesh;
+  const std::string node_name = stem_name + ".node";
+  mesh.vertex_file = node_name;
+  const int first_index = read_tetgen_nodes(stem_path + ".node", node_name, limits, &mesh);
+  read_tetgen_elements(stem_path + ".ele", stem_name + ".ele", limits, first_index, &mesh);
+  add_boundary_faces(&mesh);
   return mesh;
 }
 

@@ -65,30 +65,11 @@ Eigen::MatrixXd rigid_modes(const Eigen::Matrix3Xd& x, const std::vector<int>& f
   return r.leftCols(kept);
 }
 
-}  // namespace
-
-LowestMode lowest_elastic_mode(const Model& model, int body) {
-  LowestMode out;
-  const Body& b = model.bodies[body];
-  std::vector<int> free_index(b.node_count, -1);
-  int dofs = 0;
-  for (int n = 0; n < b.node_count; ++n) {
-    if (!model.initially_pinned[b.first_node + n]) {
-      free_index[n] = dofs;
-      dofs += 3;
-    }
-  }
-  if (dofs == 0) {
-    out.error = "every node is pinned: the body has no vibration mode";
-    return out;
-  }
-  Eigen::VectorXd m_diag(dofs);
-  for (int n = 0; n < b.node_count; ++n) {
-    if (free_index[n] >= 0)
-      m_diag.segment<3>(free_index[n]).setConstant(model.mass[b.first_node + n]);
-  }
-  // K over the free degrees of freedom, one 3x3 block per spring and node pair.
-  const Eigen::Matrix3Xd x = model.initial_positions.middleCols(b.first_node, b.node_count);
+// K of body `b` at positions `x` over its free degrees of freedom (free_index: the first of a
+// free node's three, -1 for a pinned node): one 3x3 block per spring and node pair, with the
+// geometric (tension) term.
+Sparse free_stiffness(const Model& model, const Body& b, const Eigen::Matrix3Xd& x,
+                      const std::vector<int>& free_index, int dofs) {
   std::vector<Eigen::Triplet<double>> triplets;
   triplets.reserve(static_cast<std::size_t>(b.spring_count) * 36);
   for (int s = b.first_spring; s < b.first_spring + b.spring_count; ++s) {
@@ -115,26 +96,17 @@ LowestMode lowest_elastic_mode(const Model& model, int body) {
   }
   Sparse K(dofs, dofs);
   K.setFromTriplets(triplets.begin(), triplets.end());
-  const Eigen::MatrixXd R = rigid_modes(x, free_index, m_diag);
-  out.rigid_modes = static_cast<int>(R.cols());
-  const int p = std::min(4, dofs - out.rigid_modes);
-  if (p <= 0) {
-    out.error = "the body can only move rigidly: it has no elastic mode";
-    return out;
-  }
-  // Shift: a millionth of the mean eigenvalue trace(M^-1 K) / dofs [1/s^2].
-  const double lambda_mean = (K.diagonal().array() / m_diag.array()).sum() / dofs;
-  if (!(lambda_mean > 0.0)) {
-    out.error = "the body has no stiffness";
-    return out;
-  }
-  Sparse shifted = K;
-  for (int d = 0; d < dofs; ++d) shifted.coeffRef(d, d) += 1e-6 * lambda_mean * m_diag[d];
-  Eigen::SimplicialLDLT<Sparse> solver(shifted);
-  if (solver.info() != Eigen::Success) {
-    out.error = "the stiffness matrix cannot be factored (a spring under compression?)";
-    return out;
-  }
+  return K;
+}
+
+// Subspace inverse iteration of `p` vectors for the lowest eigenpair of K x = lambda M x,
+// M = diag(m_diag), the rigid modes R deflated, `solver` factoring K + a small shift times M;
+// fills out->ok and omega, or out->error.
+void iterate_lowest(const Sparse& K, const Eigen::SimplicialLDLT<Sparse>& solver,
+                    const Eigen::MatrixXd& R, const Eigen::VectorXd& m_diag, int p,
+                    double lambda_mean, LowestMode* out_ptr) {
+  LowestMode& out = *out_ptr;
+  const int dofs = static_cast<int>(m_diag.size());
   auto deflate = [&R, &m_diag](Eigen::MatrixXd& v) {
     if (R.cols() > 0) v -= R * (R.transpose() * (m_diag.asDiagonal() * v));
   };
@@ -155,7 +127,7 @@ LowestMode lowest_elastic_mode(const Model& model, int body) {
     Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> ritz(kr, mr);
     if (ritz.info() != Eigen::Success) {
       out.error = "the mode iteration broke down";
-      return out;
+      return;
     }
     X = Y * ritz.eigenvectors();
     const double lambda = ritz.eigenvalues()[0];
@@ -165,16 +137,64 @@ LowestMode lowest_elastic_mode(const Model& model, int body) {
       out.error = "the body deforms without any restoring force besides rigid motion (a "
                   "mechanism, e.g. a flat cloth or a straight rope bending): its lowest elastic "
                   "mode has zero frequency";
-      return out;
+      return;
     }
     if (previous >= 0.0 && std::abs(lambda - previous) <= 1e-10 * lambda) {
       out.ok = true;
       out.omega_rad_per_s = std::sqrt(lambda);
-      return out;
+      return;
     }
     previous = lambda;
   }
   out.error = "the lowest mode did not converge in 500 iterations";
+  return;
+}
+
+}  // namespace
+
+LowestMode lowest_elastic_mode(const Model& model, int body) {
+  LowestMode out;
+  const Body& b = model.bodies[body];
+  std::vector<int> free_index(b.node_count, -1);
+  int dofs = 0;
+  for (int n = 0; n < b.node_count; ++n) {
+    if (!model.initially_pinned[b.first_node + n]) {
+      free_index[n] = dofs;
+      dofs += 3;
+    }
+  }
+  if (dofs == 0) {
+    out.error = "every node is pinned: the body has no vibration mode";
+    return out;
+  }
+  Eigen::VectorXd m_diag(dofs);
+  for (int n = 0; n < b.node_count; ++n) {
+    if (free_index[n] >= 0)
+      m_diag.segment<3>(free_index[n]).setConstant(model.mass[b.first_node + n]);
+  }
+  const Eigen::Matrix3Xd x = model.initial_positions.middleCols(b.first_node, b.node_count);
+  const Sparse K = free_stiffness(model, b, x, free_index, dofs);
+  const Eigen::MatrixXd R = rigid_modes(x, free_index, m_diag);
+  out.rigid_modes = static_cast<int>(R.cols());
+  const int p = std::min(4, dofs - out.rigid_modes);
+  if (p <= 0) {
+    out.error = "the body can only move rigidly: it has no elastic mode";
+    return out;
+  }
+  // Shift: a millionth of the mean eigenvalue trace(M^-1 K) / dofs [1/s^2].
+  const double lambda_mean = (K.diagonal().array() / m_diag.array()).sum() / dofs;
+  if (!(lambda_mean > 0.0)) {
+    out.error = "the body has no stiffness";
+    return out;
+  }
+  Sparse shifted = K;
+  for (int d = 0; d < dofs; ++d) shifted.coeffRef(d, d) += 1e-6 * lambda_mean * m_diag[d];
+  Eigen::SimplicialLDLT<Sparse> solver(shifted);
+  if (solver.info() != Eigen::Success) {
+    out.error = "the stiffness matrix cannot be factored (a spring under compression?)";
+    return out;
+  }
+  iterate_lowest(K, solver, R, m_diag, p, lambda_mean, &out);
   return out;
 }
 

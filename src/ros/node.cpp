@@ -411,9 +411,15 @@ void SimulationNode::publish_reactions(const ros::Time& stamp) {
 }
 
 CommandResult SimulationNode::execute(const Command& command, const std::string& detail) {
+  // The event carries the step and time at which the command was applied (a reset moves the
+  // world back to step 0: recorded after it, a replay found itself past the reset's step).
+  const std::int64_t step = world_->state().step;
+  const double time_s = world_->state().time_s;
   const CommandResult result = apply(*world_, command);
   if (result.status) {
     Event e = make_event(*world_, command, result);
+    e.step = step;
+    e.sim_time = time_s;
     if (!detail.empty()) e.detail = e.detail.empty() ? detail : e.detail + "; " + detail;
     publish_event(e);
   }
@@ -494,24 +500,15 @@ void SimulationNode::replay_due() {
     ++replay_next_;
     Status st;
     applying_recorded_ = true;
+    // The node's own operations, as the services run them (no made-up requests).
     if (kind == EventKind::kCommand && c.type == Command::Type::kReset) {
-      std_srvs::Trigger::Request req;
-      std_srvs::Trigger::Response res;
-      on_reset(req, res);
+      st = reset_world();
     } else if (kind == EventKind::kCommand) {
       st = execute(c, e.detail).status;
     } else if (kind == EventKind::kNodeLevel && e.what == "load_scene") {
-      LoadScene::Request req;
-      LoadScene::Response res;
-      req.path = e.detail;
-      on_load_scene(req, res);
-      if (!res.success) st = Status::error(res.message);
+      st = load_scene(e.detail);
     } else if (kind == EventKind::kNodeLevel) {
-      LoadState::Request req;
-      LoadState::Response res;
-      req.path = e.detail;
-      on_load_state(req, res);
-      if (!res.success) st = Status::error(res.message);
+      st = load_state(e.detail);
     }
     applying_recorded_ = false;
     if (!st) return end_replay("diverged: " + which + " at step " + std::to_string(e.step) +
@@ -857,41 +854,54 @@ bool SimulationNode::on_step(Step::Request& req, Step::Response& res) {
   return true;
 }
 
-bool SimulationNode::on_load_scene(LoadScene::Request& req, LoadScene::Response& res) {
+Status SimulationNode::load_scene(const std::string& path) {
   // Untrusted path: resolved (package://), checked against ~scene_dirs and ~max_scene_bytes,
   // then only the canonical file is opened; the scene is built within ~max_nodes/~max_springs.
   std::unique_ptr<World> world;
   std::string file;
-  Status st = req.path.empty() ? Status::error("path: empty") : Status::success();
-  if (st && (file = resolve_path(req.path)).empty())
-    st = Status::error("path: '" + req.path + "': unknown package");
+  Status st = path.empty() ? Status::error("path: empty") : Status::success();
+  if (st && (file = resolve_path(path)).empty())
+    st = Status::error("path: '" + path + "': unknown package");
   if (st) {
     st = scene_access_.check_read(file, static_cast<std::uintmax_t>(params_.max_scene_bytes),
                                   "~max_scene_bytes", &file);
   }
-  if (st) st = load_world(req.path, file, &world);
-  if (st) {
-    swap_in(std::move(world), req.path);
-    publish_event(make_event(*world_, "load_scene", req.path));
-    std::ostringstream msg;
-    msg << "loaded '" << req.path << "': " << world_->model().bodies.size() << " bodies, "
-        << world_->model().node_count() << " nodes";
-    st.message = msg.str();
-    ROS_INFO("%s", st.message.c_str());
-  }
+  if (st) st = load_world(path, file, &world);
+  if (!st) return st;
+  Event e = make_event(*world_, "load_scene", path);  // at the step it is applied
+  swap_in(std::move(world), path);
+  publish_event(e);
+  std::ostringstream msg;
+  msg << "loaded '" << path << "': " << world_->model().bodies.size() << " bodies, "
+      << world_->model().node_count() << " nodes";
+  ROS_INFO("%s", msg.str().c_str());
+  return Status::success(msg.str());
+}
+
+bool SimulationNode::on_load_scene(LoadScene::Request& req, LoadScene::Response& res) {
+  const Status st = load_scene(req.path);
   res.success = st.ok;
   res.message = st.message;
   return true;
 }
 
-bool SimulationNode::on_reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
-  world_->reset();
+Status SimulationNode::reset_world() {
+  // The world's reset is a Command like every other change (on ~events as "reset"); what the
+  // node holds beside the world follows it.
+  Command reset;
+  reset.type = Command::Type::kReset;
+  const Status st = execute(reset).status;
+  if (!st) return st;
   attachments_.clear();  // reset released every grab
   scene_fixed_dt_ = !world_->time_step_auto();  // reset undoes a recovery (scene's own step)
   interaction_->set_world(*world_, *markers_, frame_id_);  // drops a drag in progress
-  publish_event(make_event(*world_, "reset", ""));
-  res.success = true;
-  res.message = "reset to the scene's initial state";
+  return Status::success("reset to the scene's initial state");
+}
+
+bool SimulationNode::on_reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  const Status st = reset_world();
+  res.success = st.ok;
+  res.message = st.message;
   return true;
 }
 
@@ -1089,19 +1099,24 @@ bool SimulationNode::on_save_state(SaveState::Request& req, SaveState::Response&
   return true;
 }
 
-bool SimulationNode::on_load_state(LoadState::Request& req, LoadState::Response& res) {
+Status SimulationNode::load_state(const std::string& path) {
+  Event e = make_event(*world_, "load_state", path);  // at the step it is applied
   std::string file;
-  Status st = state_path(req.path, false, &file);
+  Status st = state_path(path, false, &file);
   if (st) st = load_state_file(*world_, file);
-  if (st) {
-    // Like a reset: tf grasps and a drag in progress end (saved grabs stay, at their targets).
-    // The loop drives dt itself unless the scene fixed it and no recovery shrank it.
-    attachments_.clear();
-    scene_fixed_dt_ = !world_->model().settings.time_step_auto && world_->recovery_scale() == 1.0;
-    interaction_->set_world(*world_, *markers_, frame_id_);
-    scene_changed_ = true;
-    publish_event(make_event(*world_, "load_state", req.path));
-  }
+  if (!st) return st;
+  // Like a reset: tf grasps and a drag in progress end (saved grabs stay, at their targets).
+  // The loop drives dt itself unless the scene fixed it and no recovery shrank it.
+  attachments_.clear();
+  scene_fixed_dt_ = !world_->model().settings.time_step_auto && world_->recovery_scale() == 1.0;
+  interaction_->set_world(*world_, *markers_, frame_id_);
+  scene_changed_ = true;
+  publish_event(e);
+  return st;
+}
+
+bool SimulationNode::on_load_state(LoadState::Request& req, LoadState::Response& res) {
+  const Status st = load_state(req.path);
   res.success = st.ok;
   res.message = st.message;
   res.step = world_->state().step;

@@ -1,9 +1,10 @@
 #!/usr/bin/python3
 """Exact record and replay. A scripted session on a paused node (stepped with ~step): drags by
 interactive-marker feedback, a pin, a cut, a grasp following the moving tf frame 'tool', the
-obstacle 'probe' following tf, the rope tearing, an integrator switch. ~events is recorded with
-rosbag record; a second node replays the bag (~replay) and must reproduce every recorded state
-hash and the final one. A bag with one drag target changed by 1e-9 m must be reported as
+obstacle 'probe' following tf, the rope tearing, an integrator switch, a reset (recorded at the
+step it was applied, not at the step 0 it leads to). ~events is recorded with rosbag record; a
+second node replays the bag (~replay) and must reproduce every recorded state hash and the
+final one; while it replays, every service that changes the world is refused. A bag with one drag target changed by 1e-9 m must be reported as
 diverged at that event. Then ~save_state, more steps, ~load_state, the same steps: same hash."""
 import os
 import shutil
@@ -59,6 +60,7 @@ class ReplayTest(unittest.TestCase):
         cls.attach = rospy.ServiceProxy(N + '/attach', Attach)
         cls.detach = rospy.ServiceProxy(N + '/detach', Detach)
         cls.set_integrator = rospy.ServiceProxy(N + '/set_integrator', SetIntegrator)
+        cls.reset = rospy.ServiceProxy(N + '/reset', Trigger)
         cls.save = rospy.ServiceProxy(N + '/save_state', SaveState)
         cls.load = rospy.ServiceProxy(N + '/load_state', LoadState)
         cls.pause = rospy.ServiceProxy(N + '/pause', SetBool)
@@ -115,6 +117,9 @@ class ReplayTest(unittest.TestCase):
         self.step(20)
         self.assertTrue(self.set_integrator('velocity_verlet').success)
         self.step(20)
+        # A reset (the World's command; the replay runs it as ~reset does), then on from step 0.
+        self.assertTrue(self.reset().success)
+        self.step(40)
 
     def check_refusals(self, node):
         """While a replay runs (paused here, before it starts), every service that changes the
@@ -177,7 +182,7 @@ class ReplayTest(unittest.TestCase):
             recorded = [m for _, m, _ in b.read_messages(topics=[EVENTS])]
         kinds = set(e.what for e in recorded)
         for what in ('grab', 'release', 'pin', 'cut', 'attach', 'detach', 'obstacle_pose', 'tear',
-                     'set_integrator', 'step'):
+                     'set_integrator', 'reset', 'step'):
             self.assertIn(what, kinds, 'no %s event recorded' % what)
         # The bag holds every event from the first of the session to the last, without a gap.
         seqs = [e.header.seq for e in recorded]

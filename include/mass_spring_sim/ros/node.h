@@ -145,6 +145,12 @@ class SimulationNode {
     };
     services_.push_back(pnh_.advertiseService<Req, Res>(name, call));
   }
+  // The node's operations beside the world's commands, one each for its service and for a
+  // replay: a reset (the World's kReset command, then the node's attachments and drag),
+  // another scene, a state file. Each publishes its event; nothing changes on error.
+  Status reset_world();
+  Status load_scene(const std::string& path);
+  Status load_state(const std::string& path);
   bool on_pin(Pin::Request& req, Pin::Response& res);
   bool on_grab(Grab::Request& req, Grab::Response& res);
   bool on_release(Release::Request& req, Release::Response& res);
