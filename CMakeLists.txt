@@ -56,6 +56,7 @@ catkin_package(
 
 # --- core: the physics, Eigen and yaml-cpp only, no ROS header -------------------------------
 add_library(mass_spring_core
+  src/core/build_mesh.cpp
   src/core/builders.cpp
   src/core/central_difference.cpp
   src/core/checks.cpp
@@ -83,7 +84,8 @@ add_library(mass_spring_core
   src/core/stages/reactions.cpp
   src/core/stages/tearing.cpp
   src/core/state_file.cpp
-  src/core/world.cpp)
+  src/core/world.cpp
+  src/core/world_state.cpp)
 target_include_directories(mass_spring_core PUBLIC include)
 # The core's internals (fast_path/, stages/, integrators/) are not installed; its tests and
 # benchmarks reach them through this directory.

@@ -13,6 +13,8 @@ add_library(mass_spring_ros
   src/ros/interaction.cpp
   src/ros/markers.cpp
   src/ros/node.cpp
+  src/ros/node_replay.cpp
+  src/ros/node_services.cpp
   src/ros/obstacle_markers.cpp
   src/ros/output_thread.cpp
   src/ros/params.cpp

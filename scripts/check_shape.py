@@ -7,6 +7,7 @@
   (.clang-format formats to it: `clang-format -i --lines=N:N FILE` mends one line).
 - cited_files: every file a C++ comment names (a .md, .h, .cpp, .py, .sh or .cmake) is in the
   repository, so that a reader can follow each citation.
+- file_length: no source file in src/ longer than 800 lines.
 - function_length: no function in src/ longer than 80 lines, except those listed in LONG below,
   none of which may grow; an entry that is longer than its function, or whose function is gone
   or within the limit, fails too, so that the list shrinks with the code. --list prints the
@@ -27,6 +28,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CODE_DIRS = ("src", "include", "test", "bench", "fuzz")
 MAX_COLUMNS = 100
 MAX_FUNCTION_LINES = 80
+MAX_FILE_LINES = 800
 # The functions over the limit, at their lengths: they may shrink, not grow (the aim is none).
 LONG = {
     ("src/tools/mass_spring_run.cpp", "main"): 113,
@@ -78,6 +80,16 @@ def missing_citations(files):
                     found = any(os.path.basename(k) == cited for k in known)
                 if not found:
                     out.append("%s:%d: cites %s, which is not in the repository" % (f, n, cited))
+    return out
+
+
+def long_files(files):
+    out = []
+    for f in code_files(files):
+        if f.startswith("src/"):
+            n = len(read_lines(f)) - 1  # the text ends with a newline
+            if n > MAX_FILE_LINES:
+                out.append("%s: %d lines (at most %d)" % (f, n, MAX_FILE_LINES))
     return out
 
 
@@ -155,7 +167,7 @@ def main():
             print("%4d  %s  %s" % (length, f, name))
         return 0
     cases = [("line_limit", long_lines(files)), ("cited_files", missing_citations(files)),
-             ("function_length", long_functions(files))]
+             ("file_length", long_files(files)), ("function_length", long_functions(files))]
     for name, problems in cases:
         print("[shape] %s: %s" % (name, "ok" if not problems else "%d found" % len(problems)))
         for p in problems[:20]:

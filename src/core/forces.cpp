@@ -181,7 +181,8 @@ namespace {
 // 1/2 k (l - l0)^2 [J] of springs [begin, end), and the largest strain |l - l0| / l0 (springs
 // with l0 > 0) into *strain. Spring s adds to partial sum s % kEnergyLanes, and the partial sums
 // are added in lane order at the end: kEnergyLanes independent additions (one add after another
-// left the loop waiting on the adder's latency, ~4 ns a spring), the same for any thread count.
+// left the loop waiting on the adder's latency, docs/performance.md, "Measured reasons"), the
+// same for any thread count.
 // One compiled body for diagnostics and the blow-up check (noinline, strain always): copies of
 // a loop can be compiled to other bits (GCC forms FMAs per loop body), and the check must have
 // diagnostics' bits.

@@ -4,17 +4,6 @@
 
 namespace mass_spring_sim {
 
-std::string body_type_name(BodyType type) {
-  switch (type) {
-    case BodyType::kCloth: return "cloth";
-    case BodyType::kCube: return "cube";
-    case BodyType::kRope: return "rope";
-    case BodyType::kCustom: return "custom";
-    case BodyType::kMesh: return "mesh";
-  }
-  return "unknown";
-}
-
 void Springs::reserve(std::size_t n) {
   i.reserve(n);
   j.reserve(n);

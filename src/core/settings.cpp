@@ -39,10 +39,6 @@ bool parse_time_step_bound(const std::string& name, TimeStepBound* out) {
   return false;
 }
 
-std::string time_step_bound_name(TimeStepBound bound) {
-  return kBoundNames[static_cast<int>(bound)];
-}
-
 bool parse_integrator(const std::string& name, IntegratorType* out) {
   for (const IntegratorName& n : kIntegratorNames) {
     if (name == n.name) {

@@ -18,7 +18,6 @@
 namespace mass_spring_sim {
 
 enum class BodyType { kCloth, kCube, kRope, kCustom, kMesh };
-std::string body_type_name(BodyType type);
 
 // Which builder family a spring comes from; used for display and for per-family parameters.
 enum class SpringFamily : std::uint8_t {

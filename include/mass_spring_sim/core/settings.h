@@ -33,7 +33,6 @@ enum class TimeStepBound {
   kAnyConfiguration,
 };
 bool parse_time_step_bound(const std::string& name, TimeStepBound* out);
-std::string time_step_bound_name(TimeStepBound bound);
 
 // Name -> type. Returns false for an unknown name.
 bool parse_integrator(const std::string& name, IntegratorType* out);

@@ -65,7 +65,6 @@ class MarkerBuilder {
   // Size used for node spheres of body b [m]; the interaction layer sizes its handles with it.
   double node_diameter(int body) const { return node_diameter_m_[static_cast<std::size_t>(body)]; }
   const MarkerStyle& style() const { return style_; }
-  const std::vector<int>& node_body() const { return node_body_; }
 
  private:
   MarkerStyle style_;

@@ -28,9 +28,9 @@
 // - Waves (one thread, bodies of kWaveNodes nodes and more): a batch sweeps kWaveLevels steps
 //   in one pass over the rows, step s0 + L one row behind step s0 + L - 1, each with its own
 //   row buffers (run_waves). A row is then read from memory once per wave instead of once per
-//   step. Alternated runs pinned to one vCPU: the 512^2 cloth (17 MB of state) stepped 27-35 %
-//   faster, 362^2 3-4 %; 256^2 (4 MB) -5 to +4 %, 128^2 2-8 % slower (in cache anyway, and
-//   four sets of row buffers crowd the L1). The same bits as single steps.
+//   step: it pays for bodies that do not fit the caches, and costs a little on those that do
+//   (four sets of row buffers crowd the L1), hence kWaveNodes (docs/performance.md, "Measured
+//   reasons"). The same bits as single steps.
 // - Threads: rows are split into contiguous blocks, one per thread, sized by the threads'
 //   measured speeds (RowBalance in thread_choice.h); each block first takes what it needs from
 //   its neighbours' rows (copies of the boundary rows, the springs across the boundary), then
@@ -131,9 +131,8 @@ class GridKernel {
   // (line_vector.h), each on its own line pairs and at a distance from the next that is an odd
   // number of line pairs. The loops read and write up to 18 of them at once; as separate
   // allocations (2 kB apart for the 128^2 cloth) every other one started at the same address
-  // modulo 4 kB. Measured on the 128^2 cloth, two
-  // threads: in one period the worker's rows took 1.05 us each with separate allocations and
-  // 0.71 us with the arena (runs alternated); in others the two layouts gave the same times.
+  // modulo 4 kB; the arena was faster in some
+  // periods and never slower (docs/performance.md, "Measured reasons").
   struct alignas(kLinePair) RowBuffers {
     PageVector<double> arena;
     // Each padded past cols to whole vectors (grid_kernel.cpp, kLanes).

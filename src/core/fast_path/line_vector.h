@@ -16,8 +16,8 @@ constexpr std::size_t kLinePair = 128;
 // (PageVector). Blocks on different threads write their row buffers at every row; with plain
 // vectors the heap put the end of one block's buffer (or the thread team's flags, which the
 // other thread spins on) in the same line as the start of another's. That line went back and
-// forth between the cores: each half of the 128^2 cloth took about 2x as long as alone, and two
-// threads were no faster than one (measured 110-125 us against 127-135 us a step).
+// forth between the cores, and two threads were no faster than one (docs/performance.md,
+// "Measured reasons").
 template <typename T, std::size_t kAlign>
 struct AlignedAllocator {
   using value_type = T;
@@ -47,8 +47,8 @@ using LineVector = std::vector<T, LineAllocator<T>>;
 constexpr std::size_t kPage = 4096;
 // Whole pages: a thread that streams to the end of its buffer then prefetches nothing of
 // another thread's. With the two threads' row buffers in line pairs side by side (the heap put
-// the second 128 bytes past the end of the first), two threads stepped the 128^2 cloth 12-16 %
-// slower (51-53 against 44-45 us a step, alternated runs) than with them a megabyte apart.
+// the second 128 bytes past the end of the first), two threads stepped measurably slower than
+// with them far apart (docs/performance.md, "Measured reasons").
 template <typename T>
 using PageVector = std::vector<T, AlignedAllocator<T, kPage>>;
 

@@ -61,9 +61,9 @@ class ThreadChoice {
 
 // How the fast path's rows are split among its threads: in proportion to each thread's measured
 // speed (rows per second of its sweeps). A lock-step step waits for its slowest thread, so an
-// even split runs at the speed of the slowest core, and cores differ: on the 2-core machine of
-// docs/benchmarks.md one thread steps the 128^2 cloth in 92.6 us on vCPU 0 and 103-115 us on
-// vCPU 1 (taskset -c 0 / -c 1), and in the node the output thread takes part of a core. Every
+// even split runs at the speed of the slowest core, and cores differ (the two vCPUs of the
+// machine of docs/benchmarks.md by about a sixth, docs/performance.md, "Measured reasons"), and
+// in the node the output thread takes part of a core. Every
 // kWindow team steps each share moves halfway to its thread's measured speed over the window.
 // Any split gives the same bits: every node sums its springs in the same order on any thread.
 class RowBalance {
@@ -107,9 +107,9 @@ class RowBalance {
 
 // Where a team's threads run. The kernel wakes a sleeping thread on the vCPU of the thread that
 // woke it when it judges that cheaper, and a team whose threads then take turns (one sleeps while
-// the other works) stays so: on the 2-vCPU machine of docs/benchmarks.md, after other work had
-// put both to sleep, two-thread steps of the 128^2 cloth took 240-270 us for seconds instead of
-// about 80 us. A worker that finds itself on its caller's vCPU moves off it (grid_kernel.cpp).
+// the other works) stays so, for seconds, at about three times the step's time
+// (docs/performance.md, "Measured reasons"). A worker that finds itself on its caller's vCPU
+// moves off it (grid_kernel.cpp).
 // Linux; elsewhere current_cpu() is -1 and nothing moves.
 //
 // The vCPU this thread runs on now, or -1 if unknown.

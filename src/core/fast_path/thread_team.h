@@ -1,10 +1,11 @@
 // The fast paths' own threads (grid_kernel.cpp, lattice_kernel.cpp): a team whose workers wait
-// for the next phase by spinning, then yielding, for a bounded time (about 300 us) and then
+// for the next phase by spinning, then yielding, for a bounded time (kSpin + kYield) and then
 // sleep on a condition variable, and that move off their caller's vCPU when woken onto it
 // (thread_choice.h). OpenMP's default wait (libgomp spins for milliseconds) made two threads
-// 10-100x slower than one as soon as another process wanted a core: the spinning thread held
-// the core that the working one needed. And the flags by which the blocks of a sweep (rows of a
-// cloth, planes of a cube) tell their neighbours what they have read and written.
+// many times slower than one as soon as another process wanted a core: the spinning thread held
+// the core that the working one needed (docs/performance.md, "Measured reasons"). And the flags
+// by which the blocks of a sweep (rows of a cloth, planes of a cube) tell their neighbours what
+// they have read and written.
 #pragma once
 
 #include <algorithm>
@@ -30,8 +31,8 @@ namespace mass_spring_sim {
 // (prescribed nodes, the blow-up check), then up to kYield more in which it yields its core to
 // any thread that wants it after each look. The yielding part bridges a late wake-up: with
 // kSpin alone, once one thread had slept through a phase, the phases after it kept finding one
-// of the two asleep (two-thread steps of the 128^2 cloth at 240-270 us instead of about 80, for
-// seconds, with the worker moved off the caller's vCPU as below); with it, that did not recur.
+// of the two asleep for seconds (docs/performance.md, "Measured reasons"); with it, that did not
+// recur.
 // Yielding rather than spinning keeps it cheap for a thread that shares the vCPU: a team thread
 // placed there (thread_choice.h) or the node's output thread.
 inline constexpr std::chrono::microseconds kSpin{50};
