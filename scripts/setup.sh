@@ -38,10 +38,20 @@ if [ "${#missing[@]}" -gt 0 ] && [ -z "${MSS_SKIP_INSTALL:-}" ]; then
 fi
 
 WS="${ROOT}/.ws"
+# The package in the workspace: a directory of links, one to each entry of the checkout, not one
+# link to the checkout itself. The checkout holds the workspace, so a link to it made a loop that
+# every `find -L` through the package walked into (rosrun printed "File system loop detected"
+# twice before each command). Entries added since the last run are linked, removed ones unlinked.
+PKG="${WS}/src/mass_spring_sim"
 mkdir -p "${WS}/src"
-if [ ! -e "${WS}/src/mass_spring_sim" ]; then
-  ln -s "${ROOT}" "${WS}/src/mass_spring_sim"
-fi
+[ -L "${PKG}" ] && rm "${PKG}"
+mkdir -p "${PKG}"
+for entry in "${ROOT}"/*; do
+  [ -e "${PKG}/$(basename "${entry}")" ] || ln -s "${entry}" "${PKG}/$(basename "${entry}")"
+done
+for link in "${PKG}"/*; do
+  [ -e "${link}" ] || rm -f "${link}"
+done
 cd "${WS}"
 echo "[setup] building in .ws/ (catkin_make, Release)"
 catkin_make -DCMAKE_BUILD_TYPE=Release \

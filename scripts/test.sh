@@ -27,10 +27,12 @@ set -u
 
 echo "[test] building the tests, then running them one at a time (catkin_make run_tests -j1)"
 # Built in parallel, run one at a time: rostests measure rates and would compete for the cores.
+# The whole output goes to .ws/test.log; the terminal gets the progress (test_progress.py).
 (cd "${WS}" && catkin_make tests -j"$(nproc)" \
   -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 &&
-  catkin_make run_tests -j1) > "${WS}/test.log" 2>&1
-build_rc=$?
+  catkin_make run_tests -j1) 2>&1 | tee "${WS}/test.log" |
+  /usr/bin/python3 -u scripts/lib/test_progress.py
+build_rc=${PIPESTATUS[0]}
 grep -E "^\[ +(RUN|OK|FAILED) +\]|^\[ROSTEST\]|^\[ROSUNIT\]|FAILURE|Ran [0-9]+ test|tests? (passed|failed)" \
   "${WS}/test.log" | grep -vE "^\[ +(RUN|OK) +\]" | tail -n 60 || true
 

@@ -14,11 +14,14 @@ mass_spring_sim)` read as the checkout):
   - rosservice call /mass_spring_node/S "{...}": srv/<S in CamelCase>.srv exists and has every
     top-level field of the request;
   - any other program (rosbag, rviz, ...): on PATH, unless it is a shell builtin.
+One more case runs `rosrun mass_spring_sim mass_spring_run --help` (this one needs the build and
+.ws/devel/setup.bash sourced, as scripts/test.sh has it): it must print no find loop.
 """
 import os
 import re
 import shlex
 import shutil
+import subprocess
 import sys
 import time
 
@@ -216,6 +219,24 @@ def check_rosservice(args):
             for k in top_level_keys(args[1]) if k not in fields]
 
 
+def check_rosrun_is_quiet():
+    """The README's `rosrun mass_spring_sim ...` prints nothing but the program's own output: the
+    workspace's package is a directory of links to the checkout's entries, so rosrun's `find -L`
+    does not walk into a loop through .ws/ (it printed "File system loop detected" twice)."""
+    if not shutil.which('rosrun'):
+        return ['rosrun is not on PATH: run from scripts/test.sh, which sources '
+                '.ws/devel/setup.bash']
+    proc = subprocess.run(['rosrun', PKG, 'mass_spring_run', '--help'], stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, universal_newlines=True, timeout=60)
+    problems = []
+    if 'usage: mass_spring_run' not in proc.stdout + proc.stderr:
+        problems.append('rosrun %s mass_spring_run --help did not run the batch runner (is '
+                        '.ws/devel/setup.bash sourced?): %s' % (PKG, proc.stderr.strip()[-300:]))
+    problems += ['rosrun printed: ' + line for line in proc.stderr.splitlines()
+                 if 'loop' in line.lower()]
+    return problems
+
+
 def main():
     out = sys.argv[1] if len(sys.argv) > 1 else os.environ.get('MSS_E2E_RESULTS', '')
     if not out:
@@ -238,6 +259,13 @@ def main():
             print('     ' + p)
     if not commands:
         cases.append(('README_has_sh_blocks', 0.0, 'no ```sh block found in README.md'))
+    t0 = time.time()
+    problems = check_rosrun_is_quiet()
+    cases.append(('rosrun_prints_no_find_loop', time.time() - t0,
+                  '\n'.join(problems) if problems else None))
+    print('%s rosrun_prints_no_find_loop' % ('FAIL' if problems else 'ok  '))
+    for p in problems:
+        print('     ' + p)
     return hr.report_cases(os.path.join(os.path.abspath(out), 'readme-commands.xml'),
                            'readme_commands', cases)
 
