@@ -1,0 +1,124 @@
+#!/usr/bin/python3
+"""The install space works on its own: `catkin_make install` into .ws/install, then, in an
+environment that sources only .ws/install/setup.bash (not the devel space, not the checkout),
+the package is found there, its launch file starts the node from there with the shipped scene,
+the node answers a service and publishes its state, and the messages, services, scenes, meshes
+and rviz configs are all there. One JUnit case per check:
+
+    test/install/test_install_space.py OUTDIR
+
+Writes OUTDIR/install-space.xml. Uses its own ROS master on port 11399 and ROS_HOME in OUTDIR.
+"""
+import os
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(ROOT, 'scripts'))
+import headless_rviz as hr  # noqa: E402  (report_cases only)
+
+WS = os.path.join(ROOT, '.ws')
+INSTALL = os.path.join(WS, 'install')
+SHARE = os.path.join(INSTALL, 'share', 'mass_spring_sim')
+PORT = 11399
+
+
+def shell(script, env, timeout=60):
+    """Runs `script` in bash after sourcing the install space only; returns (rc, stdout+stderr)."""
+    full = 'source %s/setup.bash\n%s' % (INSTALL, script)
+    proc = subprocess.run(['bash', '-c', full], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          universal_newlines=True, env=env, timeout=timeout)
+    return proc.returncode, proc.stdout
+
+
+def clean_env(out):
+    """What a fresh login has: no ROS variables, no devel space."""
+    home = os.path.join(out, 'install-space-home')
+    os.makedirs(home, exist_ok=True)
+    return {'PATH': '/usr/bin:/bin', 'HOME': os.environ.get('HOME', home), 'ROS_HOME': home,
+            'ROS_MASTER_URI': 'http://localhost:%d' % PORT, 'LANG': 'C.UTF-8'}
+
+
+def main():
+    out = os.path.abspath(sys.argv[1]) if len(sys.argv) > 1 else ''
+    if not out:
+        print('usage: test/install/test_install_space.py OUTDIR')
+        return 2
+    os.makedirs(out, exist_ok=True)
+    cases = []
+
+    def case(name, problem, t0):
+        cases.append((name, time.time() - t0, problem))
+        print('%s %s%s' % ('FAIL' if problem else 'ok  ', name, ('\n     ' + problem) if problem
+                                                              else ''))
+
+    t0 = time.time()
+    env = dict(os.environ, PATH='/usr/bin:/bin:' + os.environ.get('PATH', ''), PWD=WS)
+    log = os.path.join(out, 'install-space-build.log')
+    with open(log, 'w') as f:
+        rc = subprocess.call(['catkin_make', 'install', '-j2', '-DPYTHON_EXECUTABLE=/usr/bin/python3',
+                              '-DPython3_EXECUTABLE=/usr/bin/python3'], cwd=WS, stdout=f,
+                             stderr=subprocess.STDOUT, env=env)
+    case('catkin_make_install', None if rc == 0 else 'catkin_make install failed (%s)' % log, t0)
+    if rc != 0:
+        return hr.report_cases(os.path.join(out, 'install-space.xml'), 'install_space', cases)
+
+    t0 = time.time()
+    wanted = ['package.xml', 'launch/cloth.launch', 'launch/cube.launch', 'config/cloth.yaml',
+              'config/cube.yaml', 'config/tissue_block.yaml', 'config/meshes/tissue_block.node',
+              'config/meshes/tissue_block.ele', 'config/cloth.rviz', 'config/cube.rviz',
+              'msg/Event.msg', 'srv/Pin.srv']
+    missing = [w for w in wanted if not os.path.exists(os.path.join(SHARE, w))]
+    for exe in ('mass_spring_node', 'mass_spring_run'):
+        if not os.access(os.path.join(INSTALL, 'lib', 'mass_spring_sim', exe), os.X_OK):
+            missing.append('lib/mass_spring_sim/' + exe)
+    case('files_installed', 'missing in .ws/install: ' + ', '.join(missing) if missing else None,
+         t0)
+
+    cenv = clean_env(out)
+    t0 = time.time()
+    rc, text = shell('rospack find mass_spring_sim', cenv)
+    found = text.strip().splitlines()[-1] if text.strip() else ''
+    case('package_found_in_install',
+         None if rc == 0 and os.path.realpath(found) == os.path.realpath(SHARE)
+         else 'rospack find mass_spring_sim gave %r, not %s' % (text.strip()[-300:], SHARE), t0)
+
+    t0 = time.time()
+    rc, text = shell('/usr/bin/python3 -c "import mass_spring_sim.msg as m, mass_spring_sim.srv '
+                     'as s; print(m.__file__); print(m.Event, s.Pin)"', cenv)
+    case('python_messages_from_install',
+         None if rc == 0 and text.startswith(INSTALL) else 'the messages do not import from '
+         '.ws/install: ' + text.strip()[-300:], t0)
+
+    t0 = time.time()
+    rc, text = shell('''
+roscore -p %d > "$ROS_HOME/roscore.log" 2>&1 &
+core=$!
+for i in $(seq 1 60); do rostopic list > /dev/null 2>&1 && break; sleep 0.25; done
+roslaunch mass_spring_sim cloth.launch rviz:=false > "$ROS_HOME/launch.log" 2>&1 &
+launch=$!
+for i in $(seq 1 80); do rosservice list 2>/dev/null | grep -q /mass_spring_node/nearest_node && break; sleep 0.25; done
+pid=$(pidof mass_spring_node)
+echo "exe: $(readlink -f /proc/${pid%% *}/exe)"
+rosservice call /mass_spring_node/nearest_node "{point: {x: 0.0, y: 0.0, z: 1.0}}"
+timeout 10 rostopic echo -n 1 /mass_spring_node/state/header/seq
+kill -INT $launch; wait $launch
+kill -INT $core; wait $core
+''' % PORT, cenv, timeout=120)
+    exe = [l for l in text.splitlines() if l.startswith('exe: ')]
+    problems = []
+    if not exe or not exe[0][5:].startswith(os.path.realpath(INSTALL)):
+        problems.append('the node did not run from .ws/install (%s)' % (exe[0] if exe else 'none'))
+    if 'success: True' not in text or 'body: "cloth"' not in text:
+        problems.append('~nearest_node did not answer with the shipped cloth')
+    if '---' not in text:
+        problems.append('no ~state message within 10 s')
+    if problems:
+        problems.append('output:\n' + text[-1500:])
+    case('launch_from_install_serves_and_publishes', '\n'.join(problems) or None, t0)
+    return hr.report_cases(os.path.join(out, 'install-space.xml'), 'install_space', cases)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
