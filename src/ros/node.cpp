@@ -333,8 +333,15 @@ void SimulationNode::follow_tf() {
     if (at.detach_force_n > 0.0 &&
         world_->group_load(at.body, at.nodes, &force, nullptr, nullptr) &&
         force.norm() > at.detach_force_n) {
-      // On ~events as "detach" (a replay releases the nodes at this step).
-      const Command release{Command::Type::kRelease, at.body, at.nodes, {}};
+      // On ~events as "detach" (a replay releases the nodes at this step): the nodes still
+      // grabbed (one cut since it was attached would make the whole release fail and leave the
+      // others grabbed).
+      Command release{Command::Type::kRelease, at.body, {}, {}};
+      for (int node : at.nodes) {
+        int g = 0;
+        if (world_->resolve(at.body, node, &g) && world_->state().grabbed[g])
+          release.nodes.push_back(node);
+      }
       const CommandResult r = apply(*world_, release);
       Event e = make_event(*world_, release, r);
       e.what = "detach";

@@ -260,8 +260,12 @@ std::vector<int> SimulationNode::detach(const std::string& body, const std::vect
     if (at.body == body) {
       for (std::size_t k = 0; k < at.nodes.size();) {
         if (wanted.empty() || std::binary_search(wanted.begin(), wanted.end(), at.nodes[k])) {
-          world_->release(body, at.nodes[k]);
-          released.push_back(at.nodes[k]);
+          // A node no longer grabbed (cut since it was attached, and the loop has not yet dropped
+          // it from the attachment) leaves it without a release: the command holds grabbed
+          // nodes only, or it is refused whole.
+          int g = 0;
+          if (world_->resolve(body, at.nodes[k], &g) && world_->state().grabbed[g])
+            released.push_back(at.nodes[k]);
           at.nodes.erase(at.nodes.begin() + static_cast<std::ptrdiff_t>(k));
           at.offsets.erase(at.offsets.begin() + static_cast<std::ptrdiff_t>(k));
         } else {
@@ -275,6 +279,9 @@ std::vector<int> SimulationNode::detach(const std::string& body, const std::vect
       ++a;
     }
   }
+  // The world changes by one release Command of the released nodes: the command a replay
+  // applies for the "detach" event (one release per node, as before, was another path).
+  if (!released.empty()) apply(*world_, Command{Command::Type::kRelease, body, released, {}});
   return released;
 }
 

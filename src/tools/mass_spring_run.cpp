@@ -40,6 +40,71 @@ std::string json_number(double v) {
   return buf;
 }
 
+// The scene of `opt` (with --integrator) built into `model`; false after printing the error.
+bool load_model(const mss::RunOptions& opt, mss::Model* model) {
+  mss::Scene scene;
+  try {
+    scene = mss::load_scene_file(opt.scene_path);
+    if (!opt.integrator.empty() &&
+        !mss::parse_integrator(opt.integrator, &scene.settings.integrator)) {
+      throw mss::SceneError("--integrator: unknown integrator '" + opt.integrator +
+                            "' (expected one of: " + mss::integrator_names() + ")");
+    }
+  } catch (const mss::SceneError& e) {
+    std::cerr << "mass_spring_run: " << e.what() << "\n";
+    return false;
+  }
+  try {
+    *model = mss::build_model(scene);
+  } catch (const mss::SceneError& e) {
+    std::cerr << "mass_spring_run: " << e.what() << "\n";
+    return false;
+  }
+  return true;
+}
+
+// The steps of --duration, in pieces up to the next blow-up check (World::step_n runs each as
+// one batch) or the next trajectory row, with progress on stderr every 2 s unless --quiet.
+// Returns false when a step blew up.
+bool run_steps(const mss::RunOptions& opt, mss::World& world, std::ofstream& trajectory) {
+  const double dt = world.time_step_s();
+  const long long steps = static_cast<long long>(std::ceil(opt.duration_s / dt - 1e-9));
+  auto last_report = std::chrono::steady_clock::now();
+  long long done = 0;
+  while (done < steps) {
+    long long piece = std::min<long long>(steps - done, world.steps_to_check());
+    if (trajectory.is_open()) piece = std::min<long long>(piece, opt.every - done % opt.every);
+    const int good = world.step_n(static_cast<int>(piece));
+    done += good;
+    if (good < piece) return false;
+    if (trajectory.is_open() && done % opt.every == 0) write_rows(trajectory, world);
+    if (!opt.quiet) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last_report > std::chrono::seconds(2)) {
+        last_report = now;
+        std::fprintf(stderr, "mass_spring_run: %5.1f %%  t = %.4g s of %.4g s\n",
+                     100.0 * done / steps, world.state().time_s, opt.duration_s);
+      }
+    }
+  }
+  return true;
+}
+
+// The run's figures as one JSON object on stdout.
+void print_result(const mss::World& world, double wall) {
+  const mss::Diagnostics d = world.diagnostics();
+  std::cout << "{\"nodes\": " << world.model().node_count()
+            << ", \"springs\": " << world.model().spring_count() << ", \"steps\": " << d.steps
+            << ", \"time_step\": " << json_number(d.time_step_s)
+            << ", \"critical_time_step\": " << json_number(d.critical_time_step_s)
+            << ", \"simulated_seconds\": " << json_number(d.time_s)
+            << ", \"wall_seconds\": " << json_number(wall)
+            << ", \"kinetic_energy\": " << json_number(d.kinetic_energy_j)
+            << ", \"potential_energy\": " << json_number(d.potential_energy_j())
+            << ", \"max_strain\": " << json_number(d.max_strain)
+            << ", \"instability_events\": " << d.instability_events << "}" << std::endl;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -56,25 +121,8 @@ int main(int argc, char** argv) {
     return 0;
   }
 
-  mss::Scene scene;
-  try {
-    scene = mss::load_scene_file(opt.scene_path);
-    if (!opt.integrator.empty() &&
-        !mss::parse_integrator(opt.integrator, &scene.settings.integrator)) {
-      throw mss::SceneError("--integrator: unknown integrator '" + opt.integrator +
-                            "' (expected one of: " + mss::integrator_names() + ")");
-    }
-  } catch (const mss::SceneError& e) {
-    std::cerr << "mass_spring_run: " << e.what() << "\n";
-    return 2;
-  }
   mss::Model model;
-  try {
-    model = mss::build_model(scene);
-  } catch (const mss::SceneError& e) {
-    std::cerr << "mass_spring_run: " << e.what() << "\n";
-    return 2;
-  }
+  if (!load_model(opt, &model)) return 2;
   mss::World world(std::move(model));
   if (opt.time_step_given) {
     if (opt.time_step_auto) {
@@ -97,33 +145,8 @@ int main(int argc, char** argv) {
     write_rows(trajectory, world);
   }
 
-  const double dt = world.time_step_s();
-  const long long steps = static_cast<long long>(std::ceil(opt.duration_s / dt - 1e-9));
   const auto t0 = std::chrono::steady_clock::now();
-  auto last_report = t0;
-  bool blew_up = false;
-  long long done = 0;
-  // In pieces up to the next blow-up check (World::step_n runs each as one batch) or the next
-  // trajectory row, whichever comes first.
-  while (done < steps) {
-    long long piece = std::min<long long>(steps - done, world.steps_to_check());
-    if (trajectory.is_open()) piece = std::min<long long>(piece, opt.every - done % opt.every);
-    const int good = world.step_n(static_cast<int>(piece));
-    done += good;
-    if (good < piece) {
-      blew_up = true;
-      break;
-    }
-    if (trajectory.is_open() && done % opt.every == 0) write_rows(trajectory, world);
-    if (!opt.quiet) {
-      const auto now = std::chrono::steady_clock::now();
-      if (now - last_report > std::chrono::seconds(2)) {
-        last_report = now;
-        std::fprintf(stderr, "mass_spring_run: %5.1f %%  t = %.4g s of %.4g s\n",
-                     100.0 * done / steps, world.state().time_s, opt.duration_s);
-      }
-    }
-  }
+  bool blew_up = !run_steps(opt, world, trajectory);
   if (!blew_up && !world.check_stability()) blew_up = true;
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -138,17 +161,7 @@ int main(int argc, char** argv) {
     write_rows(final_out, world);
   }
 
-  const mss::Diagnostics d = world.diagnostics();
-  std::cout << "{\"nodes\": " << world.model().node_count()
-            << ", \"springs\": " << world.model().spring_count() << ", \"steps\": " << d.steps
-            << ", \"time_step\": " << json_number(d.time_step_s)
-            << ", \"critical_time_step\": " << json_number(d.critical_time_step_s)
-            << ", \"simulated_seconds\": " << json_number(d.time_s)
-            << ", \"wall_seconds\": " << json_number(wall)
-            << ", \"kinetic_energy\": " << json_number(d.kinetic_energy_j)
-            << ", \"potential_energy\": " << json_number(d.potential_energy_j())
-            << ", \"max_strain\": " << json_number(d.max_strain)
-            << ", \"instability_events\": " << d.instability_events << "}" << std::endl;
+  print_result(world, wall);
   if (blew_up) {
     std::cerr << "mass_spring_run: numerical blow-up: " << world.instability().reason << "\n";
     return 3;

@@ -35,6 +35,63 @@ std::string csv_field(const std::string& s) {
   return out + "\"";
 }
 
+// Keeps the problem named `only` in `list`; false (and the names on stderr) when there is none.
+bool keep_only(const std::string& only, std::vector<trade::Problem>* list) {
+  std::vector<trade::Problem> kept;
+  for (const trade::Problem& p : *list)
+    if (p.name == only) kept.push_back(p);
+  if (kept.empty()) {
+    std::string names;
+    for (const trade::Problem& p : *list) names += (names.empty() ? "" : ", ") + p.name;
+    std::cerr << "mass_spring_trade: unknown problem '" << only << "' (problems: " << names
+              << ")\n";
+    return false;
+  }
+  *list = kept;
+  return true;
+}
+
+// One problem's rows: its description and reference in `pcsv`, its runs in `csv` and its order
+// checks in `ocsv` (none of either when its reference was refused, counted in *refused).
+void write_problem(const trade::Problem& p, const trade::ProblemResult& r, std::ofstream& csv,
+                   std::ofstream& pcsv, std::ofstream& ocsv, int* refused, int* order_failures) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, ",%.9g,%d,%d,%d,", p.duration_s, p.smooth ? 1 : 0,
+                p.chaotic ? 1 : 0, r.spring_damping ? 1 : 0);
+  pcsv << p.name << "," << csv_field(p.description) << buf << csv_field(r.reference_note);
+  std::snprintf(buf, sizeof buf, ",%.3g,%.3g,%d\n", r.reference_error, r.smallest_error,
+                r.reference_ok ? 0 : 1);
+  pcsv << buf << std::flush;
+  if (!r.reference_ok) {
+    ++*refused;
+    std::fprintf(stderr,
+                 "mass_spring_trade: problem %s refused: its reference error %.3g is not %gx "
+                 "below the smallest error quoted, %.3g\n",
+                 p.name.c_str(), r.reference_error, trade::kReferenceMargin, r.smallest_error);
+    return;
+  }
+  for (const trade::Run& run : r.runs) {
+    std::snprintf(buf, sizeof buf, "%s,%s,%.9g,%.6g,%lld,%.15g,%.6g,%.6g,%d\n", p.name.c_str(),
+                  mss::integrator_name(run.type).c_str(), run.dt_s, run.dt_over_cd_critical,
+                  run.steps, run.end_time_s, run.error, run.cpu_per_sim_s, run.stable ? 1 : 0);
+    csv << buf;
+  }
+  csv << std::flush;
+  for (const trade::OrderCheck& o : r.orders) {
+    std::snprintf(buf, sizeof buf, "%s,%s,%g,%.3f,%d,%d\n", p.name.c_str(),
+                  mss::integrator_name(o.type).c_str(), o.nominal, o.observed,
+                  o.checked ? 1 : 0, o.ok ? 1 : 0);
+    ocsv << buf;
+    if (o.checked) {
+      std::fprintf(stderr, "%s %-20s order %.2f (nominal %g)%s\n", p.name.c_str(),
+                   mss::integrator_name(o.type).c_str(), o.observed, o.nominal,
+                   o.ok ? "" : "  ** outside +-0.3 **");
+    }
+    if (!o.ok) ++*order_failures;
+  }
+  ocsv << std::flush;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -54,19 +111,7 @@ int main(int argc, char** argv) {
     }
   }
   std::vector<trade::Problem> list = trade::problems(quick);
-  if (!only.empty()) {
-    std::vector<trade::Problem> kept;
-    for (const trade::Problem& p : list)
-      if (p.name == only) kept.push_back(p);
-    if (kept.empty()) {
-      std::string names;
-      for (const trade::Problem& p : list) names += (names.empty() ? "" : ", ") + p.name;
-      std::cerr << "mass_spring_trade: unknown problem '" << only << "' (problems: " << names
-                << ")\n";
-      return 2;
-    }
-    list = kept;
-  }
+  if (!only.empty() && !keep_only(only, &list)) return 2;
   const std::string stem = out_path.size() > 4 && out_path.substr(out_path.size() - 4) == ".csv"
                                ? out_path.substr(0, out_path.size() - 4)
                                : out_path;
@@ -85,41 +130,7 @@ int main(int argc, char** argv) {
     const trade::ProblemResult r = trade::run_problem(p, quick, [&](const std::string& line) {
       std::fprintf(stderr, "[%3d] %s\n", ++done, line.c_str());
     });
-    char buf[512];
-    std::snprintf(buf, sizeof buf, ",%.9g,%d,%d,%d,", p.duration_s, p.smooth ? 1 : 0,
-                  p.chaotic ? 1 : 0, r.spring_damping ? 1 : 0);
-    pcsv << p.name << "," << csv_field(p.description) << buf << csv_field(r.reference_note);
-    std::snprintf(buf, sizeof buf, ",%.3g,%.3g,%d\n", r.reference_error, r.smallest_error,
-                  r.reference_ok ? 0 : 1);
-    pcsv << buf << std::flush;
-    if (!r.reference_ok) {
-      ++refused;
-      std::fprintf(stderr,
-                   "mass_spring_trade: problem %s refused: its reference error %.3g is not %gx "
-                   "below the smallest error quoted, %.3g\n",
-                   p.name.c_str(), r.reference_error, trade::kReferenceMargin, r.smallest_error);
-      continue;
-    }
-    for (const trade::Run& run : r.runs) {
-      std::snprintf(buf, sizeof buf, "%s,%s,%.9g,%.6g,%lld,%.15g,%.6g,%.6g,%d\n", p.name.c_str(),
-                    mss::integrator_name(run.type).c_str(), run.dt_s, run.dt_over_cd_critical,
-                    run.steps, run.end_time_s, run.error, run.cpu_per_sim_s, run.stable ? 1 : 0);
-      csv << buf;
-    }
-    csv << std::flush;
-    for (const trade::OrderCheck& o : r.orders) {
-      std::snprintf(buf, sizeof buf, "%s,%s,%g,%.3f,%d,%d\n", p.name.c_str(),
-                    mss::integrator_name(o.type).c_str(), o.nominal, o.observed,
-                    o.checked ? 1 : 0, o.ok ? 1 : 0);
-      ocsv << buf;
-      if (o.checked) {
-        std::fprintf(stderr, "%s %-20s order %.2f (nominal %g)%s\n", p.name.c_str(),
-                     mss::integrator_name(o.type).c_str(), o.observed, o.nominal,
-                     o.ok ? "" : "  ** outside +-0.3 **");
-      }
-      if (!o.ok) ++order_failures;
-    }
-    ocsv << std::flush;
+    write_problem(p, r, csv, pcsv, ocsv, &refused, &order_failures);
   }
   std::fprintf(stderr, "mass_spring_trade: wrote %s (%d problems, %d refused, %d order checks "
                "failed)\n", out_path.c_str(), static_cast<int>(list.size()), refused,

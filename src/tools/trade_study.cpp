@@ -475,6 +475,48 @@ double observed_order(const std::vector<Run>& runs) {
   return (n * sxy - sx * sy) / (n * sxx - sx * sx);
 }
 
+namespace {
+
+// The reference of `p` into *ref (a closed form leaves it empty), its own error into
+// res->reference_error; returns what it is, for the study's tables. `rk4_unit`: the step unit
+// of the RK4 rung.
+std::string reference_solution(const Problem& p, double rk4_unit, ProblemResult* res,
+                               Record* ref) {
+  std::ostringstream note;
+  if (p.reference == Problem::Reference::kClosedForm) {
+    res->reference_error = p.closed_form_error;
+    note << "closed form (rounding bound " << p.closed_form_error << ")";
+  } else if (p.reference == Problem::Reference::kRk4Richardson) {
+    const Rung& r4 = rung(IntegratorType::kRk4);
+    const long long n = step_counts(p, r4, rk4_unit, false).back() * p.reference_refinement;
+    Record coarse;
+    run_once(p, IntegratorType::kRk4, n, res->cd_critical_s, nullptr, &coarse);
+    const Run fine = run_once(p, IntegratorType::kRk4, 2 * n, res->cd_critical_s, nullptr, ref);
+    // Richardson: for a fourth-order method |x_h - x_{h/2}| 16/15 bounds the error of x_h,
+    // stated here for the finer x_{h/2} as well (conservative by 16).
+    res->reference_error = fine.stable ? p.error(coarse, *ref) * 16.0 / 15.0 : kInf;
+    note << "rk4 at T/" << n << " and T/" << 2 * n << ", Richardson error |x_h - x_h/2| 16/15";
+  } else {
+    // Implicit Euler for 4T and 8T: both settle to the same fixed point f(x) = 0, the longer
+    // closer to it than the distance between the two (the approach is geometric).
+    Problem first_p = p, second_p = p;
+    first_p.duration_s = 4 * p.duration_s;
+    second_p.duration_s = 8 * p.duration_s;
+    const long long n =
+        static_cast<long long>(std::ceil(first_p.duration_s / p.equilibrium_step_s - 1e-9));
+    Record first;
+    run_once(first_p, IntegratorType::kImplicitEuler, n, res->cd_critical_s, nullptr, &first);
+    const Run second = run_once(second_p, IntegratorType::kImplicitEuler, 2 * n,
+                                res->cd_critical_s, nullptr, ref);
+    res->reference_error = second.stable ? p.error(first, *ref) : kInf;
+    note << "static equilibrium: implicit Euler at " << p.equilibrium_step_s
+         << " s for 4T and 8T, error bounded by their distance";
+  }
+  return note.str();
+}
+
+}  // namespace
+
 ProblemResult run_problem(const Problem& p, bool quick,
                           const std::function<void(const std::string&)>& progress) {
   ProblemResult res;
@@ -495,37 +537,9 @@ ProblemResult run_problem(const Problem& p, bool quick,
 
   // The reference first: the runs are judged against it.
   Record ref;
-  std::ostringstream note;
-  if (p.reference == Problem::Reference::kClosedForm) {
-    res.reference_error = p.closed_form_error;
-    note << "closed form (rounding bound " << p.closed_form_error << ")";
-  } else if (p.reference == Problem::Reference::kRk4Richardson) {
-    const Rung& r4 = rung(IntegratorType::kRk4);
-    const long long n = step_counts(p, r4, unit_of(r4), false).back() * p.reference_refinement;
-    Record coarse;
-    run_once(p, IntegratorType::kRk4, n, res.cd_critical_s, nullptr, &coarse);
-    const Run fine = run_once(p, IntegratorType::kRk4, 2 * n, res.cd_critical_s, nullptr, &ref);
-    // Richardson: for a fourth-order method |x_h - x_{h/2}| 16/15 bounds the error of x_h,
-    // stated here for the finer x_{h/2} as well (conservative by 16).
-    res.reference_error = fine.stable ? p.error(coarse, ref) * 16.0 / 15.0 : kInf;
-    note << "rk4 at T/" << n << " and T/" << 2 * n << ", Richardson error |x_h - x_h/2| 16/15";
-  } else {
-    // Implicit Euler for 4T and 8T: both settle to the same fixed point f(x) = 0, the longer
-    // closer to it than the distance between the two (the approach is geometric).
-    Problem first_p = p, second_p = p;
-    first_p.duration_s = 4 * p.duration_s;
-    second_p.duration_s = 8 * p.duration_s;
-    const long long n =
-        static_cast<long long>(std::ceil(first_p.duration_s / p.equilibrium_step_s - 1e-9));
-    Record first;
-    run_once(first_p, IntegratorType::kImplicitEuler, n, res.cd_critical_s, nullptr, &first);
-    const Run second = run_once(second_p, IntegratorType::kImplicitEuler, 2 * n,
-                                res.cd_critical_s, nullptr, &ref);
-    res.reference_error = second.stable ? p.error(first, ref) : kInf;
-    note << "static equilibrium: implicit Euler at " << p.equilibrium_step_s
-         << " s for 4T and 8T, error bounded by their distance";
-  }
-  res.reference_note = note.str();
+  const Rung& r4 = rung(IntegratorType::kRk4);
+  res.reference_note = reference_solution(p, unit_of(r4), &res, &ref);
+
   {
     std::ostringstream s;
     s << p.name << ": reference " << res.reference_note << ": error " << res.reference_error;

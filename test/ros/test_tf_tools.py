@@ -15,7 +15,7 @@ from visualization_msgs.msg import Marker
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import mss_test_util as util  # noqa: E402
-from mass_spring_sim.srv import Attach, Detach  # noqa: E402
+from mass_spring_sim.srv import Attach, Cut, Detach  # noqa: E402
 
 N = util.NODE
 CORNER = 15  # free bottom corner of the 4 x 4 cloth
@@ -42,8 +42,9 @@ class Frames(object):
 class TfToolsTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        for s in ('attach', 'detach', 'reset'):
+        for s in ('attach', 'detach', 'reset', 'cut'):
             util.wait_for_service(N + '/' + s)
+        cls.cut = rospy.ServiceProxy(N + '/cut', Cut)
         cls.attach = rospy.ServiceProxy(N + '/attach', Attach)
         cls.detach = rospy.ServiceProxy(N + '/detach', Detach)
         cls.reset = rospy.ServiceProxy(N + '/reset', Trigger)
@@ -104,6 +105,20 @@ class TfToolsTest(unittest.TestCase):
                                  and e.header.stamp >= self.mark, 10.0)
         self.assertIsNotNone(e, 'not released by detach_force')
         self.assertEqual(list(e.nodes), [CORNER])
+
+    def test_a_cut_attached_node_leaves_the_others_to_release(self):
+        # Attached, then one of them cut: ~detach releases the other, by one release command
+        # (the one a replay applies for the event), and the event names only the released node.
+        res = self.attach('cloth', [14, CORNER], 'tool', 0.0)
+        self.assertTrue(res.success, res.message)
+        self.assertTrue(self.cut('cloth', [CORNER]).success)
+        res = self.detach('cloth', [])
+        self.assertTrue(res.success, res.message)
+        e = self.events.wait_for(lambda e: e.what == 'detach' and e.header.stamp >= self.mark, 10.0)
+        self.assertIsNotNone(e, 'no detach event')
+        self.assertEqual(list(e.nodes), [14])
+        s = self.state.wait_next(5.0, lambda m: not m.grabbed[util.body_slice(m, 'cloth')[0] + 14])
+        self.assertIsNotNone(s, 'node 14 was left grabbed')
 
     def test_invalid_attach(self):
         for args in (('cloth', [CORNER], 'no_such_frame', 0.0), ('cloth', [999], 'tool', 0.0),
