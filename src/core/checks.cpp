@@ -124,13 +124,6 @@ Status check_flags(const char* field, const std::vector<std::uint8_t>& f, std::s
   return Status::success();
 }
 
-Status check_scalar(const char* field, double value, bool ok, const char* rule) {
-  if (std::isfinite(value) && ok) return Status::success();
-  std::ostringstream m;
-  m << field << ": must be " << rule << ", got " << value;
-  return Status::error(m.str());
-}
-
 // The State's arrays: shapes, finite values, flags, no prescribed or connected cut node.
 Status check_state(const Model& model, const State& s) {
   const int n = model.node_count();
@@ -159,8 +152,9 @@ Status check_state(const Model& model, const State& s) {
                            ", which is cut");
     }
   }
-  if (Status st = check_scalar("time", s.time_s, s.time_s >= 0.0, ">= 0 s and finite"); !st)
-    return st;
+  if (!(std::isfinite(s.time_s) && s.time_s >= 0.0)) {
+    return refused("time", ">= 0 s and finite", s.time_s);
+  }
   if (s.step < 0) return Status::error("step: must be >= 0, got " + std::to_string(s.step));
   return Status::success();
 }

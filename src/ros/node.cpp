@@ -334,13 +334,10 @@ void SimulationNode::follow_tf() {
         world_->group_load(at.body, at.nodes, &force, nullptr, nullptr) &&
         force.norm() > at.detach_force_n) {
       // On ~events as "detach" (a replay releases the nodes at this step): the nodes still
-      // grabbed (one cut since it was attached would make the whole release fail and leave the
-      // others grabbed).
+      // grabbed (still_grabbed).
       Command release{Command::Type::kRelease, at.body, {}, {}};
       for (int node : at.nodes) {
-        int g = 0;
-        if (world_->resolve(at.body, node, &g) && world_->state().grabbed[g])
-          release.nodes.push_back(node);
+        if (still_grabbed(at.body, node)) release.nodes.push_back(node);
       }
       const CommandResult r = apply(*world_, release);
       Event e = make_event(*world_, release, r);

@@ -250,6 +250,11 @@ bool SimulationNode::on_attach(Attach::Request& req, Attach::Response& res) {
   return true;
 }
 
+bool SimulationNode::still_grabbed(const std::string& body, int node) const {
+  int g = 0;
+  return world_->resolve(body, node, &g) && world_->state().grabbed[static_cast<std::size_t>(g)];
+}
+
 std::vector<int> SimulationNode::detach(const std::string& body, const std::vector<int>& nodes) {
   // Membership by binary search in a sorted copy: O((a + n) log n) for a attached and n asked.
   std::vector<int> wanted = nodes;
@@ -260,12 +265,9 @@ std::vector<int> SimulationNode::detach(const std::string& body, const std::vect
     if (at.body == body) {
       for (std::size_t k = 0; k < at.nodes.size();) {
         if (wanted.empty() || std::binary_search(wanted.begin(), wanted.end(), at.nodes[k])) {
-          // A node no longer grabbed (cut since it was attached, and the loop has not yet dropped
-          // it from the attachment) leaves it without a release: the command holds grabbed
-          // nodes only, or it is refused whole.
-          int g = 0;
-          if (world_->resolve(body, at.nodes[k], &g) && world_->state().grabbed[g])
-            released.push_back(at.nodes[k]);
+          // A node cut since it was attached (the loop has not yet dropped it from the
+          // attachment) leaves it without a release.
+          if (still_grabbed(body, at.nodes[k])) released.push_back(at.nodes[k]);
           at.nodes.erase(at.nodes.begin() + static_cast<std::ptrdiff_t>(k));
           at.offsets.erase(at.offsets.begin() + static_cast<std::ptrdiff_t>(k));
         } else {

@@ -178,6 +178,9 @@ class SimulationNode {
   // Releases the attached nodes (of every attachment) that are in `nodes` of `body`, or all
   // of the body's when `nodes` is empty; returns the nodes released.
   std::vector<int> detach(const std::string& body, const std::vector<int>& nodes);
+  // Whether local node `node` of `body` is grabbed now (a node cut since it was attached is not):
+  // a release command of attached nodes holds only these, or it is refused whole.
+  bool still_grabbed(const std::string& body, int node) const;
 
   ros::NodeHandle nh_;
   ros::NodeHandle pnh_;
