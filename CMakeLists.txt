@@ -77,6 +77,8 @@ add_library(mass_spring_core
   src/core/model.cpp
   src/core/modes.cpp
   src/core/scene.cpp
+  src/core/session.cpp
+  src/core/session_replay.cpp
   src/core/settings.cpp
   src/core/stability.cpp
   src/core/stages/blowup.cpp
@@ -142,6 +144,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_vbd.cpp
     test/core/test_trade_study.cpp
     test/core/test_recorded_bits.cpp
+    test/core/test_session.cpp
     src/tools/backward_euler.cpp
     test/core/alloc_counter.cpp
     test/core/main.cpp)

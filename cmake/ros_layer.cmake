@@ -7,7 +7,6 @@ set(MSS_ROS_INCLUDE_DIRS ${catkin_INCLUDE_DIRS} ${roslib_INCLUDE_DIRS})
 set(MSS_ROS_LIBRARIES ${catkin_LIBRARIES} ${roslib_LIBRARIES})
 
 add_library(mass_spring_ros
-  src/ros/commands.cpp
   src/ros/conversions.cpp
   src/ros/file_access.cpp
   src/ros/interaction.cpp

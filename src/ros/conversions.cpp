@@ -19,6 +19,36 @@ Status check_pose(const geometry_msgs::Pose& pose, const std::string& field) {
   return Status::success();
 }
 
+Event to_message(const SessionEvent& e) {
+  Event msg;
+  msg.header.seq = e.seq;
+  msg.what = e.what;
+  msg.body = e.body;
+  msg.nodes = e.nodes;
+  for (const Eigen::Vector3d& p : e.targets) msg.targets.push_back(to_point(p));
+  msg.values = e.values;
+  msg.detail = e.detail;
+  msg.step = e.step;
+  msg.sim_time = e.sim_time_s;
+  msg.state_hash = e.state_hash;
+  return msg;
+}
+
+SessionEvent from_message(const Event& msg) {
+  SessionEvent e;
+  e.seq = msg.header.seq;
+  e.what = msg.what;
+  e.body = msg.body;
+  e.nodes.assign(msg.nodes.begin(), msg.nodes.end());
+  for (const auto& p : msg.targets) e.targets.push_back(to_eigen(p));
+  e.values = msg.values;
+  e.detail = msg.detail;
+  e.step = msg.step;
+  e.sim_time_s = msg.sim_time;
+  e.state_hash = msg.state_hash;
+  return e;
+}
+
 std::vector<int> node_to_body(const Model& model) {
   std::vector<int> out(static_cast<std::size_t>(model.node_count()), -1);
   for (std::size_t b = 0; b < model.bodies.size(); ++b) {
@@ -56,8 +86,8 @@ bool fill_snapshot(const World& world, const LoopInfo& loop, const std::string& 
   out.critical_time_step_s = world.critical_time_step_s();
   out.loop = loop;
   const Diagnostics& d = out.diag;
-  const double scalars[] = {d.kinetic_energy_j, d.elastic_energy_j, d.gravitational_energy_j,
-                            d.max_strain,       d.time_s,           out.time_step_s,
+  const double scalars[] = {d.kinetic_energy_j,   d.elastic_energy_j, d.gravitational_energy_j,
+                            d.max_strain,         d.time_s,           out.time_step_s,
                             loop.real_time_factor};
   for (double v : scalars)
     if (!std::isfinite(v)) return false;

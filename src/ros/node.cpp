@@ -8,10 +8,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <sstream>
 
 #include "mass_spring_sim/core/scene.h"
-#include "mass_spring_sim/core/state_file.h"
 #include "mass_spring_sim/ros/conversions.h"
 #include "mass_spring_sim/ros/obstacle_markers.h"
 #include "mass_spring_sim/ros/shutdown.h"
@@ -38,12 +36,6 @@ ros::WallTime next_due(const ros::WallTime& due, const ros::WallTime& now, doubl
   return next < now ? now + period(rate_hz) : next;
 }
 
-std::string join(const std::vector<int>& values) {
-  std::string out;
-  for (std::size_t k = 0; k < values.size(); ++k) out += (k ? "," : "") + std::to_string(values[k]);
-  return out;
-}
-
 }  // namespace
 
 SimulationNode::SimulationNode(const ros::NodeHandle& nh, const ros::NodeHandle& pnh)
@@ -52,15 +44,18 @@ SimulationNode::SimulationNode(const ros::NodeHandle& nh, const ros::NodeHandle&
 Status SimulationNode::init() {
   params_ = read_params(pnh_);
   if (Status st = params_.validate(); !st) return st;
-  paused_ = params_.start_paused;
 
-  scene_path_ = params_.scene_path.empty() ? default_scene_path() : params_.scene_path;
+  const std::string scene_path =
+      params_.scene_path.empty() ? default_scene_path() : params_.scene_path;
   // The start scene is configuration (whoever set ~scene chose it): not checked against
   // ~scene_dirs, but within the size limits like every scene.
-  const std::string start_file = resolve_path(scene_path_);
-  if (start_file.empty()) return Status::error("~scene: '" + scene_path_ + "': unknown package");
-  std::unique_ptr<World> world;
-  if (Status st = load_world(scene_path_, start_file, &world); !st) return st;
+  const std::string start_file = resolve_path(scene_path);
+  if (start_file.empty()) return Status::error("~scene: '" + scene_path + "': unknown package");
+  SceneLimits limits;
+  limits.max_nodes = params_.max_nodes;
+  limits.max_springs = params_.max_springs;
+  std::unique_ptr<World> start_world;
+  if (Status st = build_world(scene_path, start_file, limits, &start_world); !st) return st;
   if (Status st = init_scene_access(start_file); !st) return st;
   if (Status st = init_state_access(); !st) return st;
 
@@ -73,16 +68,14 @@ Status SimulationNode::init() {
   interaction_ = std::make_unique<Interaction>(pnh_, params_.max_pin_handles);
   tf_listener_ = std::make_unique<tf2_ros::TransformListener>(tf_buffer_, nh_);
   Tuning::Hooks hooks;
-  hooks.paused = [this] { return paused_; };
+  hooks.paused = [this] { return session_->paused(); };
   hooks.set_paused = [this](bool paused) { set_paused(paused); };
-  hooks.set_integrator = [this](const std::string& name) {
-    std::string why;
-    if (refuse_during_replay(&why)) return Status::error(why);
-    return switch_integrator(name);
-  };
-  hooks.execute = [this](const Command& c) { return execute_tuning(c); };
+  hooks.set_integrator = [this](const std::string& name) { return switch_integrator(name); };
+  hooks.execute = [this](const Command& c) { return session_->execute(c).status; };
   tuning_ = std::make_unique<Tuning>(pnh_, std::move(hooks));
-  swap_in(std::move(world), scene_path_);
+  session_ = std::make_unique<Session>(std::move(start_world), scene_path, limits, session_hooks(),
+                                       params_.start_paused);
+  world_changed(WorldChange::kScene);
 
   // The services that change the world are refused while a replay runs (it takes its commands
   // from the recording only); the queries and pause are served.
@@ -111,12 +104,26 @@ Status SimulationNode::init() {
 
   clock_s_ = params_.clock_start_s;
   publish_clock();
-  ROS_INFO("mass_spring_node: scene '%s', frame '%s', %zu bodies, %d nodes, outer step %g s, "
-           "%d substeps%s",
-           scene_path_.c_str(), frame_id_.c_str(), world_->model().bodies.size(),
-           world_->model().node_count(), params_.outer_step_s, substeps(),
-           paused_ ? ", paused" : "");
+  ROS_INFO(
+      "mass_spring_node: scene '%s', frame '%s', %zu bodies, %d nodes, outer step %g s, "
+      "%d substeps%s",
+      scene_path.c_str(), frame_id_.c_str(), world().model().bodies.size(),
+      world().model().node_count(), params_.outer_step_s, session_->substeps(params_.outer_step_s),
+      session_->paused() ? ", paused" : "");
   return Status::success();
+}
+
+SessionHooks SimulationNode::session_hooks() {
+  SessionHooks hooks;
+  hooks.event = [this](const SessionEvent& e) { publish_event(e); };
+  hooks.world_changed = [this](WorldChange change) { world_changed(change); };
+  hooks.scene_file = [this](const std::string& path, std::string* file) {
+    return scene_file(path, file);
+  };
+  hooks.state_file = [this](const std::string& path, bool write, std::string* file) {
+    return state_path(path, write, file);
+  };
+  return hooks;
 }
 
 Status SimulationNode::init_scene_access(const std::string& start_scene) {
@@ -137,114 +144,42 @@ Status SimulationNode::init_scene_access(const std::string& start_scene) {
   return scene_access_.add(start.parent_path().string(), "~scene (its directory)");
 }
 
-Status SimulationNode::load_world(const std::string& path, const std::string& file,
-                                  std::unique_ptr<World>* world) const {
-  SceneLimits limits;
-  limits.max_nodes = params_.max_nodes;
-  limits.max_springs = params_.max_springs;
-  try {
-    Model model = build_model(load_scene_file(file), limits);
-    *world = std::make_unique<World>(std::move(model));
-  } catch (const SceneError& e) {
-    return Status::error(e.what());
-  } catch (const std::exception& e) {
-    return Status::error("scene '" + path + "': " + e.what());
-  }
-  if ((*world)->model().bodies.empty()) {
-    world->reset();
-    return Status::error("scene '" + path + "': has no bodies");
-  }
-  return Status::success();
+Status SimulationNode::scene_file(const std::string& path, std::string* file) const {
+  // Untrusted path: resolved (package://), checked against ~scene_dirs and ~max_scene_bytes,
+  // then only the canonical file is opened.
+  const std::string resolved = resolve_path(path);
+  if (resolved.empty()) return Status::error("path: '" + path + "': unknown package");
+  return scene_access_.check_read(resolved, static_cast<std::uintmax_t>(params_.max_scene_bytes),
+                                  "~max_scene_bytes", file);
 }
 
-void SimulationNode::swap_in(std::unique_ptr<World> world, const std::string& path) {
-  // Order matters: the interaction layer observes world_ and markers_, so it is pointed at the
-  // new ones before anything else runs (nothing else runs: single thread).
-  world_ = std::move(world);
-  scene_path_ = path;
-  frame_id_ = params_.frame_id.empty() ? world_->model().settings.frame_id : params_.frame_id;
-  scene_fixed_dt_ = !world_->time_step_auto();
-  MarkerStyle style;
-  style.strain_color_scale = params_.strain_color_scale;
-  style.springs = params_.marker_springs;
-  style.nodes = params_.marker_nodes;
-  markers_ = std::make_shared<const MarkerBuilder>(world_->model(), style);
-  interaction_->set_world(*world_, *markers_, frame_id_);
-  tuning_->set_world(*world_);  // one ~tuning/<body> per body; the new scene's values shown
-  scene_changed_ = true;
-  last_substeps_ = substeps();
-  attachments_.clear();  // the new world has nothing grabbed
-  advertise_reactions();
-}
-
-int SimulationNode::substeps() const {
-  if (scene_fixed_dt_) {
-    const double n = std::round(params_.outer_step_s / world_->time_step_s());
-    return std::max(1, static_cast<int>(std::min(n, 1e6)));
+void SimulationNode::world_changed(WorldChange change) {
+  // The interaction layer observes the world and markers_: pointed at the new ones before
+  // anything else runs (nothing else runs: single thread). It drops a drag in progress.
+  if (change == WorldChange::kScene) {
+    frame_id_ = params_.frame_id.empty() ? world().model().settings.frame_id : params_.frame_id;
+    MarkerStyle style;
+    style.strain_color_scale = params_.strain_color_scale;
+    style.springs = params_.marker_springs;
+    style.nodes = params_.marker_nodes;
+    markers_ = std::make_shared<const MarkerBuilder>(world().model(), style);
+    tuning_->set_world(world());  // one ~tuning/<body> per body; the new scene's values shown
+    last_substeps_ = session_->substeps(params_.outer_step_s);
+    advertise_reactions();
   }
-  return world_->substeps_for(params_.outer_step_s);
+  interaction_->set_world(world(), *markers_, frame_id_);
+  if (change != WorldChange::kReset) scene_changed_ = true;
 }
 
 bool SimulationNode::outer_step() {
-  const int n = substeps();
-  if (!scene_fixed_dt_) {
-    // n steps of outer/n each: simulated time advances by exactly the outer step, and the step
-    // stays below safety_factor * dt_cr (the core picks n). set_time_step restarts the scheme
-    // (Eq. 6) only when dt actually changes (after a pin, cut or reset).
-    const double dt = params_.outer_step_s / n;
-    if (std::abs(world_->time_step_s() - dt) > 1e-12 * dt) {
-      std::string warning;
-      if (Status st = world_->set_time_step(dt, &warning); !st)
-        ROS_ERROR_THROTTLE(5.0, "set_time_step(%g): %s", dt, st.message.c_str());
-    }
-  }
-  last_substeps_ = n;
-  const double t0 = world_->state().time_s;
-  // The substeps in pieces up to the next blow-up check (at most 32 steps, one batch of the
-  // world: World::step_n), so that a shutdown request (SIGINT) ends even an outer step of many
-  // thousands of substeps within a piece; the outer step is then left unfinished.
-  int good = 0;
-  bool unstable = false;
-  while (good < n && !shutdown_requested()) {
-    const int piece = std::min(n - good, world_->steps_to_check());
-    const int done = world_->step_n(piece);
-    good += done;
-    if (done < piece) {
-      unstable = true;
-      break;
-    }
-  }
-  const double advanced = world_->state().time_s - t0;
-  if (advanced > 0.0 && std::isfinite(advanced)) clock_s_ += advanced;
+  const OuterStep r =
+      session_->outer_step(params_.outer_step_s, [] { return shutdown_requested(); });
+  if (!r.error.empty()) ROS_ERROR_THROTTLE(5.0, "%s", r.error.c_str());
+  last_substeps_ = r.substeps;
+  clock_s_ += r.advanced_s;
   ++outer_steps_;
-  window_steps_ += good;
-  report_tears();
-  if (unstable) {
-    ROS_WARN_THROTTLE(2.0, "unstable step at t = %.4f s (%s); rolled back, %d events so far",
-                      world_->instability().time_s, world_->instability().reason.c_str(),
-                      world_->instability_events());
-    recover();
-    return false;
-  }
-  return true;
-}
-
-void SimulationNode::recover() {
-  const std::string reason = world_->instability().reason;
-  last_recovery_ = world_->recover();
-  ++recoveries_;
-  // recover() made the world's step automatic (and smaller): the loop follows it from now on,
-  // n substeps of outer_step / n each, below the recovered automatic step.
-  scene_fixed_dt_ = false;
-  ROS_WARN("%s: %s", reason.c_str(), last_recovery_.c_str());
-  publish_event(make_event(*world_, "instability", reason + "; " + last_recovery_));
-}
-
-void SimulationNode::report_tears() {
-  const std::vector<int> torn = world_->take_torn_springs();
-  if (torn.empty()) return;
-  // Model spring indices; the markers drop them at the next build (active springs only).
-  publish_event(make_event(*world_, "tear", "springs=" + join(torn)));
+  window_steps_ += r.steps_taken;
+  return !r.unstable;
 }
 
 bool SimulationNode::lookup(const std::string& frame, Eigen::Isometry3d* pose,
@@ -278,83 +213,17 @@ bool SimulationNode::lookup(const std::string& frame, Eigen::Isometry3d* pose,
 }
 
 void SimulationNode::follow_tf() {
-  // Every change tf makes goes through execute(), so it is on ~events like any other command;
-  // only when the pose really changed (tf runs at its own rate): a still frame costs no event.
-  Eigen::Isometry3d pose;
-  std::string error;
-  const std::vector<Obstacle>& obstacles = world_->model().obstacles;
-  for (std::size_t k = 0; k < obstacles.size(); ++k) {
-    const Obstacle& o = obstacles[k];
-    if (o.frame_id.empty()) continue;
-    if (!lookup(o.frame_id, &pose, &error)) {
-      ROS_WARN_THROTTLE(5.0, "obstacle '%s' stays where it is: %s", o.name.c_str(), error.c_str());
-      continue;
-    }
-    if (pose.matrix() == world_->obstacle_poses()[k].matrix()) continue;
-    Command c;
-    c.type = Command::Type::kObstaclePose;
-    c.name = o.name;
-    c.pose = pose;
-    execute(c, "follows '" + o.frame_id + "'");
-  }
-  for (std::size_t a = 0; a < attachments_.size();) {
-    Attachment& at = attachments_[a];
-    // A node cut since it was attached leaves the attachment.
-    for (std::size_t k = 0; k < at.nodes.size();) {
-      int g = 0;
-      if (world_->resolve(at.body, at.nodes[k], &g) &&
-          world_->state().alive[static_cast<std::size_t>(g)]) {
-        ++k;
-      } else {
-        at.nodes.erase(at.nodes.begin() + static_cast<std::ptrdiff_t>(k));
-        at.offsets.erase(at.offsets.begin() + static_cast<std::ptrdiff_t>(k));
-      }
-    }
-    if (at.nodes.empty()) {
-      attachments_.erase(attachments_.begin() + static_cast<std::ptrdiff_t>(a));
-      continue;
-    }
-    if (lookup(at.frame_id, &pose, &error)) {
-      Command c{Command::Type::kGrab, at.body, at.nodes, {}};
-      bool moved = false;
-      for (std::size_t k = 0; k < at.nodes.size(); ++k) {
-        int g = 0;
-        world_->resolve(at.body, at.nodes[k], &g);
-        c.positions.push_back(pose * at.offsets[k]);
-        moved = moved || c.positions.back() != world_->state().target.col(g) ||
-                !world_->state().grabbed[static_cast<std::size_t>(g)];
-      }
-      if (moved) execute(c, "follows '" + at.frame_id + "'");
-    } else {
-      ROS_WARN_THROTTLE(5.0, "attached nodes of '%s' hold still: %s", at.body.c_str(),
-                        error.c_str());
-    }
-    Eigen::Vector3d force;
-    if (at.detach_force_n > 0.0 &&
-        world_->group_load(at.body, at.nodes, &force, nullptr, nullptr) &&
-        force.norm() > at.detach_force_n) {
-      // On ~events as "detach" (a replay releases the nodes at this step): the nodes still
-      // grabbed (still_grabbed).
-      Command release{Command::Type::kRelease, at.body, {}, {}};
-      for (int node : at.nodes) {
-        if (still_grabbed(at.body, node)) release.nodes.push_back(node);
-      }
-      const CommandResult r = apply(*world_, release);
-      Event e = make_event(*world_, release, r);
-      e.what = "detach";
-      e.detail = "detach_force exceeded: |f| = " + std::to_string(force.norm()) + " N > " +
-                 std::to_string(at.detach_force_n) + " N";
-      if (r.status) publish_event(e);
-      attachments_.erase(attachments_.begin() + static_cast<std::ptrdiff_t>(a));
-      continue;
-    }
-    ++a;
-  }
+  const FrameLookup lookup = [this](const std::string& frame, Eigen::Isometry3d* pose,
+                                    std::string* error) {
+    return this->lookup(frame, pose, error);
+  };
+  for (const std::string& warning : session_->follow(lookup))
+    ROS_WARN_THROTTLE(5.0, "%s", warning.c_str());
 }
 
 void SimulationNode::advertise_reactions() {
   reaction_pubs_.clear();
-  for (const Body& body : world_->model().bodies) {
+  for (const Body& body : world().model().bodies) {
     std::vector<ros::Publisher> pubs;
     try {
       pubs.push_back(
@@ -372,8 +241,8 @@ void SimulationNode::advertise_reactions() {
 void SimulationNode::publish_reactions(const ros::Time& stamp) {
   // The load of each group on its supports (World::group_load): force [N] and the moment about
   // the group's centroid [N m], in the node frame. Only computed while someone subscribes.
-  const Model& model = world_->model();
-  const State& s = world_->state();
+  const Model& model = world().model();
+  const State& s = world().state();
   for (std::size_t b = 0; b < reaction_pubs_.size() && b < model.bodies.size(); ++b) {
     const Body& body = model.bodies[b];
     for (std::size_t kind = 0; kind < reaction_pubs_[b].size(); ++kind) {
@@ -388,7 +257,7 @@ void SimulationNode::publish_reactions(const ros::Time& stamp) {
       }
       if (group.empty()) continue;
       Eigen::Vector3d force, moment, centroid;
-      if (!world_->group_load(body.name, group, &force, &moment, &centroid)) continue;
+      if (!world().group_load(body.name, group, &force, &moment, &centroid)) continue;
       if (!force.allFinite() || !moment.allFinite()) continue;
       geometry_msgs::WrenchStamped w;
       w.header.stamp = stamp;
@@ -400,30 +269,15 @@ void SimulationNode::publish_reactions(const ros::Time& stamp) {
   }
 }
 
-CommandResult SimulationNode::execute(const Command& command, const std::string& detail) {
-  // The event carries the step and time at which the command was applied (a reset moves the
-  // world back to step 0: recorded after it, a replay found itself past the reset's step).
-  const std::int64_t step = world_->state().step;
-  const double time_s = world_->state().time_s;
-  const CommandResult result = apply(*world_, command);
-  if (result.status) {
-    Event e = make_event(*world_, command, result);
-    e.step = step;
-    e.sim_time = time_s;
-    if (!detail.empty()) e.detail = e.detail.empty() ? detail : e.detail + "; " + detail;
-    publish_event(e);
-  }
-  return result;
-}
-
-void SimulationNode::publish_event(Event event) {
-  event.header.seq = event_seq_++;
-  event.header.stamp = stamp_now();
-  event.header.frame_id = frame_id_;
-  event.state_hash = world_->state_hash();
-  events_pub_.publish(event);
-  if (replay_active_ && (event.what == "instability" || event.what == "tear"))
-    replay_outcome(event);
+void SimulationNode::publish_event(const SessionEvent& e) {
+  Event msg = to_message(e);
+  msg.header.stamp = stamp_now();
+  msg.header.frame_id = frame_id_;
+  events_pub_.publish(msg);
+  if (e.what == "instability") ROS_WARN("unstable step: %s", e.detail.c_str());
+  if (e.what == "replay" && e.detail.rfind("replay done", 0) == 0) ROS_INFO("%s", e.detail.c_str());
+  if (e.what == "replay" && e.detail.rfind("replay done", 0) != 0)
+    ROS_ERROR("%s", e.detail.c_str());
 }
 
 ros::Time SimulationNode::stamp_now() const {
@@ -442,9 +296,9 @@ void SimulationNode::publish_state(const ros::Time& stamp) {
   loop.substeps = last_substeps_;
   loop.outer_step_s = params_.outer_step_s;
   loop.real_time_factor = measured_rtf_;
-  loop.paused = paused_;
+  loop.paused = session_->paused();
   // Copied here, serialised and sent on the output thread.
-  if (!fill_snapshot(*world_, loop, frame_id_, output_.state_slot())) {
+  if (!fill_snapshot(world(), loop, frame_id_, output_.state_slot())) {
     ROS_ERROR_THROTTLE(2.0, "state has non-finite values: not published");
     return;
   }
@@ -459,12 +313,12 @@ void SimulationNode::publish_markers(const ros::Time& stamp) {
   MarkerFrame* frame = output_.marker_slot();
   if (frame == nullptr) return;
   frame->builder = markers_;
-  capture(*world_, frame->input, markers_->style());
+  capture(world(), frame->input, markers_->style());
   frame->frame_id = frame_id_;
   frame->stamp = stamp;
   frame->delete_all_first = scene_changed_;
   frame->extra.markers.clear();
-  append_obstacle_markers(*world_, frame_id_, stamp, frame->extra);
+  append_obstacle_markers(world(), frame_id_, stamp, frame->extra);
   scene_changed_ = false;
   output_.queue_markers();
 }
@@ -473,11 +327,11 @@ void SimulationNode::publish_tf(const ros::Time& stamp) {
   // A frame per body at its centre of mass; never twice with one stamp (paused, sim clock).
   if (stamp <= last_tf_stamp_) return;
   std::vector<geometry_msgs::TransformStamped> transforms;
-  const Model& model = world_->model();
+  const Model& model = world().model();
   for (int b = 0; b < static_cast<int>(model.bodies.size()); ++b) {
     const std::string& name = model.bodies[static_cast<std::size_t>(b)].name;
     if (name == frame_id_) continue;
-    const Eigen::Vector3d com = world_->body_center_of_mass(b);
+    const Eigen::Vector3d com = world().body_center_of_mass(b);
     if (!com.allFinite()) continue;  // e.g. every node cut
     geometry_msgs::TransformStamped t;
     t.header.stamp = stamp;
@@ -526,8 +380,8 @@ void SimulationNode::measure(const ros::WallTime& now) {
 }
 
 void SimulationNode::pace() {
-  if (paused_ || params_.real_time_factor <= 0.0) {
-    if (paused_) ros::WallDuration(kPausedSleepS).sleep();
+  if (session_->paused() || params_.real_time_factor <= 0.0) {
+    if (session_->paused()) ros::WallDuration(kPausedSleepS).sleep();
     wall_anchor_ = ros::WallTime::now();
     clock_anchor_s_ = clock_s_;
     return;
@@ -543,7 +397,8 @@ void SimulationNode::pace() {
     }
   } else if ((now - due).toSec() > kMaxLagS) {
     ++lag_events_;
-    ROS_WARN_THROTTLE(5.0, "cannot keep up with real_time_factor %.2f (measured %.2f, %d substeps "
+    ROS_WARN_THROTTLE(5.0,
+                      "cannot keep up with real_time_factor %.2f (measured %.2f, %d substeps "
                       "per outer step); the physics is unchanged, only slower",
                       params_.real_time_factor, measured_rtf_, last_substeps_);
     wall_anchor_ = now;
@@ -561,20 +416,20 @@ void SimulationNode::run() {
     // Every callback (services, marker feedback, /clock) runs here, between two steps.
     ros::spinOnce();
     const std::vector<Command> commands = interaction_->take_commands();
-    if (replay_active_) {
+    if (session_->replaying()) {
       // A replay takes its commands from the recording only (tf included). Paused, it waits
       // (~start_paused: subscribers and recorders connect first, ~pause false starts it).
       if (!commands.empty()) ROS_DEBUG("replaying: %zu interactions ignored", commands.size());
-      if (!paused_) replay_due();
+      if (!session_->paused()) session_->replay_due();
     } else {
       for (const Command& c : commands) {
-        const CommandResult r = execute(c);
+        const CommandResult r = session_->execute(c);
         if (!r.status)
           ROS_DEBUG("interaction %s ignored: %s", command_name(c.type), r.status.message.c_str());
       }
       follow_tf();
     }
-    if (!paused_) {
+    if (!session_->paused()) {
       outer_step();
       publish_clock();
     } else {
@@ -593,46 +448,46 @@ void SimulationNode::run() {
 }
 
 void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
-  const Diagnostics d = world_->diagnostics();
-  const double dt_cr = world_->critical_time_step_s();
-  const double ratio = std::isfinite(dt_cr) && dt_cr > 0.0 ? world_->time_step_s() / dt_cr : 0.0;
-  if (world_->instability_events() > 0) {
+  const Diagnostics d = world().diagnostics();
+  const double dt_cr = world().critical_time_step_s();
+  const double ratio = std::isfinite(dt_cr) && dt_cr > 0.0 ? world().time_step_s() / dt_cr : 0.0;
+  if (world().instability_events() > 0) {
     stat.summaryf(diagnostic_msgs::DiagnosticStatus::ERROR, "%d instability events",
-                  world_->instability_events());
+                  world().instability_events());
   } else if (ratio > 1.0) {
     stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "time step above the critical step");
-  } else if (!paused_ && params_.real_time_factor > 0.0 &&
+  } else if (!session_->paused() && params_.real_time_factor > 0.0 &&
              measured_rtf_ < 0.9 * params_.real_time_factor) {
     stat.summaryf(diagnostic_msgs::DiagnosticStatus::WARN,
                   "cannot keep up: real-time factor %.2f of %.2f", measured_rtf_,
                   params_.real_time_factor);
   } else {
-    stat.summary(diagnostic_msgs::DiagnosticStatus::OK, paused_ ? "paused" : "running");
+    stat.summary(diagnostic_msgs::DiagnosticStatus::OK, session_->paused() ? "paused" : "running");
   }
-  stat.add("scene", scene_path_);
-  stat.add("paused", paused_);
-  stat.add("integrator", integrator_name(world_->integrator()));
+  stat.add("scene", session_->scene_path());
+  stat.add("paused", session_->paused());
+  stat.add("integrator", integrator_name(world().integrator()));
   // Which step runs: a fast path of central difference (grid_kernel.h, lattice_kernel.h) or the
   // general one.
-  stat.add("step path", world_->step_path());
-  stat.add("threads", world_->threads());
+  stat.add("step path", world().step_path());
+  stat.add("threads", world().threads());
   // Fewer than "threads" while the fast path measures one thread faster (grid_kernel.h).
-  stat.add("threads in use", world_->threads_in_use());
-  stat.add("environment damping [1/s]", world_->environment_damping_per_s());
-  stat.add("safety factor", world_->safety_factor());
+  stat.add("threads in use", world().threads_in_use());
+  stat.add("environment damping [1/s]", world().environment_damping_per_s());
+  stat.add("safety factor", world().safety_factor());
   stat.add("last rejected tuning", tuning_->last_rejection());
   stat.add("simulated time [s]", d.time_s);
   stat.add("outer step rate [Hz]", outer_step_rate_hz_);
   stat.add("step rate [Hz]", step_rate_hz_);
   stat.add("real-time factor (measured)", measured_rtf_);
   stat.add("real-time factor (target)", params_.real_time_factor);
-  stat.add("time step [s]", world_->time_step_s());
+  stat.add("time step [s]", world().time_step_s());
   stat.add("critical time step [s]", dt_cr);
   stat.add("time step / critical", ratio);
   stat.add("substeps", last_substeps_);
-  stat.add("instability events", world_->instability_events());
-  stat.add("recoveries", recoveries_);
-  stat.add("last recovery", last_recovery_);
+  stat.add("instability events", world().instability_events());
+  stat.add("recoveries", session_->recoveries());
+  stat.add("last recovery", session_->last_recovery());
   stat.add("fell behind real time", lag_events_);
   stat.add("rejected feedback", interaction_->rejected_feedback());
   stat.add("states published", output_.published_states());

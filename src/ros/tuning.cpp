@@ -10,7 +10,7 @@ namespace ros_layer {
 
 Tuning::Tuning(const ros::NodeHandle& pnh, Hooks hooks) : pnh_(pnh), hooks_(std::move(hooks)) {}
 
-void Tuning::set_world(World& world) {
+void Tuning::set_world(const World& world) {
   world_ = &world;
   const std::vector<Body>& bodies = world.model().bodies;
   // The servers of the old scene's bodies, by name. Re-creating the server of a body the new

@@ -11,7 +11,9 @@
 #include <string>
 #include <vector>
 
+#include "mass_spring_sim/Event.h"
 #include "mass_spring_sim/core/diagnostics.h"
+#include "mass_spring_sim/core/session.h"
 #include "mass_spring_sim/core/world.h"
 #include "mass_spring_sim/ros/snapshot.h"
 
@@ -48,6 +50,11 @@ inline std_msgs::ColorRGBA rgba(float r, float g, float b, float a = 1.0f) {
 // A pose from a message: position as check_position() (finite, within kMaxCoordinateM), the
 // orientation finite and a unit quaternion to 1e-3 (what rviz sends). Errors name `field`.
 Status check_pose(const geometry_msgs::Pose& pose, const std::string& field);
+
+// A Session's event as a ~events message and back (header.seq is the event's seq; stamp and
+// frame_id are the publisher's).
+Event to_message(const SessionEvent& e);
+SessionEvent from_message(const Event& msg);
 
 // Node index of each global node -> its body index. Shape N.
 std::vector<int> node_to_body(const Model& model);

@@ -22,7 +22,7 @@
 #include <vector>
 
 #include "mass_spring_sim/core/world.h"
-#include "mass_spring_sim/ros/commands.h"
+#include "mass_spring_sim/core/command.h"
 #include "mass_spring_sim/ros/markers.h"
 
 namespace mass_spring_sim {

@@ -52,7 +52,7 @@ class Tuning {
   // stays: its service never goes away, a call waiting for the load is answered, and clients
   // keep their connection; the servers of bodies gone are removed. `world` must outlive the
   // next set_world().
-  void set_world(World& world);
+  void set_world(const World& world);
   // After something else changed a tuned value (~pause, ~set_integrator): the servers publish
   // the values in force again, so that dynparam shows the truth.
   void refresh();
@@ -77,7 +77,7 @@ class Tuning {
 
   ros::NodeHandle pnh_;
   Hooks hooks_;
-  World* world_ = nullptr;
+  const World* world_ = nullptr;
   boost::recursive_mutex global_mutex_;
   std::unique_ptr<GlobalServer> global_;
   std::vector<std::unique_ptr<BodyEntry>> bodies_;  // index = body index; null: invalid name
