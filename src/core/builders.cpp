@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "body_builder.h"
+#include "mass_spring_sim/core/checks.h"
 #include "mass_spring_sim/core/modes.h"
 #include "mass_spring_sim/core/scene.h"
 
@@ -618,7 +619,8 @@ void check_body_values(const BodySpec& spec, const BodyBuilder& bb, const Body& 
   }
 }
 
-// The scene's obstacles: unique names, finite shapes, unit plane normals, positive radii.
+// The scene's obstacles: unique names, finite shapes, unit plane normals, positive radii, friction
+// in its range (check_friction).
 void add_obstacles(const Scene& scene, Model* model) {
   std::set<std::string> obstacle_names;
   for (std::size_t k = 0; k < scene.obstacles.size(); ++k) {
@@ -641,6 +643,8 @@ void add_obstacles(const Scene& scene, Model* model) {
       m << "must be > 0 m, got " << o.radius_m;
       fail("radius", m.str());
     }
+    if (Status st = check_friction(o.friction_static, o.friction_kinetic); !st)
+      throw SceneError(scene.where(path + ".friction") + path + "." + st.message);
     model->obstacles.push_back(o);
   }
 }

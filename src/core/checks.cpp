@@ -38,6 +38,20 @@ Status check_time_step(double dt_s) {
   return refused("time_step", "> 0 s and finite", dt_s);
 }
 
+Status check_friction(double mu_static, double mu_kinetic) {
+  const std::string range = "in [0, " + std::to_string(static_cast<int>(kMaxFriction)) + "]";
+  if (!std::isfinite(mu_static) || mu_static < 0.0 || mu_static > kMaxFriction)
+    return refused("friction.static", range, mu_static);
+  if (!std::isfinite(mu_kinetic) || mu_kinetic < 0.0 || mu_kinetic > kMaxFriction)
+    return refused("friction.kinetic", range, mu_kinetic);
+  if (mu_kinetic > mu_static) {
+    std::ostringstream rule;
+    rule << "at most friction.static (" << mu_static << ")";
+    return refused("friction.kinetic", rule.str(), mu_kinetic);
+  }
+  return Status::success();
+}
+
 Status check_safety_factor(double factor) {
   if (!std::isfinite(factor) || factor <= 0.0 || factor > 1.0) {
     return refused("safety_factor", "in (0, 1]", factor);

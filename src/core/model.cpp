@@ -78,6 +78,11 @@ std::uint64_t model_fingerprint(const Model& m) {
     h.bytes(o.normal.data(), 3 * sizeof(double));
     h.bytes(o.end.data(), 3 * sizeof(double));
     h.value(o.radius_m);
+    // Only when declared: a frictionless scene keeps the fingerprint it had before friction.
+    if (o.friction_static > 0.0 || o.friction_kinetic > 0.0) {
+      h.value(o.friction_static);
+      h.value(o.friction_kinetic);
+    }
   }
   h.bytes(m.settings.gravity_m_per_s2.data(), 3 * sizeof(double));
   h.value(m.settings.time_step_auto);

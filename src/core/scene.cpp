@@ -336,18 +336,18 @@ class Reader {
     const std::string type = string(node["type"], path + ".type");
     if (type == "plane") {
       o.type = ObstacleType::kPlane;
-      only_keys(node, path, {"name", "type", "point", "normal", "frame_id"});
+      only_keys(node, path, {"name", "type", "point", "normal", "frame_id", "friction"});
       if (node["point"]) o.point = vec3(node["point"], path + ".point");
       if (node["normal"]) o.normal = vec3(node["normal"], path + ".normal");
       mark(path + ".normal", node["normal"] ? node["normal"] : node);
     } else if (type == "sphere" || type == "capsule") {
       o.type = type == "sphere" ? ObstacleType::kSphere : ObstacleType::kCapsule;
       if (o.type == ObstacleType::kSphere) {
-        only_keys(node, path, {"name", "type", "center", "radius", "frame_id"});
+        only_keys(node, path, {"name", "type", "center", "radius", "frame_id", "friction"});
         if (!node["center"]) fail(path + ".center", node, "missing ([x, y, z] m)");
         o.point = vec3(node["center"], path + ".center");
       } else {
-        only_keys(node, path, {"name", "type", "a", "b", "radius", "frame_id"});
+        only_keys(node, path, {"name", "type", "a", "b", "radius", "frame_id", "friction"});
         if (!node["a"] || !node["b"])
           fail(path + ".a", node, "missing: a capsule needs ends a and b");
         o.point = vec3(node["a"], path + ".a");
@@ -362,7 +362,24 @@ class Reader {
     if (node["name"]) o.name = string(node["name"], path + ".name");
     mark(path + ".name", node);
     if (node["frame_id"]) o.frame_id = string(node["frame_id"], path + ".frame_id");
+    if (node["friction"]) friction(node["friction"], path + ".friction", &o);
     return o;
+  }
+
+  // friction: mu (static = kinetic), or {static: mu_s, kinetic: mu_k} (kinetic defaults to
+  // static). The ranges are checked with the obstacle (check_friction).
+  void friction(const YAML::Node& node, const std::string& path, Obstacle* o) {
+    mark(path, node);
+    if (node.IsScalar()) {
+      o->friction_static = o->friction_kinetic = number(node, path);
+      return;
+    }
+    if (!node.IsMap()) fail(path, node, "expected mu, or {static: mu_s, kinetic: mu_k}");
+    only_keys(node, path, {"static", "kinetic"});
+    if (!node["static"]) fail(path + ".static", node, "missing (the static coefficient)");
+    o->friction_static = number(node["static"], path + ".static");
+    o->friction_kinetic =
+        node["kinetic"] ? number(node["kinetic"], path + ".kinetic") : o->friction_static;
   }
 
   void top(const YAML::Node& root) {

@@ -104,6 +104,7 @@ void World::reset() {
   d_.monitor.instability_events = 0;
   d_.recovery_scale = 1.0;
   torn_.clear();
+  contact_loads_.clear();
   d_.obstacle_poses.assign(model_.obstacles.size(), Eigen::Isometry3d::Identity());
   d_.time_step_auto = model_.settings.time_step_auto;
   if (!d_.time_step_auto) d_.time_step_s = model_.settings.time_step_s;
@@ -338,7 +339,10 @@ bool World::step() {
 bool World::finish_step(bool finite) {
   // Only what the scene declares: no pass at all without obstacles or tear strains.
   if (finite && !model_.obstacles.empty()) {
-    apply_obstacle_contact(model_, d_.obstacle_poses, scratch_.fixed, &d_.state);
+    const double per_displacement = contact_force_per_displacement(
+        integrator_->type(), d_.environment_damping_per_s, d_.time_step_s);
+    apply_obstacle_contact(model_, d_.obstacle_poses, scratch_.fixed, per_displacement,
+                           &d_.state, &contact_loads_);
   }
   if (finite && model_.has_tearing) check_tearing();
   std::string reason;
@@ -736,6 +740,12 @@ Status World::set_obstacle_pose(const std::string& name, const Eigen::Isometry3d
     return Status::success();
   }
   return Status::error("unknown obstacle '" + name + "'");
+}
+
+ContactLoad World::contact_load(int body, int obstacle) const {
+  const std::size_t k = static_cast<std::size_t>(body) * model_.obstacles.size() +
+                        static_cast<std::size_t>(obstacle);
+  return k < contact_loads_.size() ? contact_loads_[k] : ContactLoad{};
 }
 
 Status World::group_load(const std::string& body, const std::vector<int>& nodes,

@@ -222,32 +222,66 @@ void SimulationNode::follow_tf() {
 }
 
 void SimulationNode::advertise_reactions() {
+  // Per body: [0] pins, [1] grab, then one per obstacle (its contact load); a topic whose name
+  // ROS refuses (or an obstacle named like the first two) stays unadvertised, with a warning.
   reaction_pubs_.clear();
-  for (const Body& body : world().model().bodies) {
-    std::vector<ros::Publisher> pubs;
-    try {
-      pubs.push_back(
-          pnh_.advertise<geometry_msgs::WrenchStamped>("reaction/" + body.name + "/pins", 10));
-      pubs.push_back(
-          pnh_.advertise<geometry_msgs::WrenchStamped>("reaction/" + body.name + "/grab", 10));
-    } catch (const ros::InvalidNameException& e) {
-      ROS_WARN("no reaction topics for body '%s': %s", body.name.c_str(), e.what());
-      pubs.clear();
+  const Model& model = world().model();
+  for (const Body& body : model.bodies) {
+    std::vector<std::string> names{"pins", "grab"};
+    for (const Obstacle& o : model.obstacles) names.push_back(o.name);
+    std::vector<ros::Publisher> pubs(names.size());
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      const std::string topic = "reaction/" + body.name + "/" + names[k];
+      if (k >= 2 && (names[k] == "pins" || names[k] == "grab")) {
+        ROS_WARN("no contact reaction topic for obstacle '%s' of '%s': the name is taken by the "
+                 "%s reaction", names[k].c_str(), body.name.c_str(), names[k].c_str());
+        continue;
+      }
+      try {
+        pubs[k] = pnh_.advertise<geometry_msgs::WrenchStamped>(topic, 10);
+      } catch (const ros::InvalidNameException& e) {
+        ROS_WARN("no reaction topic '%s': %s", topic.c_str(), e.what());
+      }
     }
     reaction_pubs_.push_back(pubs);
   }
 }
 
+void SimulationNode::publish_wrench(ros::Publisher& pub, const ros::Time& stamp,
+                                    const std::string& frame, const Eigen::Vector3d& force,
+                                    const Eigen::Vector3d& moment) {
+  if (!force.allFinite() || !moment.allFinite()) return;
+  geometry_msgs::WrenchStamped w;
+  w.header.stamp = stamp;
+  w.header.frame_id = frame;
+  w.wrench.force = to_vector3(force);
+  w.wrench.torque = to_vector3(moment);
+  pub.publish(w);
+}
+
 void SimulationNode::publish_reactions(const ros::Time& stamp) {
   // The load of each group on its supports (World::group_load): force [N] and the moment about
-  // the group's centroid [N m], in the node frame. Only computed while someone subscribes.
+  // the group's centroid [N m], in the node frame; the contact load on each obstacle
+  // (World::contact_load, the last step's) about the obstacle frame's origin, in that frame
+  // when the obstacle follows one. Only computed while someone subscribes.
   const Model& model = world().model();
   const State& s = world().state();
   for (std::size_t b = 0; b < reaction_pubs_.size() && b < model.bodies.size(); ++b) {
     const Body& body = model.bodies[b];
     for (std::size_t kind = 0; kind < reaction_pubs_[b].size(); ++kind) {
       ros::Publisher& pub = reaction_pubs_[b][kind];
-      if (pub.getNumSubscribers() == 0) continue;
+      if (!pub || pub.getNumSubscribers() == 0) continue;
+      if (kind >= 2) {
+        const std::size_t k = kind - 2;
+        const ContactLoad load = world().contact_load(static_cast<int>(b), static_cast<int>(k));
+        const Obstacle& o = model.obstacles[k];
+        const Eigen::Matrix3d to_frame =
+            o.frame_id.empty() ? Eigen::Matrix3d::Identity()
+                               : Eigen::Matrix3d(world().obstacle_poses()[k].linear().transpose());
+        publish_wrench(pub, stamp, o.frame_id.empty() ? frame_id_ : o.frame_id,
+                       to_frame * load.force, to_frame * load.moment);
+        continue;
+      }
       std::vector<int> group;
       for (int n = 0; n < body.node_count; ++n) {
         const auto g = static_cast<std::size_t>(body.first_node + n);
@@ -258,13 +292,7 @@ void SimulationNode::publish_reactions(const ros::Time& stamp) {
       if (group.empty()) continue;
       Eigen::Vector3d force, moment, centroid;
       if (!world().group_load(body.name, group, &force, &moment, &centroid)) continue;
-      if (!force.allFinite() || !moment.allFinite()) continue;
-      geometry_msgs::WrenchStamped w;
-      w.header.stamp = stamp;
-      w.header.frame_id = frame_id_;
-      w.wrench.force = to_vector3(force);
-      w.wrench.torque = to_vector3(moment);
-      pub.publish(w);
+      publish_wrench(pub, stamp, frame_id_, force, moment);
     }
   }
 }

@@ -90,6 +90,31 @@ bool run_steps(const mss::RunOptions& opt, mss::World& world, std::ofstream& tra
   return true;
 }
 
+// [x, y, z]
+std::string json_vector(const Eigen::Vector3d& v) {
+  return "[" + json_number(v.x()) + ", " + json_number(v.y()) + ", " + json_number(v.z()) + "]";
+}
+
+// With obstacles: the contact load of each body on each obstacle in the last step
+// (World::contact_load: force [N] on the obstacle, moment [N m] about its pose's origin).
+std::string json_contact(const mss::World& world) {
+  const mss::Model& model = world.model();
+  if (model.obstacles.empty()) return "";
+  std::string out = ", \"contact\": [";
+  for (std::size_t k = 0; k < model.obstacles.size(); ++k) {
+    for (std::size_t b = 0; b < model.bodies.size(); ++b) {
+      const mss::ContactLoad load =
+          world.contact_load(static_cast<int>(b), static_cast<int>(k));
+      out += (k + b > 0 ? ", " : "") + std::string("{\"obstacle\": \"") +
+             model.obstacles[k].name + "\", \"body\": \"" + model.bodies[b].name +
+             "\", \"nodes\": " + std::to_string(load.nodes) +
+             ", \"force\": " + json_vector(load.force) +
+             ", \"moment\": " + json_vector(load.moment) + "}";
+    }
+  }
+  return out + "]";
+}
+
 // The run's figures as one JSON object on stdout.
 void print_result(const mss::World& world, double wall) {
   const mss::Diagnostics d = world.diagnostics();
@@ -102,7 +127,8 @@ void print_result(const mss::World& world, double wall) {
             << ", \"kinetic_energy\": " << json_number(d.kinetic_energy_j)
             << ", \"potential_energy\": " << json_number(d.potential_energy_j())
             << ", \"max_strain\": " << json_number(d.max_strain)
-            << ", \"instability_events\": " << d.instability_events << "}" << std::endl;
+            << ", \"instability_events\": " << d.instability_events << json_contact(world) << "}"
+            << std::endl;
 }
 
 }  // namespace

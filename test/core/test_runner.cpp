@@ -61,6 +61,30 @@ TEST(Runner, DefaultSceneReportsJson) {
   EXPECT_GE(json_value(r.out, "simulated_seconds"), 0.1 - 1e-12);
 }
 
+TEST(Runner, ContactLoadPerObstacleInTheJson) {
+  // A 1 kg rope lying on a floor with friction, held by nothing: the floor carries its weight;
+  // the scene without obstacles has no "contact" key.
+  const std::string scene = write_file("floor.yaml",
+      "environment_damping: 2\n"
+      "obstacles: [{name: floor, type: plane, point: [0, 0, 0], friction: 0.5}]\n"
+      "bodies: [{name: r, type: rope, nodes: 5, start: [0, 0, 0], end: [0.4, 0, 0], mass: 1,\n"
+      "          stiffness: 100}]\n");
+  const Result r = run(scene + " --duration 0.5 --quiet");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto at = r.out.find("\"contact\": [{\"obstacle\": \"floor\", \"body\": \"r\", "
+                             "\"nodes\": 5, \"force\": [");
+  ASSERT_NE(at, std::string::npos) << r.out;
+  std::istringstream force(r.out.substr(r.out.find('[', r.out.find("\"force\"", at)) + 1));
+  double fx = 0, fy = 0, fz = 0;
+  char comma = 0;
+  force >> fx >> comma >> fy >> comma >> fz;
+  EXPECT_NEAR(fx, 0.0, 1e-9);
+  EXPECT_NEAR(fy, 0.0, 1e-9);
+  EXPECT_NEAR(fz, -9.81, 1e-9);
+  const Result plain = run(test::source_path("config/cloth.yaml") + " --duration 0.01 --quiet");
+  EXPECT_EQ(plain.out.find("contact"), std::string::npos) << plain.out;
+}
+
 TEST(Runner, TrajectoryAndFinalCsv) {
   const std::string scene = write_file("rope.yaml",
       "bodies: [{name: r, type: rope, nodes: 3, node_mass: 0.1, stiffness: 100, pinned: [0]}]\n");

@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """~reaction/<body>/pins: a small damped cloth at rest loads its pins with its weight (0.1 %);
-~reaction/<body>/grab appears once a node is grabbed."""
+~reaction/<body>/grab appears once a node is grabbed; ~reaction/<body>/<obstacle>: the same
+cloth lying on a table (another scene, ~load_scene) loads the table with its weight."""
 import math
 import os
 import sys
@@ -12,7 +13,7 @@ from geometry_msgs.msg import Point, WrenchStamped
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import mss_test_util as util  # noqa: E402
-from mass_spring_sim.srv import Grab, Release  # noqa: E402
+from mass_spring_sim.srv import Grab, LoadScene, Release  # noqa: E402
 
 N = util.NODE
 WEIGHT_N = 0.1 * 9.81  # test/ros/scenes/hanging_cloth.yaml: mass 0.1 kg, g = 9.81 m/s^2
@@ -47,6 +48,21 @@ class ReactionTest(unittest.TestCase):
         self.assertIsNotNone(w, 'no reaction on the grabbed node')
         self.assertTrue(math.isfinite(w.wrench.force.z))
         self.assertTrue(rospy.ServiceProxy(N + '/release', Release)('cloth', 15).success)
+
+    def test_c_contact_load_on_the_table(self):
+        table = util.Latest(N + '/reaction/cloth/table', WrenchStamped)
+        util.wait_for_service(N + '/load_scene')
+        r = rospy.ServiceProxy(N + '/load_scene', LoadScene)(
+            'package://mass_spring_sim/test/ros/scenes/cloth_on_table.yaml')
+        self.assertTrue(r.success, r.message)
+        at_rest = self.state.wait_next(60.0, lambda m: m.kinetic_energy < 1e-12)
+        self.assertIsNotNone(at_rest, 'the cloth did not settle on the table')
+        w = table.wait_next(10.0)
+        self.assertIsNotNone(w, 'no contact reaction on the table')
+        self.assertEqual(w.header.frame_id, 'world')
+        f = w.wrench.force
+        self.assertAlmostEqual(-f.z, WEIGHT_N, delta=1e-3 * WEIGHT_N)
+        self.assertLess(math.hypot(f.x, f.y), 1e-3 * WEIGHT_N)
 
 
 if __name__ == '__main__':

@@ -36,6 +36,9 @@ Status check_position(const Eigen::Vector3d& p, const std::string& field);
 
 // time_step [s]: > 0 and finite.
 Status check_time_step(double dt_s);
+// Coulomb friction coefficients: finite, in [0, kMaxFriction], kinetic <= static.
+constexpr double kMaxFriction = 10.0;
+Status check_friction(double mu_static, double mu_kinetic);
 // safety_factor: in [kMinSafetyFactor, 1].
 Status check_safety_factor(double factor);
 // environment_damping [1/s]: >= 0 and finite.

@@ -57,6 +57,9 @@ struct Obstacle {
   Eigen::Vector3d end{0.0, 0.0, 0.0};     // capsule: end b
   double radius_m = 0.0;                  // sphere, capsule
   std::string frame_id;                   // tf frame to follow (ROS layer); empty: fixed
+  // Coulomb friction (scene key friction: mu, or {static, kinetic}); 0: frictionless.
+  double friction_static = 0.0;
+  double friction_kinetic = 0.0;  // <= friction_static
 };
 
 struct Body {

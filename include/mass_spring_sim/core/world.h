@@ -28,6 +28,13 @@
 
 namespace mass_spring_sim {
 
+// The load of a body's contact on an obstacle (World::contact_load).
+struct ContactLoad {
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();   // [N], on the obstacle
+  Eigen::Vector3d moment = Eigen::Vector3d::Zero();  // [N m], about the obstacle pose's origin
+  int nodes = 0;                                     // nodes in contact
+};
+
 class BlowUpMonitor;  // src/core/stages/blowup.h
 
 class World {
@@ -168,6 +175,10 @@ class World {
   // A cloth hanging at rest loads its pins with exactly its weight.
   Status group_load(const std::string& body, const std::vector<int>& nodes, Eigen::Vector3d* force,
                     Eigen::Vector3d* moment, Eigen::Vector3d* centroid) const;
+  // What body `body` put on obstacle `obstacle` by contact in the last step (stages/contact.h):
+  // the force [N] and its moment [N m] about the origin of the obstacle's pose, both in the
+  // world frame, and the nodes in contact. Zero before the first step and without contact.
+  ContactLoad contact_load(int body, int obstacle) const;
   // FNV-1a hash of the state's bits (positions now and one step back, velocities, targets,
   // flags, time, step, obstacle poses): equal hashes mean bit-identical sessions (record and
   // replay).
@@ -232,6 +243,7 @@ class World {
   std::vector<int> live_triangles_;
   StepScratch scratch_;
   std::vector<int> torn_;            // springs torn since take_torn_springs()
+  std::vector<ContactLoad> contact_loads_;  // the last step's, [body * obstacles + obstacle]
   InstabilityReport instability_;
   std::unique_ptr<BlowUpMonitor> monitor_;  // its chunk slots; its memory is d_.monitor
 };

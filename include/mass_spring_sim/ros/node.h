@@ -84,9 +84,13 @@ class SimulationNode {
   // Obstacles with a frame_id and attached nodes follow their tf frames (looked up now).
   void follow_tf();
   bool lookup(const std::string& frame, Eigen::Isometry3d* pose, std::string* error) const;
-  // Advertises ~reaction/<body>/pins and ~reaction/<body>/grab for the current scene.
+  // Advertises ~reaction/<body>/pins, ~reaction/<body>/grab and ~reaction/<body>/<obstacle>
+  // (contact) for the current scene.
   void advertise_reactions();
   void publish_reactions(const ros::Time& stamp);
+  // A finite wrench on `pub`; a non-finite one is not published.
+  static void publish_wrench(ros::Publisher& pub, const ros::Time& stamp, const std::string& frame,
+                             const Eigen::Vector3d& force, const Eigen::Vector3d& moment);
   // Pause and integrator switch, shared by ~pause, ~set_integrator and ~tuning: each shows the
   // new value on ~tuning.
   void set_paused(bool paused);
@@ -171,7 +175,7 @@ class SimulationNode {
 
   tf2_ros::Buffer tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
-  // Reaction publishers, per body: [0] pins, [1] grab.
+  // Reaction publishers, per body: [0] pins, [1] grab, [2 + k] contact with obstacle k.
   std::vector<std::vector<ros::Publisher>> reaction_pubs_;
 
   // Simulated clock [s] of this node: clock_start + every simulated second so far. Monotone

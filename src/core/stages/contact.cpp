@@ -5,48 +5,106 @@
 
 namespace mass_spring_sim {
 
+namespace {
+
+// An obstacle's shape at its pose, in world coordinates.
+struct Placed {
+  ObstacleType type;
+  Eigen::Vector3d p0, p1, normal;
+  double radius_m;
+};
+
+Placed place(const Obstacle& o, const Eigen::Isometry3d& pose) {
+  return {o.type, pose * o.point, pose * o.end, pose.linear() * o.normal, o.radius_m};
+}
+
+// Depth (> 0 inside) and outward unit normal of `x`.
+double penetration(const Placed& o, const Eigen::Vector3d& x, Eigen::Vector3d* normal) {
+  if (o.type == ObstacleType::kPlane) {
+    *normal = o.normal;
+    return -(x - o.p0).dot(o.normal);
+  }
+  Eigen::Vector3d c = o.p0;
+  if (o.type == ObstacleType::kCapsule) {
+    const Eigen::Vector3d ab = o.p1 - o.p0;
+    const double len2 = ab.squaredNorm();
+    const double t = len2 > 0.0 ? std::clamp((x - o.p0).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    c = o.p0 + t * ab;
+  }
+  const Eigen::Vector3d r = x - c;
+  const double d = r.norm();
+  *normal = d > 1e-12 ? Eigen::Vector3d(r / d) : Eigen::Vector3d::UnitZ();
+  return o.radius_m - d;
+}
+
+// Puts node n back on the surface and takes out its motion into the obstacle, then (Coulomb)
+// up to mu times that of its tangential motion. Returns the change of its step displacement
+// x - x_prev [m] (the impulse times dt / m).
+Eigen::Vector3d respond(const Obstacle& o, double depth, const Eigen::Vector3d& normal, int n,
+                        State* state) {
+  // The correction moves u_t and u_{t-dt} together, so that it adds no velocity (a projection
+  // that did would inject energy through the lagged damping); then the displacement into the
+  // obstacle over the step is removed.
+  state->x.col(n) += depth * normal;
+  state->x_prev.col(n) += depth * normal;
+  const double un = (state->x.col(n) - state->x_prev.col(n)).dot(normal);
+  const double vn = state->v.col(n).dot(normal);
+  if (vn < 0.0) state->v.col(n) -= vn * normal;
+  if (un >= 0.0) return Eigen::Vector3d::Zero();  // leaving: no impulse
+  state->x_prev.col(n) += un * normal;
+  Eigen::Vector3d change = -un * normal;
+  if (o.friction_static <= 0.0) return change;
+  // Friction: the impulse along the surface is at most mu times the normal one (|un|, in the
+  // same units). Below mu_static times it the node sticks (its tangential motion over the step
+  // taken back); above, mu_kinetic times it is taken off. Taken from x, so that the position
+  // and the velocity both lose it: it never adds motion.
+  const Eigen::Vector3d tangential = state->x.col(n) - state->x_prev.col(n);
+  const double slip = tangential.norm();
+  if (slip <= 0.0) return change;
+  const double taken = slip <= o.friction_static * -un ? slip : o.friction_kinetic * -un;
+  const double fraction = std::min(1.0, taken / slip);
+  state->x.col(n) -= fraction * tangential;
+  const Eigen::Vector3d vt = state->v.col(n) - state->v.col(n).dot(normal) * normal;
+  state->v.col(n) -= fraction * vt;
+  return change - fraction * tangential;
+}
+
+}  // namespace
+
+double contact_force_per_displacement(IntegratorType integrator, double c_per_s, double dt_s) {
+  const double scheme =
+      integrator == IntegratorType::kCentralDifference ? 1.0 + 0.5 * c_per_s * dt_s : 1.0;
+  return scheme / (dt_s * dt_s);
+}
+
 void apply_obstacle_contact(const Model& model, const std::vector<Eigen::Isometry3d>& poses,
-                            const std::vector<std::uint8_t>& fixed, State* state) {
-  // Each free node found inside an obstacle is put back on its surface along the outward normal,
-  // and its velocity into the obstacle is removed (inelastic, frictionless contact). Positions
-  // are corrected every step, so the scheme's next step sees the node outside.
-  for (std::size_t k = 0; k < model.obstacles.size(); ++k) {
+                            const std::vector<std::uint8_t>& fixed, double per_displacement,
+                            State* state, std::vector<ContactLoad>* loads) {
+  // Each free node found inside an obstacle is put back on its surface along the outward normal
+  // (respond). Positions are corrected every step, so the scheme's next step sees the node
+  // outside. The obstacle receives minus the forces that made the changes of the nodes' step
+  // displacements: m * per_displacement * change each.
+  const std::size_t obstacles = model.obstacles.size();
+  loads->assign(model.bodies.size() * obstacles, ContactLoad{});
+  for (std::size_t k = 0; k < obstacles; ++k) {
     const Obstacle& o = model.obstacles[k];
     const Eigen::Isometry3d& pose = poses[k];
-    const Eigen::Vector3d p0 = pose * o.point;
-    const Eigen::Vector3d p1 = pose * o.end;
-    const Eigen::Vector3d plane_n = pose.linear() * o.normal;
-    for (int n = 0; n < model.node_count(); ++n) {
-      if (fixed[n]) continue;
-      const Eigen::Vector3d x = state->x.col(n);
-      Eigen::Vector3d normal;
-      double depth = 0.0;  // > 0 inside
-      if (o.type == ObstacleType::kPlane) {
-        depth = -(x - p0).dot(plane_n);
-        normal = plane_n;
-      } else {
-        Eigen::Vector3d c = p0;
-        if (o.type == ObstacleType::kCapsule) {
-          const Eigen::Vector3d ab = p1 - p0;
-          const double len2 = ab.squaredNorm();
-          const double t = len2 > 0.0 ? std::clamp((x - p0).dot(ab) / len2, 0.0, 1.0) : 0.0;
-          c = p0 + t * ab;
-        }
-        const Eigen::Vector3d r = x - c;
-        const double d = r.norm();
-        depth = o.radius_m - d;
-        normal = d > 1e-12 ? Eigen::Vector3d(r / d) : Eigen::Vector3d::UnitZ();
+    const Placed placed = place(o, pose);
+    for (std::size_t b = 0; b < model.bodies.size(); ++b) {
+      ContactLoad& load = (*loads)[b * obstacles + k];
+      const Body& body = model.bodies[b];
+      for (int n = body.first_node; n < body.first_node + body.node_count; ++n) {
+        if (fixed[n]) continue;
+        Eigen::Vector3d normal;
+        const double depth = penetration(placed, state->x.col(n), &normal);
+        if (depth <= 0.0) continue;
+        const Eigen::Vector3d change = respond(o, depth, normal, n, state);
+        const Eigen::Vector3d force =
+            -model.mass[n] * per_displacement * change;  // on the obstacle
+        load.force += force;
+        load.moment += (state->x.col(n) - pose.translation()).cross(force);
+        ++load.nodes;
       }
-      if (depth <= 0.0) continue;
-      // The correction moves u_t and u_{t-dt} together, so that it adds no velocity (a
-      // projection that did would inject energy through the lagged damping); then the
-      // velocity into the obstacle is removed.
-      state->x.col(n) += depth * normal;
-      state->x_prev.col(n) += depth * normal;
-      const double un = (state->x.col(n) - state->x_prev.col(n)).dot(normal);
-      if (un < 0.0) state->x_prev.col(n) += un * normal;
-      const double vn = state->v.col(n).dot(normal);
-      if (vn < 0.0) state->v.col(n) -= vn * normal;
     }
   }
 }

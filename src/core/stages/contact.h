@@ -1,21 +1,33 @@
 // Contact with the scene's obstacles (planes, spheres, capsules at their current poses): a stage
 // over (Model, State) that World::step runs after every step when the scene has obstacles.
 // Each free node found inside an obstacle is put back on its surface along the outward normal,
-// and its velocity into the obstacle is removed (inelastic, frictionless, per node).
+// its motion into the obstacle is removed (inelastic, per node), and with the obstacle's
+// friction (scene key friction) its motion along the surface is reduced by at most mu times that
+// normal impulse (Coulomb: it sticks below mu_static times it, slides with mu_kinetic above).
 #pragma once
 
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <vector>
 
+#include "mass_spring_sim/core/integrator.h"
 #include "mass_spring_sim/core/model.h"
 #include "mass_spring_sim/core/state.h"
+#include "mass_spring_sim/core/world.h"
 
 namespace mass_spring_sim {
 
+// The force per kg that changes a node's step displacement x - x_prev by 1 m [1/s^2]: 1 / dt^2,
+// and under central difference with environment damping c (1 + c dt / 2) / dt^2 (the scheme's
+// denominator, central_difference.cpp).
+double contact_force_per_displacement(IntegratorType integrator, double c_per_s, double dt_s);
+
 // `poses`: one per obstacle, applied to its scene shape; `fixed`: shape N, 1 for a prescribed
-// node (left where it is held).
+// node (left where it is held); `per_displacement`: contact_force_per_displacement() of the
+// step just taken. `loads` (bodies x obstacles, [body * obstacles + obstacle]) receives what each
+// body put on each obstacle in this step.
 void apply_obstacle_contact(const Model& model, const std::vector<Eigen::Isometry3d>& poses,
-                            const std::vector<std::uint8_t>& fixed, State* state);
+                            const std::vector<std::uint8_t>& fixed, double per_displacement,
+                            State* state, std::vector<ContactLoad>* loads);
 
 }  // namespace mass_spring_sim

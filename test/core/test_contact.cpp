@@ -1,0 +1,148 @@
+// Obstacle contact with Coulomb friction (stages/contact.h) against the closed forms of a sled
+// on an incline: it stays put below mu_static, slides with a = g (sin(theta) - mu_k cos(theta))
+// above it, keeps sliding on mu_kinetic once moving; the load on the obstacle is its weight when
+// it sticks and the normal force plus mu_k times it downhill when it slides; a frictionless
+// scene is unchanged; bad friction is refused naming the key.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "mass_spring_sim/core/world.h"
+#include "test_util.h"
+
+namespace mass_spring_sim {
+namespace {
+
+using test::model_from_yaml;
+
+constexpr double kG = 9.81;
+constexpr double kNodeMass = 0.5;
+
+// A sled: two nodes 0.1 m apart along y (level across the slope), joined by a spring, lying on
+// a plane through the origin that rises with x at angle atan(slope); `v0` [m/s] downhill at
+// the start. No damping of any kind.
+std::string sled(double slope, const std::string& friction, double v0 = 0.0) {
+  const double theta = std::atan(slope);
+  const double s = std::sin(theta), c = std::cos(theta);
+  char buf[1024];
+  std::snprintf(buf, sizeof buf, R"(
+gravity: [0, 0, -%.17g]
+environment_damping: 0
+obstacles:
+  - {name: slope, type: plane, point: [0, 0, 0], normal: [%.17g, 0, %.17g]%s}
+bodies:
+  - name: sled
+    type: custom
+    nodes: [[0, 0, 0, %g], [0, 0.1, 0, %g]]
+    springs: [[0, 1, 100, 0]]
+    velocities: [[%.17g, 0, %.17g], [%.17g, 0, %.17g]])",
+                kG, -s, c, friction.empty() ? "" : (", friction: " + friction).c_str(), kNodeMass,
+                kNodeMass, -v0 * c, -v0 * s, -v0 * c, -v0 * s);
+  return buf;
+}
+
+Eigen::Vector3d downhill(double slope) {
+  const double theta = std::atan(slope);
+  return -Eigen::Vector3d(std::cos(theta), 0.0, std::sin(theta));
+}
+
+// Distance node 0 has travelled downhill.
+double travelled(const World& w, double slope) { return w.state().x.col(0).dot(downhill(slope)); }
+
+TEST(Friction, ASledBelowTheStaticCoefficientStaysPut) {
+  World w(model_from_yaml(sled(0.3, "0.5")));
+  const int steps = static_cast<int>(std::ceil(1.0 / w.time_step_s()));
+  ASSERT_EQ(w.step_n(steps), steps);
+  EXPECT_LT(w.state().x.col(0).norm(), 1e-12);
+  EXPECT_LT(w.state().v.col(0).norm(), 1e-12);
+  // The obstacle carries the sled's whole weight: the normal force and the friction together.
+  const ContactLoad load = w.contact_load(0, 0);
+  EXPECT_EQ(load.nodes, 2);
+  const Eigen::Vector3d weight(0.0, 0.0, -2 * kNodeMass * kG);
+  EXPECT_LT((load.force - weight).norm(), 1e-9 * weight.norm()) << load.force.transpose();
+  // About the plane's origin: node 1 at (0, 0.1, 0) carries half of it.
+  const Eigen::Vector3d moment = Eigen::Vector3d(0.0, 0.1, 0.0).cross(0.5 * weight);
+  EXPECT_LT((load.moment - moment).norm(), 1e-9) << load.moment.transpose();
+}
+
+TEST(Friction, ASledAboveItSlidesWithTheKineticDeceleration) {
+  const double slope = 0.5, mu = 0.2;
+  const double theta = std::atan(slope);
+  World w(model_from_yaml(sled(slope, "0.2")));
+  const double dt = w.time_step_s();
+  const int n = static_cast<int>(std::ceil(0.5 / dt));
+  ASSERT_EQ(w.step_n(n), n);
+  // s = a t^2 / 2, to the scheme's start (the first step moves by dt^2 a, not dt^2 a / 2: 1/n).
+  const double a = kG * (std::sin(theta) - mu * std::cos(theta));
+  const double t = n * dt;
+  const double expected = 0.5 * a * t * t;
+  EXPECT_NEAR(travelled(w, slope), expected, 2.0 / n * expected);
+  EXPECT_EQ(w.state().x.col(1).dot(downhill(slope)), travelled(w, slope));
+  // The obstacle: minus the normal force, and mu_k times it dragged downhill.
+  const double normal = 2 * kNodeMass * kG * std::cos(theta);
+  const Eigen::Vector3d plane_n(-std::sin(theta), 0.0, std::cos(theta));
+  const Eigen::Vector3d force = -normal * plane_n + mu * normal * downhill(slope);
+  const ContactLoad load = w.contact_load(0, 0);
+  EXPECT_LT((load.force - force).norm(), 1e-9 * force.norm()) << load.force.transpose();
+  // Frictionless, it goes 1 / (1 - mu / slope) = 1.67 times as far: to rounding, since the
+  // scheme takes a constant acceleration the same way with friction and without.
+  World free(model_from_yaml(sled(slope, "")));
+  ASSERT_EQ(free.step_n(n), n);
+  EXPECT_NEAR(travelled(w, slope) / travelled(free, slope), 1.0 - mu / slope, 1e-9);
+}
+
+TEST(Friction, StaticHoldsARestingSledKineticActsOnAMovingOne) {
+  // tan(theta) = 0.5 lies between mu_kinetic = 0.2 and mu_static = 0.6.
+  const double slope = 0.5, theta = std::atan(slope);
+  const std::string friction = "{static: 0.6, kinetic: 0.2}";
+  World resting(model_from_yaml(sled(slope, friction)));
+  const int n = static_cast<int>(std::ceil(0.5 / resting.time_step_s()));
+  ASSERT_EQ(resting.step_n(n), n);
+  EXPECT_LT(resting.state().x.col(0).norm(), 1e-12);
+  // Pushed downhill at 0.5 m/s it slides on kinetic friction: s = v0 t + a t^2 / 2.
+  World moving(model_from_yaml(sled(slope, friction, 0.5)));
+  const double dt = moving.time_step_s();
+  ASSERT_EQ(moving.step_n(n), n);
+  const double t = n * dt;
+  const double a = kG * (std::sin(theta) - 0.2 * std::cos(theta));
+  EXPECT_NEAR(travelled(moving, slope), 0.5 * t + 0.5 * a * t * t, 2.0 / n * (0.5 * t));
+}
+
+TEST(Friction, AFrictionlessSceneHasNoFrictionAndItsFingerprint) {
+  const Model plain = model_from_yaml(sled(0.5, ""));
+  const Model zero = model_from_yaml(sled(0.5, "0"));
+  const Model some = model_from_yaml(sled(0.5, "0.2"));
+  EXPECT_EQ(plain.obstacles[0].friction_static, 0.0);
+  EXPECT_EQ(some.obstacles[0].friction_static, 0.2);
+  EXPECT_EQ(some.obstacles[0].friction_kinetic, 0.2);
+  EXPECT_EQ(model_fingerprint(plain), model_fingerprint(zero));
+  EXPECT_NE(model_fingerprint(plain), model_fingerprint(some));
+}
+
+TEST(Friction, BadFrictionIsRefusedNamingTheKey) {
+  const auto error = [](const std::string& friction) {
+    return test::scene_error(sled(0.5, friction));
+  };
+  EXPECT_NE(error("-0.1").find("obstacles[0].friction.static: must be in [0, 10], got -0.1"),
+            std::string::npos)
+      << error("-0.1");
+  EXPECT_NE(error("{static: 0.2, kinetic: 0.5}")
+                .find("obstacles[0].friction.kinetic: must be at most friction.static (0.2), "
+                      "got 0.5"),
+            std::string::npos)
+      << error("{static: 0.2, kinetic: 0.5}");
+  EXPECT_NE(error("11").find("obstacles[0].friction.static: must be in [0, 10], got 11"),
+            std::string::npos);
+  EXPECT_NE(error(".nan").find("friction.static"), std::string::npos) << error(".nan");
+  EXPECT_NE(error("{kinetic: 0.1}").find("obstacles[0].friction.static: missing"),
+            std::string::npos)
+      << error("{kinetic: 0.1}");
+  EXPECT_NE(error("{static: 0.1, wet: 1}").find("wet"), std::string::npos)
+      << error("{static: 0.1, wet: 1}");
+  EXPECT_NE(error("[0.1]").find("obstacles[0].friction"), std::string::npos) << error("[0.1]");
+}
+
+}  // namespace
+}  // namespace mass_spring_sim
