@@ -82,6 +82,7 @@ add_library(mass_spring_core
   src/core/settings.cpp
   src/core/stability.cpp
   src/core/stages/blowup.cpp
+  src/core/stages/body_contact.cpp
   src/core/stages/contact.cpp
   src/core/stages/reactions.cpp
   src/core/stages/tearing.cpp

@@ -649,6 +649,30 @@ void add_obstacles(const Scene& scene, Model* model) {
   }
 }
 
+// contact: a thickness the springs can represent (a node at rest must not touch its neighbours'
+// triangles: at most half the smallest rest length), friction in its range.
+void check_body_contact(const Scene& scene, const Model& model) {
+  const BodyContact& c = model.settings.contact;
+  if (!c.active()) return;
+  auto fail = [&](const std::string& key, const std::string& what) {
+    throw SceneError(scene.where(key) + key + ": " + what);
+  };
+  std::ostringstream got;
+  got << c.thickness_m;
+  if (!std::isfinite(c.thickness_m) || c.thickness_m <= 0.0)
+    fail("contact.thickness", "must be > 0 m and finite, got " + got.str());
+  double shortest = std::numeric_limits<double>::infinity();
+  for (double l : model.springs.rest_length) shortest = std::min(shortest, l);
+  if (c.thickness_m > 0.5 * shortest) {
+    std::ostringstream m;
+    m << "must be at most half the smallest rest length (" << 0.5 * shortest << " m), got "
+      << c.thickness_m << " m";
+    fail("contact.thickness", m.str());
+  }
+  if (Status st = check_friction(c.friction_static, c.friction_kinetic); !st)
+    throw SceneError(scene.where("contact.friction") + "contact." + st.message);
+}
+
 }  // namespace
 
 Model build_model(const Scene& scene, const SceneLimits& limits) {
@@ -702,6 +726,7 @@ Model build_model(const Scene& scene, const SceneLimits& limits) {
     model.bodies.push_back(body);
   }
   add_obstacles(scene, &model);
+  check_body_contact(scene, model);
   for (double t : model.springs.tear_length)
     model.has_tearing = model.has_tearing || std::isfinite(t);
   const int n = model.node_count();

@@ -89,8 +89,9 @@ class Reader {
   std::vector<double> numbers(const YAML::Node& node, const std::string& path, std::size_t n) {
     mark(path, node);
     if (!node.IsSequence() || (n > 0 && node.size() != n)) {
-      fail(path, node, "expected a list of " + std::to_string(n) + " numbers, got " + text(node) +
-                           (node.IsSequence() ? " of " + std::to_string(node.size()) : ""));
+      fail(path, node,
+           "expected a list of " + std::to_string(n) + " numbers, got " + text(node) +
+               (node.IsSequence() ? " of " + std::to_string(node.size()) : ""));
     }
     std::vector<double> out;
     for (std::size_t k = 0; k < node.size(); ++k) {
@@ -146,31 +147,33 @@ class Reader {
     const std::string type = string(node["type"], path + ".type");
     if (type == "cloth") {
       spec.type = BodyType::kCloth;
-      only_keys(node, path, {"name", "type", "rows", "cols", "size", "origin", "mass", "node_mass",
-                             "stiffness", "damping", "tear_strain", "shear", "bend", "pinned",
-                             "velocity", "youngs_modulus", "poisson_ratio", "thickness",
-                             "density", "damping_ratio"});
+      only_keys(node, path,
+                {"name",           "type",          "rows",      "cols",      "size",
+                 "origin",         "mass",          "node_mass", "stiffness", "damping",
+                 "tear_strain",    "shear",         "bend",      "pinned",    "velocity",
+                 "youngs_modulus", "poisson_ratio", "thickness", "density",   "damping_ratio"});
     } else if (type == "cube") {
       spec.type = BodyType::kCube;
-      only_keys(node, path, {"name", "type", "cells", "size", "origin", "mass", "node_mass",
-                             "stiffness", "damping", "edges", "face_diagonals",
-                             "space_diagonals", "tear_strain", "pinned", "velocity",
-                             "youngs_modulus", "poisson_ratio", "density", "damping_ratio"});
+      only_keys(node, path,
+                {"name", "type", "cells", "size", "origin", "mass", "node_mass", "stiffness",
+                 "damping", "edges", "face_diagonals", "space_diagonals", "tear_strain", "pinned",
+                 "velocity", "youngs_modulus", "poisson_ratio", "density", "damping_ratio"});
     } else if (type == "rope") {
       spec.type = BodyType::kRope;
-      only_keys(node, path, {"name", "type", "nodes", "start", "end", "mass", "node_mass",
-                             "stiffness", "damping", "tear_strain", "bend", "pinned", "velocity",
-                             "damping_ratio"});
+      only_keys(node, path,
+                {"name", "type", "nodes", "start", "end", "mass", "node_mass", "stiffness",
+                 "damping", "tear_strain", "bend", "pinned", "velocity", "damping_ratio"});
     } else if (type == "custom") {
       spec.type = BodyType::kCustom;
-      only_keys(node, path, {"name", "type", "nodes", "springs", "triangles", "velocities",
-                             "tear_strain", "pinned", "velocity"});
+      only_keys(node, path,
+                {"name", "type", "nodes", "springs", "triangles", "velocities", "tear_strain",
+                 "pinned", "velocity"});
     } else if (type == "mesh") {
       spec.type = BodyType::kMesh;
-      only_keys(node, path, {"name", "type", "file", "scale", "origin", "mass", "node_mass",
-                             "density", "stiffness", "damping", "tear_strain", "bend", "pinned",
-                             "velocity", "youngs_modulus", "poisson_ratio", "thickness",
-                             "damping_ratio"});
+      only_keys(node, path,
+                {"name", "type", "file", "scale", "origin", "mass", "node_mass", "density",
+                 "stiffness", "damping", "tear_strain", "bend", "pinned", "velocity",
+                 "youngs_modulus", "poisson_ratio", "thickness", "damping_ratio"});
     } else {
       fail(path + ".type", node["type"],
            "unknown body type '" + type + "' (expected cloth, cube, rope, custom or mesh)");
@@ -290,8 +293,10 @@ class Reader {
             const YAML::Node& row = springs[k];
             mark(sp, row);
             if (!row.IsSequence() || (row.size() != 4 && row.size() != 5)) {
-              fail(sp, row, "expected [i, j, stiffness, damping] or [i, j, stiffness, damping, "
-                            "rest_length], got " + text(row));
+              fail(sp, row,
+                   "expected [i, j, stiffness, damping] or [i, j, stiffness, damping, "
+                   "rest_length], got " +
+                       text(row));
             }
             CustomSpring cs;
             cs.i = integer(row[0], sp + "[0]");
@@ -362,33 +367,49 @@ class Reader {
     if (node["name"]) o.name = string(node["name"], path + ".name");
     mark(path + ".name", node);
     if (node["frame_id"]) o.frame_id = string(node["frame_id"], path + ".frame_id");
-    if (node["friction"]) friction(node["friction"], path + ".friction", &o);
+    if (node["friction"])
+      friction(node["friction"], path + ".friction", &o.friction_static, &o.friction_kinetic);
     return o;
+  }
+
+  // contact: {self: bool, bodies: bool, thickness: m, friction: mu | {static, kinetic}}.
+  BodyContact contact(const YAML::Node& node) {
+    mark("contact", node);
+    if (!node.IsMap()) fail("contact", node, "expected {self, bodies, thickness, friction}");
+    only_keys(node, "contact", {"self", "bodies", "thickness", "friction"});
+    BodyContact c;
+    if (node["self"]) c.self = boolean(node["self"], "contact.self");
+    if (node["bodies"]) c.bodies = boolean(node["bodies"], "contact.bodies");
+    if (!node["thickness"]) fail("contact.thickness", node, "missing (m)");
+    c.thickness_m = number(node["thickness"], "contact.thickness");
+    if (node["friction"])
+      friction(node["friction"], "contact.friction", &c.friction_static, &c.friction_kinetic);
+    return c;
   }
 
   // friction: mu (static = kinetic), or {static: mu_s, kinetic: mu_k} (kinetic defaults to
   // static). The ranges are checked with the obstacle (check_friction).
-  void friction(const YAML::Node& node, const std::string& path, Obstacle* o) {
+  void friction(const YAML::Node& node, const std::string& path, double* mu_static,
+                double* mu_kinetic) {
     mark(path, node);
     if (node.IsScalar()) {
-      o->friction_static = o->friction_kinetic = number(node, path);
+      *mu_static = *mu_kinetic = number(node, path);
       return;
     }
     if (!node.IsMap()) fail(path, node, "expected mu, or {static: mu_s, kinetic: mu_k}");
     only_keys(node, path, {"static", "kinetic"});
     if (!node["static"]) fail(path + ".static", node, "missing (the static coefficient)");
-    o->friction_static = number(node["static"], path + ".static");
-    o->friction_kinetic =
-        node["kinetic"] ? number(node["kinetic"], path + ".kinetic") : o->friction_static;
+    *mu_static = number(node["static"], path + ".static");
+    *mu_kinetic = node["kinetic"] ? number(node["kinetic"], path + ".kinetic") : *mu_static;
   }
 
   void top(const YAML::Node& root) {
     if (!root.IsMap()) fail("scene", root, "expected a map with 'bodies', got " + text(root));
-    only_keys(root, "", {"frame_id", "gravity", "environment_damping", "integrator", "time_step",
-                         "safety_factor", "time_step_bound", "max_time_step",
-                         "projective_iterations", "vbd_iterations", "vbd_multigrid", "threads",
-                         "fast_path",
-                         "obstacles", "bodies"});
+    only_keys(
+        root, "",
+        {"frame_id", "gravity", "environment_damping", "integrator", "time_step", "safety_factor",
+         "time_step_bound", "max_time_step", "projective_iterations", "vbd_iterations",
+         "vbd_multigrid", "threads", "contact", "fast_path", "obstacles", "bodies"});
     Settings& s = scene_.settings;
     if (root["frame_id"]) s.frame_id = string(root["frame_id"], "frame_id");
     if (root["gravity"]) s.gravity_m_per_s2 = vec3(root["gravity"], "gravity");
@@ -424,6 +445,7 @@ class Reader {
     if (root["max_time_step"]) s.max_time_step_s = number(root["max_time_step"], "max_time_step");
     if (root["threads"]) s.threads = integer(root["threads"], "threads");
     if (root["fast_path"]) s.fast_path = boolean(root["fast_path"], "fast_path");
+    if (root["contact"]) s.contact = contact(root["contact"]);
     if (root["projective_iterations"]) {
       s.projective_iterations = integer(root["projective_iterations"], "projective_iterations");
     }

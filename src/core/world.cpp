@@ -12,6 +12,7 @@
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/hash.h"
 #include "stages/blowup.h"
+#include "stages/body_contact.h"
 #include "stages/contact.h"
 #include "stages/reactions.h"
 #include "stages/tearing.h"
@@ -344,6 +345,10 @@ bool World::finish_step(bool finite) {
     apply_obstacle_contact(model_, d_.obstacle_poses, scratch_.fixed, per_displacement,
                            &d_.state, &contact_loads_);
   }
+  if (finite && model_.settings.contact.active()) {
+    if (!body_contact_) body_contact_ = std::make_unique<BodyContactScratch>();
+    apply_body_contact(model_, live_triangles_, scratch_.fixed, &d_.state, body_contact_.get());
+  }
   if (finite && model_.has_tearing) check_tearing();
   std::string reason;
   if (!finite) {
@@ -388,10 +393,11 @@ int World::steps_to_check() const {
 }
 
 int World::step_n(int n) {
-  // Nothing runs between two steps but the prescribed nodes unless the scene has contact or
-  // tearing: then the steps up to the next check are one batch of the integrator, and the
-  // check follows its last step as it follows that step in step().
-  const bool batches = model_.obstacles.empty() && !model_.has_tearing;
+  // Nothing runs between two steps but the prescribed nodes unless the scene has contact
+  // (obstacles or between bodies) or tearing: then the steps up to the next check are one batch of
+  // the integrator, and the check follows its last step as it follows that step in step().
+  const bool batches =
+      model_.obstacles.empty() && !model_.has_tearing && !model_.settings.contact.active();
   int k = 0;
   while (k < n) {
     if (!batches) {

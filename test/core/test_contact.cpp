@@ -2,7 +2,10 @@
 // on an incline: it stays put below mu_static, slides with a = g (sin(theta) - mu_k cos(theta))
 // above it, keeps sliding on mu_kinetic once moving; the load on the obstacle is its weight when
 // it sticks and the normal force plus mu_k times it downhill when it slides; a frictionless
-// scene is unchanged; bad friction is refused naming the key.
+// scene is unchanged; bad friction is refused naming the key. Contact between bodies and of a
+// body with itself (stages/body_contact.h): a sheet falling on a pinned sheet rests on it (and
+// falls through without contact), a folded body rests on itself only with self, the response
+// adds no energy, bad contact settings are refused naming the key.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -143,6 +146,127 @@ TEST(Friction, BadFrictionIsRefusedNamingTheKey) {
       << error("{static: 0.1, wet: 1}");
   EXPECT_NE(error("[0.1]").find("obstacles[0].friction"), std::string::npos) << error("[0.1]");
 }
+
+// --- contact between bodies and of a body with itself (stages/body_contact.h) ---------------
+
+namespace body_contact {
+
+// A pinned sheet at z = 0.5 and, 5 cm above its middle, a small free one that falls on it.
+std::string two_cloths(const std::string& contact, double damping = 1.0) {
+  return "environment_damping: " + std::to_string(damping) + "\n" + contact + R"(
+bodies:
+  - {name: floor, type: cloth, rows: 9, cols: 9, size: [0.4, 0.4], origin: [0, 0, 0.5],
+     mass: 0.2, stiffness: 500, pinned: [0, 8, 72, 80]}
+  - {name: sheet, type: cloth, rows: 5, cols: 5, size: [0.2, 0.2], origin: [0.1, 0.1, 0.55],
+     mass: 0.05, stiffness: 200})";
+}
+
+// One body folded over itself: a bottom sheet of 5 x 5 nodes 5 cm apart (0..24, corners pinned)
+// and, 3 cm above its middle, a top sheet of 3 x 3 (25..33), hung from the bottom by springs at
+// its x = 0.05 edge.
+std::string folded(const std::string& contact) {
+  std::string nodes, springs, triangles;
+  const auto add_sheet = [&](int first, int n, double offset, double z) {
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < n; ++j) {
+        nodes += (nodes.empty() ? "[" : ", [") + std::to_string(offset + 0.05 * i) + ", " +
+                 std::to_string(offset + 0.05 * j) + ", " + std::to_string(z) + ", 0.002]";
+        const std::string k = std::to_string(first + i * n + j);
+        const std::string right = std::to_string(first + i * n + j + 1);
+        const std::string up = std::to_string(first + (i + 1) * n + j);
+        const std::string diagonal = std::to_string(first + (i + 1) * n + j + 1);
+        if (j + 1 < n) springs += ", [" + k + ", " + right + ", 50, 0]";
+        if (i + 1 < n) springs += ", [" + k + ", " + up + ", 50, 0]";
+        if (i + 1 < n && j + 1 < n) {
+          triangles += ", [" + k + ", " + up + ", " + diagonal + "], [" + k + ", " + diagonal +
+                       ", " + right + "]";
+        }
+      }
+    }
+  };
+  add_sheet(0, 5, 0.0, 0.5);
+  add_sheet(25, 3, 0.05, 0.53);
+  for (int j = 0; j < 3; ++j)  // the fold: top (0, j) hangs from bottom (1, j + 1)
+    springs += ", [" + std::to_string(25 + j) + ", " + std::to_string(5 + j + 1) + ", 50, 0]";
+  return "environment_damping: 1\n" + contact +
+         "\nbodies:\n  - {name: fold, type: custom, nodes: [" + nodes + "], springs: [" +
+         springs.substr(2) + "], triangles: [" + triangles.substr(2) + "], pinned: [0, 4, 20, 24]}";
+}
+
+double min_z(const World& w, int first, int count) {
+  return w.state().x.row(2).segment(first, count).minCoeff();
+}
+
+World run(const std::string& scene, double seconds) {
+  World w(model_from_yaml(scene));
+  const int n = static_cast<int>(std::ceil(seconds / w.time_step_s()));
+  EXPECT_EQ(w.step_n(n), n);
+  return w;
+}
+
+TEST(BodyContact, ASheetFallingOnAnotherRestsOnItWithoutContactItFallsThrough) {
+  const World on = run(two_cloths("contact: {self: true, bodies: true, thickness: 0.005}"), 3.0);
+  const double floor_lowest = min_z(on, 0, 81);
+  EXPECT_GT(floor_lowest, 0.3);  // the floor sags under the sheet, pinned at its corners
+  // Every node of the sheet lies above the floor's lowest node, kept off its triangles.
+  EXPECT_GT(min_z(on, 81, 25), floor_lowest) << min_z(on, 81, 25);
+  EXPECT_LT(on.diagnostics().kinetic_energy_j, 1e-3);  // it came to rest on the floor
+  const World off = run(two_cloths(""), 1.0);
+  EXPECT_LT(min_z(off, 81, 25), -3.0);  // without contact: free fall through the floor
+}
+
+TEST(BodyContact, AFoldedSheetRestsOnItselfOnlyWithSelf) {
+  const World self = run(folded("contact: {self: true, thickness: 0.005}"), 1.0);
+  EXPECT_GT(min_z(self, 25, 9), min_z(self, 0, 25)) << min_z(self, 25, 9);
+  const World bodies = run(folded("contact: {bodies: true, thickness: 0.005}"), 1.0);
+  EXPECT_LT(min_z(bodies, 25, 9), min_z(bodies, 0, 25));  // one body: it passes through
+}
+
+// The most the total energy rises above its start over 3 s, undamped, and where it ends.
+std::pair<double, double> energy_rise(const std::string& scene) {
+  World w(model_from_yaml(scene));
+  const double e0 = w.diagnostics().total_energy_j();
+  double highest = e0;
+  const int n = static_cast<int>(std::ceil(3.0 / w.time_step_s()));
+  for (int k = 0; k < n; k += 10) {
+    EXPECT_EQ(w.step_n(10), 10);
+    highest = std::max(highest, w.diagnostics().total_energy_j());
+  }
+  return {highest - e0, w.diagnostics().total_energy_j() - e0};
+}
+
+TEST(BodyContact, TheResponseAddsNoEnergy) {
+  // Undamped, the energy rises above its start no more than the scheme's own fluctuation (the
+  // same scene without contact, the sheet falling past the vibrating floor), and the contact,
+  // inelastic, ends far below it.
+  const auto [rise, end] =
+      energy_rise(two_cloths("contact: {self: true, bodies: true, thickness: 0.005}", 0.0));
+  const auto [free_rise, free_end] = energy_rise(two_cloths("", 0.0));
+  EXPECT_LE(rise, free_rise);
+  EXPECT_LT(end, -0.01);  // J: the drop of the sheet onto the floor is 0.025 J
+}
+
+TEST(BodyContact, BadContactIsRefusedNamingTheKey) {
+  const auto error = [](const std::string& contact) {
+    return test::scene_error(two_cloths(contact));
+  };
+  EXPECT_NE(error("contact: {bodies: true, thickness: 0}")
+                .find("contact.thickness: must be > 0 m and finite, got 0"),
+            std::string::npos);
+  EXPECT_NE(error("contact: {bodies: true, thickness: 0.03}")
+                .find("contact.thickness: must be at most half the smallest rest length (0.025 m),"
+                      " got 0.03 m"),
+            std::string::npos)
+      << error("contact: {bodies: true, thickness: 0.03}");
+  EXPECT_NE(error("contact: {bodies: true, thickness: 0.005, friction: -1}")
+                .find("contact.friction.static: must be in [0, 10], got -1"),
+            std::string::npos);
+  EXPECT_NE(error("contact: {bodies: true}").find("contact.thickness: missing"), std::string::npos);
+  EXPECT_NE(error("contact: {bodies: true, thickness: 0.005, sticky: 1}").find("sticky"),
+            std::string::npos);
+}
+
+}  // namespace body_contact
 
 }  // namespace
 }  // namespace mass_spring_sim

@@ -40,6 +40,18 @@ std::string integrator_name(IntegratorType type);
 // "central_difference, symplectic_euler, ..." for messages.
 std::string integrator_names();
 
+// Contact between bodies and of a body with itself (scene key contact), only when declared:
+// every live node is kept at least thickness_m from every live triangle of the bodies it may
+// touch (stages/body_contact.h).
+struct BodyContact {
+  bool self = false;          // a body's nodes against its own triangles
+  bool bodies = false;        // a body's nodes against the other bodies' triangles
+  double thickness_m = 0.0;   // > 0, at most half the smallest rest length (checked at build)
+  double friction_static = 0.0;
+  double friction_kinetic = 0.0;
+  bool active() const { return self || bodies; }
+};
+
 struct Settings {
   std::string frame_id = "world";
   Eigen::Vector3d gravity_m_per_s2{0.0, 0.0, -9.81};
@@ -67,6 +79,7 @@ struct Settings {
   // scene build when every spring is an edge or shear spring of a cloth; spring forces in float,
   // positions in double. false: always the general double-precision path.
   bool fast_path = true;
+  BodyContact contact;
 
   // Checks every value (the ranges of checks.h); the message names the key and the value.
   Status validate() const;

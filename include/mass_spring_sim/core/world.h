@@ -36,6 +36,7 @@ struct ContactLoad {
 };
 
 class BlowUpMonitor;  // src/core/stages/blowup.h
+struct BodyContactScratch;  // src/core/stages/body_contact.h
 
 class World {
  public:
@@ -246,6 +247,7 @@ class World {
   std::vector<ContactLoad> contact_loads_;  // the last step's, [body * obstacles + obstacle]
   InstabilityReport instability_;
   std::unique_ptr<BlowUpMonitor> monitor_;  // its chunk slots; its memory is d_.monitor
+  std::unique_ptr<BodyContactScratch> body_contact_;  // with a scene contact only
 };
 
 }  // namespace mass_spring_sim

@@ -1,0 +1,286 @@
+// Contact between bodies and of a body with itself (body_contact.h).
+#include "body_contact.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+namespace mass_spring_sim {
+
+namespace {
+
+using Eigen::Vector3d;
+
+// At most this many hash cells per box: a triangle stretched across the scene (a blow-up about
+// to be rolled back) must not stall the step; its far cells are then not searched.
+constexpr long kMaxCellsPerBox = 4096;
+
+// Closest point of triangle (a, b, c) to p, its barycentric weights `w`; whether it is inside
+// the triangle (not on an edge or a corner). The regions of the triangle's plane in turn.
+Vector3d closest_on_triangle(const Vector3d& p, const Vector3d& a, const Vector3d& b,
+                             const Vector3d& c, std::array<double, 3>* w, bool* inside) {
+  *inside = false;
+  const Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0.0 && d2 <= 0.0) return *w = {1, 0, 0}, a;
+  const Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0.0 && d4 <= d3) return *w = {0, 1, 0}, b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
+    const double t = d1 / (d1 - d3);
+    return *w = {1 - t, t, 0}, a + t * ab;
+  }
+  const Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0.0 && d5 <= d6) return *w = {0, 0, 1}, c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
+    const double t = d2 / (d2 - d6);
+    return *w = {1 - t, 0, t}, a + t * ac;
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0) {
+    const double t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return *w = {0, 1 - t, t}, b + t * (c - b);
+  }
+  const double inv = 1.0 / (va + vb + vc);
+  const double v = vb * inv, u = vc * inv;
+  *inside = true;
+  return *w = {1 - v - u, v, u}, a + v * ab + u * ac;
+}
+
+// Barycentric weights of `p` (in the plane of a, b, c) and whether it lies in the triangle or on
+// its border (to rounding): a node that crosses exactly through an edge or a corner counts.
+bool barycentric(const Vector3d& p, const Vector3d& a, const Vector3d& b, const Vector3d& c,
+                 std::array<double, 3>* w) {
+  const Vector3d v0 = b - a, v1 = c - a, v2 = p - a;
+  const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1);
+  const double d20 = v2.dot(v0), d21 = v2.dot(v1);
+  const double det = d00 * d11 - d01 * d01;
+  if (!(det > 0.0)) return false;
+  const double v = (d11 * d20 - d01 * d21) / det, u = (d00 * d21 - d01 * d20) / det;
+  *w = {1.0 - v - u, v, u};
+  constexpr double kBorder = -1e-9;
+  return (*w)[0] >= kBorder && (*w)[1] >= kBorder && (*w)[2] >= kBorder;
+}
+
+struct Cells {
+  long lo[3], hi[3];
+  long count() const { return (hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1) * (hi[2] - lo[2] + 1); }
+};
+
+Cells cells_of(const Vector3d& lo, const Vector3d& hi, double cell) {
+  Cells c;
+  for (int a = 0; a < 3; ++a) {
+    c.lo[a] = static_cast<long>(std::floor(lo[a] / cell));
+    c.hi[a] = static_cast<long>(std::floor(hi[a] / cell));
+  }
+  return c;
+}
+
+std::uint32_t slot_of(long i, long j, long k, std::uint32_t mask) {
+  // The primes of Teschner et al. (2003), "Optimized spatial hashing for collision detection".
+  const auto h = static_cast<std::uint64_t>(i * 73856093L) ^
+                 static_cast<std::uint64_t>(j * 19349663L) ^
+                 static_cast<std::uint64_t>(k * 83492791L);
+  return static_cast<std::uint32_t>(h) & mask;
+}
+
+template <typename F>
+void for_cells(const Cells& c, F f) {
+  if (c.count() <= 0 || c.count() > kMaxCellsPerBox) return;
+  for (long i = c.lo[0]; i <= c.hi[0]; ++i)
+    for (long j = c.lo[1]; j <= c.hi[1]; ++j)
+      for (long k = c.lo[2]; k <= c.hi[2]; ++k) f(i, j, k);
+}
+
+// One node against one triangle, as body_contact.h says. Returns whether it corrected them.
+class Pair {
+ public:
+  // `before`: the positions one step back as the step left them, before any correction: the
+  // side a node came from is judged on them (a correction moves x_prev, and would move it).
+  Pair(const Model& m, const std::vector<std::uint8_t>& fixed, const Eigen::Matrix3Xd& before,
+       State* s)
+      : model_(m), fixed_(fixed), before_(before), s_(s) {}
+
+  bool resolve(int p, const std::array<int, 3>& tri, double thickness, double mu_s, double mu_k) {
+    const auto& x = s_->x;
+    const auto& xp = before_;
+    Vector3d n_now = (x.col(tri[1]) - x.col(tri[0])).cross(x.col(tri[2]) - x.col(tri[0]));
+    Vector3d n_prev = (xp.col(tri[1]) - xp.col(tri[0])).cross(xp.col(tri[2]) - xp.col(tri[0]));
+    if (!(n_now.norm() > 0.0) || !(n_prev.norm() > 0.0)) return false;  // degenerate
+    n_now.normalize();
+    n_prev.normalize();
+    const double s_now = (x.col(p) - x.col(tri[0])).dot(n_now);
+    const double s_prev = (xp.col(p) - xp.col(tri[0])).dot(n_prev);
+    std::array<double, 3> w;
+    Vector3d normal;
+    double depth = 0.0;
+    // Crossed the triangle's plane during the step, inside it (where the node's path meets the
+    // plane now): back to the side it came from, however far it went.
+    const Vector3d through = xp.col(p) + (x.col(p) - xp.col(p)) * (s_prev / (s_prev - s_now));
+    if (s_now * s_prev < 0.0 &&
+        barycentric(through, x.col(tri[0]), x.col(tri[1]), x.col(tri[2]), &w)) {
+      for (double& wk : w) wk = std::max(wk, 0.0);
+      const double sum = w[0] + w[1] + w[2];
+      for (double& wk : w) wk /= sum;
+      normal = s_prev > 0.0 ? n_now : Vector3d(-n_now);
+      depth = thickness + std::abs(s_now);
+    } else {
+      bool inside = false;
+      const Vector3d q =
+          closest_on_triangle(x.col(p), x.col(tri[0]), x.col(tri[1]), x.col(tri[2]), &w, &inside);
+      const Vector3d r = x.col(p) - q;
+      const double d = r.norm();
+      if (d >= thickness) return false;
+      normal = d > 1e-12 ? Vector3d(r / d) : (s_prev >= 0.0 ? n_now : Vector3d(-n_now));
+      depth = thickness - d;
+    }
+    double inv[4] = {weight(p), weight(tri[0]), weight(tri[1]), weight(tri[2])};
+    const double b[4] = {1.0, -w[0], -w[1], -w[2]};  // relative motion: node minus its point
+    const int id[4] = {p, tri[0], tri[1], tri[2]};
+    double total = 0.0;
+    for (int k = 0; k < 4; ++k) total += b[k] * b[k] * inv[k];
+    if (!(total > 0.0)) return false;
+    for (int k = 0; k < 4; ++k) inv[k] /= total;
+    // Apart by `depth`, x and x_prev together (no velocity added).
+    for (int k = 0; k < 4; ++k) {
+      const Vector3d shift = depth * b[k] * inv[k] * normal;
+      s_->x.col(id[k]) += shift;
+      s_->x_prev.col(id[k]) += shift;
+    }
+    take_approach(id, b, inv, normal, mu_s, mu_k);
+    return true;
+  }
+
+ private:
+  double weight(int n) const { return fixed_[n] ? 0.0 : model_.inv_mass[n]; }
+
+  // Relative step displacement and velocity of the node against its point; their approach along
+  // `normal` removed, then friction on what moves along the surface.
+  void take_approach(const int* id, const double* b, const double* inv, const Vector3d& normal,
+                     double mu_s, double mu_k) {
+    Vector3d r = Vector3d::Zero(), rv = Vector3d::Zero();
+    for (int k = 0; k < 4; ++k) {
+      r += b[k] * (s_->x.col(id[k]) - s_->x_prev.col(id[k]));
+      rv += b[k] * s_->v.col(id[k]);
+    }
+    const double rvn = rv.dot(normal);
+    if (rvn < 0.0)
+      for (int k = 0; k < 4; ++k) s_->v.col(id[k]) -= rvn * b[k] * inv[k] * normal;
+    const double rn = r.dot(normal);
+    if (rn >= 0.0) return;  // separating: no impulse
+    for (int k = 0; k < 4; ++k) s_->x_prev.col(id[k]) += rn * b[k] * inv[k] * normal;
+    if (mu_s <= 0.0) return;
+    const Vector3d rt = r - rn * normal;
+    const double slip = rt.norm();
+    if (!(slip > 0.0)) return;
+    const double fraction = std::min(1.0, (slip <= mu_s * -rn ? slip : mu_k * -rn) / slip);
+    const Vector3d rvt = rv - rv.dot(normal) * normal;
+    for (int k = 0; k < 4; ++k) {
+      s_->x.col(id[k]) -= fraction * b[k] * inv[k] * rt;
+      s_->v.col(id[k]) -= fraction * b[k] * inv[k] * rvt;
+    }
+  }
+
+  const Model& model_;
+  const std::vector<std::uint8_t>& fixed_;
+  const Eigen::Matrix3Xd& before_;
+  State* s_;
+};
+
+void prepare(const Model& model, const std::vector<int>& live, BodyContactScratch* sc) {
+  if (!sc->node_body.empty()) return;
+  sc->node_body.assign(static_cast<std::size_t>(model.node_count()), 0);
+  for (std::size_t b = 0; b < model.bodies.size(); ++b) {
+    const Body& body = model.bodies[b];
+    for (int n = 0; n < body.node_count; ++n)
+      sc->node_body[static_cast<std::size_t>(body.first_node + n)] = static_cast<int>(b);
+  }
+  // Cells about one triangle edge wide (the mean at rest), at least twice the thickness.
+  double sum = 0.0;
+  for (int t : live) {
+    const auto& tri = model.triangles[static_cast<std::size_t>(t)];
+    for (int e = 0; e < 3; ++e) {
+      sum += (model.initial_positions.col(tri[e]) - model.initial_positions.col(tri[(e + 1) % 3]))
+                 .norm();
+    }
+  }
+  const double mean = live.empty() ? 0.0 : sum / (3.0 * static_cast<double>(live.size()));
+  sc->cell_m = std::max(mean, 2.0 * model.settings.contact.thickness_m);
+  std::size_t slots = 1;
+  while (slots < 4 * std::max<std::size_t>(model.triangles.size(), 1)) slots *= 2;
+  sc->slot_start.assign(slots + 1, 0);
+  sc->seen.assign(model.triangles.size(), -1);
+}
+
+// The triangles' boxes (now and one step back, grown by the thickness) into the hash.
+void build_hash(const Model& model, const std::vector<int>& live, const State& s,
+                BodyContactScratch* sc) {
+  const double h = model.settings.contact.thickness_m;
+  const auto mask = static_cast<std::uint32_t>(sc->slot_start.size() - 2);
+  sc->cell_key.clear();
+  sc->entry_triangle.clear();
+  for (int t : live) {
+    const auto& tri = model.triangles[static_cast<std::size_t>(t)];
+    Vector3d lo = s.x.col(tri[0]), hi = lo;
+    for (int c = 0; c < 3; ++c) {
+      lo = lo.cwiseMin(s.x.col(tri[c])).cwiseMin(s.x_prev.col(tri[c]));
+      hi = hi.cwiseMax(s.x.col(tri[c])).cwiseMax(s.x_prev.col(tri[c]));
+    }
+    const Vector3d grow = Vector3d::Constant(h);
+    for_cells(cells_of(lo - grow, hi + grow, sc->cell_m), [&](long i, long j, long k) {
+      sc->cell_key.push_back(slot_of(i, j, k, mask));
+      sc->entry_triangle.push_back(t);
+    });
+  }
+  std::fill(sc->slot_start.begin(), sc->slot_start.end(), 0);
+  for (std::uint32_t key : sc->cell_key) ++sc->slot_start[key + 1];
+  for (std::size_t k = 1; k < sc->slot_start.size(); ++k)
+    sc->slot_start[k] += sc->slot_start[k - 1];
+  sc->sorted.resize(sc->entry_triangle.size());
+  for (std::size_t e = 0; e < sc->cell_key.size(); ++e)
+    sc->sorted[static_cast<std::size_t>(sc->slot_start[sc->cell_key[e]]++)] = sc->entry_triangle[e];
+  // slot_start[k] is now the end of slot k: shifted back to the starts.
+  for (std::size_t k = sc->slot_start.size() - 1; k > 0; --k)
+    sc->slot_start[k] = sc->slot_start[k - 1];
+  sc->slot_start[0] = 0;
+}
+
+}  // namespace
+
+void apply_body_contact(const Model& model, const std::vector<int>& live_triangles,
+                        const std::vector<std::uint8_t>& fixed, State* state,
+                        BodyContactScratch* sc) {
+  const BodyContact& c = model.settings.contact;
+  prepare(model, live_triangles, sc);
+  build_hash(model, live_triangles, *state, sc);
+  std::fill(sc->seen.begin(), sc->seen.end(), -1);
+  const auto mask = static_cast<std::uint32_t>(sc->slot_start.size() - 2);
+  sc->before = state->x_prev;  // no allocation once warm: the same size every step
+  Pair pair(model, fixed, sc->before, state);
+  sc->contacts = 0;
+  for (int p = 0; p < model.node_count(); ++p) {
+    if (!state->alive[static_cast<std::size_t>(p)]) continue;
+    const int body = sc->node_body[static_cast<std::size_t>(p)];
+    const Vector3d lo = state->x.col(p).cwiseMin(state->x_prev.col(p));
+    const Vector3d hi = state->x.col(p).cwiseMax(state->x_prev.col(p));
+    for_cells(cells_of(lo, hi, sc->cell_m), [&](long i, long j, long k) {
+      const std::uint32_t slot = slot_of(i, j, k, mask);
+      for (int e = sc->slot_start[slot]; e < sc->slot_start[slot + 1]; ++e) {
+        const int t = sc->sorted[static_cast<std::size_t>(e)];
+        if (sc->seen[static_cast<std::size_t>(t)] == p) continue;
+        sc->seen[static_cast<std::size_t>(t)] = p;
+        const auto& tri = model.triangles[static_cast<std::size_t>(t)];
+        if (tri[0] == p || tri[1] == p || tri[2] == p) continue;
+        const bool same = sc->node_body[static_cast<std::size_t>(tri[0])] == body;
+        if (same ? !c.self : !c.bodies) continue;
+        if (pair.resolve(p, tri, c.thickness_m, c.friction_static, c.friction_kinetic))
+          ++sc->contacts;
+      }
+    });
+  }
+}
+
+}  // namespace mass_spring_sim
