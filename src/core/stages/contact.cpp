@@ -2,6 +2,7 @@
 #include "contact.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace mass_spring_sim {
 
@@ -12,10 +13,13 @@ struct Placed {
   ObstacleType type;
   Eigen::Vector3d p0, p1, normal;
   double radius_m;
+  double radius2_outside;  // (radius (1 + 1e-9))^2: beyond it a node is surely outside
 };
 
 Placed place(const Obstacle& o, const Eigen::Isometry3d& pose) {
-  return {o.type, pose * o.point, pose * o.end, pose.linear() * o.normal, o.radius_m};
+  const double outside = o.radius_m * (1.0 + 1e-9);
+  return {o.type,     pose * o.point,   pose * o.end, pose.linear() * o.normal,
+          o.radius_m, outside * outside};
 }
 
 // Depth (> 0 inside) and outward unit normal of `x`.
@@ -32,7 +36,11 @@ double penetration(const Placed& o, const Eigen::Vector3d& x, Eigen::Vector3d* n
     c = o.p0 + t * ab;
   }
   const Eigen::Vector3d r = x - c;
-  const double d = r.norm();
+  // Clearly outside (most nodes, most steps): no square root, no normal. The margin keeps the
+  // test on the safe side of rounding: what is inside is decided as below, exactly.
+  const double d2 = r.squaredNorm();
+  if (d2 > o.radius2_outside) return -1.0;
+  const double d = std::sqrt(d2);
   *normal = d > 1e-12 ? Eigen::Vector3d(r / d) : Eigen::Vector3d::UnitZ();
   return o.radius_m - d;
 }
