@@ -20,7 +20,9 @@ add_library(mass_spring_ros
   src/ros/shutdown.cpp
   src/ros/state_message.cpp
   src/ros/tuning.cpp)
-target_include_directories(mass_spring_ros PUBLIC include)
+# The ROS layer's headers are its own (src/ros), not installed: a package that builds on ours uses
+# the core's (include/mass_spring_sim/core) and the messages.
+target_include_directories(mass_spring_ros PUBLIC include src/ros)
 target_include_directories(mass_spring_ros SYSTEM PRIVATE ${MSS_ROS_INCLUDE_DIRS})
 target_link_libraries(mass_spring_ros PUBLIC mass_spring_core ${MSS_ROS_LIBRARIES})
 target_compile_options(mass_spring_ros PRIVATE ${MSS_WARNINGS})

@@ -1,9 +1,9 @@
 // mass_spring_node: a mass-spring world with rviz markers, services and interactive markers.
-// All the work is in SimulationNode (include/mass_spring_sim/ros/node.h).
+// All the work is in SimulationNode (src/ros/node.h).
 #include <ros/ros.h>
 
-#include "mass_spring_sim/ros/node.h"
-#include "mass_spring_sim/ros/shutdown.h"
+#include "node.h"
+#include "shutdown.h"
 
 int main(int argc, char** argv) {
   namespace rl = mass_spring_sim::ros_layer;

@@ -1,4 +1,4 @@
-#include "mass_spring_sim/ros/conversions.h"
+#include "conversions.h"
 
 #include <cmath>
 #include <sstream>

@@ -1,4 +1,4 @@
-#include "mass_spring_sim/ros/file_access.h"
+#include "file_access.h"
 
 #include <algorithm>
 #include <system_error>

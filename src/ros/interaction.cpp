@@ -1,10 +1,10 @@
-#include "mass_spring_sim/ros/interaction.h"
+#include "interaction.h"
 
 #include <ros/console.h>
 
 #include <limits>
 
-#include "mass_spring_sim/ros/conversions.h"
+#include "conversions.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {

@@ -1,9 +1,9 @@
-#include "mass_spring_sim/ros/markers.h"
+#include "markers.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "mass_spring_sim/ros/conversions.h"
+#include "conversions.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {

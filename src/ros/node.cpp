@@ -1,4 +1,4 @@
-#include "mass_spring_sim/ros/node.h"
+#include "node.h"
 
 #include <geometry_msgs/TransformStamped.h>
 #include <geometry_msgs/WrenchStamped.h>
@@ -10,9 +10,9 @@
 #include <filesystem>
 
 #include "mass_spring_sim/core/scene.h"
-#include "mass_spring_sim/ros/conversions.h"
-#include "mass_spring_sim/ros/obstacle_markers.h"
-#include "mass_spring_sim/ros/shutdown.h"
+#include "conversions.h"
+#include "obstacle_markers.h"
+#include "shutdown.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {

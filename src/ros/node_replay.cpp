@@ -3,8 +3,8 @@
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 
-#include "mass_spring_sim/ros/conversions.h"
-#include "mass_spring_sim/ros/node.h"
+#include "conversions.h"
+#include "node.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {

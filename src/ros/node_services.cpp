@@ -1,10 +1,10 @@
 // SimulationNode (node.h): the services. Each translates its request into a Session operation
 // (core/session.h), which validates, applies and emits its event; nothing changes on error.
-#include "mass_spring_sim/ros/node.h"
+#include "node.h"
 
 #include "mass_spring_sim/core/state_file.h"
-#include "mass_spring_sim/ros/conversions.h"
-#include "mass_spring_sim/ros/shutdown.h"
+#include "conversions.h"
+#include "shutdown.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {

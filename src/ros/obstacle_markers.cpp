@@ -1,8 +1,8 @@
-#include "mass_spring_sim/ros/obstacle_markers.h"
+#include "obstacle_markers.h"
 
 #include <Eigen/Geometry>
 
-#include "mass_spring_sim/ros/conversions.h"
+#include "conversions.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {

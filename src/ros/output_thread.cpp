@@ -1,4 +1,4 @@
-#include "mass_spring_sim/ros/output_thread.h"
+#include "output_thread.h"
 
 #include <algorithm>
 

@@ -1,4 +1,4 @@
-#include "mass_spring_sim/ros/params.h"
+#include "params.h"
 
 #include <ros/package.h>
 

@@ -1,4 +1,4 @@
-#include "mass_spring_sim/ros/shutdown.h"
+#include "shutdown.h"
 
 #include <ros/ros.h>
 

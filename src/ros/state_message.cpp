@@ -1,6 +1,6 @@
 // The only translation unit that names the generated message mass_spring_sim::State: it must not
 // include any core header (the core has its own mass_spring_sim::State).
-#include "mass_spring_sim/ros/state_message.h"
+#include "state_message.h"
 
 #include "mass_spring_sim/State.h"
 

@@ -1,4 +1,4 @@
-#include "mass_spring_sim/ros/tuning.h"
+#include "tuning.h"
 
 #include <ros/console.h>
 

@@ -13,9 +13,9 @@
 
 #include "mass_spring_sim/core/scene.h"
 #include "mass_spring_sim/core/world.h"
-#include "mass_spring_sim/ros/file_access.h"
-#include "mass_spring_sim/ros/markers.h"
-#include "mass_spring_sim/ros/params.h"
+#include "file_access.h"
+#include "markers.h"
+#include "params.h"
 
 namespace mss = mass_spring_sim;
 namespace rl = mass_spring_sim::ros_layer;

@@ -10,7 +10,7 @@
 #include <cstdint>
 #include <string>
 
-#include "mass_spring_sim/ros/snapshot.h"
+#include "snapshot.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {

@@ -43,14 +43,14 @@
 #include "mass_spring_sim/Step.h"
 #include "mass_spring_sim/core/session.h"
 #include "mass_spring_sim/core/world.h"
-#include "mass_spring_sim/ros/file_access.h"
-#include "mass_spring_sim/ros/interaction.h"
-#include "mass_spring_sim/ros/markers.h"
-#include "mass_spring_sim/ros/output_thread.h"
-#include "mass_spring_sim/ros/params.h"
-#include "mass_spring_sim/ros/snapshot.h"
-#include "mass_spring_sim/ros/state_message.h"
-#include "mass_spring_sim/ros/tuning.h"
+#include "file_access.h"
+#include "interaction.h"
+#include "markers.h"
+#include "output_thread.h"
+#include "params.h"
+#include "snapshot.h"
+#include "state_message.h"
+#include "tuning.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {

@@ -23,7 +23,7 @@
 
 #include "mass_spring_sim/core/world.h"
 #include "mass_spring_sim/core/command.h"
-#include "mass_spring_sim/ros/markers.h"
+#include "markers.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {

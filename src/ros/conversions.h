@@ -15,7 +15,7 @@
 #include "mass_spring_sim/core/diagnostics.h"
 #include "mass_spring_sim/core/session.h"
 #include "mass_spring_sim/core/world.h"
-#include "mass_spring_sim/ros/snapshot.h"
+#include "snapshot.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {

@@ -24,9 +24,9 @@
 #include <string>
 #include <thread>
 
-#include "mass_spring_sim/ros/markers.h"
-#include "mass_spring_sim/ros/snapshot.h"
-#include "mass_spring_sim/ros/state_message.h"
+#include "markers.h"
+#include "snapshot.h"
+#include "state_message.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {
