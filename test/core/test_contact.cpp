@@ -246,6 +246,24 @@ TEST(BodyContact, TheResponseAddsNoEnergy) {
   EXPECT_LT(end, -0.01);  // J: the drop of the sheet onto the floor is 0.025 J
 }
 
+TEST(BodyContact, TheShippedDrapeSettlesOnTheBallAndTheTable) {
+  // config/drape.yaml: a cloth dropped on a ball on a table, with friction and self-contact.
+  World w(build_model(load_scene_file(test::source_path("config/drape.yaml"))));
+  const int n = static_cast<int>(std::ceil(2.0 / w.time_step_s()));
+  ASSERT_EQ(w.step_n(n), n);
+  EXPECT_EQ(w.instability_events(), 0);
+  const Eigen::Vector3d centre(0.5, 0.5, 0.15);
+  for (int k = 0; k < w.model().node_count(); ++k) {
+    EXPECT_GE(w.state().x(2, k), -1e-12) << k;  // above the table
+    EXPECT_GE((w.state().x.col(k) - centre).norm(), 0.15 - 1e-9) << k;  // outside the ball
+  }
+  // Both carry it: the sum of their loads is about the cloth's weight once it has landed.
+  const double weight = 0.15 * 9.81;
+  const double carried = -(w.contact_load(0, 0).force.z() + w.contact_load(0, 1).force.z());
+  EXPECT_GT(w.contact_load(0, 1).nodes, 0);
+  EXPECT_NEAR(carried, weight, 0.2 * weight);
+}
+
 TEST(BodyContact, BadContactIsRefusedNamingTheKey) {
   const auto error = [](const std::string& contact) {
     return test::scene_error(two_cloths(contact));

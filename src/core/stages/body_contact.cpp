@@ -213,6 +213,8 @@ void prepare(const Model& model, const std::vector<int>& live, BodyContactScratc
   while (slots < 4 * std::max<std::size_t>(model.triangles.size(), 1)) slots *= 2;
   sc->slot_start.assign(slots + 1, 0);
   sc->seen.assign(model.triangles.size(), -1);
+  sc->box_lo.assign(model.triangles.size(), Vector3d::Zero());
+  sc->box_hi.assign(model.triangles.size(), Vector3d::Zero());
 }
 
 // The triangles' boxes (now and one step back, grown by the thickness) into the hash.
@@ -230,6 +232,8 @@ void build_hash(const Model& model, const std::vector<int>& live, const State& s
       hi = hi.cwiseMax(s.x.col(tri[c])).cwiseMax(s.x_prev.col(tri[c]));
     }
     const Vector3d grow = Vector3d::Constant(h);
+    sc->box_lo[static_cast<std::size_t>(t)] = lo - grow;
+    sc->box_hi[static_cast<std::size_t>(t)] = hi + grow;
     for_cells(cells_of(lo - grow, hi + grow, sc->cell_m), [&](long i, long j, long k) {
       sc->cell_key.push_back(slot_of(i, j, k, mask));
       sc->entry_triangle.push_back(t);
@@ -272,6 +276,10 @@ void apply_body_contact(const Model& model, const std::vector<int>& live_triangl
         const int t = sc->sorted[static_cast<std::size_t>(e)];
         if (sc->seen[static_cast<std::size_t>(t)] == p) continue;
         sc->seen[static_cast<std::size_t>(t)] = p;
+        // The boxes first: most candidates share only a hash slot or a neighbouring cell.
+        const Vector3d& tlo = sc->box_lo[static_cast<std::size_t>(t)];
+        const Vector3d& thi = sc->box_hi[static_cast<std::size_t>(t)];
+        if ((hi.array() < tlo.array()).any() || (lo.array() > thi.array()).any()) continue;
         const auto& tri = model.triangles[static_cast<std::size_t>(t)];
         if (tri[0] == p || tri[1] == p || tri[2] == p) continue;
         const bool same = sc->node_body[static_cast<std::size_t>(tri[0])] == body;
