@@ -10,18 +10,12 @@ endif()
 # (-Wmaybe-uninitialized stays a warning: GCC 12 reports false positives inside its own AVX-512
 # intrinsics as Eigen uses them.)
 set(MSS_WARNINGS -Wall -Wextra -Wpedantic -Werror -Wno-error=maybe-uninitialized)
-# The package is built from source on the machine that runs it (scripts/setup.sh), so the
-# compiler may use that machine's vector units. Every target of the package gets the same flag
-# (Eigen's fixed-size types must agree on alignment across translation units).
-# -fno-math-errno lets sqrt vectorise.
-# (catkin_lint's GLOBAL_VAR_COLLISION wants the package name in lower case in an option's name; the
-# upper-case MASS_SPRING_SIM_ prefix keeps the options just as apart from other packages'.)
-#catkin_lint: ignore_once global_var_collision
-option(MASS_SPRING_SIM_NATIVE "Compile for this machine's CPU (-march=native)" ON)
-if(MASS_SPRING_SIM_NATIVE)
-  add_compile_options(-march=native)
-endif()
-add_compile_options(-fno-math-errno)
+# No -march flag: the package runs on every x86-64 CPU, and nothing of its build settings reaches
+# the packages that use it. Only the hot kernels are compiled for more (the instruction-set
+# levels below, chosen at run time, isa.h). -ffp-contract=off: no multiply-add contraction, which
+# one level has and another lacks, so every level (and a build with any -march) keeps the same
+# bits. -fno-math-errno lets sqrt vectorise.
+add_compile_options(-fno-math-errno -ffp-contract=off)
 
 find_package(catkin REQUIRED COMPONENTS
   diagnostic_msgs diagnostic_updater dynamic_reconfigure geometry_msgs interactive_markers
@@ -51,17 +45,50 @@ catkin_package(
   CATKIN_DEPENDS diagnostic_msgs diagnostic_updater dynamic_reconfigure geometry_msgs
                  interactive_markers message_runtime rosbag roscpp std_msgs std_srvs tf2 tf2_ros
                  visualization_msgs
-  DEPENDS EIGEN3
-  CFG_EXTRAS ${PROJECT_NAME}-extras.cmake)  # the -march flag, for packages that use the core
+  DEPENDS EIGEN3)
+
+# --- the hot kernels, once per instruction-set level (src/core/fast_path/kernels.h) ----------
+# Each copy in its own namespace (MSS_ISA_NS) with its own -march; isa.cpp chooses one at run
+# time. cmake/check_isa_objects.cmake fails the build if a copy defines a symbol outside its
+# namespace (an inline function of a header, compiled for this level, that the linker could
+# pick for every caller).
+set(MSS_ISA_LEVELS baseline avx2 avx512)
+set(MSS_ISA_MARCH_baseline x86-64-v2)
+set(MSS_ISA_MARCH_avx2 x86-64-v3)
+set(MSS_ISA_MARCH_avx512 x86-64-v4)
+set(MSS_ISA_OBJECTS)
+set(MSS_ISA_CHECKS)
+foreach(level ${MSS_ISA_LEVELS})
+  add_library(mss_kernels_${level} OBJECT src/core/fast_path/kernels.cpp)
+  set_target_properties(mss_kernels_${level} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_include_directories(mss_kernels_${level} PRIVATE include src/core)
+  target_include_directories(mss_kernels_${level} SYSTEM PRIVATE ${EIGEN3_INCLUDE_DIR})
+  target_compile_definitions(mss_kernels_${level} PRIVATE MSS_ISA_NS=isa_${level})
+  target_compile_options(mss_kernels_${level} PRIVATE ${MSS_WARNINGS}
+                         -march=${MSS_ISA_MARCH_${level}})
+  list(APPEND MSS_ISA_OBJECTS $<TARGET_OBJECTS:mss_kernels_${level}>)
+  set(stamp ${CMAKE_CURRENT_BINARY_DIR}/mss_kernels_${level}.checked)
+  add_custom_command(OUTPUT ${stamp}
+    COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DNAMESPACE=isa_${level}
+            -DOBJECTS=$<TARGET_OBJECTS:mss_kernels_${level}> -DSTAMP=${stamp}
+            -P ${PROJECT_SOURCE_DIR}/cmake/check_isa_objects.cmake
+    DEPENDS mss_kernels_${level} $<TARGET_OBJECTS:mss_kernels_${level}>
+            ${PROJECT_SOURCE_DIR}/cmake/check_isa_objects.cmake
+    COMMENT "Checking the symbols of the ${level} kernels" VERBATIM)
+  list(APPEND MSS_ISA_CHECKS ${stamp})
+endforeach()
+add_custom_target(mss_check_isa_objects ALL DEPENDS ${MSS_ISA_CHECKS})
 
 # --- core: the physics, Eigen and yaml-cpp only, no ROS header -------------------------------
 add_library(mass_spring_core
+  ${MSS_ISA_OBJECTS}
   src/core/build_mesh.cpp
   src/core/builders.cpp
   src/core/central_difference.cpp
   src/core/checks.cpp
   src/core/command.cpp
   src/core/fast_path/grid_kernel.cpp
+  src/core/fast_path/isa.cpp
   src/core/fast_path/lattice_kernel.cpp
   src/core/fast_path/thread_choice.cpp
   src/core/forces.cpp
@@ -123,7 +150,29 @@ endif()
 
 # --- tests --------------------------------------------------------------------------------------
 if(CATKIN_ENABLE_TESTING)
+  # test_abi.cpp: the public types' layout seen with the package's flags and with AVX-512.
+  add_library(mss_abi_default OBJECT test/core/abi_layout.cpp)
+  target_compile_definitions(mss_abi_default PRIVATE ABI_LAYOUT_FN=abi_layout_default)
+  add_library(mss_abi_avx512 OBJECT test/core/abi_layout.cpp)
+  target_compile_definitions(mss_abi_avx512 PRIVATE ABI_LAYOUT_FN=abi_layout_avx512)
+  target_compile_options(mss_abi_avx512 PRIVATE -march=x86-64-v4)
+  foreach(abi mss_abi_default mss_abi_avx512)
+    target_link_libraries(${abi} PRIVATE mass_spring_core)
+    target_compile_options(${abi} PRIVATE ${MSS_WARNINGS})
+  endforeach()
+  set(stamp ${CMAKE_CURRENT_BINARY_DIR}/mss_abi_avx512.checked)
+  add_custom_command(OUTPUT ${stamp}
+    COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DNAMESPACE=test
+            -DOBJECTS=$<TARGET_OBJECTS:mss_abi_avx512> -DSTAMP=${stamp}
+            -P ${PROJECT_SOURCE_DIR}/cmake/check_isa_objects.cmake
+    DEPENDS mss_abi_avx512 $<TARGET_OBJECTS:mss_abi_avx512>
+            ${PROJECT_SOURCE_DIR}/cmake/check_isa_objects.cmake
+    COMMENT "Checking the symbols of the AVX-512 layout probe" VERBATIM)
+  add_custom_target(mss_check_abi_objects DEPENDS ${stamp})
   catkin_add_gtest(test_core
+    $<TARGET_OBJECTS:mss_abi_default>
+    $<TARGET_OBJECTS:mss_abi_avx512>
+    test/core/test_abi.cpp
     test/core/test_builders.cpp
     test/core/test_physics.cpp
     test/core/test_stability.cpp
@@ -152,7 +201,7 @@ if(CATKIN_ENABLE_TESTING)
     target_compile_definitions(test_core PRIVATE
       MSS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       MSS_RUNNER="$<TARGET_FILE:mass_spring_run>")
-    add_dependencies(test_core mass_spring_run)
+    add_dependencies(test_core mass_spring_run mss_check_abi_objects)
   endif()
   if(MASS_SPRING_SIM_WITH_ROS)
     include(cmake/ros_tests.cmake OPTIONAL)

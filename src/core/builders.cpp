@@ -467,7 +467,7 @@ void build_custom(const BodySpec& spec, BodyBuilder& bb, const Checker& check,
   const int n = static_cast<int>(spec.custom_nodes.size());
   check.require(n >= 1, "nodes", "must list at least one node", n);
   for (int k = 0; k < n; ++k) {
-    const Eigen::Vector4d& row = spec.custom_nodes[k];
+    const Vector4dUnaligned& row = spec.custom_nodes[k];
     const std::string key = "nodes[" + std::to_string(k) + "]";
     check.finite(row.head<3>(), key);
     check.positive(row[3], key + "[3]", "kg (mass)");

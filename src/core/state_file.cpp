@@ -186,7 +186,7 @@ Status decode(const Model& model, const std::string& bytes, WorldState* out) {
   r.value(&w.stability.damping_ratio);
   r.value(&w.stability.critical_time_step_s);
   w.obstacle_poses.resize(model.obstacles.size());
-  for (Eigen::Isometry3d& pose : w.obstacle_poses) r.value(&pose.matrix());
+  for (Pose3d& pose : w.obstacle_poses) r.value(&pose.matrix());
   r.value(&w.monitor.last_check_energy_j);
   r.value(&w.monitor.growth_checks);
   r.value(&flag);
@@ -252,7 +252,7 @@ std::string encode_state(const World& world) {
   out.value(w.stability.omega_max_rad_per_s);
   out.value(w.stability.damping_ratio);
   out.value(w.stability.critical_time_step_s);
-  for (const Eigen::Isometry3d& pose : w.obstacle_poses) out.value(pose.matrix());
+  for (const Pose3d& pose : w.obstacle_poses) out.value(pose.matrix());
   out.value(w.monitor.last_check_energy_j);
   out.value(static_cast<std::int32_t>(w.monitor.growth_checks));
   out.value(static_cast<std::uint8_t>(w.monitor.energy_reference_pending));

@@ -11,6 +11,7 @@
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/hash.h"
+#include "mass_spring_sim/core/isa.h"
 #include "stages/blowup.h"
 #include "stages/contact.h"
 #include "stages/reactions.h"
@@ -52,6 +53,7 @@ World::World(Model model)
     : model_(std::move(model)),
       integrator_(make_integrator(model_.settings.integrator)),
       monitor_(std::make_unique<BlowUpMonitor>(model_)) {
+  isa_level();  // the kernels' level chosen (throws IsaError on a bad MASS_SPRING_SIM_ISA)
   d_.integrator = model_.settings.integrator;
   d_.projective_iterations = model_.settings.projective_iterations;
   threads_ = model_.settings.threads;
@@ -104,7 +106,7 @@ void World::reset() {
   d_.monitor.instability_events = 0;
   d_.recovery_scale = 1.0;
   torn_.clear();
-  d_.obstacle_poses.assign(model_.obstacles.size(), Eigen::Isometry3d::Identity());
+  d_.obstacle_poses.assign(model_.obstacles.size(), Pose3d::Identity());
   d_.time_step_auto = model_.settings.time_step_auto;
   if (!d_.time_step_auto) d_.time_step_s = model_.settings.time_step_s;
   rebuild_active_springs();
@@ -722,7 +724,7 @@ std::vector<int> World::take_torn_springs() {
   return out;
 }
 
-Status World::set_obstacle_pose(const std::string& name, const Eigen::Isometry3d& pose) {
+Status World::set_obstacle_pose(const std::string& name, const Pose3d& pose) {
   for (std::size_t k = 0; k < model_.obstacles.size(); ++k) {
     if (model_.obstacles[k].name != name) continue;
     if (!pose.matrix().allFinite())
@@ -768,7 +770,7 @@ std::uint64_t World::state_hash() const {
   h.array(d_.state.spring_alive);
   h.value(d_.state.time_s);
   h.value(d_.state.step);
-  for (const Eigen::Isometry3d& pose : d_.obstacle_poses) h.bytes(pose.data(), 16 * sizeof(double));
+  for (const Pose3d& pose : d_.obstacle_poses) h.bytes(pose.data(), 16 * sizeof(double));
   return h.get();
 }
 

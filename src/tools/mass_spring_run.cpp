@@ -2,12 +2,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <string>
 #include <vector>
 
+#include "mass_spring_sim/core/isa.h"
 #include "mass_spring_sim/core/scene.h"
 #include "mass_spring_sim/core/world.h"
 #include "run_options.h"
@@ -90,7 +92,15 @@ bool run_steps(const mss::RunOptions& opt, mss::World& world, std::ofstream& tra
   return true;
 }
 
-// The run's figures as one JSON object on stdout.
+// A 64-bit hash as 16 hexadecimal digits (a JSON number would lose bits).
+std::string hex_hash(std::uint64_t h) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+// The run's figures as one JSON object on stdout: "state_hash" the World's (World::state_hash,
+// the same on every thread count and every instruction-set level), "isa" the kernels' level.
 void print_result(const mss::World& world, double wall) {
   const mss::Diagnostics d = world.diagnostics();
   std::cout << "{\"nodes\": " << world.model().node_count()
@@ -102,7 +112,9 @@ void print_result(const mss::World& world, double wall) {
             << ", \"kinetic_energy\": " << json_number(d.kinetic_energy_j)
             << ", \"potential_energy\": " << json_number(d.potential_energy_j())
             << ", \"max_strain\": " << json_number(d.max_strain)
-            << ", \"instability_events\": " << d.instability_events << "}" << std::endl;
+            << ", \"instability_events\": " << d.instability_events
+            << ", \"state_hash\": \"" << hex_hash(world.state_hash()) << "\""
+            << ", \"isa\": \"" << mss::isa_level_name() << "\"}" << std::endl;
 }
 
 }  // namespace
@@ -121,6 +133,14 @@ int main(int argc, char** argv) {
     return 0;
   }
 
+  // The kernels' level (isa.h), refused before anything runs if MASS_SPRING_SIM_ISA asks for
+  // one that cannot be had.
+  try {
+    mss::isa_level();
+  } catch (const mss::IsaError& e) {
+    std::cerr << "mass_spring_run: " << e.what() << "\n";
+    return 2;
+  }
   mss::Model model;
   if (!load_model(opt, &model)) return 2;
   mss::World world(std::move(model));

@@ -1,7 +1,9 @@
-// The bits of every scripted run, recorded before the engine was reshaped (issue 23's invariant):
-// a change that only moves code keeps every hash below. The bits depend on the compiler, its
-// optimisation and the instruction set the core was built for, so the table is compared only in
-// a build with the signature it was recorded in, and skipped (saying so) in any other.
+// The bits of every scripted run, recorded (issue 23's invariant): a change that only moves code
+// keeps every hash below. The bits depend on the compiler, its optimisation and the flags the
+// core was built with (with vector units wider than SSE, Eigen sums in another order), so the
+// table is compared only in a build with the signature it was recorded in, and skipped (saying
+// so) in any other. They do not depend on the level the kernels run at (isa.h): every level
+// gives the same bits, which EveryLevelGivesTheSameBits checks on each level this CPU has.
 // MSS_RECORD_BITS=1 prints the table of this build.
 #include <gtest/gtest.h>
 
@@ -12,6 +14,7 @@
 
 #include "mass_spring_sim/core/command.h"
 #include "mass_spring_sim/core/hash.h"
+#include "mass_spring_sim/core/isa.h"
 #include "mass_spring_sim/core/scene.h"
 #include "mass_spring_sim/core/state_file.h"
 #include "test_util.h"
@@ -21,7 +24,9 @@ namespace {
 
 using test::model_from_yaml;
 
-// What decides the bits besides the source: the compiler, optimisation, instruction set.
+// What decides the bits besides the source: the compiler, optimisation, the flags of the code
+// compiled once (this test's are the core's: CMakeLists.txt gives the package's targets the same
+// options). Not the kernels' level, chosen at run time.
 std::string build_signature() {
   std::string s = "gcc " __VERSION__;
 #ifdef __OPTIMIZE__
@@ -29,6 +34,9 @@ std::string build_signature() {
 #endif
 #ifdef __FMA__
   s += " fma";
+#endif
+#ifdef __AVX__
+  s += " avx";
 #endif
 #ifdef __AVX2__
   s += " avx2";
@@ -183,28 +191,28 @@ std::map<std::string, std::uint64_t> recorded_runs() {
   return runs;
 }
 
-// Recorded at ae70d0d (before the reshaping), in the build of scripts/setup.sh (Release) on the
-// project's CI machine.
-const char* kRecordedSignature = "gcc 12.2.0 optimised fma avx2 avx512f";
+// Recorded in the build of scripts/setup.sh (Release) on the project's CI machine, first with the
+// kernels dispatched by level (isa.h) and no multiply-add contraction (CMakeLists.txt).
+const char* kRecordedSignature = "gcc 12.2.0 optimised";
 const std::map<std::string, std::uint64_t> kRecorded = {
-    {"grid 1 thread", 0xb2719d784b92d988ull},
-    {"grid 2 threads", 0xb2719d784b92d988ull},
-    {"large step bdf2", 0x68a3b2eb1b58a28cull},
-    {"large step projective_dynamics", 0xa5ff0fe037eac205ull},
-    {"large step vbd", 0x3822060b9ea2e0d7ull},
-    {"lattice 1 thread", 0xf9c908670e0540a3ull},
-    {"lattice 2 threads", 0xf9c908670e0540a3ull},
-    {"mesh 1 thread", 0xbc49295d918c2c0cull},
-    {"mesh 2 threads", 0xbc49295d918c2c0cull},
-    {"session bdf2", 0x51bbe311146254ceull},
-    {"session central_difference", 0xe47d6af267678d3eull},
-    {"session central_difference 2 threads", 0xe47d6af267678d3eull},
-    {"session implicit_euler", 0x35ecf353dbb004d6ull},
-    {"session projective_dynamics", 0x1d233021514e1699ull},
-    {"session rk4", 0xe19d363d042c82adull},
-    {"session symplectic_euler", 0xced66ee5c9ec4b8bull},
-    {"session vbd", 0xd38eee456f4d40e0ull},
-    {"session velocity_verlet", 0x79bb8032bf2a3522ull},
+    {"grid 1 thread", 0x11e64e6d998badf3ull},
+    {"grid 2 threads", 0x11e64e6d998badf3ull},
+    {"large step bdf2", 0x220b55c06a3077c2ull},
+    {"large step projective_dynamics", 0xd08465be14d02da6ull},
+    {"large step vbd", 0x5454df7636377cd9ull},
+    {"lattice 1 thread", 0x7970b2cddb2cff9full},
+    {"lattice 2 threads", 0x7970b2cddb2cff9full},
+    {"mesh 1 thread", 0xd243221ded56fcb7ull},
+    {"mesh 2 threads", 0xd243221ded56fcb7ull},
+    {"session bdf2", 0xd9e33a47fd2e272bull},
+    {"session central_difference", 0xb1591d8b9dbd12c6ull},
+    {"session central_difference 2 threads", 0xb1591d8b9dbd12c6ull},
+    {"session implicit_euler", 0x3ece00542a476c90ull},
+    {"session projective_dynamics", 0x2d80fe8602229229ull},
+    {"session rk4", 0x85f32fa97223e44bull},
+    {"session symplectic_euler", 0x6bbf9c856be8ef7dull},
+    {"session vbd", 0xa171d9a68834d713ull},
+    {"session velocity_verlet", 0x6a80d0372b6fccedull},
 };
 
 TEST(RecordedBits, EveryScriptedRunKeepsItsHash) {
@@ -225,6 +233,57 @@ TEST(RecordedBits, EveryScriptedRunKeepsItsHash) {
     ASSERT_TRUE(runs.count(name)) << name;
     EXPECT_EQ(runs.at(name), hash) << name;
   }
+}
+
+}  // namespace
+}  // namespace mass_spring_sim
+
+namespace mass_spring_sim {
+namespace {
+
+// Every scripted run at every level this CPU has, each forced (set_isa_level): the same hashes
+// as at the baseline level, run for run.
+TEST(RecordedBits, EveryLevelGivesTheSameBits) {
+  const IsaLevel chosen = isa_level();
+  const IsaLevel levels[] = {IsaLevel::kBaseline, IsaLevel::kAvx2, IsaLevel::kAvx512};
+  std::map<std::string, std::uint64_t> baseline;
+  int compared = 0;
+  for (IsaLevel level : levels) {
+    if (static_cast<int>(level) > static_cast<int>(cpu_isa_level())) break;
+    std::string error;
+    ASSERT_TRUE(set_isa_level(level, &error)) << error;
+    ASSERT_EQ(isa_level(), level);
+    const std::map<std::string, std::uint64_t> runs = recorded_runs();
+    if (level == IsaLevel::kBaseline) {
+      baseline = runs;
+      continue;
+    }
+    ++compared;
+    ASSERT_EQ(runs.size(), baseline.size());
+    for (const auto& [name, hash] : baseline) {
+      EXPECT_EQ(runs.at(name), hash) << name << " at " << isa_name(level) << " and at baseline";
+    }
+  }
+  std::string error;
+  EXPECT_TRUE(set_isa_level(chosen, &error)) << error;
+  if (compared == 0) GTEST_SKIP() << "this CPU has the baseline level only";
+}
+
+// A level the CPU lacks, or no level, is refused with the variable and the value named.
+TEST(IsaLevel, BadRequestsAreRefusedByName) {
+  IsaLevel level = IsaLevel::kAvx2;
+  std::string error;
+  EXPECT_FALSE(choose_isa_level("avx512", IsaLevel::kAvx2, &level, &error));
+  EXPECT_EQ(error, "MASS_SPRING_SIM_ISA=avx512: this CPU lacks avx512 (its best level is avx2)");
+  EXPECT_EQ(level, IsaLevel::kAvx2);
+  EXPECT_FALSE(choose_isa_level("sse9", IsaLevel::kAvx512, &level, &error));
+  EXPECT_EQ(error, "MASS_SPRING_SIM_ISA=sse9: no such level (expected baseline, avx2 or avx512)");
+  EXPECT_TRUE(choose_isa_level("baseline", IsaLevel::kAvx2, &level, &error));
+  EXPECT_EQ(level, IsaLevel::kBaseline);
+  EXPECT_TRUE(choose_isa_level("", IsaLevel::kAvx2, &level, &error));
+  EXPECT_EQ(level, IsaLevel::kAvx2);
+  EXPECT_TRUE(choose_isa_level(nullptr, IsaLevel::kAvx512, &level, &error));
+  EXPECT_EQ(level, IsaLevel::kAvx512);
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "mass_spring_sim/core/status.h"
+#include "mass_spring_sim/core/unaligned.h"
 #include "mass_spring_sim/core/world.h"
 
 namespace mass_spring_sim {
@@ -41,7 +42,7 @@ struct Command {
   std::vector<int> nodes;                  // local node indices of `body`
   std::vector<Eigen::Vector3d> positions;  // [m]
   std::string name;
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  Pose3d pose = Pose3d::Identity();  // unaligned: the same layout under every flag (unaligned.h)
   std::vector<double> values;
 };
 

@@ -16,6 +16,7 @@
 
 #include "mass_spring_sim/core/model.h"
 #include "mass_spring_sim/core/settings.h"
+#include "mass_spring_sim/core/unaligned.h"
 
 namespace mass_spring_sim {
 
@@ -49,7 +50,7 @@ struct BodySpec {
   // origin + (c * size.x/(cols-1), r * size.y/(rows-1), 0).
   int rows = 0;
   int cols = 0;
-  Eigen::Vector2d cloth_size_m{1.0, 1.0};
+  Vector2dUnaligned cloth_size_m{1.0, 1.0};
 
   // cube: cells nx x ny x nz; node (i, j, k) = (k*(ny+1) + j)*(nx+1) + i at
   // origin + (i*sx/nx, j*sy/ny, k*sz/nz).
@@ -76,7 +77,7 @@ struct BodySpec {
   SpringParams space_diagonals;
 
   // custom
-  std::vector<Eigen::Vector4d> custom_nodes;   // x, y, z [m], mass [kg]
+  std::vector<Vector4dUnaligned> custom_nodes;   // x, y, z [m], mass [kg]
   std::vector<CustomSpring> custom_springs;
   std::vector<std::array<int, 3>> custom_triangles;
   std::vector<Eigen::Vector3d> custom_velocities;  // empty, or one per node

@@ -24,6 +24,7 @@
 #include "mass_spring_sim/core/stability.h"
 #include "mass_spring_sim/core/state.h"
 #include "mass_spring_sim/core/status.h"
+#include "mass_spring_sim/core/unaligned.h"
 #include "mass_spring_sim/core/world_state.h"
 
 namespace mass_spring_sim {
@@ -33,7 +34,9 @@ class BlowUpMonitor;  // src/core/stages/blowup.h
 class World {
  public:
   // Builds the state from the model (initial positions, velocities, pins) and picks the time
-  // step. The model must come from build_model() (it is trusted).
+  // step. The model must come from build_model() (it is trusted). Throws IsaError (isa.h) if
+  // MASS_SPRING_SIM_ISA asks for a level that cannot be had: the one setting read from the
+  // environment, checked before anything is simulated.
   explicit World(Model model);
   World(World&&) noexcept;
   World& operator=(World&&) noexcept;
@@ -161,8 +164,15 @@ class World {
   std::vector<int> take_torn_springs();
   // Moves obstacle `name` rigidly: its shape at `pose` (rotation, then translation) applied to
   // the scene's shape. Contact is enforced every step, so a fast tool does not tunnel.
-  Status set_obstacle_pose(const std::string& name, const Eigen::Isometry3d& pose);
-  const std::vector<Eigen::Isometry3d>& obstacle_poses() const { return d_.obstacle_poses; }
+  Status set_obstacle_pose(const std::string& name, const Pose3d& pose);
+  // Obstacle k's pose (unaligned.h: stored unaligned, so that the World's layout does not depend
+  // on the flags of the code that uses it).
+  const Pose3d& obstacle_pose(int k) const { return d_.obstacle_poses[k]; }
+  // Every obstacle's pose, copied into the caller's aligned type: the copy is made, and freed,
+  // by code compiled with the caller's flags.
+  std::vector<Eigen::Isometry3d> obstacle_poses() const {
+    return std::vector<Eigen::Isometry3d>(d_.obstacle_poses.begin(), d_.obstacle_poses.end());
+  }
   // The load the body puts on a group of its nodes (pinned or grabbed): the force
   // sum (f_springs + m g) over the group [N] and its moment about the group's centroid [N m].
   // A cloth hanging at rest loads its pins with exactly its weight.

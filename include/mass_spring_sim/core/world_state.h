@@ -12,6 +12,7 @@
 #include "mass_spring_sim/core/integrator.h"
 #include "mass_spring_sim/core/stability.h"
 #include "mass_spring_sim/core/state.h"
+#include "mass_spring_sim/core/unaligned.h"
 
 namespace mass_spring_sim {
 
@@ -57,7 +58,7 @@ struct WorldState {
   double safety_factor = 0.9;
   int projective_iterations = 10;
   StabilityEstimate stability;
-  std::vector<Eigen::Isometry3d> obstacle_poses;  // per obstacle
+  std::vector<Pose3d> obstacle_poses;  // per obstacle (unaligned.h)
   BlowUpState monitor;
 };
 

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <type_traits>
 
+#include "fast_path/kernels.h"
+
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
 #include "fast_path/spring_row.h"
@@ -209,11 +211,11 @@ std::size_t GridKernel::bytes() const {
   return n;
 }
 
-void GridKernel::load_row(const GridBody& g, int r, const double* x, const double* xp,
-                          bool damping, RowBuffers& buf, int slot) const {
+void GridKernel::load_row(const KernelTable& kernels, const GridBody& g, int r, const double* x,
+                          const double* xp, bool damping, RowBuffers& buf, int slot) const {
   const int C = g.cols;
-  load_nodes(C, x + 3 * (g.first_node + r * C), xp + 3 * (g.first_node + r * C), damping, buf,
-             slot);
+  load_nodes(kernels, C, x + 3 * (g.first_node + r * C), xp + 3 * (g.first_node + r * C), damping,
+             buf, slot);
 }
 
 void GridKernel::lower_springs(const GridBody& g, int r, const StepConstants& k,
@@ -227,15 +229,12 @@ void GridKernel::lower_springs(const GridBody& g, int r, const StepConstants& k,
   }
   const int rs = r * C;
   // V (r, c)-(r+1, c); D (r, c)-(r+1, c+1); A (r, c+1)-(r+1, c), stored at (r, c).
-  if (k.damping) {
-    family_row<true>(C, buf, slot_r, 0, slot_next, 0, g.family[kV], rs, k.inv_dt, out[0], 1);
-    family_row<true>(C - 1, buf, slot_r, 0, slot_next, 1, g.family[kD], rs, k.inv_dt, out[1], 1);
-    family_row<true>(C - 1, buf, slot_r, 1, slot_next, 0, g.family[kA], rs, k.inv_dt, out[2], 1);
-  } else {
-    family_row<false>(C, buf, slot_r, 0, slot_next, 0, g.family[kV], rs, k.inv_dt, out[0], 1);
-    family_row<false>(C - 1, buf, slot_r, 0, slot_next, 1, g.family[kD], rs, k.inv_dt, out[1], 1);
-    family_row<false>(C - 1, buf, slot_r, 1, slot_next, 0, g.family[kA], rs, k.inv_dt, out[2], 1);
-  }
+  const KernelTable& t = *k.kernels;
+  family_row(t, k.damping, C, buf, slot_r, 0, slot_next, 0, g.family[kV], rs, k.inv_dt, out[0], 1);
+  family_row(t, k.damping, C - 1, buf, slot_r, 0, slot_next, 1, g.family[kD], rs, k.inv_dt, out[1],
+             1);
+  family_row(t, k.damping, C - 1, buf, slot_r, 1, slot_next, 0, g.family[kA], rs, k.inv_dt, out[2],
+             1);
 }
 
 void GridKernel::prepare_block(const Block& b, const StepConstants& k, RowBuffers& buf,
@@ -243,15 +242,15 @@ void GridKernel::prepare_block(const Block& b, const StepConstants& k, RowBuffer
   // What this block reads of rows that other blocks update: its first row, the row above it
   // (for the springs across the upper boundary) and the row below its last one.
   const GridBody& g = bodies_[b.body];
-  load_row(g, b.row_begin, x, xp, k.damping, buf, b.first_slot);
+  load_row(*k.kernels, g, b.row_begin, x, xp, k.damping, buf, b.first_slot);
   if (b.row_begin > 0) {
-    load_row(g, b.row_begin - 1, x, xp, k.damping, buf, 1);
+    load_row(*k.kernels, g, b.row_begin - 1, x, xp, k.damping, buf, 1);
     lower_springs(g, b.row_begin - 1, k, buf, 1, b.first_slot, buf.prev);
   } else {
     for (auto& f : buf.prev)
       for (auto& c : f) std::fill(c.begin(), c.end(), 0.0f);
   }
-  if (b.tail_slot >= 0) load_row(g, b.row_end, x, xp, k.damping, buf, b.tail_slot);
+  if (b.tail_slot >= 0) load_row(*k.kernels, g, b.row_end, x, xp, k.damping, buf, b.tail_slot);
 }
 
 bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const Block& b,
@@ -277,15 +276,12 @@ bool GridKernel::sweep_rows(const Model& model, const StepConstants& k, const Bl
         next = b.tail_slot;
       } else {
         next = cur == 0 ? 1 : 0;
-        load_row(g, r + 1, x, xp, k.damping, buf, next);
+        load_row(*k.kernels, g, r + 1, x, xp, k.damping, buf, next);
       }
     }
     // H (r, c)-(r, c+1) of this row, then V, D, A down to row r + 1.
-    if (k.damping) {
-      family_row<true>(C - 1, buf, cur, 0, cur, 1, g.family[kH], r * C, k.inv_dt, buf.cur[kH], 1);
-    } else {
-      family_row<false>(C - 1, buf, cur, 0, cur, 1, g.family[kH], r * C, k.inv_dt, buf.cur[kH], 1);
-    }
+    family_row(*k.kernels, k.damping, C - 1, buf, cur, 0, cur, 1, g.family[kH], r * C, k.inv_dt,
+               buf.cur[kH], 1);
     lower_springs(g, r, k, buf, cur, next, &buf.cur[kV]);
     // Gather and Eq. 11 for the nodes of row r (entry c + 1 of a padded buffer is column c):
     // node (r, c) is end j of H(r, c-1), V(r-1, c), D(r-1, c-1), A(r-1, c) (sign +) and end i
@@ -297,57 +293,31 @@ bool GridKernel::sweep_rows(const Model& model, const StepConstants& k, const Bl
     if (r == b.row_begin) wait_for(wait.upper, wait.step);
     if (r == b.row_end - 1) wait_for(wait.lower, wait.step);
     const int n0 = g.first_node + r * C;
-    const double* __restrict inv_m = g.uniform_mass ? nullptr : model.inv_mass.data() + n0;
-    double* __restrict px = x + 3 * n0;
-    double* __restrict pp = xp + 3 * n0;
-    const float* __restrict H[3] = {buf.cur[kH][0].data(), buf.cur[kH][1].data(),
-                                    buf.cur[kH][2].data()};
-    const float* __restrict V[3] = {buf.cur[kV][0].data(), buf.cur[kV][1].data(),
-                                    buf.cur[kV][2].data()};
-    const float* __restrict D[3] = {buf.cur[kD][0].data(), buf.cur[kD][1].data(),
-                                    buf.cur[kD][2].data()};
-    const float* __restrict A[3] = {buf.cur[kA][0].data(), buf.cur[kA][1].data(),
-                                    buf.cur[kA][2].data()};
-    const float* __restrict Vp[3] = {buf.prev[0][0].data(), buf.prev[0][1].data(),
-                                     buf.prev[0][2].data()};
-    const float* __restrict Dp[3] = {buf.prev[1][0].data(), buf.prev[1][1].data(),
-                                     buf.prev[1][2].data()};
-    const float* __restrict Ap[3] = {buf.prev[2][0].data(), buf.prev[2][1].data(),
-                                     buf.prev[2][2].data()};
-    const double gravity[3] = {k.g[0], k.g[1], k.g[2]};
-    const double dt2 = k.dt2, prev_factor = k.prev_factor, inv_denominator = k.inv_denominator,
-                 half_inv_dt = k.half_inv_dt;
-    // Two passes over the row. The first gathers the springs of each node (row buffers, unit
-    // stride) into dt^2 a per degree of freedom, stored node by node (x, y, z) as the state
-    // is; the second runs Eq. 11 over the row's 3 C degrees of freedom as one flat,
-    // unit-stride loop. Only the first pass interleaves (one array of doubles); a single pass
-    // that read and wrote the three state arrays as (x, y, z) groups spent more on shuffles
-    // than on arithmetic.
-    // A body of one node mass (the builder's) reads no 1/m per node.
-    double* __restrict step_accel = buf.accel.data();
-    const auto gather = [&](auto uniform_mass) {
-      for (int c = 0; c < C; ++c) {
-        const double m_inv = decltype(uniform_mass)::value ? g.inv_mass_all : inv_m[c];
-        for (int comp = 0; comp < 3; ++comp) {
-          const float f = (H[comp][c] - H[comp][c + 1]) + (Vp[comp][c + 1] - V[comp][c + 1]) +
-                          (Dp[comp][c] - D[comp][c + 1]) + (Ap[comp][c + 1] - A[comp][c]);
-          step_accel[3 * c + comp] = dt2 * (gravity[comp] + static_cast<double>(f) * m_inv);
-        }
-      }
-    };
-    if (g.uniform_mass) {
-      gather(std::true_type{});
-    } else {
-      gather(std::false_type{});
+    // The gather of the springs of each node (row buffers, unit stride) into dt^2 a per degree
+    // of freedom, stored node by node (x, y, z) as the state is, then Eq. 11 over the row's
+    // 3 C degrees of freedom as one flat, unit-stride loop. Only the gather interleaves (one
+    // array of doubles); a single pass that read and wrote the three state arrays as (x, y, z)
+    // groups spent more on shuffles than on arithmetic. A body of one node mass (the
+    // builder's) reads no 1/m per node.
+    GridGatherArgs gather;
+    for (int comp = 0; comp < 3; ++comp) {
+      gather.h[comp] = buf.cur[kH][comp].data();
+      gather.v[comp] = buf.cur[kV][comp].data();
+      gather.d[comp] = buf.cur[kD][comp].data();
+      gather.a[comp] = buf.cur[kA][comp].data();
+      gather.vp[comp] = buf.prev[0][comp].data();
+      gather.dp[comp] = buf.prev[1][comp].data();
+      gather.ap[comp] = buf.prev[2][comp].data();
+      gather.g[comp] = k.g[comp];
     }
+    gather.inv_mass = g.uniform_mass ? nullptr : model.inv_mass.data() + n0;
+    gather.inv_mass_all = g.inv_mass_all;
+    gather.dt2 = k.dt2;
+    gather.accel = buf.accel.data();
+    k.kernels->grid_gather(C, gather);
     // With v, or without it (v left for the batch's last step).
-    if (v != nullptr) {
-      finite &= central_difference_update<true>(3 * C, step_accel, px, pp, v + 3 * n0,
-                                                prev_factor, inv_denominator, half_inv_dt);
-    } else {
-      finite &= central_difference_update<false>(3 * C, step_accel, px, pp, nullptr,
-                                                 prev_factor, inv_denominator, half_inv_dt);
-    }
+    finite &= central_difference_update(k, 3 * C, buf.accel.data(), x + 3 * n0, xp + 3 * n0,
+                                        v != nullptr ? v + 3 * n0 : nullptr);
     for (int f = 0; f < 3; ++f) std::swap(buf.prev[f], buf.cur[f + 1]);
     cur = next;
   }

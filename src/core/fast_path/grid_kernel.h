@@ -62,6 +62,7 @@
 namespace mass_spring_sim {
 
 struct StepParams;
+struct KernelTable;  // kernels.h
 
 class ThreadTeam;   // thread_team.h
 struct BlockFlags;  // thread_team.h
@@ -185,8 +186,8 @@ class GridKernel {
                 int n, const Prescribe& prescribe);
   static void size_row_buffers(int cols, RowBuffers& buf);
   void size_wave_buffers();
-  void load_row(const GridBody& g, int r, const double* x, const double* xp, bool damping,
-                RowBuffers& buf, int slot) const;
+  void load_row(const KernelTable& kernels, const GridBody& g, int r, const double* x,
+                const double* xp, bool damping, RowBuffers& buf, int slot) const;
   // Forces of the springs V, D, A between rows r and r + 1 (slots of their node rows) into
   // out[family - 1][component] at column + 1; zero when r is the last row.
   void lower_springs(const GridBody& g, int r, const StepConstants& k, const RowBuffers& buf,

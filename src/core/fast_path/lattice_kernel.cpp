@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "fast_path/kernels.h"
+
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
 #include "fast_path/thread_team.h"
@@ -179,32 +181,29 @@ std::size_t LatticeKernel::bytes() const {
   return n;
 }
 
-void LatticeKernel::load_plane(const LatticeBody& g, int k, const double* x, const double* xp,
-                               bool damping, Buffers& buf, int slot) const {
+void LatticeKernel::load_plane(const KernelTable& kernels, const LatticeBody& g, int k,
+                               const double* x, const double* xp, bool damping, Buffers& buf,
+                               int slot) const {
   const int P = g.plane;
-  load_nodes(P, x + 3 * (g.first_node + k * P), xp + 3 * (g.first_node + k * P), damping, buf,
-             slot);
+  load_nodes(kernels, P, x + 3 * (g.first_node + k * P), xp + 3 * (g.first_node + k * P), damping,
+             buf, slot);
 }
 
 void LatticeKernel::prepare(const Block& blk, const StepConstants& c, Buffers& buf,
                             const double* x, const double* xp) const {
   const LatticeBody& g = bodies_[blk.body];
   const int P = g.plane;
-  load_plane(g, blk.k_begin, x, xp, c.damping, buf, 0);
+  load_plane(*c.kernels, g, blk.k_begin, x, xp, c.damping, buf, 0);
   if (blk.k_begin > 0) {
     // The springs from the plane below, as the sweep of a block below computes them.
     const int k = blk.k_begin - 1;
-    load_plane(g, k, x, xp, c.damping, buf, 1);
+    load_plane(*c.kernels, g, k, x, xp, c.damping, buf, 1);
     for (int q = 0; q < g.present_count; ++q) {
       const int f = g.present[q];
       if (f < kInPlane) continue;
       const FamilyParams& p = g.family[f];
       const auto& out = buf.prev[f - kInPlane];
-      if (c.damping) {
-        family_row<true>(P, buf, 1, 0, 0, g.offset[f], p, k * P, c.inv_dt, out, 0);
-      } else {
-        family_row<false>(P, buf, 1, 0, 0, g.offset[f], p, k * P, c.inv_dt, out, 0);
-      }
+      family_row(*c.kernels, c.damping, P, buf, 1, 0, 0, g.offset[f], p, k * P, c.inv_dt, out, 0);
     }
   } else {
     const int lanes = whole_lanes(P);
@@ -212,7 +211,7 @@ void LatticeKernel::prepare(const Block& blk, const StepConstants& c, Buffers& b
       for (auto& s : buf.prev[f]) std::fill(s.p, s.p + lanes, 0.0f);  // no plane below plane 0
     }
   }
-  if (blk.k_end < g.planes) load_plane(g, blk.k_end, x, xp, c.damping, buf, 2);
+  if (blk.k_end < g.planes) load_plane(*c.kernels, g, blk.k_end, x, xp, c.damping, buf, 2);
 }
 
 int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Block& blk,
@@ -231,7 +230,7 @@ int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Block
         next = 2;  // the next block's first plane, read by prepare
       } else {
         next = cur == 0 ? 1 : 0;
-        load_plane(g, k + 1, x, xp, c.damping, buf, next);
+        load_plane(*c.kernels, g, k + 1, x, xp, c.damping, buf, next);
       }
     }
     // Springs within plane k and from plane k to k + 1 (none above the last plane). A spring
@@ -243,11 +242,8 @@ int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Block
       const int f = g.present[q];
       const FamilyParams& p = g.family[f];
       if (f < kInPlane) {
-        if (c.damping) {
-          family_row<true>(P, buf, cur, 0, cur, g.offset[f], p, k * P, c.inv_dt, buf.in[f], 0);
-        } else {
-          family_row<false>(P, buf, cur, 0, cur, g.offset[f], p, k * P, c.inv_dt, buf.in[f], 0);
-        }
+        family_row(*c.kernels, c.damping, P, buf, cur, 0, cur, g.offset[f], p, k * P, c.inv_dt,
+                   buf.in[f], 0);
         continue;
       }
       const auto& out = buf.cur[f - kInPlane];
@@ -255,11 +251,8 @@ int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Block
         for (const auto& s : out) std::fill(s.p, s.p + lanes, 0.0f);
         continue;
       }
-      if (c.damping) {
-        family_row<true>(P, buf, cur, 0, next, g.offset[f], p, k * P, c.inv_dt, out, 0);
-      } else {
-        family_row<false>(P, buf, cur, 0, next, g.offset[f], p, k * P, c.inv_dt, out, 0);
-      }
+      family_row(*c.kernels, c.damping, P, buf, cur, 0, next, g.offset[f], p, k * P, c.inv_dt, out,
+                 0);
     }
     // Gather, family by family in a fixed order: node n of plane k is end j of spring n - o of
     // an in-plane family and of spring n - d of an across family from plane k - 1 (sign +), and
@@ -277,36 +270,22 @@ int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Block
             f < kInPlane ? buf.in[f][comp].p : buf.cur[f - kInPlane][comp].p;
         const float* __restrict to_j =
             (f < kInPlane ? buf.in[f][comp].p : buf.prev[f - kInPlane][comp].p) - o;
-        for (int n = 0; n < P; ++n) {
-          sum[n] += static_cast<double>(to_j[n]) - static_cast<double>(to_i[n]);
-        }
+        c.kernels->add_difference(P, to_j, to_i, sum);
       }
     }
     const int n0 = g.first_node + k * P;
-    const double* __restrict inv_m = g.uniform_mass ? nullptr : model.inv_mass.data() + n0;
-    double* __restrict accel = buf.accel.p;
-    const double* __restrict fx = buf.sum[0].p;
-    const double* __restrict fy = buf.sum[1].p;
-    const double* __restrict fz = buf.sum[2].p;
-    for (int n = 0; n < P; ++n) {
-      const double m_inv = g.uniform_mass ? g.inv_mass_all : inv_m[n];
-      accel[3 * n] = c.dt2 * (c.g[0] + fx[n] * m_inv);
-      accel[3 * n + 1] = c.dt2 * (c.g[1] + fy[n] * m_inv);
-      accel[3 * n + 2] = c.dt2 * (c.g[2] + fz[n] * m_inv);
-    }
+    double* accel = buf.accel.p;
+    const double* const forces[3] = {buf.sum[0].p, buf.sum[1].p, buf.sum[2].p};
+    c.kernels->lattice_accel(P, forces, g.uniform_mass ? nullptr : model.inv_mass.data() + n0,
+                             g.inv_mass_all, c.dt2, c.g, accel);
     double* px = x + 3 * n0;
     double* pp = xp + 3 * n0;
     // Plane k is about to be overwritten: the neighbour that reads it (the block below reads
     // this block's first plane, the block above its last) must have read it.
     if (k == blk.k_begin && below != nullptr) wait_for(&below->prepared, step);
     if (k == blk.k_end - 1 && above != nullptr) wait_for(&above->prepared, step);
-    if (v != nullptr) {
-      finite &= central_difference_update<true>(3 * P, accel, px, pp, v + 3 * n0, c.prev_factor,
-                                                c.inv_denominator, c.half_inv_dt);
-    } else {
-      finite &= central_difference_update<false>(3 * P, accel, px, pp, nullptr, c.prev_factor,
-                                                 c.inv_denominator, c.half_inv_dt);
-    }
+    finite &=
+        central_difference_update(c, 3 * P, accel, px, pp, v != nullptr ? v + 3 * n0 : nullptr);
     // Plane k's springs to k + 1 are plane k + 1's from below.
     for (int f = 0; f < kAcross; ++f) std::swap(buf.prev[f], buf.cur[f]);
     cur = next;

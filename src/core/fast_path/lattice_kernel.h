@@ -44,6 +44,7 @@
 namespace mass_spring_sim {
 
 struct StepParams;
+struct KernelTable;  // kernels.h
 class ThreadTeam;    // thread_team.h
 struct BlockFlags;   // thread_team.h
 
@@ -128,8 +129,8 @@ class LatticeKernel {
 
   void size_buffers(const LatticeBody& g, Buffers& buf) const;
   void split_planes();
-  void load_plane(const LatticeBody& g, int k, const double* x, const double* xp, bool damping,
-                  Buffers& buf, int slot) const;
+  void load_plane(const KernelTable& kernels, const LatticeBody& g, int k, const double* x,
+                  const double* xp, bool damping, Buffers& buf, int slot) const;
   // What block b reads of its neighbours' planes: its first plane (slot 0), the plane below it
   // and the springs from there (slot 1, prev), and the plane above its last (slot 2).
   void prepare(const Block& b, const StepConstants& c, Buffers& buf, const double* x,

@@ -1,8 +1,9 @@
 // What the central-difference fast paths share (grid_kernel.h, lattice_kernel.h): a family of
 // springs whose ends lie at a fixed offset on a regular grid of nodes, its parameters stored
-// per slot (the index of a spring's first node); the vectorised loop that computes a row of
-// them from node rows stored as structure of arrays; the two passes of a build over the
-// springs; the node-row load and the update of Eq. 11. Internal to the core's fast paths.
+// per slot (the index of a spring's first node); the call that computes a row of them from node
+// rows stored as structure of arrays; the two passes of a build over the springs; the node-row
+// load and the update of Eq. 11. The loops themselves are the kernels of the level in use
+// (kernels.h, isa.h). Internal to the core's fast paths.
 #pragma once
 
 #include <algorithm>
@@ -15,6 +16,7 @@
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
+#include "fast_path/kernels.h"
 #include "mass_spring_sim/core/model.h"
 
 namespace mass_spring_sim {
@@ -124,9 +126,6 @@ struct Span {
   T* end() const { return p + n; }
 };
 
-// kMinSpringLength^2 in float: below it a spring has no direction and gives no force.
-constexpr float kMinLength2 = static_cast<float>(kMinSpringLength * kMinSpringLength);
-
 // Spring rows are computed in whole vectors of kLanes floats (AVX-512: 16): a row of 127
 // springs left 15 to GCC's scalar remainder loop, which took a fifth of the force time. The
 // springs past the end of a row read the padding of the row buffers (zero) and parameters that
@@ -138,111 +137,51 @@ constexpr int kLanes = 16;
 inline int whole_lanes(int n) { return (n + kLanes - 1) / kLanes * kLanes; }
 inline int padded(int cols) { return whole_lanes(cols) + kLanes; }
 
-// One row of springs s = 0..n-1 of a family: end i of spring s is entry s of the row buffers
-// (xi, wi), end j entry s of (xj, wj) (the caller offsets the pointers). Eqs. 1-2 with the
-// lagged velocity (x - x_prev) / dt, as forces.h: r = x_i - x_j, l = |r|,
-//   F = [k (l - l0) + d ((v_i - v_j) . e)] e,   e = r / l,   the force on j [N].
-// Precision: r = x_i - x_j and |r|^2 - l0^2 are formed in double (no cancellation however far
-// the body has moved, however small the strain), then the stretch is
-//   l - l0 = (|r|^2 - l0^2) / (l + l0)
-// with l = sqrt(|r|^2) in float: the stretch, hence the elastic force, keeps a relative error of
-// ~1e-7 of itself (not of l, which would be k l 6e-8 of noise at rest). Direction, damping and
-// the sums are float.
-// Rest lengths come as l0[s] (kOffsetL0 false) or as l0_base + l0_offset[s] (true), which is
-// the same double (build()).
-template <bool kDamping, bool kUniform, bool kOffsetL0>
-void spring_row(int n, const double* __restrict xi0, const double* __restrict xi1,
-                const double* __restrict xi2, const double* __restrict xj0,
-                const double* __restrict xj1, const double* __restrict xj2,
-                const float* __restrict wi0, const float* __restrict wi1,
-                const float* __restrict wi2, const float* __restrict wj0,
-                const float* __restrict wj1, const float* __restrict wj2,
-                const float* __restrict k, const float* __restrict d, float k_all, float d_all,
-                const double* __restrict l0, const float* __restrict l0_offset,
-                double l0_base, double l0_present, float inv_dt, float* __restrict f0,
-                float* __restrict f1, float* __restrict f2) {
-  for (int s = 0; s < n; ++s) {
-    const double rxd = xi0[s] - xj0[s];
-    const double ryd = xi1[s] - xj1[s];
-    const double rzd = xi2[s] - xj2[s];
-    const double l2d = rxd * rxd + ryd * ryd + rzd * rzd;
-    const double rest = kOffsetL0 ? l0_base + static_cast<double>(l0_offset[s]) : l0[s];  // m
-    const float stretch2 = static_cast<float>(l2d - rest * rest);  // l^2 - l0^2 [m^2]
-    const float rx = static_cast<float>(rxd);
-    const float ry = static_cast<float>(ryd);
-    const float rz = static_cast<float>(rzd);
-    const float l2 = static_cast<float>(l2d);
-    // No direction below kMinSpringLength: no force. A 0/1 factor and a max, not a branch, so
-    // that the loop stays branch-free and vectorises.
-    // A family of one stiffness and damping (kUniform) marks a slot without a spring by a
-    // rest length at most l0_present (Params).
-    const float has_direction =
-        l2 >= kMinLength2 && (!kUniform || rest > l0_present) ? 1.0f : 0.0f;
-    const float l = std::sqrt(std::max(l2, kMinLength2));
-    const float sum = l + static_cast<float>(rest);  // l + l0 > 0: l >= kMinSpringLength
-    // One division for both 1 / l and 1 / (l + l0): q = 1 / (l (l + l0)). A square root and a
-    // division per spring is what the divider takes per 16 lanes; a second division cost a
-    // quarter of the loop.
-    const float q = 1.0f / (l * sum);
-    const float inv_l = sum * q;
-    // Eq. 1: k (l - l0) = k (l^2 - l0^2) / (l + l0), positive in tension.
-    float magnitude = (kUniform ? k_all : k[s]) * (stretch2 * (l * q));
-    if (kDamping) {  // Eq. 2: d ((v_i - v_j) . e), v = (x - x_prev) / dt
-      const float vx = wi0[s] - wj0[s];
-      const float vy = wi1[s] - wj1[s];
-      const float vz = wi2[s] - wj2[s];
-      magnitude += (kUniform ? d_all : d[s]) * inv_dt * (vx * rx + vy * ry + vz * rz) * inv_l;
-    }
-    const float scale = has_direction * magnitude * inv_l;
-    f0[s] = scale * rx;
-    f1[s] = scale * ry;
-    f2[s] = scale * rz;
-  }
-}
-
 // A family's spring row from node-row buffers (buf.x[slot][component], buf.w[slot][component],
 // spans with data()): end i of spring s at entry s + ci of slot a, end j at entry s + cj of slot
-// b, parameters from slot param_offset + s, the force on j to entry s + shift of out[component];
-// spring_row's template chosen by how p stores its parameters. Runs n rounded up to whole
-// vectors (kLanes). A family without springs (p.none) fills out with zeros.
-template <bool kDamping, typename Buffers, typename Span>
-void family_row(int n, const Buffers& buf, int a, int ci, int b, int cj, const FamilyParams& p,
-                int param_offset, float inv_dt, Span* out, int shift) {
-  const auto row = [&](auto uniform, auto offset_l0) {
-    spring_row<kDamping, decltype(uniform)::value, decltype(offset_l0)::value>(
-        whole_lanes(n), buf.x[a][0].data() + ci, buf.x[a][1].data() + ci,
-        buf.x[a][2].data() + ci, buf.x[b][0].data() + cj, buf.x[b][1].data() + cj,
-        buf.x[b][2].data() + cj, buf.w[a][0].data() + ci, buf.w[a][1].data() + ci,
-        buf.w[a][2].data() + ci, buf.w[b][0].data() + cj, buf.w[b][1].data() + cj,
-        buf.w[b][2].data() + cj, p.k.data() + (p.uniform ? 0 : param_offset),
-        p.d.data() + (p.uniform ? 0 : param_offset), p.k_all, p.d_all,
-        p.l0.data() + (p.l0.empty() ? 0 : param_offset),
-        p.l0_offset.data() + (p.l0_offset.empty() ? 0 : param_offset), p.l0_base, p.l0_present,
-        inv_dt, out[0].data() + shift, out[1].data() + shift, out[2].data() + shift);
-  };
-  const bool offset = p.l0.empty();
+// b, parameters from slot param_offset + s, the force on j to entry s + shift of out[component],
+// by the kernels of the level in use (kernels.h: SpringRowArgs says what each field is). Runs n
+// rounded up to whole vectors (kLanes). A family without springs (p.none) fills out with zeros.
+template <typename Buffers, typename Span>
+void family_row(const KernelTable& kernels, bool damping, int n, const Buffers& buf, int a,
+                int ci, int b, int cj, const FamilyParams& p, int param_offset, float inv_dt,
+                Span* out, int shift) {
   if (p.none) {
     for (int c = 0; c < 3; ++c) std::fill(out[c].begin(), out[c].end(), 0.0f);
-  } else if (p.uniform && offset) {
-    row(std::true_type{}, std::true_type{});
-  } else if (p.uniform) {
-    row(std::true_type{}, std::false_type{});
-  } else if (offset) {
-    row(std::false_type{}, std::true_type{});
-  } else {
-    row(std::false_type{}, std::false_type{});
+    return;
   }
+  SpringRowArgs r;
+  for (int c = 0; c < 3; ++c) {
+    r.xi[c] = buf.x[a][c].data() + ci;
+    r.xj[c] = buf.x[b][c].data() + cj;
+    r.wi[c] = buf.w[a][c].data() + ci;
+    r.wj[c] = buf.w[b][c].data() + cj;
+    r.out[c] = out[c].data() + shift;
+  }
+  r.uniform = p.uniform;
+  r.k = p.uniform ? nullptr : p.k.data() + param_offset;
+  r.d = p.uniform ? nullptr : p.d.data() + param_offset;
+  r.k_all = p.k_all;
+  r.d_all = p.d_all;
+  r.l0 = p.l0.empty() ? nullptr : p.l0.data() + param_offset;
+  r.l0_offset = p.l0_offset.empty() ? nullptr : p.l0_offset.data() + param_offset;
+  r.l0_base = p.l0_base;
+  r.l0_present = p.l0_present;
+  r.inv_dt = inv_dt;
+  r.damping = damping;
+  kernels.spring_row(whole_lanes(n), r);
 }
 
 // The constants of one step of Eq. 11, from StepParams: dt^2 [s^2], 1 - c dt/2, 1 / (1 + c dt/2),
-// 1 / (2 dt) [1/s], g [m/s^2], 1 / dt in float [1/s] (the springs' lagged velocity) and whether
-// springs are damped.
+// 1 / (2 dt) [1/s], g [m/s^2], 1 / dt in float [1/s] (the springs' lagged velocity), whether
+// springs are damped, and the kernels of the level in use (isa.h), taken once per batch.
 struct StepConstants {
   double dt2 = 0.0, prev_factor = 1.0, inv_denominator = 1.0, half_inv_dt = 0.0;
   double g[3] = {0.0, 0.0, 0.0};
   float inv_dt = 0.0f;
   bool damping = false;
-  explicit StepConstants(const StepParams& params) {
+  const KernelTable* kernels = nullptr;
+  explicit StepConstants(const StepParams& params) : kernels(&active_kernels()) {
     const double dt = params.dt_s;
     const double half_c_dt = 0.5 * params.environment_damping_per_s * dt;
     dt2 = dt * dt;
@@ -260,49 +199,27 @@ struct StepConstants {
 // with damping, buf.w[slot][component] the lagged displacement u_t - u_{t-dt} [m] (small, so
 // float keeps ~7 digits of it).
 template <typename Buffers>
-void load_nodes(int n, const double* __restrict px, const double* __restrict pp, bool damping,
-                Buffers& buf, int slot) {
-  double* __restrict X = buf.x[slot][0].data();
-  double* __restrict Y = buf.x[slot][1].data();
-  double* __restrict Z = buf.x[slot][2].data();
-  for (int c = 0; c < n; ++c) {
-    X[c] = px[3 * c];
-    Y[c] = px[3 * c + 1];
-    Z[c] = px[3 * c + 2];
-  }
-  if (!damping) return;
-  float* __restrict WX = buf.w[slot][0].data();
-  float* __restrict WY = buf.w[slot][1].data();
-  float* __restrict WZ = buf.w[slot][2].data();
-  for (int c = 0; c < n; ++c) {
-    WX[c] = static_cast<float>(px[3 * c] - pp[3 * c]);
-    WY[c] = static_cast<float>(px[3 * c + 1] - pp[3 * c + 1]);
-    WZ[c] = static_cast<float>(px[3 * c + 2] - pp[3 * c + 2]);
-  }
+void load_nodes(const KernelTable& kernels, int n, const double* px, const double* pp,
+                bool damping, Buffers& buf, int slot) {
+  double* const xs[3] = {buf.x[slot][0].data(), buf.x[slot][1].data(), buf.x[slot][2].data()};
+  float* const ws[3] = {buf.w[slot][0].data(), buf.w[slot][1].data(), buf.w[slot][2].data()};
+  kernels.load_nodes(n, px, pp, damping, xs, ws);
 }
 
-// Eq. 11 over n degrees of freedom, with accel[e] = dt^2 (g + f / m) [m]:
-//   u_{t+dt} = [dt^2 (g + f / m) + 2 u_t - (1 - c dt/2) u_{t-dt}] / (1 + c dt/2),
-// then x_prev <- u_t, x <- u_{t+dt} and, with kWriteV, v_{t+dt} = (3 u_{t+dt} - 4 u_t +
-// u_{t-dt}) / (2 dt) (prev_factor = 1 - c dt/2, inv_denominator = 1 / (1 + c dt/2),
-// half_inv_dt = 1 / (2 dt)). One flat, unit-stride loop. Returns 0 if some u_{t+dt} is not
-// finite, else 1.
-template <bool kWriteV>
-int central_difference_update(int n, const double* __restrict accel, double* __restrict px,
-                              double* __restrict pp, double* __restrict pv, double prev_factor,
-                              double inv_denominator, double half_inv_dt) {
-  int finite = 1;
-  for (int e = 0; e < n; ++e) {
-    const double x_now = px[e];
-    const double x_old = pp[e];
-    const double x_new = (accel[e] + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
-    if constexpr (kWriteV) pv[e] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
-    pp[e] = x_now;
-    px[e] = x_new;
-    // |x| <= max is false for NaN and infinity: an AND reduction that vectorises.
-    finite &= std::fabs(x_new) <= 1e300;
-  }
-  return finite;
+// Eq. 11 over n degrees of freedom by the kernels in use (kernels.h, UpdateArgs), with
+// accel[e] = dt^2 (g + f / m) [m]: x_prev <- u_t, x <- u_{t+dt}, and v_{t+dt} unless v is null.
+// Returns 0 if some u_{t+dt} is not finite, else 1.
+inline int central_difference_update(const StepConstants& k, int n, const double* accel,
+                                     double* px, double* pp, double* pv) {
+  UpdateArgs u;
+  u.accel = accel;
+  u.x = px;
+  u.x_prev = pp;
+  u.v = pv;
+  u.prev_factor = k.prev_factor;
+  u.inv_denominator = k.inv_denominator;
+  u.half_inv_dt = k.half_inv_dt;
+  return k.kernels->update(n, u);
 }
 
 // What a fast path's build() shares: the bodies' 1/m, which body owns each node, and the two

@@ -5,14 +5,14 @@
 
 namespace mass_spring_sim {
 
-void apply_obstacle_contact(const Model& model, const std::vector<Eigen::Isometry3d>& poses,
+void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses,
                             const std::vector<std::uint8_t>& fixed, State* state) {
   // Each free node found inside an obstacle is put back on its surface along the outward normal,
   // and its velocity into the obstacle is removed (inelastic, frictionless contact). Positions
   // are corrected every step, so the scheme's next step sees the node outside.
   for (std::size_t k = 0; k < model.obstacles.size(); ++k) {
     const Obstacle& o = model.obstacles[k];
-    const Eigen::Isometry3d& pose = poses[k];
+    const Pose3d& pose = poses[k];
     const Eigen::Vector3d p0 = pose * o.point;
     const Eigen::Vector3d p1 = pose * o.end;
     const Eigen::Vector3d plane_n = pose.linear() * o.normal;

@@ -10,12 +10,13 @@
 
 #include "mass_spring_sim/core/model.h"
 #include "mass_spring_sim/core/state.h"
+#include "mass_spring_sim/core/unaligned.h"
 
 namespace mass_spring_sim {
 
 // `poses`: one per obstacle, applied to its scene shape; `fixed`: shape N, 1 for a prescribed
 // node (left where it is held).
-void apply_obstacle_contact(const Model& model, const std::vector<Eigen::Isometry3d>& poses,
+void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses,
                             const std::vector<std::uint8_t>& fixed, State* state);
 
 }  // namespace mass_spring_sim

@@ -1,0 +1,232 @@
+// The fast paths' hot loops (kernels.h), compiled once per instruction-set level: MSS_ISA_NS
+// names this copy's namespace and the target flags come with it (CMakeLists.txt). Each loop is
+// plain, unit-stride and branch-free, so that the compiler vectorises it at every level, and
+// each computes its results by the same operations in the same order at every level (the
+// package builds with -ffp-contract=off: no multiply-add that one level has and another
+// lacks), so every level gives the same bits (isa.h). Nothing of std:: or Eigen is used here
+// beyond what inlines (kernels.h says why).
+#include "fast_path/kernels.h"
+
+#include <cmath>
+
+#include "mass_spring_sim/core/forces.h"
+
+#ifndef MSS_ISA_NS
+#error "kernels.cpp is compiled once per level, with MSS_ISA_NS set (CMakeLists.txt)"
+#endif
+
+namespace mass_spring_sim {
+namespace MSS_ISA_NS {
+namespace {
+
+// kMinSpringLength^2 in float: below it a spring has no direction and gives no force.
+constexpr float kMinLength2 = static_cast<float>(kMinSpringLength * kMinSpringLength);
+
+inline float max_float(float a, float b) { return a < b ? b : a; }
+
+// One row of springs s = 0..n-1 (SpringRowArgs). Eqs. 1-2 with the lagged velocity
+// (x - x_prev) / dt, as forces.h: r = x_i - x_j, l = |r|,
+//   F = [k (l - l0) + d ((v_i - v_j) . e)] e,   e = r / l,   the force on j [N].
+// Precision: r = x_i - x_j and |r|^2 - l0^2 are formed in double (no cancellation however far
+// the body has moved, however small the strain), then the stretch is
+//   l - l0 = (|r|^2 - l0^2) / (l + l0)
+// with l = sqrt(|r|^2) in float: the stretch, hence the elastic force, keeps a relative error of
+// ~1e-7 of itself (not of l, which would be k l 6e-8 of noise at rest). Direction, damping and
+// the sums are float.
+// The pointers are parameters, each __restrict: GCC then knows that no two alias and vectorises
+// the loop without run-time overlap checks (with the pointers read from SpringRowArgs into
+// locals it did not, and the loop ran scalar at a third of the speed).
+template <bool kDamping, bool kUniform, bool kOffsetL0>
+void spring_row(int n, const double* __restrict xi0, const double* __restrict xi1,
+                const double* __restrict xi2, const double* __restrict xj0,
+                const double* __restrict xj1, const double* __restrict xj2,
+                const float* __restrict wi0, const float* __restrict wi1,
+                const float* __restrict wi2, const float* __restrict wj0,
+                const float* __restrict wj1, const float* __restrict wj2,
+                const float* __restrict k, const float* __restrict d, float k_all, float d_all,
+                const double* __restrict l0, const float* __restrict l0_offset,
+                double l0_base, double l0_present, float inv_dt, float* __restrict f0,
+                float* __restrict f1, float* __restrict f2) {
+  for (int s = 0; s < n; ++s) {
+    const double rxd = xi0[s] - xj0[s];
+    const double ryd = xi1[s] - xj1[s];
+    const double rzd = xi2[s] - xj2[s];
+    const double l2d = rxd * rxd + ryd * ryd + rzd * rzd;
+    const double rest = kOffsetL0 ? l0_base + static_cast<double>(l0_offset[s]) : l0[s];  // m
+    const float stretch2 = static_cast<float>(l2d - rest * rest);  // l^2 - l0^2 [m^2]
+    const float rx = static_cast<float>(rxd);
+    const float ry = static_cast<float>(ryd);
+    const float rz = static_cast<float>(rzd);
+    const float l2 = static_cast<float>(l2d);
+    // No direction below kMinSpringLength: no force. A 0/1 factor and a max, not a branch, so
+    // that the loop stays branch-free and vectorises.
+    // A family of one stiffness and damping (kUniform) marks a slot without a spring by a
+    // rest length at most l0_present (FamilyParams).
+    const float has_direction =
+        l2 >= kMinLength2 && (!kUniform || rest > l0_present) ? 1.0f : 0.0f;
+    const float l = std::sqrt(max_float(l2, kMinLength2));
+    const float sum = l + static_cast<float>(rest);  // l + l0 > 0: l >= kMinSpringLength
+    // One division for both 1 / l and 1 / (l + l0): q = 1 / (l (l + l0)). A square root and a
+    // division per spring is what the divider takes per 16 lanes; a second division cost a
+    // quarter of the loop.
+    const float q = 1.0f / (l * sum);
+    const float inv_l = sum * q;
+    // Eq. 1: k (l - l0) = k (l^2 - l0^2) / (l + l0), positive in tension.
+    float magnitude = (kUniform ? k_all : k[s]) * (stretch2 * (l * q));
+    if (kDamping) {  // Eq. 2: d ((v_i - v_j) . e), v = (x - x_prev) / dt
+      const float vx = wi0[s] - wj0[s];
+      const float vy = wi1[s] - wj1[s];
+      const float vz = wi2[s] - wj2[s];
+      magnitude += (kUniform ? d_all : d[s]) * inv_dt * (vx * rx + vy * ry + vz * rz) * inv_l;
+    }
+    const float scale = has_direction * magnitude * inv_l;
+    f0[s] = scale * rx;
+    f1[s] = scale * ry;
+    f2[s] = scale * rz;
+  }
+}
+
+template <bool kDamping, bool kUniform, bool kOffsetL0>
+void spring_row_of(int n, const SpringRowArgs& a) {
+  spring_row<kDamping, kUniform, kOffsetL0>(
+      n, a.xi[0], a.xi[1], a.xi[2], a.xj[0], a.xj[1], a.xj[2], a.wi[0], a.wi[1], a.wi[2], a.wj[0],
+      a.wj[1], a.wj[2], a.k, a.d, a.k_all, a.d_all, a.l0, a.l0_offset, a.l0_base, a.l0_present,
+      a.inv_dt, a.out[0], a.out[1], a.out[2]);
+}
+
+template <bool kDamping>
+void spring_row_damped(int n, const SpringRowArgs& a) {
+  const bool offset = a.l0 == nullptr;
+  if (a.uniform && offset) {
+    spring_row_of<kDamping, true, true>(n, a);
+  } else if (a.uniform) {
+    spring_row_of<kDamping, true, false>(n, a);
+  } else if (offset) {
+    spring_row_of<kDamping, false, true>(n, a);
+  } else {
+    spring_row_of<kDamping, false, false>(n, a);
+  }
+}
+
+void any_spring_row(int n, const SpringRowArgs& a) {
+  if (a.damping) {
+    spring_row_damped<true>(n, a);
+  } else {
+    spring_row_damped<false>(n, a);
+  }
+}
+
+// Structure of arrays from (x, y, z) per node; w = x - x_prev is small, so float keeps ~7
+// digits of it.
+void load_nodes(int n, const double* __restrict px, const double* __restrict pp, bool damping,
+                double* const out_x[3], float* const out_w[3]) {
+  double* __restrict X = out_x[0];
+  double* __restrict Y = out_x[1];
+  double* __restrict Z = out_x[2];
+  for (int c = 0; c < n; ++c) {
+    X[c] = px[3 * c];
+    Y[c] = px[3 * c + 1];
+    Z[c] = px[3 * c + 2];
+  }
+  if (!damping) return;
+  float* __restrict WX = out_w[0];
+  float* __restrict WY = out_w[1];
+  float* __restrict WZ = out_w[2];
+  for (int c = 0; c < n; ++c) {
+    WX[c] = static_cast<float>(px[3 * c] - pp[3 * c]);
+    WY[c] = static_cast<float>(px[3 * c + 1] - pp[3 * c + 1]);
+    WZ[c] = static_cast<float>(px[3 * c + 2] - pp[3 * c + 2]);
+  }
+}
+
+// Node (r, c) is end j of H(r, c-1), V(r-1, c), D(r-1, c-1), A(r-1, c) (sign +) and end i of
+// H(r, c), V(r, c), D(r, c), A(r, c-1) (sign -), entry c + 1 of a padded row being column c;
+// then dt^2 (g + f / m) node by node (x, y, z), as the state is stored.
+template <bool kUniformMass>
+void grid_gather_mass(int cols, const GridGatherArgs& a) {
+  const double* __restrict inv_m = a.inv_mass;
+  double* __restrict accel = a.accel;
+  const double inv_mass_all = a.inv_mass_all, dt2 = a.dt2;
+  for (int c = 0; c < cols; ++c) {
+    const double m_inv = kUniformMass ? inv_mass_all : inv_m[c];
+    for (int comp = 0; comp < 3; ++comp) {
+      const float* __restrict H = a.h[comp];
+      const float* __restrict V = a.v[comp];
+      const float* __restrict D = a.d[comp];
+      const float* __restrict A = a.a[comp];
+      const float* __restrict Vp = a.vp[comp];
+      const float* __restrict Dp = a.dp[comp];
+      const float* __restrict Ap = a.ap[comp];
+      const float f = (H[c] - H[c + 1]) + (Vp[c + 1] - V[c + 1]) + (Dp[c] - D[c + 1]) +
+                      (Ap[c + 1] - A[c]);
+      accel[3 * c + comp] = dt2 * (a.g[comp] + static_cast<double>(f) * m_inv);
+    }
+  }
+}
+
+void grid_gather(int cols, const GridGatherArgs& a) {
+  if (a.inv_mass == nullptr) {
+    grid_gather_mass<true>(cols, a);
+  } else {
+    grid_gather_mass<false>(cols, a);
+  }
+}
+
+void add_difference(int n, const float* __restrict to_j, const float* __restrict to_i,
+                    double* __restrict sum) {
+  for (int s = 0; s < n; ++s) sum[s] += static_cast<double>(to_j[s]) - static_cast<double>(to_i[s]);
+}
+
+void lattice_accel(int n, const double* const f[3], const double* __restrict inv_m,
+                   double inv_mass_all, double dt2, const double g[3], double* __restrict accel) {
+  const double* __restrict fx = f[0];
+  const double* __restrict fy = f[1];
+  const double* __restrict fz = f[2];
+  const double gx = g[0], gy = g[1], gz = g[2];
+  for (int s = 0; s < n; ++s) {
+    const double m_inv = inv_m == nullptr ? inv_mass_all : inv_m[s];
+    accel[3 * s] = dt2 * (gx + fx[s] * m_inv);
+    accel[3 * s + 1] = dt2 * (gy + fy[s] * m_inv);
+    accel[3 * s + 2] = dt2 * (gz + fz[s] * m_inv);
+  }
+}
+
+// Eq. 11 over n degrees of freedom, with accel[e] = dt^2 (g + f / m) [m]:
+//   u_{t+dt} = [dt^2 (g + f / m) + 2 u_t - (1 - c dt/2) u_{t-dt}] / (1 + c dt/2),
+// then x_prev <- u_t, x <- u_{t+dt} and, with kWriteV, v_{t+dt} = (3 u_{t+dt} - 4 u_t +
+// u_{t-dt}) / (2 dt). Returns 0 if some u_{t+dt} is not finite, else 1.
+template <bool kWriteV>
+int update_dofs(int n, const double* __restrict accel, double* __restrict px,
+                double* __restrict pp, double* __restrict pv, double prev_factor,
+                double inv_denominator, double half_inv_dt) {
+  int finite = 1;
+  for (int e = 0; e < n; ++e) {
+    const double x_now = px[e];
+    const double x_old = pp[e];
+    const double x_new = (accel[e] + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
+    if constexpr (kWriteV) pv[e] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
+    pp[e] = x_now;
+    px[e] = x_new;
+    // |x| <= max is false for NaN and infinity: an AND reduction that vectorises.
+    finite &= std::fabs(x_new) <= 1e300;
+  }
+  return finite;
+}
+
+int update(int n, const UpdateArgs& a) {
+  if (a.v != nullptr) {
+    return update_dofs<true>(n, a.accel, a.x, a.x_prev, a.v, a.prev_factor, a.inv_denominator,
+                             a.half_inv_dt);
+  }
+  return update_dofs<false>(n, a.accel, a.x, a.x_prev, nullptr, a.prev_factor,
+                            a.inv_denominator, a.half_inv_dt);
+}
+
+}  // namespace
+
+extern const KernelTable kTable;
+const KernelTable kTable = {any_spring_row, load_nodes,    grid_gather,
+                            add_difference, lattice_accel, update};
+
+}  // namespace MSS_ISA_NS
+}  // namespace mass_spring_sim

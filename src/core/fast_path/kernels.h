@@ -1,0 +1,87 @@
+// The fast paths' hot loops, once per instruction-set level (isa.h). kernels.cpp is compiled
+// three times (CMakeLists.txt: mss_kernels_<level>, each with its own -march and MSS_ISA_NS),
+// each copy in its own namespace, and each fills a KernelTable; the fast paths (grid_kernel.cpp,
+// lattice_kernel.cpp) call the table of the level in use once per row or plane, never per node.
+// Only plain pointers cross: no std:: or Eigen type is instantiated in the copies, so no inline
+// function compiled for one level can stand in for another's (the build checks the copies' symbols,
+// cmake/check_isa_objects.cmake). Internal to the core.
+#pragma once
+
+namespace mass_spring_sim {
+
+// One row of springs of a family (spring_row.h): end i of spring s at entry s of xi/wi, end j
+// at entry s of xj/wj (the caller offsets the pointers), its parameters at entry s of k, d,
+// l0 or l0_offset (the caller offsets them; unused ones may be null), the force on j [N] to
+// entry s of out.
+struct SpringRowArgs {
+  const double* xi[3] = {};  // positions of ends i, per component [m]
+  const double* xj[3] = {};
+  const float* wi[3] = {};   // x - x_prev of ends i [m] (read with damping only)
+  const float* wj[3] = {};
+  const float* k = nullptr;  // N/m, per spring unless uniform
+  const float* d = nullptr;  // N s/m, per spring unless uniform
+  float k_all = 0.0f, d_all = 0.0f;
+  bool uniform = false;  // k_all and d_all for every spring; l0 <= l0_present: no spring
+  const double* l0 = nullptr;         // rest lengths [m], or (null) l0_base + l0_offset
+  const float* l0_offset = nullptr;
+  double l0_base = 0.0, l0_present = 0.0;
+  float inv_dt = 0.0f;  // 1/s, for the lagged velocity
+  bool damping = false;
+  float* out[3] = {};
+};
+
+// The gather of the cloth's row (grid_kernel.cpp): the eight families' row buffers (entry c + 1
+// is column c), then dt^2 (g + f / m) per degree of freedom, (x, y, z) per node.
+struct GridGatherArgs {
+  const float* h[3] = {};   // H of row r, V, D and A from row r, and V, D, A from row r - 1 [N]
+  const float* v[3] = {};
+  const float* d[3] = {};
+  const float* a[3] = {};
+  const float* vp[3] = {};
+  const float* dp[3] = {};
+  const float* ap[3] = {};
+  const double* inv_mass = nullptr;  // 1/m per node [1/kg], or null: inv_mass_all for each
+  double inv_mass_all = 0.0;
+  double dt2 = 0.0;     // s^2
+  double g[3] = {};     // m/s^2
+  double* accel = nullptr;  // out, 3 per node [m]
+};
+
+// The update of Eq. 11 over n degrees of freedom (spring_row.h's constants).
+struct UpdateArgs {
+  const double* accel = nullptr;  // dt^2 (g + f / m) [m]
+  double* x = nullptr;
+  double* x_prev = nullptr;
+  double* v = nullptr;  // null: v not written
+  double prev_factor = 1.0, inv_denominator = 1.0, half_inv_dt = 0.0;
+};
+
+struct KernelTable {
+  void (*spring_row)(int n, const SpringRowArgs& args);
+  // Nodes [0, n) of x and x_prev (x, y, z per node) into component rows x[c] and, with
+  // damping, w[c] = x - x_prev in float.
+  void (*load_nodes)(int n, const double* x, const double* x_prev, bool damping,
+                     double* const out_x[3], float* const out_w[3]);
+  void (*grid_gather)(int cols, const GridGatherArgs& args);
+  // sum[s] += double(to_j[s]) - double(to_i[s]) for s < n (the lattice's gather).
+  void (*add_difference)(int n, const float* to_j, const float* to_i, double* sum);
+  // accel[3 s + c] = dt2 (g[c] + f[c][s] / m_s) for s < n; inv_mass null: inv_mass_all.
+  void (*lattice_accel)(int n, const double* const f[3], const double* inv_mass,
+                        double inv_mass_all, double dt2, const double g[3], double* accel);
+  // Returns 0 if some new position is not finite, else 1.
+  int (*update)(int n, const UpdateArgs& args);
+};
+
+// The table of each level (kernels.cpp), and the one in use (isa.cpp).
+namespace isa_baseline {
+extern const KernelTable kTable;
+}
+namespace isa_avx2 {
+extern const KernelTable kTable;
+}
+namespace isa_avx512 {
+extern const KernelTable kTable;
+}
+const KernelTable& active_kernels();
+
+}  // namespace mass_spring_sim
