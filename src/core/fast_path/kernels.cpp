@@ -88,18 +88,24 @@ void spring_row(int n, const double* __restrict xi0, const double* __restrict xi
 
 template <bool kDamping, bool kUniform, bool kOffsetL0>
 void spring_row_of(int n, const SpringRowArgs& a) {
+  const FamilyView& f = *a.family;
+  const int ci = a.ci, cj = a.cj, o = a.param_offset, shift = a.shift;
   spring_row<kDamping, kUniform, kOffsetL0>(
-      n, a.xi[0], a.xi[1], a.xi[2], a.xj[0], a.xj[1], a.xj[2], a.wi[0], a.wi[1], a.wi[2], a.wj[0],
-      a.wj[1], a.wj[2], a.k, a.d, a.k_all, a.d_all, a.l0, a.l0_offset, a.l0_base, a.l0_present,
-      a.inv_dt, a.out[0], a.out[1], a.out[2]);
+      n, a.xi[0].p + ci, a.xi[1].p + ci, a.xi[2].p + ci, a.xj[0].p + cj, a.xj[1].p + cj,
+      a.xj[2].p + cj, a.wi[0].p + ci, a.wi[1].p + ci, a.wi[2].p + ci, a.wj[0].p + cj,
+      a.wj[1].p + cj, a.wj[2].p + cj, kUniform ? nullptr : f.k + o, kUniform ? nullptr : f.d + o,
+      f.k_all, f.d_all, kOffsetL0 ? nullptr : f.l0 + o, kOffsetL0 ? f.l0_offset + o : nullptr,
+      f.l0_base, f.l0_present, a.inv_dt, a.out[0].p + shift, a.out[1].p + shift,
+      a.out[2].p + shift);
 }
 
 template <bool kDamping>
 void spring_row_damped(int n, const SpringRowArgs& a) {
-  const bool offset = a.l0 == nullptr;
-  if (a.uniform && offset) {
+  const bool offset = a.family->l0 == nullptr;
+  const bool uniform = a.family->uniform;
+  if (uniform && offset) {
     spring_row_of<kDamping, true, true>(n, a);
-  } else if (a.uniform) {
+  } else if (uniform) {
     spring_row_of<kDamping, true, false>(n, a);
   } else if (offset) {
     spring_row_of<kDamping, false, true>(n, a);

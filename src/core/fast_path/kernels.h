@@ -9,25 +9,46 @@
 
 namespace mass_spring_sim {
 
-// One row of springs of a family (spring_row.h): end i of spring s at entry s of xi/wi, end j
-// at entry s of xj/wj (the caller offsets the pointers), its parameters at entry s of k, d,
-// l0 or l0_offset (the caller offsets them; unused ones may be null), the force on j [N] to
-// entry s of out.
-struct SpringRowArgs {
-  const double* xi[3] = {};  // positions of ends i, per component [m]
-  const double* xj[3] = {};
-  const float* wi[3] = {};   // x - x_prev of ends i [m] (read with damping only)
-  const float* wj[3] = {};
-  const float* k = nullptr;  // N/m, per spring unless uniform
-  const float* d = nullptr;  // N s/m, per spring unless uniform
+namespace detail {
+// n values of a fast path's buffer arena (row or plane buffers), not owned.
+template <typename T>
+struct Span {
+  T* p = nullptr;
+  int n = 0;
+  T* data() const { return p; }
+  T* begin() const { return p; }
+  T* end() const { return p + n; }
+};
+}  // namespace detail
+
+// A family's parameters as the kernels read them (FamilyParams in spring_row.h keeps the
+// arrays; its view points into them, at slot 0): per slot k and d unless uniform, rest lengths
+// l0 or (l0 null) l0_base + l0_offset.
+struct FamilyView {
+  const float* k = nullptr;  // N/m
+  const float* d = nullptr;  // N s/m
   float k_all = 0.0f, d_all = 0.0f;
-  bool uniform = false;  // k_all and d_all for every spring; l0 <= l0_present: no spring
-  const double* l0 = nullptr;         // rest lengths [m], or (null) l0_base + l0_offset
+  bool uniform = true;  // k_all and d_all for every spring; l0 <= l0_present: no spring
+  const double* l0 = nullptr;  // m
   const float* l0_offset = nullptr;
   double l0_base = 0.0, l0_present = 0.0;
-  float inv_dt = 0.0f;  // 1/s, for the lagged velocity
-  bool damping = false;
-  float* out[3] = {};
+};
+
+// One row of n springs of a family (spring_row.h): end i of spring s at entry ci + s of the
+// component rows xi[c] (positions [m]) and wi[c] (x - x_prev [m], read with damping only), end
+// j at entry cj + s of xj and wj, its parameters at slot param_offset + s of the family, the
+// force on j [N] to entry shift + s of out[c]. Only pointers to the callers' arrays: the
+// kernel reads them (a third of a small row's time went to copying them into one struct).
+struct SpringRowArgs {
+  const detail::Span<double>* xi;
+  const detail::Span<double>* xj;
+  const detail::Span<float>* wi;
+  const detail::Span<float>* wj;
+  const detail::Span<float>* out;
+  const FamilyView* family;
+  int ci, cj, param_offset, shift;
+  float inv_dt;  // 1/s, for the lagged velocity
+  bool damping;
 };
 
 // The gather of the cloth's row (grid_kernel.cpp): the eight families' row buffers (entry c + 1

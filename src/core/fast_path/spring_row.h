@@ -38,6 +38,20 @@ struct FamilyParams {
   // The family has no spring (e.g. no shear declared): its forces are zero and nothing is
   // stored or read for it.
   bool none = true;
+  // What the kernels read (kernels.h), pointing into the arrays above: set by make_view() once
+  // the arrays are final (place_springs); a copy of a FamilyParams needs its own make_view().
+  FamilyView view;
+  void make_view() {
+    view.k = k.empty() ? nullptr : k.data();
+    view.d = d.empty() ? nullptr : d.data();
+    view.k_all = k_all;
+    view.d_all = d_all;
+    view.uniform = uniform;
+    view.l0 = l0.empty() ? nullptr : l0.data();
+    view.l0_offset = l0_offset.empty() ? nullptr : l0_offset.data();
+    view.l0_base = l0_base;
+    view.l0_present = l0_present;
+  }
   std::size_t bytes() const {
     return (k.size() + d.size() + l0_offset.size()) * sizeof(float) + l0.size() * sizeof(double);
   }
@@ -116,16 +130,6 @@ struct FamilyScan {
 
 namespace detail {
 
-// n values of a fast path's buffer arena (row or plane buffers), not owned.
-template <typename T>
-struct Span {
-  T* p = nullptr;
-  int n = 0;
-  T* data() const { return p; }
-  T* begin() const { return p; }
-  T* end() const { return p + n; }
-};
-
 // Spring rows are computed in whole vectors of kLanes floats (AVX-512: 16): a row of 127
 // springs left 15 to GCC's scalar remainder loop, which took a fifth of the force time. The
 // springs past the end of a row read the padding of the row buffers (zero) and parameters that
@@ -150,25 +154,8 @@ void family_row(const KernelTable& kernels, bool damping, int n, const Buffers& 
     for (int c = 0; c < 3; ++c) std::fill(out[c].begin(), out[c].end(), 0.0f);
     return;
   }
-  SpringRowArgs r;
-  for (int c = 0; c < 3; ++c) {
-    r.xi[c] = buf.x[a][c].data() + ci;
-    r.xj[c] = buf.x[b][c].data() + cj;
-    r.wi[c] = buf.w[a][c].data() + ci;
-    r.wj[c] = buf.w[b][c].data() + cj;
-    r.out[c] = out[c].data() + shift;
-  }
-  r.uniform = p.uniform;
-  r.k = p.uniform ? nullptr : p.k.data() + param_offset;
-  r.d = p.uniform ? nullptr : p.d.data() + param_offset;
-  r.k_all = p.k_all;
-  r.d_all = p.d_all;
-  r.l0 = p.l0.empty() ? nullptr : p.l0.data() + param_offset;
-  r.l0_offset = p.l0_offset.empty() ? nullptr : p.l0_offset.data() + param_offset;
-  r.l0_base = p.l0_base;
-  r.l0_present = p.l0_present;
-  r.inv_dt = inv_dt;
-  r.damping = damping;
+  const SpringRowArgs r{buf.x[a], buf.x[b], buf.w[a],     buf.w[b], out,   &p.view,
+                        ci,       cj,       param_offset, shift,    inv_dt, damping};
   kernels.spring_row(whole_lanes(n), r);
 }
 
@@ -290,6 +277,9 @@ bool place_springs(const Springs& active, std::vector<Body>& bodies, const Place
     FamilyScan::set(bodies[at.body].family[at.family], at.slot,
                     static_cast<float>(active.stiffness[s]), static_cast<float>(active.damping[s]),
                     active.rest_length[s]);
+  }
+  for (Body& g : bodies) {
+    for (FamilyParams& p : g.family) p.make_view();
   }
   return true;
 }
