@@ -64,6 +64,10 @@ fi
 # The install space on its own (catkin_make install; the node launched from .ws/install).
 echo "[test] the install space"
 timeout -k 10 600 /usr/bin/python3 test/install/test_install_space.py "${RESULTS}/install" || true
+# One binary on every x86-64: the batch runner at each level natively and under qemu-user as a CPU
+# without AVX-512 and one without AVX (include/mass_spring_sim/core/isa.h); seconds.
+echo "[test] the batch runner on emulated CPUs"
+timeout -k 10 300 /usr/bin/python3 test/isa/test_emulated_cpus.py "${RESULTS}/isa" || true
 # Every result file a complete run writes: a step that died without writing its own is counted
 # as a failed case (count_results.py --expect). One per rostest and launch check declared in
 # cmake/ros_tests.cmake, plus the gtests, the lint, the sanitizer runs and the end-to-end tests.
@@ -72,7 +76,8 @@ expected=(mass_spring_sim/gtest-test_core.xml mass_spring_sim/gtest-test_ros_lay
           mass_spring_sim/tools-count_results.xml
           mass_spring_sim/gtest-test_core_asan.xml
           mass_spring_sim/tsan-canary.xml mass_spring_sim/gtest-test_core_tsan.xml
-          e2e/e2e-rviz.xml e2e/readme-commands.xml install/install-space.xml)
+          e2e/e2e-rviz.xml e2e/readme-commands.xml install/install-space.xml
+          isa/emulated-cpus.xml)
 # (MSS_FUZZ_SECONDS=0 and MSS_TSAN_SECONDS=0 skip the fuzz burst and the node under TSan.)
 [ "${MSS_FUZZ_SECONDS:-60}" != "0" ] && expected+=(mass_spring_sim/fuzz-scene_burst.xml)
 [ "${MSS_TSAN_SECONDS:-20}" != "0" ] && expected+=(mass_spring_sim/tsan-node.xml)
