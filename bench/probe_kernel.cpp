@@ -1,6 +1,6 @@
-// The limit probe's kernel (see probe_kernel.h). This file alone is compiled with
-// -O3 -march=native -fno-math-errno (cmake/bench.cmake): it holds no Eigen type, so nothing
-// whose layout depends on those flags crosses into the other files.
+// The limit probe's kernel (see probe_kernel.h). This file alone is compiled with -O3 and, by
+// scripts/bench.sh, -march=native (cmake/bench.cmake): it holds no Eigen type, so nothing whose
+// layout depends on those flags crosses into the other files.
 #include "probe_kernel.h"
 
 #include "fast_path/line_vector.h"

@@ -218,9 +218,11 @@ def main():
               f"{machine.get('flags', '')}")
     md.append(f"- Commit: `{machine.get('commit', '?')}`, date {machine.get('date', '?')}")
     md.append(f"- Compiler: {machine.get('compiler', '?')}; core built with the package's "
-              "Release flags with the package's `-march=native -fno-math-errno` (`-O3 "
-              "-DNDEBUG`); the limit probe's kernel (`bench/probe_kernel.cpp`) with `-O3 "
-              "-march=native -fno-math-errno` too")
+              "Release flags (`-O3 -DNDEBUG -fno-math-errno -ffp-contract=off`, no `-march`), "
+              "its kernels dispatched at run time to the CPU's best level "
+              "(`include/mass_spring_sim/core/isa.h`); the limit probe's kernel "
+              "(`bench/probe_kernel.cpp`) with `-O3 -march=native` "
+              "(`MASS_SPRING_SIM_BENCH_NATIVE`)")
     md.append(f"- Load average before / after: {machine.get('load_before', '?')} / "
               f"{machine.get('load_after', '?')} (other jobs on the machine inflate wall-clock "
               "figures; single-thread benchmarks are timed in thread CPU time, the two-thread "

@@ -25,11 +25,17 @@ else()
   set(MSS_BULLET_TARGET mss_bullet)
 endif()
 
-# Only the limit probe's kernel is compiled for this machine's vector units: it holds no Eigen
-# type, so no layout that depends on -march crosses into code built with the project's flags
-# (Eigen's alignment changes with AVX-512). -fno-math-errno lets GCC vectorise sqrt.
+# The limit probe's kernel is what this machine's vector units can do: scripts/bench.sh builds it
+# with -march=native (MASS_SPRING_SIM_BENCH_NATIVE=ON). By default it has the package's flags, so
+# that the default build (and the installed mss_bench_step) runs on every x86-64 CPU. It holds no
+# Eigen type, so no layout that depends on -march crosses into code built with other flags.
+#catkin_lint: ignore_once global_var_collision
+option(MASS_SPRING_SIM_BENCH_NATIVE "Compile the benchmarks' limit probe with -march=native" OFF)
 add_library(mss_bench_probe STATIC bench/probe_kernel.cpp)
-target_compile_options(mss_bench_probe PRIVATE ${MSS_WARNINGS} -O3 -march=native -fno-math-errno)
+target_compile_options(mss_bench_probe PRIVATE ${MSS_WARNINGS} -O3)
+if(MASS_SPRING_SIM_BENCH_NATIVE)
+  target_compile_options(mss_bench_probe PRIVATE -march=native)
+endif()
 # line_vector.h only (no Eigen, no core library).
 target_include_directories(mss_bench_probe PRIVATE include src/core)
 

@@ -20,7 +20,9 @@ export PATH="/usr/bin:/bin:/usr/sbin:/sbin:${PATH}"
 cd "${ROOT}"
 
 if [ -z "${MSS_SKIP_BUILD:-}" ]; then
-  scripts/setup.sh
+  # The limit probe for this machine's vector units (cmake/bench.cmake); the core dispatches by
+  # itself (include/mass_spring_sim/core/isa.h).
+  scripts/setup.sh -DMASS_SPRING_SIM_BENCH_NATIVE=ON
 fi
 BIN="${MSS_BENCH_BIN:-${ROOT}/.ws/devel/lib/mass_spring_sim}"
 for exe in mss_bench_step mss_bench_alloc mss_bench_memory; do
