@@ -52,21 +52,11 @@ catkin_package(
 # time. cmake/check_isa_objects.cmake fails the build if a copy defines a symbol outside its
 # namespace (an inline function of a header, compiled for this level, that the linker could
 # pick for every caller).
-set(MSS_ISA_LEVELS baseline avx2 avx512)
-set(MSS_ISA_MARCH_baseline x86-64-v2)
-set(MSS_ISA_MARCH_avx2 x86-64-v3)
-set(MSS_ISA_MARCH_avx512 x86-64-v4)
-set(MSS_ISA_OBJECTS)
+include(cmake/isa_kernels.cmake)
+mss_isa_kernels(mss_kernels ${PROJECT_SOURCE_DIR} MSS_ISA_OBJECTS)
 set(MSS_ISA_CHECKS)
 foreach(level ${MSS_ISA_LEVELS})
-  add_library(mss_kernels_${level} OBJECT src/core/fast_path/kernels.cpp)
-  set_target_properties(mss_kernels_${level} PROPERTIES POSITION_INDEPENDENT_CODE ON)
-  target_include_directories(mss_kernels_${level} PRIVATE include src/core)
-  target_include_directories(mss_kernels_${level} SYSTEM PRIVATE ${EIGEN3_INCLUDE_DIR})
-  target_compile_definitions(mss_kernels_${level} PRIVATE MSS_ISA_NS=isa_${level})
-  target_compile_options(mss_kernels_${level} PRIVATE ${MSS_WARNINGS}
-                         -march=${MSS_ISA_MARCH_${level}})
-  list(APPEND MSS_ISA_OBJECTS $<TARGET_OBJECTS:mss_kernels_${level}>)
+  target_compile_options(mss_kernels_${level} PRIVATE ${MSS_WARNINGS})
   set(stamp ${CMAKE_CURRENT_BINARY_DIR}/mss_kernels_${level}.checked)
   add_custom_command(OUTPUT ${stamp}
     COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DNAMESPACE=isa_${level}
@@ -151,15 +141,9 @@ endif()
 # --- tests --------------------------------------------------------------------------------------
 if(CATKIN_ENABLE_TESTING)
   # test_abi.cpp: the public types' layout seen with the package's flags and with AVX-512.
-  add_library(mss_abi_default OBJECT test/core/abi_layout.cpp)
-  target_compile_definitions(mss_abi_default PRIVATE ABI_LAYOUT_FN=abi_layout_default)
-  add_library(mss_abi_avx512 OBJECT test/core/abi_layout.cpp)
-  target_compile_definitions(mss_abi_avx512 PRIVATE ABI_LAYOUT_FN=abi_layout_avx512)
-  target_compile_options(mss_abi_avx512 PRIVATE -march=x86-64-v4)
-  foreach(abi mss_abi_default mss_abi_avx512)
-    target_link_libraries(${abi} PRIVATE mass_spring_core)
-    target_compile_options(${abi} PRIVATE ${MSS_WARNINGS})
-  endforeach()
+  mss_abi_layouts(mss_abi ${PROJECT_SOURCE_DIR} mass_spring_core MSS_ABI_OBJECTS)
+  target_compile_options(mss_abi_default PRIVATE ${MSS_WARNINGS})
+  target_compile_options(mss_abi_avx512 PRIVATE ${MSS_WARNINGS})
   set(stamp ${CMAKE_CURRENT_BINARY_DIR}/mss_abi_avx512.checked)
   add_custom_command(OUTPUT ${stamp}
     COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DNAMESPACE=test
@@ -170,8 +154,7 @@ if(CATKIN_ENABLE_TESTING)
     COMMENT "Checking the symbols of the AVX-512 layout probe" VERBATIM)
   add_custom_target(mss_check_abi_objects DEPENDS ${stamp})
   catkin_add_gtest(test_core
-    $<TARGET_OBJECTS:mss_abi_default>
-    $<TARGET_OBJECTS:mss_abi_avx512>
+    ${MSS_ABI_OBJECTS}
     test/core/test_abi.cpp
     test/core/test_builders.cpp
     test/core/test_physics.cpp

@@ -35,19 +35,27 @@ find_package(Threads REQUIRED)
 # -O1 keeps the sanitizers' stack traces readable and the run fast enough.
 set(MSS_SAN_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all
     -fno-omit-frame-pointer)
-add_compile_options(-O1 -g -fno-math-errno -Wall -Wextra -Wpedantic)
+# -ffp-contract=off as in the package (CMakeLists.txt): the kernels' levels give the same bits.
+add_compile_options(-O1 -g -fno-math-errno -ffp-contract=off -Wall -Wextra -Wpedantic)
 add_compile_options(${MSS_SAN_FLAGS})
 add_link_options(${MSS_SAN_FLAGS})
 
 # Every source of the core, its private folders (integrators/, stages/, fast_path/) included.
+# fast_path/kernels.cpp is compiled once per instruction-set level (cmake/isa_kernels.cmake).
 file(GLOB_RECURSE MSS_CORE_SOURCES ${MSS_ROOT}/src/core/*.cpp)
-add_library(mss_core_san STATIC ${MSS_CORE_SOURCES})
+list(FILTER MSS_CORE_SOURCES EXCLUDE REGEX "/fast_path/kernels\\.cpp$")
+include(${MSS_ROOT}/cmake/isa_kernels.cmake)
+mss_isa_kernels(mss_kernels_san ${MSS_ROOT} MSS_ISA_OBJECTS)
+add_library(mss_core_san STATIC ${MSS_CORE_SOURCES} ${MSS_ISA_OBJECTS})
 target_include_directories(mss_core_san PUBLIC ${MSS_ROOT}/include ${MSS_ROOT}/src/core)
 target_include_directories(mss_core_san SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 target_link_libraries(mss_core_san PUBLIC yaml-cpp OpenMP::OpenMP_CXX)
 # Coverage feedback for libFuzzer in the code under test; the runtime is linked only into
 # fuzz_scene (the other targets get the sanitizers' no-op coverage hooks).
 target_compile_options(mss_core_san PRIVATE -fsanitize=fuzzer-no-link)
+foreach(level ${MSS_ISA_LEVELS})
+  target_compile_options(mss_kernels_san_${level} PRIVATE -fsanitize=fuzzer-no-link)
+endforeach()
 
 # --- libFuzzer target --------------------------------------------------------------------------
 add_executable(fuzz_scene fuzz_scene.cpp)
@@ -67,8 +75,11 @@ target_link_libraries(mass_spring_run_asan mss_core_san)
 # and free underneath, so the heap is still checked (only new/delete mismatch detection is lost
 # for plain new), and the zero-allocations-per-step test keeps running.
 file(GLOB MSS_CORE_TESTS ${MSS_ROOT}/test/core/test_*.cpp)
+# test_abi.cpp's two copies of abi_layout.cpp.
+mss_abi_layouts(mss_abi_san ${MSS_ROOT} mss_core_san MSS_ABI_OBJECTS)
 # The tools the tests use too: the trade study's problems and the Newton oracle of backward Euler.
-add_executable(test_core_asan ${MSS_CORE_TESTS} ${MSS_ROOT}/test/core/alloc_counter.cpp
+add_executable(test_core_asan ${MSS_CORE_TESTS} ${MSS_ABI_OBJECTS}
+               ${MSS_ROOT}/test/core/alloc_counter.cpp
                ${MSS_ROOT}/test/core/main.cpp ${MSS_ROOT}/src/tools/trade_study.cpp
                ${MSS_ROOT}/src/tools/backward_euler.cpp)
 target_include_directories(test_core_asan PRIVATE ${MSS_ROOT}/src/tools)

@@ -40,16 +40,20 @@ find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
 
 # -O1 with line tables: stacks with file:line in the reports at a bearable speed (full debug
-# information would only make the build slower). No -march=native: every target
-# here is built with the same flags, so Eigen's layouts agree without it.
+# information would only make the build slower). No -march flag, as in the package; its kernels
+# once per instruction-set level (cmake/isa_kernels.cmake), with -ffp-contract=off for the same
+# bits at each.
 set(MSS_TSAN_FLAGS -fsanitize=thread -fno-omit-frame-pointer)
-add_compile_options(-O1 -gline-tables-only -fno-math-errno -Wall -Wextra)
+add_compile_options(-O1 -gline-tables-only -fno-math-errno -ffp-contract=off -Wall -Wextra)
 add_compile_options(${MSS_TSAN_FLAGS})
 add_link_options(${MSS_TSAN_FLAGS})
 
 # Every source of the core, its private folders (integrators/, stages/, fast_path/) included.
 file(GLOB_RECURSE MSS_CORE_SOURCES ${MSS_ROOT}/src/core/*.cpp)
-add_library(mss_core_tsan STATIC ${MSS_CORE_SOURCES})
+list(FILTER MSS_CORE_SOURCES EXCLUDE REGEX "/fast_path/kernels\\.cpp$")
+include(${MSS_ROOT}/cmake/isa_kernels.cmake)
+mss_isa_kernels(mss_kernels_tsan ${MSS_ROOT} MSS_ISA_OBJECTS)
+add_library(mss_core_tsan STATIC ${MSS_CORE_SOURCES} ${MSS_ISA_OBJECTS})
 target_include_directories(mss_core_tsan PUBLIC ${MSS_ROOT}/include ${MSS_ROOT}/src/core)
 target_include_directories(mss_core_tsan SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 target_link_libraries(mss_core_tsan PUBLIC yaml-cpp OpenMP::OpenMP_CXX)

@@ -300,16 +300,9 @@ bool GridKernel::sweep_rows(const Model& model, const StepConstants& k, const Bl
     // groups spent more on shuffles than on arithmetic. A body of one node mass (the
     // builder's) reads no 1/m per node.
     GridGatherArgs gather;
-    for (int comp = 0; comp < 3; ++comp) {
-      gather.h[comp] = buf.cur[kH][comp].data();
-      gather.v[comp] = buf.cur[kV][comp].data();
-      gather.d[comp] = buf.cur[kD][comp].data();
-      gather.a[comp] = buf.cur[kA][comp].data();
-      gather.vp[comp] = buf.prev[0][comp].data();
-      gather.dp[comp] = buf.prev[1][comp].data();
-      gather.ap[comp] = buf.prev[2][comp].data();
-      gather.g[comp] = k.g[comp];
-    }
+    gather.cur = buf.cur;  // kH, kV, kD, kA
+    gather.prev = buf.prev;
+    for (int comp = 0; comp < 3; ++comp) gather.g[comp] = k.g[comp];
     gather.inv_mass = g.uniform_mass ? nullptr : model.inv_mass.data() + n0;
     gather.inv_mass_all = g.inv_mass_all;
     gather.dt2 = k.dt2;

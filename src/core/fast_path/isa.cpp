@@ -66,12 +66,25 @@ const char* isa_name(IsaLevel level) {
 }
 
 IsaLevel cpu_isa_level() {
-  // GCC's names of the x86-64 levels: v3 is AVX2, FMA, BMI1/2, F16C, MOVBE, LZCNT; v4 adds
-  // AVX-512 F, BW, CD, DQ, VL (and the operating system saving the registers).
+  // GCC knows the x86-64 levels by name: v3 is AVX2, FMA, BMI1/2, F16C, MOVBE, LZCNT; v4 adds
+  // AVX-512 F, BW, CD, DQ, VL (and the operating system saving the registers). Clang 14 (the
+  // sanitizer builds, fuzz/) knows the features only: their main ones.
   __builtin_cpu_init();
-  if (__builtin_cpu_supports("x86-64-v4")) return IsaLevel::kAvx512;
-  if (__builtin_cpu_supports("x86-64-v3")) return IsaLevel::kAvx2;
-  if (__builtin_cpu_supports("x86-64-v2")) return IsaLevel::kBaseline;
+#if defined(__clang__)
+  const bool v2 = __builtin_cpu_supports("sse4.2") && __builtin_cpu_supports("popcnt");
+  const bool v3 = v2 && __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
+                  __builtin_cpu_supports("bmi2");
+  const bool v4 = v3 && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                  __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl") &&
+                  __builtin_cpu_supports("avx512cd");
+#else
+  const bool v2 = __builtin_cpu_supports("x86-64-v2");
+  const bool v3 = __builtin_cpu_supports("x86-64-v3");
+  const bool v4 = __builtin_cpu_supports("x86-64-v4");
+#endif
+  if (v4) return IsaLevel::kAvx512;
+  if (v3) return IsaLevel::kAvx2;
+  if (v2) return IsaLevel::kBaseline;
   throw IsaError(
       "this CPU lacks x86-64-v2 (SSE4.2, POPCNT), the least the core's kernels are built for");
 }

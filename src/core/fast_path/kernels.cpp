@@ -156,13 +156,13 @@ void grid_gather_mass(int cols, const GridGatherArgs& a) {
   for (int c = 0; c < cols; ++c) {
     const double m_inv = kUniformMass ? inv_mass_all : inv_m[c];
     for (int comp = 0; comp < 3; ++comp) {
-      const float* __restrict H = a.h[comp];
-      const float* __restrict V = a.v[comp];
-      const float* __restrict D = a.d[comp];
-      const float* __restrict A = a.a[comp];
-      const float* __restrict Vp = a.vp[comp];
-      const float* __restrict Dp = a.dp[comp];
-      const float* __restrict Ap = a.ap[comp];
+      const float* __restrict H = a.cur[0][comp].p;
+      const float* __restrict V = a.cur[1][comp].p;
+      const float* __restrict D = a.cur[2][comp].p;
+      const float* __restrict A = a.cur[3][comp].p;
+      const float* __restrict Vp = a.prev[0][comp].p;
+      const float* __restrict Dp = a.prev[1][comp].p;
+      const float* __restrict Ap = a.prev[2][comp].p;
       const float f = (H[c] - H[c + 1]) + (Vp[c + 1] - V[c + 1]) + (Dp[c] - D[c + 1]) +
                       (Ap[c + 1] - A[c]);
       accel[3 * c + comp] = dt2 * (a.g[comp] + static_cast<double>(f) * m_inv);

@@ -51,16 +51,12 @@ struct SpringRowArgs {
   bool damping;
 };
 
-// The gather of the cloth's row (grid_kernel.cpp): the eight families' row buffers (entry c + 1
+// The gather of the cloth's row (grid_kernel.cpp): the row buffers of the springs (entry c + 1
 // is column c), then dt^2 (g + f / m) per degree of freedom, (x, y, z) per node.
 struct GridGatherArgs {
-  const float* h[3] = {};   // H of row r, V, D and A from row r, and V, D, A from row r - 1 [N]
-  const float* v[3] = {};
-  const float* d[3] = {};
-  const float* a[3] = {};
-  const float* vp[3] = {};
-  const float* dp[3] = {};
-  const float* ap[3] = {};
+  // [family][component]: H, V, D, A of row r; V, D, A from row r - 1 [N]
+  const detail::Span<float> (*cur)[3] = nullptr;
+  const detail::Span<float> (*prev)[3] = nullptr;
   const double* inv_mass = nullptr;  // 1/m per node [1/kg], or null: inv_mass_all for each
   double inv_mass_all = 0.0;
   double dt2 = 0.0;     // s^2
