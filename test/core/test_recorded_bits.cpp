@@ -191,17 +191,18 @@ std::map<std::string, std::uint64_t> recorded_runs() {
   return runs;
 }
 
-// Recorded in the build of scripts/setup.sh (Release) on the project's CI machine, first with the
-// kernels dispatched by level (isa.h) and no multiply-add contraction (CMakeLists.txt).
+// Recorded in the build of scripts/setup.sh (Release) on the project's CI machine, with the
+// kernels dispatched by level (isa.h), their fused multiply-adds written out (kernels.cpp) and
+// no contraction elsewhere (CMakeLists.txt).
 const char* kRecordedSignature = "gcc 12.2.0 optimised";
 const std::map<std::string, std::uint64_t> kRecorded = {
-    {"grid 1 thread", 0x11e64e6d998badf3ull},
-    {"grid 2 threads", 0x11e64e6d998badf3ull},
+    {"grid 1 thread", 0x252999fc238f56a6ull},
+    {"grid 2 threads", 0x252999fc238f56a6ull},
     {"large step bdf2", 0x220b55c06a3077c2ull},
     {"large step projective_dynamics", 0xd08465be14d02da6ull},
     {"large step vbd", 0x5454df7636377cd9ull},
-    {"lattice 1 thread", 0x7970b2cddb2cff9full},
-    {"lattice 2 threads", 0x7970b2cddb2cff9full},
+    {"lattice 1 thread", 0x6a788715fca2db74ull},
+    {"lattice 2 threads", 0x6a788715fca2db74ull},
     {"mesh 1 thread", 0xd243221ded56fcb7ull},
     {"mesh 2 threads", 0xd243221ded56fcb7ull},
     {"session bdf2", 0xd9e33a47fd2e272bull},

@@ -5,8 +5,8 @@
 // FMA) and x86-64-v4 ("avx512"), and one set is chosen once, at the first call of isa_level(),
 // from what the CPU has. The environment variable MASS_SPRING_SIM_ISA (baseline, avx2 or
 // avx512) asks for a lower level; a level the CPU lacks, or a name that is no level, is refused.
-// Every level gives the same bits: no multiply-add contraction, the same order of every sum
-// (docs/architecture.md, "Instruction sets").
+// Every level gives the same bits: the same operations in the same order, the kernels' fused
+// multiply-adds exact at every level (docs/architecture.md, "Instruction sets").
 #pragma once
 
 #include <stdexcept>

@@ -1,10 +1,12 @@
 // The fast paths' hot loops (kernels.h), compiled once per instruction-set level: MSS_ISA_NS
 // names this copy's namespace and the target flags come with it (CMakeLists.txt). Each loop is
 // plain, unit-stride and branch-free, so that the compiler vectorises it at every level, and
-// each computes its results by the same operations in the same order at every level (the
-// package builds with -ffp-contract=off: no multiply-add that one level has and another
-// lacks), so every level gives the same bits (isa.h). Nothing of std:: or Eigen is used here
-// beyond what inlines (kernels.h says why).
+// each computes its results by the same operations in the same order at every level, so every
+// level gives the same bits (isa.h). The fused multiply-adds are written out (mul_add): one
+// rounding at every level, the FMA instruction at avx2 and avx512, the C library's exact fma
+// at the baseline (slower there: docs/performance.md, "Instruction-set levels"); nothing else is
+// contracted (the package builds with -ffp-contract=off). Nothing of std:: or Eigen is used
+// here beyond what inlines (kernels.h says why).
 #include "fast_path/kernels.h"
 
 #include <cmath>
@@ -23,6 +25,11 @@ namespace {
 constexpr float kMinLength2 = static_cast<float>(kMinSpringLength * kMinSpringLength);
 
 inline float max_float(float a, float b) { return a < b ? b : a; }
+// a b + c rounded once, at every level: the FMA instruction where the level has it (avx2,
+// avx512), a call of the C library's fma, exact too, at the baseline. Where the native build
+// contracted a b + c into FMA the cube stepped a quarter faster than with none.
+inline float mul_add(float a, float b, float c) { return __builtin_fmaf(a, b, c); }
+inline double mul_add(double a, double b, double c) { return __builtin_fma(a, b, c); }
 
 // One row of springs s = 0..n-1 (SpringRowArgs). Eqs. 1-2 with the lagged velocity
 // (x - x_prev) / dt, as forces.h: r = x_i - x_j, l = |r|,
@@ -51,9 +58,9 @@ void spring_row(int n, const double* __restrict xi0, const double* __restrict xi
     const double rxd = xi0[s] - xj0[s];
     const double ryd = xi1[s] - xj1[s];
     const double rzd = xi2[s] - xj2[s];
-    const double l2d = rxd * rxd + ryd * ryd + rzd * rzd;
+    const double l2d = mul_add(rzd, rzd, mul_add(ryd, ryd, rxd * rxd));
     const double rest = kOffsetL0 ? l0_base + static_cast<double>(l0_offset[s]) : l0[s];  // m
-    const float stretch2 = static_cast<float>(l2d - rest * rest);  // l^2 - l0^2 [m^2]
+    const float stretch2 = static_cast<float>(mul_add(-rest, rest, l2d));  // l^2 - l0^2 [m^2]
     const float rx = static_cast<float>(rxd);
     const float ry = static_cast<float>(ryd);
     const float rz = static_cast<float>(rzd);
@@ -77,7 +84,8 @@ void spring_row(int n, const double* __restrict xi0, const double* __restrict xi
       const float vx = wi0[s] - wj0[s];
       const float vy = wi1[s] - wj1[s];
       const float vz = wi2[s] - wj2[s];
-      magnitude += (kUniform ? d_all : d[s]) * inv_dt * (vx * rx + vy * ry + vz * rz) * inv_l;
+      const float dot = mul_add(vz, rz, mul_add(vy, ry, vx * rx));
+      magnitude = mul_add((kUniform ? d_all : d[s]) * inv_dt * dot, inv_l, magnitude);
     }
     const float scale = has_direction * magnitude * inv_l;
     f0[s] = scale * rx;
@@ -165,7 +173,7 @@ void grid_gather_mass(int cols, const GridGatherArgs& a) {
       const float* __restrict Ap = a.prev[2][comp].p;
       const float f = (H[c] - H[c + 1]) + (Vp[c + 1] - V[c + 1]) + (Dp[c] - D[c + 1]) +
                       (Ap[c + 1] - A[c]);
-      accel[3 * c + comp] = dt2 * (a.g[comp] + static_cast<double>(f) * m_inv);
+      accel[3 * c + comp] = dt2 * mul_add(static_cast<double>(f), m_inv, a.g[comp]);
     }
   }
 }
@@ -191,9 +199,9 @@ void lattice_accel(int n, const double* const f[3], const double* __restrict inv
   const double gx = g[0], gy = g[1], gz = g[2];
   for (int s = 0; s < n; ++s) {
     const double m_inv = inv_m == nullptr ? inv_mass_all : inv_m[s];
-    accel[3 * s] = dt2 * (gx + fx[s] * m_inv);
-    accel[3 * s + 1] = dt2 * (gy + fy[s] * m_inv);
-    accel[3 * s + 2] = dt2 * (gz + fz[s] * m_inv);
+    accel[3 * s] = dt2 * mul_add(fx[s], m_inv, gx);
+    accel[3 * s + 1] = dt2 * mul_add(fy[s], m_inv, gy);
+    accel[3 * s + 2] = dt2 * mul_add(fz[s], m_inv, gz);
   }
 }
 
@@ -209,8 +217,9 @@ int update_dofs(int n, const double* __restrict accel, double* __restrict px,
   for (int e = 0; e < n; ++e) {
     const double x_now = px[e];
     const double x_old = pp[e];
-    const double x_new = (accel[e] + 2.0 * x_now - prev_factor * x_old) * inv_denominator;
-    if constexpr (kWriteV) pv[e] = (3.0 * x_new - 4.0 * x_now + x_old) * half_inv_dt;
+    const double x_new =
+        mul_add(-prev_factor, x_old, mul_add(2.0, x_now, accel[e])) * inv_denominator;
+    if constexpr (kWriteV) pv[e] = mul_add(3.0, x_new, mul_add(-4.0, x_now, x_old)) * half_inv_dt;
     pp[e] = x_now;
     px[e] = x_new;
     // |x| <= max is false for NaN and infinity: an AND reduction that vectorises.
