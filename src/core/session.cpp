@@ -289,7 +289,7 @@ std::vector<std::string> Session::follow(const FrameLookup& lookup) {
       warnings.push_back("obstacle '" + o.name + "' stays where it is: " + error);
       continue;
     }
-    if (pose.matrix() == world_->obstacle_poses()[k].matrix()) continue;
+    if (pose.matrix() == world_->obstacle_pose(static_cast<int>(k)).matrix()) continue;
     Command c;
     c.type = Command::Type::kObstaclePose;
     c.name = o.name;

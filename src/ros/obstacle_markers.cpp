@@ -42,10 +42,9 @@ Eigen::Quaterniond z_onto(const Eigen::Vector3d& axis) {
 void append_obstacle_markers(const World& world, const std::string& frame_id,
                              const ros::Time& stamp, visualization_msgs::MarkerArray& out) {
   const std::vector<Obstacle>& obstacles = world.model().obstacles;
-  const std::vector<Eigen::Isometry3d>& poses = world.obstacle_poses();
-  for (std::size_t k = 0; k < obstacles.size() && k < poses.size(); ++k) {
+  for (std::size_t k = 0; k < obstacles.size(); ++k) {
     const Obstacle& o = obstacles[k];
-    const Eigen::Isometry3d& pose = poses[k];
+    const Eigen::Isometry3d pose = world.obstacle_pose(static_cast<int>(k));
     if (!pose.matrix().allFinite()) continue;  // never publish NaN
     const int id = 3 * static_cast<int>(k);
     const double d = 2.0 * o.radius_m;

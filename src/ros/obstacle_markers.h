@@ -1,5 +1,5 @@
 // rviz markers of the scene's obstacles (tool contact), namespace "obstacles", at their current
-// poses (World::obstacle_poses()): a plane as a thin CUBE, a sphere as a SPHERE, a capsule as a
+// poses (World::obstacle_pose()): a plane as a thin CUBE, a sphere as a SPHERE, a capsule as a
 // CYLINDER and two SPHEREs. Obstacle k uses ids 3k, 3k + 1, 3k + 2 (only 3k unless a capsule).
 // Read-only: builds messages from a const World.
 #pragma once

@@ -16,7 +16,7 @@ struct Placed {
   double radius2_outside;  // (radius (1 + 1e-9))^2: beyond it a node is surely outside
 };
 
-Placed place(const Obstacle& o, const Eigen::Isometry3d& pose) {
+Placed place(const Obstacle& o, const Pose3d& pose) {
   const double outside = o.radius_m * (1.0 + 1e-9);
   return {o.type,     pose * o.point,   pose * o.end, pose.linear() * o.normal,
           o.radius_m, outside * outside};
@@ -85,7 +85,7 @@ double contact_force_per_displacement(IntegratorType integrator, double c_per_s,
   return scheme / (dt_s * dt_s);
 }
 
-void apply_obstacle_contact(const Model& model, const std::vector<Eigen::Isometry3d>& poses,
+void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses,
                             const std::vector<std::uint8_t>& fixed, double per_displacement,
                             State* state, std::vector<ContactLoad>* loads) {
   // Each free node found inside an obstacle is put back on its surface along the outward normal
@@ -96,7 +96,7 @@ void apply_obstacle_contact(const Model& model, const std::vector<Eigen::Isometr
   loads->assign(model.bodies.size() * obstacles, ContactLoad{});
   for (std::size_t k = 0; k < obstacles; ++k) {
     const Obstacle& o = model.obstacles[k];
-    const Eigen::Isometry3d& pose = poses[k];
+    const Pose3d& pose = poses[k];
     const Placed placed = place(o, pose);
     for (std::size_t b = 0; b < model.bodies.size(); ++b) {
       ContactLoad& load = (*loads)[b * obstacles + k];

@@ -13,6 +13,7 @@
 #include "mass_spring_sim/core/integrator.h"
 #include "mass_spring_sim/core/model.h"
 #include "mass_spring_sim/core/state.h"
+#include "mass_spring_sim/core/unaligned.h"
 #include "mass_spring_sim/core/world.h"
 
 namespace mass_spring_sim {
@@ -26,7 +27,7 @@ double contact_force_per_displacement(IntegratorType integrator, double c_per_s,
 // node (left where it is held); `per_displacement`: contact_force_per_displacement() of the
 // step just taken. `loads` (bodies x obstacles, [body * obstacles + obstacle]) receives what each
 // body put on each obstacle in this step.
-void apply_obstacle_contact(const Model& model, const std::vector<Eigen::Isometry3d>& poses,
+void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses,
                             const std::vector<std::uint8_t>& fixed, double per_displacement,
                             State* state, std::vector<ContactLoad>* loads);
 
