@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "mass_spring_sim/core/isa.h"
 #include "mass_spring_sim/core/scene.h"
 #include "conversions.h"
 #include "obstacle_markers.h"
@@ -44,6 +45,7 @@ SimulationNode::SimulationNode(const ros::NodeHandle& nh, const ros::NodeHandle&
 Status SimulationNode::init() {
   params_ = read_params(pnh_);
   if (Status st = params_.validate(); !st) return st;
+  if (Status st = init_isa(); !st) return st;
 
   const std::string scene_path =
       params_.scene_path.empty() ? default_scene_path() : params_.scene_path;
@@ -110,6 +112,25 @@ Status SimulationNode::init() {
       scene_path.c_str(), frame_id_.c_str(), world().model().bodies.size(),
       world().model().node_count(), params_.outer_step_s, session_->substeps(params_.outer_step_s),
       session_->paused() ? ", paused" : "");
+  return Status::success();
+}
+
+Status SimulationNode::init_isa() const {
+  // MASS_SPRING_SIM_ISA first (a bad one stops the node, naming it), then ~isa.
+  try {
+    isa_level();
+  } catch (const IsaError& e) {
+    return Status::error(e.what());
+  }
+  if (params_.isa.empty()) return Status::success();
+  IsaLevel level = IsaLevel::kBaseline;
+  std::string error;
+  if (!choose_isa_level(params_.isa.c_str(), IsaLevel::kAvx512, &level, &error)) {
+    return Status::error("~isa: '" + params_.isa +
+                         "': no such level (expected baseline, avx2 or avx512)");
+  }
+  if (!set_isa_level(level, &error)) return Status::error("~isa: '" + params_.isa + "': " + error);
+  ROS_INFO("mass_spring_node: kernels at instruction-set level %s (~isa)", isa_level_name());
   return Status::success();
 }
 
@@ -499,6 +520,8 @@ void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat)
   // general one.
   stat.add("step path", world().step_path());
   stat.add("threads", world().threads());
+  // The kernels' instruction-set level (core/isa.h): the CPU's best, ~isa or MASS_SPRING_SIM_ISA.
+  stat.add("isa", isa_level_name());
   // Fewer than "threads" while the fast path measures one thread faster (grid_kernel.h).
   stat.add("threads in use", world().threads_in_use());
   stat.add("environment damping [1/s]", world().environment_damping_per_s());

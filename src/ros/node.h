@@ -67,6 +67,9 @@ class SimulationNode {
 
  private:
   const World& world() const { return session_->world(); }
+  // The kernels' instruction-set level: MASS_SPRING_SIM_ISA checked, then ~isa applied. Error:
+  // a level that is none or that the CPU lacks, named.
+  Status init_isa() const;
   // The Session's hooks: events out, observers of the world rebuilt, the access rules of files.
   SessionHooks session_hooks();
   // The allowed directories of ~load_scene: ~scene_dirs (or its default) and the directory of

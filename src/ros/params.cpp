@@ -52,6 +52,7 @@ NodeParams read_params(const ros::NodeHandle& pnh) {
   pnh.param("frame_id", p.frame_id, p.frame_id);
   pnh.param("replay", p.replay_bag, p.replay_bag);
   pnh.param("state_dir", p.state_dir, p.state_dir);
+  pnh.param("isa", p.isa, p.isa);
   pnh.param("markers_rate", p.markers_rate_hz, p.markers_rate_hz);
   pnh.param("state_rate", p.state_rate_hz, p.state_rate_hz);
   pnh.param("outer_step", p.outer_step_s, p.outer_step_s);

@@ -19,6 +19,9 @@ struct NodeParams {
   // ~replay: a bag with a recorded ~events stream; the node applies its commands at their step
   // indices instead of taking commands (SimulationNode::replay_due). Empty: a live session.
   std::string replay_bag;
+  // ~isa: the instruction-set level of the kernels (baseline, avx2, avx512; core/isa.h), at most
+  // the CPU's. Empty: the CPU's best, or MASS_SPRING_SIM_ISA.
+  std::string isa;
   // ~state_dir: where ~save_state and ~load_state files live. Empty: $ROS_HOME, else ~/.ros.
   std::string state_dir;
   double markers_rate_hz = 30.0;      // ~markers_rate (wall clock); 0 disables markers

@@ -243,6 +243,7 @@ class ServicesTest(unittest.TestCase):
                   'critical time step [s]', 'time step / critical', 'instability events'):
             self.assertIn(k, keys)
         self.assertLess(float(keys['time step / critical']), 1.0)
+        self.assertIn(keys['isa'], ('baseline', 'avx2', 'avx512'))
 
     def test_tf_frame_per_body(self):
         m = self.tf.wait_next(5.0, lambda m: any(t.child_frame_id == 'cloth' for t in m.transforms))
@@ -266,7 +267,8 @@ class ServicesTest(unittest.TestCase):
                                           (['_scene_dirs:=/no_such_dir_mss'],
                                            "~scene_dirs[0]: '/no_such_dir_mss': No such file"),
                                           (['_scene_dirs:=3'], '~scene_dirs: must be a directory'),
-                                          (['_max_nodes:=100'], 'limit 100 nodes'))):
+                                          (['_max_nodes:=100'], 'limit 100 nodes'),
+                                          (['_isa:=sse9'], "~isa: 'sse9': no such level"))):
             p = subprocess.run(['rosrun', 'mass_spring_sim', 'mass_spring_node',
                                 '__name:=bad_params_node_%d' % k] + args,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=30)
