@@ -130,8 +130,13 @@ add_executable(mass_spring_trade src/tools/mass_spring_trade.cpp)
 target_link_libraries(mass_spring_trade mass_spring_trade_study)
 target_compile_options(mass_spring_trade PRIVATE ${MSS_WARNINGS})
 
-# --- benchmarks (bench/, run by scripts/bench.sh, never by the tests) -------------------------
-include(cmake/bench.cmake OPTIONAL)
+# --- benchmarks (bench/, run by scripts/bench.sh, never by the tests; optional) --------------
+#catkin_lint: ignore_once global_var_collision
+option(MASS_SPRING_SIM_BENCHMARKS "Build the benchmarks when Google Benchmark and Bullet are found"
+       ON)
+if(MASS_SPRING_SIM_BENCHMARKS)
+  include(cmake/bench.cmake OPTIONAL)
+endif()
 
 # --- ROS layer: translation only (parameters and commands in, messages out) ------------------
 #catkin_lint: ignore_once global_var_collision
@@ -206,5 +211,8 @@ install(TARGETS mass_spring_core mass_spring_run mass_spring_trade
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# The sweep tool runs the batch runner beside it (rosrun mass_spring_sim mass_spring_sweep).
+catkin_install_python(PROGRAMS src/tools/mass_spring_sweep
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

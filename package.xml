@@ -30,12 +30,20 @@
   <build_depend>message_generation</build_depend>
   <exec_depend>message_runtime</exec_depend>
 
+  <!-- The benchmarks only (cmake/bench.cmake), which are left out when these are missing: needed
+       when MASS_SPRING_SIM_BENCHMARKS=ON is asked of rosdep. -->
+  <build_depend condition="$MASS_SPRING_SIM_BENCHMARKS == ON">benchmark</build_depend>
+  <build_depend condition="$MASS_SPRING_SIM_BENCHMARKS == ON">bullet</build_depend>
+
   <test_depend>rosunit</test_depend>
   <test_depend>roslaunch</test_depend>
   <test_depend>rospy</test_depend>
   <test_depend>tf2_msgs</test_depend>
   <test_depend>rosgraph_msgs</test_depend>
   <exec_depend>rviz</exec_depend>
+  <!-- mass_spring_sweep: YAML always, Dask's distributed for its scheduler option -->
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
   <test_depend>rostest</test_depend>
   <test_depend>gtest</test_depend>
 </package>

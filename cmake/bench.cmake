@@ -7,15 +7,29 @@
 #   mss_bench_memory  peak RSS of a 10^6-spring cloth
 #   mss_vbd_convergence  vbd's sweeps against the Newton oracle of backward Euler, and its cost
 # Run them with scripts/bench.sh, which writes docs/benchmarks.md.
-find_package(benchmark REQUIRED)
-# Bullet (Debian libbullet-dev): pkg-config `bullet` when pkg-config is there, else CMake's
-# FindBullet module. Its headers are SYSTEM: our warnings-as-errors do not apply to them.
+# Optional: without Google Benchmark (Debian libbenchmark-dev) or Bullet (libbullet-dev) the rest
+# of the package builds and the benchmarks are left out, said in one line.
+find_package(benchmark QUIET)
+if(NOT benchmark_FOUND)
+  message(STATUS "${PROJECT_NAME}: benchmarks not built: Google Benchmark not found "
+                 "(Debian: libbenchmark-dev)")
+  return()
+endif()
+# Bullet: pkg-config `bullet` when pkg-config is there, else CMake's FindBullet module. Its
+# headers are SYSTEM: our warnings-as-errors do not apply to them.
 find_package(PkgConfig QUIET)
 if(PKG_CONFIG_FOUND)
-  pkg_check_modules(MSS_BULLET REQUIRED IMPORTED_TARGET bullet)
+  pkg_check_modules(MSS_BULLET QUIET IMPORTED_TARGET bullet)
   set(MSS_BULLET_TARGET PkgConfig::MSS_BULLET)
 else()
-  find_package(Bullet REQUIRED)
+  find_package(Bullet QUIET)
+  set(MSS_BULLET_FOUND ${BULLET_FOUND})
+endif()
+if(NOT MSS_BULLET_FOUND)
+  message(STATUS "${PROJECT_NAME}: benchmarks not built: Bullet not found (Debian: libbullet-dev)")
+  return()
+endif()
+if(NOT PKG_CONFIG_FOUND)
   add_library(mss_bullet INTERFACE)
   # catkin_lint warns that an INTERFACE include path outside the package is exported, but this
   # target is local to the build (catkin_package() does not export it; only the benchmarks link it).

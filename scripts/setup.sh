@@ -23,7 +23,7 @@ PACKAGES=(
   python3-diagnostic-msgs python3-numpy python3-matplotlib libbullet-dev pkg-config
   python3-tf2-msgs python3-rosgraph-msgs rviz xvfb xdotool x11-apps imagemagick catkin-lint
   clang libclang-rt-14-dev libomp-14-dev
-  qemu-user
+  qemu-user python3-yaml python3-distributed
 )
 
 missing=()

@@ -46,6 +46,9 @@ fi
 /usr/bin/python3 scripts/check_shape.py --junit "${RESULTS}/mass_spring_sim/lint-code_shape.xml" || true
 # The judge of this run, count_results.py, is tested itself (test/tools/test_count_results.py).
 /usr/bin/python3 test/tools/test_count_results.py "${RESULTS}/mass_spring_sim" || true
+# Parameter sweeps (src/tools/mass_spring_sweep): local, restarted, and on a loopback Dask cluster.
+echo "[test] parameter sweeps, locally and on a loopback Dask cluster"
+timeout -k 10 300 /usr/bin/python3 test/tools/test_sweep.py "${RESULTS}/tools" || true
 # Core tests under ASan + UBSan and a 60 s fuzz burst of the scene loader (clang, plain CMake in
 # .ws/sanitize): their JUnit XML goes beside the catkin results and is counted with them.
 scripts/sanitize.sh "${RESULTS}" || echo "[test] sanitizer tests or fuzz burst failed (see above)"
@@ -78,6 +81,7 @@ expected=(mass_spring_sim/gtest-test_core.xml mass_spring_sim/gtest-test_ros_lay
           mass_spring_sim/tsan-canary.xml mass_spring_sim/gtest-test_core_tsan.xml
           e2e/e2e-rviz.xml e2e/readme-commands.xml install/install-space.xml
           isa/emulated-cpus.xml)
+expected+=(tools/sweep.xml)
 # (MSS_FUZZ_SECONDS=0 and MSS_TSAN_SECONDS=0 skip the fuzz burst and the node under TSan.)
 [ "${MSS_FUZZ_SECONDS:-60}" != "0" ] && expected+=(mass_spring_sim/fuzz-scene_burst.xml)
 [ "${MSS_TSAN_SECONDS:-20}" != "0" ] && expected+=(mass_spring_sim/tsan-node.xml)

@@ -47,6 +47,7 @@ bool load_model(const mss::RunOptions& opt, mss::Model* model) {
   mss::Scene scene;
   try {
     scene = mss::load_scene_file(opt.scene_path);
+    if (!opt.scene_dir.empty()) scene.directory = opt.scene_dir;
     if (!opt.integrator.empty() &&
         !mss::parse_integrator(opt.integrator, &scene.settings.integrator)) {
       throw mss::SceneError("--integrator: unknown integrator '" + opt.integrator +

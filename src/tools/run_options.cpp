@@ -19,8 +19,9 @@ bool to_double(const std::string& s, double* out) {
 const char* run_usage() {
   return "usage: mass_spring_run SCENE.yaml [--duration S] [--time-step S|auto]\n"
          "                       [--integrator NAME] [--trajectory FILE.csv] [--every N]\n"
-         "                       [--final FILE.csv] [--quiet]\n"
+         "                       [--final FILE.csv] [--scene-dir DIR] [--quiet]\n"
          "Runs a scene without ROS and prints one JSON object with the results.\n"
+         "--scene-dir: mesh files are found in DIR instead of beside the scene file.\n"
          "Exit codes: 0 ok, 2 bad argument or scene, 3 numerical blow-up detected.\n";
 }
 
@@ -66,6 +67,12 @@ bool parse_run_options(const std::vector<std::string>& args, RunOptions* out, st
       if (!value(&o.trajectory_path)) return false;
     } else if (a == "--final") {
       if (!value(&o.final_path)) return false;
+    } else if (a == "--scene-dir") {
+      if (!value(&o.scene_dir)) return false;
+      if (o.scene_dir.empty()) {
+        *error = "--scene-dir: expected a directory, got ''";
+        return false;
+      }
     } else if (a == "--every") {
       if (!value(&v)) return false;
       double n = 0;

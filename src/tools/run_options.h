@@ -8,6 +8,7 @@ namespace mass_spring_sim {
 
 struct RunOptions {
   std::string scene_path;
+  std::string scene_dir;        // empty: the scene file's; mesh files are relative to it
   double duration_s = 1.0;
   bool time_step_given = false;
   bool time_step_auto = false;

@@ -122,6 +122,7 @@ TEST(Runner, BadArgumentsExitWithCode2) {
            {cloth + " --integrator leapfrog", "unknown integrator 'leapfrog'"},
            {cloth + " --every 0", "--every: expected an integer >= 1"},
            {cloth + " --bogus", "unknown option '--bogus'"},
+           {cloth + " --scene-dir ''", "--scene-dir: expected a directory, got ''"},
            {"missing.yaml", "missing.yaml: cannot open scene file"},
        }) {
     const Result r = run(c.args);
@@ -135,6 +136,26 @@ TEST(Runner, BadArgumentsExitWithCode2) {
   EXPECT_NE(r.out.find("mss_bad.yaml:2: bodies[0].stiffness: must be >= 0 N/m, got -100"),
             std::string::npos)
       << r.out;
+}
+
+// --scene-dir: a scene written elsewhere (as mass_spring_sweep writes each run's) finds its mesh
+// files in the directory given, and only there.
+TEST(Runner, SceneDirHoldsTheMeshFiles) {
+  const std::string scene = write_file("elsewhere.yaml",
+      "bodies:\n  - {name: m, type: mesh, file: meshes/icosphere.obj, node_mass: 0.01,\n"
+      "     stiffness: 100}\n");
+  const Result there = run(scene + " --duration 0.01 --quiet --scene-dir " +
+                           test::source_path("config"));
+  ASSERT_EQ(there.code, 0) << there.out;
+  std::ifstream obj(test::source_path("config/meshes/icosphere.obj"));
+  int vertices = 0;
+  for (std::string line; std::getline(obj, line);) vertices += line.rfind("v ", 0) == 0;
+  EXPECT_GT(vertices, 0);
+  EXPECT_EQ(json_value(there.out, "nodes"), vertices);
+  const Result beside = run(scene + " --duration 0.01 --quiet");
+  EXPECT_EQ(beside.code, 2);
+  EXPECT_NE(beside.out.find("meshes/icosphere.obj"), std::string::npos) << beside.out;
+  EXPECT_EQ(run(scene + " --scene-dir").code, 2);
 }
 
 TEST(Runner, BlowUpExitsWithCode3AfterTheJson) {
