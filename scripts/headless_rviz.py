@@ -262,14 +262,15 @@ def interior_point(mask, half=10):
 
 
 def write_junit(path, suite, cases):
-    """cases: list of (name, seconds, failure message or None)."""
-    failures = sum(1 for c in cases if c[2] is not None)
+    """cases: list of (name, seconds, failure message); None or '' is a pass (as report_cases
+    counts them)."""
+    failures = sum(1 for c in cases if c[2])
     ts = ET.Element('testsuite', name=suite, tests=str(len(cases)), failures=str(failures),
                     errors='0', time='%.3f' % sum(c[1] for c in cases))
     for name, seconds, failure in cases:
         tc = ET.SubElement(ts, 'testcase', classname=suite, name=name, time='%.3f' % seconds)
-        if failure is not None:
-            f = ET.SubElement(tc, 'failure', message=failure.splitlines()[0][:200] if failure else '')
+        if failure:
+            f = ET.SubElement(tc, 'failure', message=failure.splitlines()[0][:200])
             f.text = failure
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     ET.ElementTree(ts).write(path, encoding='utf-8', xml_declaration=True)

@@ -79,6 +79,9 @@ if(MSS_GENERATED_INCLUDE)
     rosbag roscpp rosgraph_msgs roslib std_msgs std_srvs tf2 tf2_ros visualization_msgs)
   file(GLOB MSS_ROS_SOURCES ${MSS_ROOT}/src/ros/*.cpp)
   add_executable(mass_spring_node_tsan ${MSS_ROS_SOURCES} ${MSS_ROOT}/src/nodes/mass_spring_node.cpp)
+  # The ROS layer's headers sit beside its sources (src/ros/, not installed): the node's main
+  # includes them from src/nodes/.
+  target_include_directories(mass_spring_node_tsan PRIVATE ${MSS_ROOT}/src/ros)
   target_include_directories(mass_spring_node_tsan SYSTEM PRIVATE ${MSS_GENERATED_INCLUDE}
                              ${catkin_INCLUDE_DIRS})
   target_link_libraries(mass_spring_node_tsan mss_core_tsan ${catkin_LIBRARIES} Threads::Threads)
