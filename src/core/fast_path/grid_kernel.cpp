@@ -139,7 +139,8 @@ void GridKernel::size_row_buffers(int cols, RowBuffers& buf) {
   };
   const std::size_t xs = stride(padded(cols), sizeof(double));
   const std::size_t fs = stride(padded(cols), sizeof(float));
-  const std::size_t as = stride(3 * cols, sizeof(double));
+  // accel: 8 values more, to start each row at the state's offset within a line (sweep_rows).
+  const std::size_t as = stride(3 * cols + kLineDoubles, sizeof(double));
   const std::size_t bytes = 9 * xs + (9 + 12 + 9) * fs + as;
   buf.arena.assign(bytes / sizeof(double), 0.0);
   char* next = reinterpret_cast<char*>(buf.arena.data());
@@ -306,10 +307,13 @@ bool GridKernel::sweep_rows(const Model& model, const StepConstants& k, const Bl
     gather.inv_mass = g.uniform_mass ? nullptr : model.inv_mass.data() + n0;
     gather.inv_mass_all = g.inv_mass_all;
     gather.dt2 = k.dt2;
-    gather.accel = buf.accel.data();
+    // accel at the same offset within a 64-byte line as the row's x, so that the update, which
+    // peels x to a line boundary (kernels.cpp, head_to_line), reads whole lines of both.
+    double* accel = buf.accel.data() + line_offset(x + 3 * n0);
+    gather.accel = accel;
     k.kernels->grid_gather(C, gather);
     // With v, or without it (v left for the batch's last step).
-    finite &= central_difference_update(k, 3 * C, buf.accel.data(), x + 3 * n0, xp + 3 * n0,
+    finite &= central_difference_update(k, 3 * C, accel, x + 3 * n0, xp + 3 * n0,
                                         v != nullptr ? v + 3 * n0 : nullptr);
     for (int f = 0; f < 3; ++f) std::swap(buf.prev[f], buf.cur[f + 1]);
     cur = next;

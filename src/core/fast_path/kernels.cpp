@@ -10,6 +10,7 @@
 #include "fast_path/kernels.h"
 
 #include <cmath>
+#include <cstdint>
 
 #include "mass_spring_sim/core/forces.h"
 
@@ -30,6 +31,20 @@ inline float max_float(float a, float b) { return a < b ? b : a; }
 // contracted a b + c into FMA the cube stepped a quarter faster than with none.
 inline float mul_add(float a, float b, float c) { return __builtin_fmaf(a, b, c); }
 inline double mul_add(double a, double b, double c) { return __builtin_fma(a, b, c); }
+
+// The entries of p before its first 64-byte boundary (p 8-byte aligned), at most n. The state's
+// arrays come from malloc, which puts a large block 16 bytes past a page boundary: a loop from
+// there splits every vector load and store across two cache lines (docs/performance.md,
+// "Instruction-set levels"). Peeled off, the rest of the loop runs on whole lines of x, and of
+// x_prev and v, which lie at the same offset. Element by element the same operations: the same
+// bits.
+int head_to_line(const void* p, int n, int stride_bytes) {
+  const auto at = reinterpret_cast<std::uintptr_t>(p);
+  for (int h = 0; h < 8 && h < n; ++h) {
+    if ((at + static_cast<std::uintptr_t>(h * stride_bytes)) % 64 == 0) return h;
+  }
+  return 0;
+}
 
 // One row of springs s = 0..n-1 (SpringRowArgs). Eqs. 1-2 with the lagged velocity
 // (x - x_prev) / dt, as forces.h: r = x_i - x_j, l = |r|,
@@ -132,8 +147,8 @@ void any_spring_row(int n, const SpringRowArgs& a) {
 
 // Structure of arrays from (x, y, z) per node; w = x - x_prev is small, so float keeps ~7
 // digits of it.
-void load_nodes(int n, const double* __restrict px, const double* __restrict pp, bool damping,
-                double* const out_x[3], float* const out_w[3]) {
+void load_nodes_from(int n, const double* __restrict px, const double* __restrict pp,
+                     bool damping, double* const out_x[3], float* const out_w[3]) {
   double* __restrict X = out_x[0];
   double* __restrict Y = out_x[1];
   double* __restrict Z = out_x[2];
@@ -151,6 +166,16 @@ void load_nodes(int n, const double* __restrict px, const double* __restrict pp,
     WY[c] = static_cast<float>(px[3 * c + 1] - pp[3 * c + 1]);
     WZ[c] = static_cast<float>(px[3 * c + 2] - pp[3 * c + 2]);
   }
+}
+
+void load_nodes(int n, const double* px, const double* pp, bool damping, double* const out_x[3],
+                float* const out_w[3]) {
+  const int h = head_to_line(px, n, 3 * sizeof(double));
+  load_nodes_from(h, px, pp, damping, out_x, out_w);
+  double* const x_rest[3] = {out_x[0] + h, out_x[1] + h, out_x[2] + h};
+  float* const w_rest[3] = {damping ? out_w[0] + h : nullptr, damping ? out_w[1] + h : nullptr,
+                            damping ? out_w[2] + h : nullptr};
+  load_nodes_from(n - h, px + 3 * h, pp + 3 * h, damping, x_rest, w_rest);
 }
 
 // Node (r, c) is end j of H(r, c-1), V(r-1, c), D(r-1, c-1), A(r-1, c) (sign +) and end i of
@@ -228,13 +253,19 @@ int update_dofs(int n, const double* __restrict accel, double* __restrict px,
   return finite;
 }
 
+template <bool kWriteV>
+int update_split(int n, const UpdateArgs& a) {
+  const int h = head_to_line(a.x, n, sizeof(double));
+  const int head = update_dofs<kWriteV>(h, a.accel, a.x, a.x_prev, a.v, a.prev_factor,
+                                        a.inv_denominator, a.half_inv_dt);
+  const int rest = update_dofs<kWriteV>(n - h, a.accel + h, a.x + h, a.x_prev + h,
+                                        kWriteV ? a.v + h : nullptr, a.prev_factor,
+                                        a.inv_denominator, a.half_inv_dt);
+  return head & rest;
+}
+
 int update(int n, const UpdateArgs& a) {
-  if (a.v != nullptr) {
-    return update_dofs<true>(n, a.accel, a.x, a.x_prev, a.v, a.prev_factor, a.inv_denominator,
-                             a.half_inv_dt);
-  }
-  return update_dofs<false>(n, a.accel, a.x, a.x_prev, nullptr, a.prev_factor,
-                            a.inv_denominator, a.half_inv_dt);
+  return a.v != nullptr ? update_split<true>(n, a) : update_split<false>(n, a);
 }
 
 }  // namespace

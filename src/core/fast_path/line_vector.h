@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <new>
 #include <vector>
 
@@ -11,6 +12,13 @@ namespace mass_spring_sim {
 // Bytes of the line pair that an x86 core moves between caches (a 64-byte line and the
 // adjacent-line prefetcher's partner).
 constexpr std::size_t kLinePair = 128;
+// Doubles in one 64-byte line.
+constexpr int kLineDoubles = 8;
+
+// Where p (8-byte aligned) lies within its 64-byte line, in doubles: 0 .. 7.
+inline int line_offset(const double* p) {
+  return static_cast<int>((reinterpret_cast<std::uintptr_t>(p) % 64) / sizeof(double));
+}
 
 // Gives every buffer whole, aligned units of kAlign bytes: line pairs (LineVector) or pages
 // (PageVector). Blocks on different threads write their row buffers at every row; with plain
