@@ -297,8 +297,9 @@ void SimulationNode::publish_reactions(const ros::Time& stamp) {
         const ContactLoad load = world().contact_load(static_cast<int>(b), static_cast<int>(k));
         const Obstacle& o = model.obstacles[k];
         const Eigen::Matrix3d to_frame =
-            o.frame_id.empty() ? Eigen::Matrix3d::Identity()
-                               : Eigen::Matrix3d(world().obstacle_pose(static_cast<int>(k)).linear().transpose());
+            o.frame_id.empty()
+                ? Eigen::Matrix3d::Identity()
+                : Eigen::Matrix3d(world().obstacle_pose(static_cast<int>(k)).linear().transpose());
         publish_wrench(pub, stamp, o.frame_id.empty() ? frame_id_ : o.frame_id,
                        to_frame * load.force, to_frame * load.moment);
         continue;
