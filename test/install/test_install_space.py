@@ -10,34 +10,15 @@ and rviz configs are all there. One JUnit case per check:
 Writes OUTDIR/install-space.xml. Uses its own ROS master on port 11399 and ROS_HOME in OUTDIR.
 """
 import os
-import subprocess
 import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, os.path.join(ROOT, 'scripts'))
-import headless_rviz as hr  # noqa: E402  (report_cases only)
+sys.path.insert(0, os.path.join(ROOT, 'scripts', 'lib'))
+from install_space import (INSTALL, SHARE, Cases, catkin_make_install,  # noqa: E402
+                           clean_env, shell)
 
-WS = os.path.join(ROOT, '.ws')
-INSTALL = os.path.join(WS, 'install')
-SHARE = os.path.join(INSTALL, 'share', 'mass_spring_sim')
 PORT = 11399
-
-
-def shell(script, env, timeout=60):
-    """Runs `script` in bash after sourcing the install space only; returns (rc, stdout+stderr)."""
-    full = 'source %s/setup.bash\n%s' % (INSTALL, script)
-    proc = subprocess.run(['bash', '-c', full], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          universal_newlines=True, env=env, timeout=timeout)
-    return proc.returncode, proc.stdout
-
-
-def clean_env(out):
-    """What a fresh login has: no ROS variables, no devel space."""
-    home = os.path.join(out, 'install-space-home')
-    os.makedirs(home, exist_ok=True)
-    return {'PATH': '/usr/bin:/bin', 'HOME': os.environ.get('HOME', home), 'ROS_HOME': home,
-            'ROS_MASTER_URI': 'http://localhost:%d' % PORT, 'LANG': 'C.UTF-8'}
 
 
 def main():
@@ -46,23 +27,16 @@ def main():
         print('usage: test/install/test_install_space.py OUTDIR')
         return 2
     os.makedirs(out, exist_ok=True)
-    cases = []
-
-    def case(name, problem, t0):
-        cases.append((name, time.time() - t0, problem))
-        print('%s %s%s' % ('FAIL' if problem else 'ok  ', name, ('\n     ' + problem) if problem
-                                                              else ''))
+    cases = Cases()
+    case = cases.add
+    xml = os.path.join(out, 'install-space.xml')
 
     t0 = time.time()
-    env = dict(os.environ, PATH='/usr/bin:/bin:' + os.environ.get('PATH', ''), PWD=WS)
     log = os.path.join(out, 'install-space-build.log')
-    with open(log, 'w') as f:
-        rc = subprocess.call(['catkin_make', 'install', '-j2', '-DPYTHON_EXECUTABLE=/usr/bin/python3',
-                              '-DPython3_EXECUTABLE=/usr/bin/python3'], cwd=WS, stdout=f,
-                             stderr=subprocess.STDOUT, env=env)
+    rc = catkin_make_install(log)
     case('catkin_make_install', None if rc == 0 else 'catkin_make install failed (%s)' % log, t0)
     if rc != 0:
-        return hr.report_cases(os.path.join(out, 'install-space.xml'), 'install_space', cases)
+        return cases.report(xml, 'install_space')
 
     t0 = time.time()
     wanted = ['package.xml', 'launch/cloth.launch', 'launch/cube.launch', 'config/cloth.yaml',
@@ -76,7 +50,7 @@ def main():
     case('files_installed', 'missing in .ws/install: ' + ', '.join(missing) if missing else None,
          t0)
 
-    cenv = clean_env(out)
+    cenv = clean_env(os.path.join(out, 'install-space-home'), PORT)
     t0 = time.time()
     rc, text = shell('rospack find mass_spring_sim', cenv)
     found = text.strip().splitlines()[-1] if text.strip() else ''
@@ -117,7 +91,7 @@ kill -INT $core; wait $core
     if problems:
         problems.append('output:\n' + text[-1500:])
     case('launch_from_install_serves_and_publishes', '\n'.join(problems) or None, t0)
-    return hr.report_cases(os.path.join(out, 'install-space.xml'), 'install_space', cases)
+    return cases.report(xml, 'install_space')
 
 
 if __name__ == '__main__':
