@@ -1,12 +1,12 @@
-# A package that builds on mass_spring_sim the way a user's package does (test/install/
-# test_downstream.py builds it in a fresh workspace over the install space alone). On purpose
-# nothing but what catkin gives: no build type, no -march or other instruction-set flag, no
+# A package that builds on mass_spring_sim the way a user's package does: the test
+# test/install/test_downstream.py builds it in a fresh workspace over the install space alone. On
+# purpose nothing but what catkin gives: no build type, no -march or other instruction-set flag, no
 # warning flags; the core's headers and library must work as they are.
 #
 # It lies inside mass_spring_sim's own package directory, where no catkin workspace finds it:
 # catkin (catkin_pkg), rospack and rospkg stop looking below a directory that has a package.xml,
-# so the main workspace's crawl stops at the package above. The test checks that too
-# (main_workspace_ignores_it).
+# so the main workspace's crawl stops at the package above (the test checks it:
+# main_workspace_ignores_it). Neither a CATKIN_IGNORE nor a renamed package.xml is needed.
 cmake_minimum_required(VERSION 3.10)
 project(mass_spring_sim_consumer)
 

@@ -30,6 +30,7 @@ void check(bool ok, const std::string& what) {
   ++checks;
   if (!ok) ++failures;
   std::printf("%s %s\n", ok ? "ok  " : "FAIL", what.c_str());
+  std::fflush(stdout);  // what was checked is kept if a later check crashes
 }
 
 std::string num(double v) {
