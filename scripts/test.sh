@@ -64,6 +64,10 @@ fi
 # The install space on its own (catkin_make install; the node launched from .ws/install).
 echo "[test] the install space"
 timeout -k 10 600 /usr/bin/python3 test/install/test_install_space.py "${RESULTS}/install" || true
+# A package that builds on ours (test/downstream/), in a fresh workspace over .ws/install alone:
+# default flags, the core linked and stepped, the messages and services from C++ and Python.
+echo "[test] a package that builds on ours"
+timeout -k 10 600 /usr/bin/python3 test/install/test_downstream.py "${RESULTS}/install" || true
 # One binary on every x86-64: the batch runner at each level natively and under qemu-user as a CPU
 # without AVX-512 and one without AVX (include/mass_spring_sim/core/isa.h); seconds.
 echo "[test] the batch runner on emulated CPUs"
@@ -77,7 +81,7 @@ expected=(mass_spring_sim/gtest-test_core.xml mass_spring_sim/gtest-test_ros_lay
           mass_spring_sim/gtest-test_core_asan.xml
           mass_spring_sim/tsan-canary.xml mass_spring_sim/gtest-test_core_tsan.xml
           e2e/e2e-rviz.xml e2e/readme-commands.xml install/install-space.xml
-          isa/emulated-cpus.xml)
+          install/downstream.xml isa/emulated-cpus.xml)
 # (MSS_FUZZ_SECONDS=0 and MSS_TSAN_SECONDS=0 skip the fuzz burst and the node under TSan.)
 [ "${MSS_FUZZ_SECONDS:-60}" != "0" ] && expected+=(mass_spring_sim/fuzz-scene_burst.xml)
 [ "${MSS_TSAN_SECONDS:-20}" != "0" ] && expected+=(mass_spring_sim/tsan-node.xml)
