@@ -195,7 +195,7 @@ void drape_study(int n, double seconds, std::ofstream& csv) {
     w.step_n(static_cast<int>(std::lround(seconds / w.time_step_s())));
     // Backward-Euler steps of 50 ms by the Newton oracle from where the run settled, until a
     // step moves no node by more than 1e-9 m: the equilibrium nearest to it.
-    const Eigen::Matrix3Xd at_rest = w.state().x;
+    const mss::Matrix3Xd at_rest = w.state().x;
     // Where it settled: its largest node speed, and the largest static residual there (the
     // backward-Euler residual of a 100 s step from rest, inertia 1e-9 of the springs').
     const double speed = w.state().v.colwise().norm().maxCoeff();

@@ -102,12 +102,12 @@ Status check_recovery_scale(double scale) {
 
 namespace {
 
-std::string shape(const Eigen::Matrix3Xd& m) {
+std::string shape(const Matrix3Xd& m) {
   return std::to_string(m.rows()) + " x " + std::to_string(m.cols());
 }
 
 // A 3 x n matrix of finite values, or an error naming `field` and the first bad entry.
-Status check_field(const char* field, const Eigen::Matrix3Xd& m, int n) {
+Status check_field(const char* field, const Matrix3Xd& m, int n) {
   if (m.rows() != 3 || m.cols() != n) {
     return Status::error(std::string(field) + ": " + shape(m) + " given, the scene has 3 x " +
                          std::to_string(n));
@@ -141,7 +141,7 @@ Status check_flags(const char* field, const std::vector<std::uint8_t>& f, std::s
 // The State's arrays: shapes, finite values, flags, no prescribed or connected cut node.
 Status check_state(const Model& model, const State& s) {
   const int n = model.node_count();
-  for (const auto& [field, m] : {std::pair<const char*, const Eigen::Matrix3Xd*>{"x", &s.x},
+  for (const auto& [field, m] : {std::pair<const char*, const Matrix3Xd*>{"x", &s.x},
                                  {"x_prev", &s.x_prev}, {"v", &s.v}, {"target", &s.target}}) {
     if (Status st = check_field(field, *m, n); !st) return st;
   }
@@ -224,7 +224,7 @@ Status check_carried(const Model& model, const WorldState& w) {
     return Status::error("carried: " + std::to_string(w.carried.size()) + " fields given, " +
                          integrator_name(w.integrator) + " carries " + std::to_string(carried));
   }
-  for (const Eigen::Matrix3Xd& f : w.carried) {
+  for (const Matrix3Xd& f : w.carried) {
     if (Status st = check_field("carried", f, n); !st) return st;
   }
   for (double e : {w.monitor.last_check_energy_j, w.monitor.reference_energy_j,

@@ -10,8 +10,8 @@ namespace {
 // The spring loop of Eqs. 1-2. `Velocity` gives the relative velocity (v_i - v_j) of a spring's
 // ends from their flat offsets a = 3i, b = 3j; it is only called when `with_damping` is true.
 template <typename Velocity>
-inline void spring_loop(const Springs& springs, const Eigen::Matrix3Xd& x, bool with_damping,
-                        Velocity relative_velocity, Eigen::Matrix3Xd& f) {
+inline void spring_loop(const Springs& springs, const Matrix3Xd& x, bool with_damping,
+                        Velocity relative_velocity, Matrix3Xd& f) {
   const int n = springs.size();
   const int* __restrict si = springs.i.data();
   const int* __restrict sj = springs.j.data();
@@ -53,8 +53,8 @@ inline void spring_loop(const Springs& springs, const Eigen::Matrix3Xd& x, bool 
 
 }  // namespace
 
-Eigen::Vector3d spring_force_on_j(const Springs& springs, int s, const Eigen::Matrix3Xd& x,
-                                  const Eigen::Matrix3Xd& v) {
+Eigen::Vector3d spring_force_on_j(const Springs& springs, int s, const Matrix3Xd& x,
+                                  const Matrix3Xd& v) {
   const int i = springs.i[s], j = springs.j[s];
   const Eigen::Vector3d r = x.col(i) - x.col(j);
   const double l = std::sqrt(r.x() * r.x() + r.y() * r.y() + r.z() * r.z());
@@ -68,9 +68,9 @@ Eigen::Vector3d spring_force_on_j(const Springs& springs, int s, const Eigen::Ma
                          magnitude * r.z() * inv_l);
 }
 
-void add_spring_forces(const Springs& springs, const Eigen::Matrix3Xd& x,
-                       const Eigen::Matrix3Xd& x_prev, double inv_dt, bool with_damping,
-                       Eigen::Matrix3Xd& f) {
+void add_spring_forces(const Springs& springs, const Matrix3Xd& x,
+                       const Matrix3Xd& x_prev, double inv_dt, bool with_damping,
+                       Matrix3Xd& f) {
   const double* __restrict px = x.data();
   const double* __restrict pp = x_prev.data();
   // Lagged velocity v = (x - x_prev) / dt.
@@ -83,9 +83,9 @@ void add_spring_forces(const Springs& springs, const Eigen::Matrix3Xd& x,
               f);
 }
 
-void add_spring_forces_at_velocity(const Springs& springs, const Eigen::Matrix3Xd& x,
-                                   const Eigen::Matrix3Xd& v, bool with_damping,
-                                   Eigen::Matrix3Xd& f) {
+void add_spring_forces_at_velocity(const Springs& springs, const Matrix3Xd& x,
+                                   const Matrix3Xd& v, bool with_damping,
+                                   Matrix3Xd& f) {
   const double* __restrict pv = v.data();
   spring_loop(springs, x, with_damping,
               [pv](int a, int b, double* vx, double* vy, double* vz) {
@@ -160,9 +160,9 @@ void spring_force_range(const Springs& springs, const double* __restrict px,
 
 }  // namespace
 
-void spring_forces_per_spring(const Springs& springs, const Eigen::Matrix3Xd& x,
-                              const Eigen::Matrix3Xd& x_prev, double inv_dt, bool with_damping,
-                              int threads, Eigen::Matrix3Xd& spring_force) {
+void spring_forces_per_spring(const Springs& springs, const Matrix3Xd& x,
+                              const Matrix3Xd& x_prev, double inv_dt, bool with_damping,
+                              int threads, Matrix3Xd& spring_force) {
   const int n = springs.size();
   const double* px = x.data();
   const double* pp = x_prev.data();
@@ -186,7 +186,7 @@ namespace {
 // One compiled body for diagnostics and the blow-up check (noinline, strain always): copies of
 // a loop can be compiled to other bits (GCC forms FMAs per loop body), and the check must have
 // diagnostics' bits.
-[[gnu::noinline]] double elastic_energy_range(const Springs& springs, const Eigen::Matrix3Xd& x,
+[[gnu::noinline]] double elastic_energy_range(const Springs& springs, const Matrix3Xd& x,
                                               int begin, int end, double* strain) {
   const int* __restrict I = springs.i.data();
   const int* __restrict J = springs.j.data();
@@ -218,7 +218,7 @@ namespace {
 
 }  // namespace
 
-void spring_energy_and_strain(const Springs& springs, const Eigen::Matrix3Xd& x,
+void spring_energy_and_strain(const Springs& springs, const Matrix3Xd& x,
                               double* elastic_energy_j, double* max_strain) {
   double energy = 0.0;
   double strain = 0.0;
@@ -231,7 +231,7 @@ void spring_energy_and_strain(const Springs& springs, const Eigen::Matrix3Xd& x,
   *max_strain = strain;
 }
 
-double spring_elastic_energy_chunk(const Springs& springs, const Eigen::Matrix3Xd& x,
+double spring_elastic_energy_chunk(const Springs& springs, const Matrix3Xd& x,
                                    int chunk) {
   const int begin = chunk * kEnergyChunk;
   const int end = std::min(springs.size(), begin + kEnergyChunk);

@@ -32,8 +32,8 @@ std::unique_ptr<Integrator> make_integrator(IntegratorType type) {
 }
 
 void accelerations(const Model& model, const Springs& springs, const StepParams& params,
-                   const Eigen::Matrix3Xd& x, const Eigen::Matrix3Xd& v, StepScratch& scratch,
-                   Eigen::Matrix3Xd& a) {
+                   const Matrix3Xd& x, const Matrix3Xd& v, StepScratch& scratch,
+                   Matrix3Xd& a) {
   scratch.force.setZero();
   add_spring_forces_at_velocity(springs, x, v, params.spring_damping, scratch.force);
   const int n = model.node_count();
@@ -69,6 +69,6 @@ void apply_prescribed(State& state, const StepScratch& scratch, double dt_s, int
   }
 }
 
-bool all_finite(const Eigen::Matrix3Xd& m) { return m.allFinite(); }
+bool all_finite(const Matrix3Xd& m) { return m.allFinite(); }
 
 }  // namespace mass_spring_sim

@@ -19,7 +19,7 @@ using Sparse = Eigen::SparseMatrix<double>;
 // to the free degrees of freedom and made M-orthonormal. Columns: 0..6 (collinear or pinned
 // bodies have fewer). `x` holds the body's initial positions, `free_index` maps a local node to
 // its first free degree of freedom (or -1 when pinned).
-Eigen::MatrixXd rigid_modes(const Eigen::Matrix3Xd& x, const std::vector<int>& free_index,
+Eigen::MatrixXd rigid_modes(const Matrix3Xd& x, const std::vector<int>& free_index,
                             const Eigen::VectorXd& m_diag) {
   const int nodes = static_cast<int>(x.cols());
   const Eigen::Vector3d c = x.rowwise().mean();
@@ -68,7 +68,7 @@ Eigen::MatrixXd rigid_modes(const Eigen::Matrix3Xd& x, const std::vector<int>& f
 // K of body `b` at positions `x` over its free degrees of freedom (free_index: the first of a
 // free node's three, -1 for a pinned node): one 3x3 block per spring and node pair, with the
 // geometric (tension) term.
-Sparse free_stiffness(const Model& model, const Body& b, const Eigen::Matrix3Xd& x,
+Sparse free_stiffness(const Model& model, const Body& b, const Matrix3Xd& x,
                       const std::vector<int>& free_index, int dofs) {
   std::vector<Eigen::Triplet<double>> triplets;
   triplets.reserve(static_cast<std::size_t>(b.spring_count) * 36);
@@ -172,7 +172,7 @@ LowestMode lowest_elastic_mode(const Model& model, int body) {
     if (free_index[n] >= 0)
       m_diag.segment<3>(free_index[n]).setConstant(model.mass[b.first_node + n]);
   }
-  const Eigen::Matrix3Xd x = model.initial_positions.middleCols(b.first_node, b.node_count);
+  const Matrix3Xd x = model.initial_positions.middleCols(b.first_node, b.node_count);
   const Sparse K = free_stiffness(model, b, x, free_index, dofs);
   const Eigen::MatrixXd R = rigid_modes(x, free_index, m_diag);
   out.rigid_modes = static_cast<int>(R.cols());

@@ -26,7 +26,7 @@ struct SpringBlockBound {
   double e[3];       // |e_x|, |e_y|, |e_z|
 };
 
-bool spring_bound(const Springs& springs, int s, const Eigen::Matrix3Xd& x, SpringBlockBound* b) {
+bool spring_bound(const Springs& springs, int s, const Matrix3Xd& x, SpringBlockBound* b) {
   const double k = springs.stiffness[s];
   if (k <= 0.0) return false;
   const Eigen::Vector3d r = x.col(springs.i[s]) - x.col(springs.j[s]);
@@ -43,7 +43,7 @@ bool spring_bound(const Springs& springs, int s, const Eigen::Matrix3Xd& x, Spri
 StabilityEstimate estimate_critical_time_step(const Springs& springs,
                                               const std::vector<double>& mass,
                                               const std::vector<std::uint8_t>& fixed,
-                                              const Eigen::Matrix3Xd& x, TimeStepBound bound) {
+                                              const Matrix3Xd& x, TimeStepBound bound) {
   const int n = static_cast<int>(mass.size());
   // (1) Block Gershgorin: row_sum[i] = sum_{s at i} k_eff,s (1/m_i + [j free]/sqrt(m_i m_j)),
   // a bound on the row's block norms of A = M^-1/2 K M^-1/2 (each spring block has spectral

@@ -50,7 +50,7 @@ class Writer {
   void value(const T& v) {
     out_.append(reinterpret_cast<const char*>(&v), sizeof v);
   }
-  void matrix(const Eigen::Matrix3Xd& m) {
+  void matrix(const Matrix3Xd& m) {
     out_.append(reinterpret_cast<const char*>(m.data()), sizeof(double) * m.size());
   }
   void flags(const std::vector<std::uint8_t>& f) {
@@ -69,7 +69,7 @@ class Reader {
   void value(T* v) {
     take(v, sizeof *v);
   }
-  void matrix(Eigen::Matrix3Xd* m, int n) {
+  void matrix(Matrix3Xd* m, int n) {
     m->resize(3, n);
     take(m->data(), sizeof(double) * m->size());
   }
@@ -167,7 +167,7 @@ Status decode(const Model& model, const std::string& bytes, WorldState* out) {
   r.flags(&s.grabbed, n);
   r.flags(&s.spring_alive, model.springs.size());
   w.carried.resize(static_cast<std::size_t>(h.carried));
-  for (Eigen::Matrix3Xd& f : w.carried) r.matrix(&f, n);
+  for (Matrix3Xd& f : w.carried) r.matrix(&f, n);
   r.value(&w.time_step_s);
   std::uint8_t flag = 0;
   r.value(&flag);
@@ -238,7 +238,7 @@ std::string encode_state(const World& world) {
   out.flags(s.alive);
   out.flags(s.grabbed);
   out.flags(s.spring_alive);
-  for (const Eigen::Matrix3Xd& f : w.carried) out.matrix(f);
+  for (const Matrix3Xd& f : w.carried) out.matrix(f);
   out.value(w.time_step_s);
   out.value(static_cast<std::uint8_t>(w.time_step_auto));
   out.value(w.recovery_scale);

@@ -273,7 +273,7 @@ void World::take_snapshot() {
   // the cores, a few hundred microseconds at 128^2. Everything else by assignment, so that no
   // field of State is ever left out: the big arrays are swapped out of both states first (a
   // swap of Eigen's buffers, no allocation), then swapped back.
-  Eigen::Matrix3Xd State::*const kArrays[] = {&State::x, &State::x_prev, &State::v,
+  Matrix3Xd State::*const kArrays[] = {&State::x, &State::x_prev, &State::v,
                                               &State::target};
   constexpr int kCount = sizeof(kArrays) / sizeof(kArrays[0]);
   for (auto a : kArrays) {
@@ -282,7 +282,7 @@ void World::take_snapshot() {
       return;
     }
   }
-  Eigen::Matrix3Xd held[kCount][2];  // empty: no allocation
+  Matrix3Xd held[kCount][2];  // empty: no allocation
   for (int i = 0; i < kCount; ++i) {
     held[i][0].swap(d_.state.*kArrays[i]);
     held[i][1].swap(snapshot_.*kArrays[i]);
@@ -295,7 +295,7 @@ void World::take_snapshot() {
   monitor_->assign_chunk_threads(*integrator_, model_.node_count(), nullptr);
   struct Copy {
     World* w;
-    Eigen::Matrix3Xd State::*const* arrays;
+    Matrix3Xd State::*const* arrays;
     int count;
   } copy{this, kArrays, kCount};
   integrator_->run_on_team(

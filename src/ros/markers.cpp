@@ -137,7 +137,7 @@ void MarkerBuilder::build(const MarkerInput& in, const std::string& frame_id,
                  2.2 * d, rgba(1.0f, 1.0f, 0.0f));
   }
 
-  const Eigen::Matrix3Xd& x = in.x;
+  const Matrix3Xd& x = in.x;
   const std::size_t springs = style_.springs ? in.spring_i.size() : 0;
   for (std::size_t k = 0; k < springs; ++k) {
     const int i = in.spring_i[k];

@@ -27,7 +27,7 @@ namespace ros_layer {
 
 // What the markers of a World are made of, at one instant. Global node indices throughout.
 struct MarkerInput {
-  Eigen::Matrix3Xd x;                                // positions [m], 3 x N
+  Matrix3Xd x;                                // positions [m], 3 x N
   std::vector<std::uint8_t> alive, pinned, grabbed;  // shape N
   std::vector<int> spring_i, spring_j;               // the live springs' ends, shape S'
   std::vector<double> rest_length_m;                 // their l0 [m], shape S'

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "mass_spring_sim/core/diagnostics.h"
+#include "mass_spring_sim/core/unaligned.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {
@@ -26,8 +27,8 @@ struct StateSnapshot {
   std::vector<std::string> body_names;
   std::vector<int> body_first_node;
   std::vector<int> body_node_count;
-  Eigen::Matrix3Xd x;  // [m], 3 x N
-  Eigen::Matrix3Xd v;  // [m/s], 3 x N
+  Matrix3Xd x;  // [m], 3 x N
+  Matrix3Xd v;  // [m/s], 3 x N
   std::vector<std::uint8_t> pinned, grabbed, alive;  // shape N
   Diagnostics diag;
   int instability_events = 0;

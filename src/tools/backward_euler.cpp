@@ -15,7 +15,7 @@ namespace {
 
 struct Setup {
   std::vector<std::uint8_t> fixed;  // shape N
-  Eigen::Matrix3Xd y;               // inertial target, 3 x N
+  Matrix3Xd y;               // inertial target, 3 x N
 };
 
 Setup setup(const World& w, double h) {
@@ -34,8 +34,8 @@ Setup setup(const World& w, double h) {
 
 // -grad G into f and, when `triplets` is given, the Hessian with each spring's geometric term
 // clamped at zero in compression (positive definite) and the damping's Gauss-Newton part.
-void assemble(const World& w, const Setup& su, double h, const Eigen::Matrix3Xd& x,
-              Eigen::Matrix3Xd* f, std::vector<Eigen::Triplet<double>>* triplets) {
+void assemble(const World& w, const Setup& su, double h, const Matrix3Xd& x,
+              Matrix3Xd* f, std::vector<Eigen::Triplet<double>>* triplets) {
   const State& s = w.state();
   const Springs& sp = w.active_springs();
   const int n = w.model().node_count();
@@ -87,9 +87,9 @@ void assemble(const World& w, const Setup& su, double h, const Eigen::Matrix3Xd&
     if (su.fixed[i]) f->col(i).setZero();
 }
 
-Eigen::Matrix3Xd start(const World& w, const Setup& su) {
+Matrix3Xd start(const World& w, const Setup& su) {
   const State& s = w.state();
-  Eigen::Matrix3Xd x = su.y;
+  Matrix3Xd x = su.y;
   for (int i = 0; i < w.model().node_count(); ++i) {
     if (s.alive[i] && (s.pinned[i] || s.grabbed[i])) x.col(i) = s.target.col(i);
   }
@@ -98,10 +98,10 @@ Eigen::Matrix3Xd start(const World& w, const Setup& su) {
 
 }  // namespace
 
-Eigen::Matrix3Xd backward_euler_residual(const World& world, double h_s,
-                                         const Eigen::Matrix3Xd& x) {
+Matrix3Xd backward_euler_residual(const World& world, double h_s,
+                                         const Matrix3Xd& x) {
   const Setup su = setup(world, h_s);
-  Eigen::Matrix3Xd f;
+  Matrix3Xd f;
   assemble(world, su, h_s, x, &f, nullptr);
   return f;
 }
@@ -111,7 +111,7 @@ BackwardEulerStep backward_euler_step(const World& world, double h_s, double tol
   const int n = world.model().node_count();
   BackwardEulerStep out;
   out.x = start(world, su);
-  Eigen::Matrix3Xd f;
+  Matrix3Xd f;
   std::vector<Eigen::Triplet<double>> triplets;
   Eigen::SparseMatrix<double> a(3 * n, 3 * n);
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
@@ -130,11 +130,11 @@ BackwardEulerStep backward_euler_step(const World& world, double h_s, double tol
     }
     ldlt.factorize(a);
     const Eigen::VectorXd dx = ldlt.solve(Eigen::Map<const Eigen::VectorXd>(f.data(), 3 * n));
-    const Eigen::Map<const Eigen::Matrix3Xd> step(dx.data(), 3, n);
+    const Eigen::Map<const Matrix3Xd> step(dx.data(), 3, n);
     // Backtracking on the residual's norm: the clamped Hessian is not the exact one.
     const double norm0 = f.norm();
     double alpha = 1.0;
-    Eigen::Matrix3Xd trial, ft;
+    Matrix3Xd trial, ft;
     for (int ls = 0; ls < 20; ++ls, alpha *= 0.5) {
       trial = out.x + alpha * step;
       assemble(world, su, h_s, trial, &ft, nullptr);

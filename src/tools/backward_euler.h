@@ -16,7 +16,7 @@ namespace mass_spring_sim {
 namespace tools {
 
 struct BackwardEulerStep {
-  Eigen::Matrix3Xd x;            // u_{t+h} [m], 3 x N
+  Matrix3Xd x;            // u_{t+h} [m], 3 x N
   int newton_iterations = 0;
   double residual_n = 0.0;       // largest |grad G| on a free node at x [N]
   // Largest node displacement of the last Newton correction [m]: past the first iterations the
@@ -26,8 +26,8 @@ struct BackwardEulerStep {
 };
 
 // -grad G at x on every free node (0 on prescribed ones), 3 x N [N].
-Eigen::Matrix3Xd backward_euler_residual(const World& world, double h_s,
-                                         const Eigen::Matrix3Xd& x);
+Matrix3Xd backward_euler_residual(const World& world, double h_s,
+                                         const Matrix3Xd& x);
 
 // One step of h_s from the world's state (not changed), Newton iterations until the largest
 // residual is below tolerance_n or the correction below 1e-14 m (at most 100 iterations).

@@ -98,7 +98,7 @@ double max_distance(const Record& a, const Record& b) {
 }
 
 void append_positions(const World& w, Record* r) {
-  const Eigen::Matrix3Xd& x = w.state().x;
+  const Matrix3Xd& x = w.state().x;
   r->insert(r->end(), x.data(), x.data() + x.size());
 }
 

@@ -348,8 +348,8 @@ TEST(FastPath, BitIdenticalOnAnyRowSplit) {
   params.dt_s = w.time_step_s();
   params.environment_damping_per_s = 0.1;
   params.spring_damping = true;
-  Eigen::Matrix3Xd x1 = w.state().x, p1 = w.state().x_prev, v1 = w.state().v;
-  Eigen::Matrix3Xd x3 = x1, p3 = p1, v3 = v1;
+  Matrix3Xd x1 = w.state().x, p1 = w.state().x_prev, v1 = w.state().v;
+  Matrix3Xd x3 = x1, p3 = p1, v3 = v1;
   GridKernel one, three;
   ASSERT_TRUE(one.build(w.model(), w.active_springs()));
   ASSERT_TRUE(three.build(w.model(), w.active_springs()));
@@ -461,8 +461,8 @@ TEST(FastPath, WavesOfStepsAreTheBitsOfSingleSteps) {
   params.environment_damping_per_s = 0.1;
   params.spring_damping = true;
   params.threads = 1;
-  const auto run = [&](int levels, int batch, Eigen::Matrix3Xd& x, Eigen::Matrix3Xd& p,
-                       Eigen::Matrix3Xd& v) {
+  const auto run = [&](int levels, int batch, Matrix3Xd& x, Matrix3Xd& p,
+                       Matrix3Xd& v) {
     x = w.state().x;
     p = w.state().x_prev;
     v = w.state().v;
@@ -480,11 +480,11 @@ TEST(FastPath, WavesOfStepsAreTheBitsOfSingleSteps) {
       EXPECT_EQ(kernel.step_n(w.model(), params, x, p, v, batch, pins.prescribe()), batch);
     }
   };
-  Eigen::Matrix3Xd x1, p1, v1;
+  Matrix3Xd x1, p1, v1;
   run(1, 1, x1, p1, v1);
   EXPECT_GT((x1 - w.state().x).cwiseAbs().maxCoeff(), 1e-3);  // it moved
   for (int levels : {2, 3, 4, 8}) {
-    Eigen::Matrix3Xd x, p, v;
+    Matrix3Xd x, p, v;
     run(levels, 37, x, p, v);
     EXPECT_EQ(x, x1) << levels;
     EXPECT_EQ(p, p1) << levels;
@@ -494,7 +494,7 @@ TEST(FastPath, WavesOfStepsAreTheBitsOfSingleSteps) {
   // times the critical one overflows within a few steps.
   params.dt_s = 1e6 * w.critical_time_step_s();
   const auto first_bad = [&](int levels, bool batch) {
-    Eigen::Matrix3Xd x = w.state().x, p = w.state().x_prev, v = w.state().v;
+    Matrix3Xd x = w.state().x, p = w.state().x_prev, v = w.state().v;
     GridKernel kernel;
     EXPECT_TRUE(kernel.build(w.model(), w.active_springs()));
     kernel.make_blocks(1);

@@ -112,7 +112,7 @@ max_time_step: 10
 bodies:
   - {name: c, type: cloth, rows: 7, cols: 7, size: [0.6, 0.6], node_mass: 0.01, stiffness: 100,
      shear: {stiffness: 40}, pinned: [0, 6, 42, 48]})");
-  const Eigen::Matrix3Xd rest = m.initial_positions;
+  const Matrix3Xd rest = m.initial_positions;
   for (int i = 0; i < m.node_count(); ++i) {
     m.initial_positions.col(i) += 1e-7 * Eigen::Vector3d(std::sin(7.0 * i), std::cos(3.0 * i), 0.0);
   }
@@ -269,7 +269,7 @@ bodies:
                            IntegratorType::kVertexBlockDescent, IntegratorType::kBdf2,
                            IntegratorType::kImplicitEuler, IntegratorType::kVelocityVerlet,
                            IntegratorType::kSymplecticEuler, IntegratorType::kCentralDifference}) {
-    const Eigen::Matrix3Xd x = w.state().x, v = w.state().v;
+    const Matrix3Xd x = w.state().x, v = w.state().v;
     w.set_integrator(t);
     EXPECT_EQ(w.integrator(), t);
     EXPECT_EQ(w.state().x, x);  // switching changes nothing but the method

@@ -310,8 +310,8 @@ TEST(LatticePath, BitIdenticalOnAnyPlaneSplit) {
   params.threads = 1;
   StepParams params3 = params;
   params3.threads = 3;
-  Eigen::Matrix3Xd x1 = w.state().x, p1 = w.state().x_prev, v1 = w.state().v;
-  Eigen::Matrix3Xd x3 = x1, p3 = p1, v3 = v1;
+  Matrix3Xd x1 = w.state().x, p1 = w.state().x_prev, v1 = w.state().v;
+  Matrix3Xd x3 = x1, p3 = p1, v3 = v1;
   LatticeKernel one, three;
   ASSERT_TRUE(one.build(w.model(), w.active_springs()));
   ASSERT_TRUE(three.build(w.model(), w.active_springs()));

@@ -157,7 +157,7 @@ TEST(StateHash, EveryBitOfTheStateCounts) {
 template <typename Hash>
 std::uint64_t pinned_input_hash() {
   Hash h;
-  Eigen::Matrix3Xd m(3, 2);
+  Matrix3Xd m(3, 2);
   m << 0.5, -1.25, 2.0, 0.0, 3.75, -0.0;
   h.matrix(m);
   h.array(std::vector<double>{1.0, 2.5, -3.0});

@@ -79,7 +79,7 @@ TEST(CriticalStep, NeverOptimisticOnRandomSpringGraphs) {
     Springs s;
     std::vector<double> mass(n);
     std::vector<std::uint8_t> fixed(n, 0);
-    Eigen::Matrix3Xd x(3, n);
+    Matrix3Xd x(3, n);
     for (int i = 0; i < n; ++i) {
       mass[i] = std::pow(10.0, 2.0 * u01(rng) - 1.0);  // 0.1 .. 10 kg
       x.col(i) = Eigen::Vector3d(u01(rng), u01(rng), u01(rng));
@@ -131,8 +131,8 @@ bodies: [{name: c, type: cloth, rows: 8, cols: 8, size: [0.7, 0.7], mass: 0.064,
   Model flat_model = model_from_yaml(yaml);
   const std::vector<std::uint8_t> fixed(64, 0);
   const Springs& s = flat_model.springs;
-  const Eigen::Matrix3Xd flat = flat_model.initial_positions;
-  Eigen::Matrix3Xd folded = Eigen::Matrix3Xd::Zero(3, 64);
+  const Matrix3Xd flat = flat_model.initial_positions;
+  Matrix3Xd folded = Matrix3Xd::Zero(3, 64);
   for (int r = 0; r < 8; ++r)
     for (int c = 0; c < 8; ++c) folded(0, 8 * r + c) = 0.1 * (r + c);
   for (int k = 0; k < s.size(); ++k) {

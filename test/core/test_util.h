@@ -71,7 +71,7 @@ inline std::string scene_error(const std::string& yaml) {
 // Dense stiffness matrix of the free degrees of freedom with the geometric (tension) term:
 // K_s = k e e^T + k (1 - l0 / l)(I - e e^T), and omega_max^2 = max eig of M^-1/2 K M^-1/2.
 inline double dense_omega_max(const Springs& s, const std::vector<double>& mass,
-                       const std::vector<std::uint8_t>& fixed, const Eigen::Matrix3Xd& x) {
+                       const std::vector<std::uint8_t>& fixed, const Matrix3Xd& x) {
   const int n = static_cast<int>(mass.size());
   Eigen::MatrixXd K = Eigen::MatrixXd::Zero(3 * n, 3 * n);
   for (int k = 0; k < s.size(); ++k) {
@@ -113,7 +113,7 @@ struct Compression {
 inline Compression compression_test(World& w, int axis, double length, double area,
                                     double strain = 0.01) {
   const int side = (axis + 1) % 3;
-  const Eigen::Matrix3Xd& x0 = w.model().initial_positions;
+  const Matrix3Xd& x0 = w.model().initial_positions;
   const double low = x0.row(axis).minCoeff();
   Eigen::Vector3d push = Eigen::Vector3d::Zero();
   push[axis] = -strain * length;
@@ -125,7 +125,7 @@ inline Compression compression_test(World& w, int axis, double length, double ar
   }
   Eigen::Vector3d f = Eigen::Vector3d::Zero();
   w.group_load(w.model().bodies[0].name, face, &f, nullptr, nullptr);
-  const Eigen::Matrix3Xd& x = w.state().x;
+  const Matrix3Xd& x = w.state().x;
   const double axial = (length - (x.row(axis).maxCoeff() - x.row(axis).minCoeff())) / length;
   const double width0 = x0.row(side).maxCoeff() - x0.row(side).minCoeff();
   const double lateral = (x.row(side).maxCoeff() - x.row(side).minCoeff() - width0) / width0;

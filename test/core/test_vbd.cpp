@@ -76,7 +76,7 @@ TEST(Vbd, ConvergedItIsTheBackwardEulerStepOfTheNewtonOracle) {
     // The step moved the cloth by far more than what is checked.
     EXPECT_GT((w.state().x - w.state().x_prev).colwise().norm().maxCoeff(), 1e-4) << factor;
     EXPECT_LT((w.state().x - oracle.x).colwise().norm().maxCoeff(), 1e-9) << factor;
-    const Eigen::Matrix3Xd backward = (w.state().x - w.state().x_prev) / w.time_step_s();
+    const Matrix3Xd backward = (w.state().x - w.state().x_prev) / w.time_step_s();
     EXPECT_LT((w.state().v - backward).cwiseAbs().maxCoeff(), 1e-12);
   }
 }
@@ -107,7 +107,7 @@ TEST(Vbd, ConvergedBdf2IsBackwardEulersStepFromItsOwnStart) {
   w.set_integrator(IntegratorType::kBdf2);
   const double h = w.time_step_s();
   ASSERT_TRUE(w.step());
-  const Eigen::Matrix3Xd u_prev = w.state().x_prev, v_prev = w.world_state().carried.at(0);
+  const Matrix3Xd u_prev = w.state().x_prev, v_prev = w.world_state().carried.at(0);
   // Where bdf2 starts from, as a world of its own.
   World start = swinging(1000, 10.0);
   WorldState st = w.world_state();

@@ -30,7 +30,7 @@ struct Snapshot {
     return x == o.x && x_prev == o.x_prev && pinned == o.pinned && alive == o.alive &&
            grabbed == o.grabbed && springs == o.springs && dt == o.dt && step == o.step;
   }
-  Eigen::Matrix3Xd x, x_prev;
+  Matrix3Xd x, x_prev;
   std::vector<std::uint8_t> pinned, alive, grabbed;
   int springs;
   double dt;

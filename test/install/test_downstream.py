@@ -147,6 +147,15 @@ def client_case(case, home, name, case_name):
          time.time() - seconds)
 
 
+def catkin_make(ws, env, log, args):
+    """catkin_make in `ws` with Debian's python and `args`; (rc, output), the output in `log`."""
+    rc, text = shell('cd %s && catkin_make -j2 %s -DPYTHON_EXECUTABLE=/usr/bin/python3 '
+                     '-DPython3_EXECUTABLE=/usr/bin/python3' % (ws, args), env, timeout=600)
+    with open(log, 'w') as f:
+        f.write(text)
+    return rc, text
+
+
 def build_and_check(ws, out, case):
     """The consumer copied into `ws` and built there; False if it did not build."""
     t0 = time.time()
@@ -161,11 +170,7 @@ def build_and_check(ws, out, case):
 
     t0 = time.time()
     log = os.path.join(out, 'downstream-build.log')
-    rc, text = shell('cd %s && catkin_make -j2 -DCMAKE_EXPORT_COMPILE_COMMANDS=ON '
-                     '-DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3'
-                     % ws, env, timeout=600)
-    with open(log, 'w') as f:
-        f.write(text)
+    rc, text = catkin_make(ws, env, log, '-DCMAKE_EXPORT_COMPILE_COMMANDS=ON')
     case('consumer_builds', None if rc == 0 else 'catkin_make of %s failed (%s):\n%s'
          % (PACKAGE, log, tail(text)), t0)
     if rc != 0:
@@ -214,6 +219,30 @@ def run_programs(ws, out, case):
     client_case(case, home, 'py_client', 'python_messages_and_services')
 
 
+def native_build(out, case):
+    """free_fall built again for this CPU (-march=native: Eigen's AVX-512 alignment) and run:
+    the arrays it copies and frees came from the core and the other way round; before the core's
+    3 x N arrays were Eigen::DontAlign (unaligned.h) this aborted in World::~World."""
+    t0 = time.time()
+    ws = tempfile.mkdtemp(prefix='mss_downstream_native_')
+    try:
+        shutil.copytree(SOURCE, os.path.join(ws, 'src', PACKAGE), symlinks=True)
+        env = clean_env(os.path.join(out, 'downstream-home'), PORT)
+        log = os.path.join(out, 'downstream-native-build.log')
+        rc, text = catkin_make(ws, env, log, 'free_fall -DCMAKE_CXX_FLAGS=-march=native')
+        if rc != 0:
+            case('core_scene_in_code_built_for_this_cpu', 'catkin_make with -march=native failed '
+                 '(%s):\n%s' % (log, tail(text)), t0)
+            return
+        rc, text = shell('rosrun %s free_fall' % PACKAGE, env,
+                         setup=os.path.join(ws, 'devel', 'setup.bash'), timeout=120)
+        with open(os.path.join(out, 'downstream-native-free_fall.log'), 'w') as f:
+            f.write(text)
+        case('core_scene_in_code_built_for_this_cpu', program_problem('free_fall', rc, text), t0)
+    finally:
+        shutil.rmtree(ws, ignore_errors=True)
+
+
 def main():
     out = os.path.abspath(sys.argv[1]) if len(sys.argv) > 1 else ''
     if not out:
@@ -243,6 +272,7 @@ def main():
     try:
         if build_and_check(ws, out, case):
             run_programs(ws, out, case)
+            native_build(out, case)
     finally:
         shutil.rmtree(ws, ignore_errors=True)
     return cases.report(xml, 'downstream')

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "mass_spring_sim/core/model.h"
+#include "mass_spring_sim/core/unaligned.h"
 
 namespace mass_spring_sim {
 
@@ -18,21 +19,21 @@ constexpr double kMinSpringLength = 1e-12;
 // The damping velocity is the lagged one, v = (x - x_prev) / dt (see central_difference.h).
 // `x_prev` and `inv_dt` are ignored when `with_damping` is false (no damping pass).
 // Shapes: x, x_prev, f are 3 x N.
-void add_spring_forces(const Springs& springs, const Eigen::Matrix3Xd& x,
-                       const Eigen::Matrix3Xd& x_prev, double inv_dt, bool with_damping,
-                       Eigen::Matrix3Xd& f);
+void add_spring_forces(const Springs& springs, const Matrix3Xd& x,
+                       const Matrix3Xd& x_prev, double inv_dt, bool with_damping,
+                       Matrix3Xd& f);
 
 // The same with the nodes' velocities given directly [m/s], 3 x N (for the velocity-based
 // integrators of the ladder: symplectic Euler, velocity Verlet, RK4, implicit Euler).
-void add_spring_forces_at_velocity(const Springs& springs, const Eigen::Matrix3Xd& x,
-                                   const Eigen::Matrix3Xd& v, bool with_damping,
-                                   Eigen::Matrix3Xd& f);
+void add_spring_forces_at_velocity(const Springs& springs, const Matrix3Xd& x,
+                                   const Matrix3Xd& v, bool with_damping,
+                                   Matrix3Xd& f);
 
 // Eqs. 1-2 for spring `s` of `springs` alone, at velocities `v` [m/s] (3 x N): the force on its
 // j end [N], the i end taking its negative; zero below kMinSpringLength. The arithmetic of the
 // loops above, for code that needs one spring's force (the reactions of a group of nodes).
-Eigen::Vector3d spring_force_on_j(const Springs& springs, int s, const Eigen::Matrix3Xd& x,
-                                  const Eigen::Matrix3Xd& v);
+Eigen::Vector3d spring_force_on_j(const Springs& springs, int s, const Matrix3Xd& x,
+                                  const Matrix3Xd& v);
 
 // Which springs touch each node, for the gather form of the force pass: the springs of node n
 // are entries [offsets[n], offsets[n+1]) of `end` (ascending spring index), each entry 2 s + 1
@@ -54,9 +55,9 @@ void build_incidence(const Springs& springs, int node_count, SpringIncidence* ou
 //   2. per node n: f_n = sum over its springs of sign * F_s.
 // `spring_force` is 3 x (at least S); the node pass is left to the caller (the integrator fuses
 // it with its update). Lagged velocity as in add_spring_forces. Runs on `threads` threads.
-void spring_forces_per_spring(const Springs& springs, const Eigen::Matrix3Xd& x,
-                              const Eigen::Matrix3Xd& x_prev, double inv_dt, bool with_damping,
-                              int threads, Eigen::Matrix3Xd& spring_force);
+void spring_forces_per_spring(const Springs& springs, const Matrix3Xd& x,
+                              const Matrix3Xd& x_prev, double inv_dt, bool with_damping,
+                              int threads, Matrix3Xd& spring_force);
 
 // Runs body(chunk, begin, end) over [0, n) split into `threads` contiguous chunks, one per
 // thread (OpenMP; a static split, so every run makes the same chunks). At most 64 chunks.
@@ -83,12 +84,12 @@ inline int energy_chunks(int count) { return (count + kEnergyChunk - 1) / kEnerg
 
 // Elastic energy sum 1/2 k (l - l0)^2 [J] and the largest strain |l - l0| / l0 (springs with
 // l0 = 0 are left out of the strain).
-void spring_energy_and_strain(const Springs& springs, const Eigen::Matrix3Xd& x,
+void spring_energy_and_strain(const Springs& springs, const Matrix3Xd& x,
                               double* elastic_energy_j, double* max_strain);
 
 // The elastic energy [J] of springs [chunk kEnergyChunk, (chunk + 1) kEnergyChunk), for the
 // blow-up check: the same terms in the same order as spring_energy_and_strain, whose energy
 // is the sum of these in chunk order, bit for bit.
-double spring_elastic_energy_chunk(const Springs& springs, const Eigen::Matrix3Xd& x, int chunk);
+double spring_elastic_energy_chunk(const Springs& springs, const Matrix3Xd& x, int chunk);
 
 }  // namespace mass_spring_sim

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "mass_spring_sim/core/unaligned.h"
+
 namespace mass_spring_sim {
 
 // The starting value of both hashes. Not the published FNV offset basis (14695981039346656037):
@@ -31,7 +33,7 @@ class HashInput {
   void array(const std::vector<T>& v) {
     self().bytes(v.data(), sizeof(T) * v.size());
   }
-  void matrix(const Eigen::Matrix3Xd& m) { self().bytes(m.data(), sizeof(double) * m.size()); }
+  void matrix(const Matrix3Xd& m) { self().bytes(m.data(), sizeof(double) * m.size()); }
   std::uint64_t get() const { return h_; }
 
  protected:

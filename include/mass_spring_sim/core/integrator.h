@@ -14,6 +14,7 @@
 #include "mass_spring_sim/core/model.h"
 #include "mass_spring_sim/core/settings.h"
 #include "mass_spring_sim/core/state.h"
+#include "mass_spring_sim/core/unaligned.h"
 
 namespace mass_spring_sim {
 
@@ -32,12 +33,12 @@ struct StepParams {
 // Buffers shared by the methods, sized once at scene build: a step allocates nothing (except the
 // sparse solver of implicit_euler, see there).
 struct StepScratch {
-  Eigen::Matrix3Xd force;        // total spring force on each node [N], 3 x N
+  Matrix3Xd force;        // total spring force on each node [N], 3 x N
   std::vector<int> fixed_nodes;  // nodes whose motion is prescribed (pinned, grabbed, cut)
   std::vector<std::uint8_t> fixed;  // shape N: 1 for the nodes in fixed_nodes
   // Force on each spring's j end [N], 3 x S_active; sized by central difference's prepare for
   // its general path only (empty on the grid fast path).
-  Eigen::Matrix3Xd spring_force;
+  Matrix3Xd spring_force;
   bool fast_path = false;           // set by central difference's prepare: a fast path,
   bool lattice_path = false;        // the lattice's (cubes) rather than the grid's (cloths)
   int threads_used = 1;  // threads central difference's last step ran on (thread_choice.h)
@@ -68,8 +69,8 @@ class Integrator {
   // (velocity Verlet: a_t; implicit Euler: the warm start dv of conjugate gradients), so that a
   // saved state resumes on exactly the same next step. Valid after prepare(); set_carried()
   // takes what carried() gave for the same model (sizes checked by the World). Default: none.
-  virtual std::vector<Eigen::Matrix3Xd> carried() const { return {}; }
-  virtual void set_carried(const std::vector<Eigen::Matrix3Xd>& /*fields*/) {}
+  virtual std::vector<Matrix3Xd> carried() const { return {}; }
+  virtual void set_carried(const std::vector<Matrix3Xd>& /*fields*/) {}
   // One step of dt. Returns false if a position became non-finite.
   virtual bool step(const Model& model, const Springs& springs, const StepParams& params,
                     State& state, StepScratch& scratch) = 0;
@@ -103,8 +104,8 @@ std::unique_ptr<Integrator> make_integrator(IntegratorType type);
 // a = g + f / m - c v on free nodes, 0 on fixed ones, with the spring forces f of Eqs. 1-2 at
 // (x, v). Uses scratch.force. Shapes 3 x N.
 void accelerations(const Model& model, const Springs& springs, const StepParams& params,
-                   const Eigen::Matrix3Xd& x, const Eigen::Matrix3Xd& v, StepScratch& scratch,
-                   Eigen::Matrix3Xd& a);
+                   const Matrix3Xd& x, const Matrix3Xd& v, StepScratch& scratch,
+                   Matrix3Xd& a);
 // Puts the prescribed nodes at their targets after a step (x_prev must hold u_t): a pinned or
 // grabbed node gets u_{t+dt} = target and v = (target - u_t)/dt, a cut node stays where it was.
 void apply_prescribed(State& state, const StepScratch& scratch, double dt_s);
@@ -113,6 +114,6 @@ void apply_prescribed(State& state, const StepScratch& scratch, double dt_s);
 void apply_prescribed(State& state, const StepScratch& scratch, double dt_s, int begin_node,
                       int end_node);
 // True if every entry is finite (a reduction the compiler vectorises).
-bool all_finite(const Eigen::Matrix3Xd& m);
+bool all_finite(const Matrix3Xd& m);
 
 }  // namespace mass_spring_sim

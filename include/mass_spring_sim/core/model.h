@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "mass_spring_sim/core/settings.h"
+#include "mass_spring_sim/core/unaligned.h"
 
 namespace mass_spring_sim {
 
@@ -85,8 +86,8 @@ struct Model {
   std::vector<double> inv_mass;                 // 1/m_i [1/kg], shape N
   Springs springs;                              // shape S
   std::vector<std::array<int, 3>> triangles;    // global node indices, shape T
-  Eigen::Matrix3Xd initial_positions;           // x_0 [m], 3 x N
-  Eigen::Matrix3Xd initial_velocities;          // v_0 [m/s], 3 x N
+  Matrix3Xd initial_positions;           // x_0 [m], 3 x N
+  Matrix3Xd initial_velocities;          // v_0 [m/s], 3 x N
   std::vector<std::uint8_t> initially_pinned;   // shape N, 1 = pinned at x_0
   std::vector<Obstacle> obstacles;              // declared only when a scene needs them
   bool has_tearing = false;                     // some spring has a finite tear_length

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "mass_spring_sim/core/model.h"
+#include "mass_spring_sim/core/unaligned.h"
 
 namespace mass_spring_sim {
 
@@ -39,7 +40,7 @@ constexpr int kStabilityRefinements = 24;
 // up, reaches omega^2 = 8k/m against 4k/m flat: its step shrinks by up to 1/sqrt(2).
 StabilityEstimate estimate_critical_time_step(
     const Springs& springs, const std::vector<double>& mass,
-    const std::vector<std::uint8_t>& fixed, const Eigen::Matrix3Xd& x,
+    const std::vector<std::uint8_t>& fixed, const Matrix3Xd& x,
     TimeStepBound bound = TimeStepBound::kCurrentConfiguration);
 
 // dt_cr = (2 / omega) (sqrt(1 + xi^2) - xi); +inf for omega <= 0.

@@ -7,6 +7,13 @@
 // Eigen::DontAlign the layout is the same under every flag (test_abi.cpp checks it); Eigen
 // reads and writes them with unaligned loads, and they convert implicitly to and from the
 // aligned types for arithmetic.
+// The same holds for the heap blocks of the dynamic ones: Eigen allocates an aligned dynamic
+// matrix with malloc where malloc's 16 bytes are alignment enough (SSE), and by hand, 32 or 64
+// bytes past a malloc'd block, under AVX or AVX-512. A Model or State copied or resized in code
+// built with -march=native and freed by the core (or the other way round) freed the wrong
+// pointer ("double free or corruption" in World::~World: test/downstream's package built so).
+// The core's 3 x N arrays are therefore Matrix3Xd of this namespace: Eigen's layout with
+// DontAlign, always malloc and free, whatever the flags (test_abi.cpp frees across them).
 #pragma once
 
 #include <Eigen/Core>
@@ -18,5 +25,7 @@ namespace mass_spring_sim {
 using Pose3d = Eigen::Transform<double, 3, Eigen::Isometry, Eigen::DontAlign>;
 using Vector4dUnaligned = Eigen::Matrix<double, 4, 1, Eigen::DontAlign>;
 using Vector2dUnaligned = Eigen::Matrix<double, 2, 1, Eigen::DontAlign>;
+// 3 x N (positions, velocities, forces: a column a node). Converts to and from Eigen::Matrix3Xd.
+using Matrix3Xd = Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::DontAlign>;
 
 }  // namespace mass_spring_sim

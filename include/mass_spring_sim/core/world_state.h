@@ -48,7 +48,7 @@ struct WorldState {
   IntegratorType integrator = IntegratorType::kCentralDifference;
   // Integrator::carried(), each 3 x N: held by the integrator while the World steps, copied
   // here by World::world_state().
-  std::vector<Eigen::Matrix3Xd> carried;
+  std::vector<Matrix3Xd> carried;
   double time_step_s = 0.0;               // dt [s], > 0
   bool time_step_auto = true;
   double recovery_scale = 1.0;            // in [1/64, 1]

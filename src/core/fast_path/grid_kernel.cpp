@@ -363,13 +363,13 @@ int GridKernel::run_waves(const Model& model, const StepConstants& k, double* x,
   return finite_steps;
 }
 
-bool GridKernel::step(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
-                      Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v) {
+bool GridKernel::step(const Model& model, const StepParams& params, Matrix3Xd& x,
+                      Matrix3Xd& x_prev, Matrix3Xd& v) {
   return step_n(model, params, x, x_prev, v, 1, Prescribe()) == 1;
 }
 
-int GridKernel::step_n(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
-                       Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v, int steps,
+int GridKernel::step_n(const Model& model, const StepParams& params, Matrix3Xd& x,
+                       Matrix3Xd& x_prev, Matrix3Xd& v, int steps,
                        const Prescribe& prescribe) {
   const int threads = std::max(1, std::min(params.threads, kMaxThreads));
   if (threads != blocks_threads_) make_blocks(threads);  // World prepares on a thread change

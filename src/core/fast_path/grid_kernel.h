@@ -84,8 +84,8 @@ class GridKernel {
   // One step of Eq. 11 for every node of the grid bodies: x_prev <- x, x <- u_{t+dt},
   // v <- (3 u_{t+dt} - 4 u_t + u_{t-dt}) / (2 dt). Prescribed nodes are left to the caller
   // (apply_prescribed). Returns false if a position became non-finite. Allocates nothing.
-  bool step(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
-            Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v);
+  bool step(const Model& model, const StepParams& params, Matrix3Xd& x,
+            Matrix3Xd& x_prev, Matrix3Xd& v);
 
   // What a batch of steps does with the prescribed nodes after each step: fn(context, begin,
   // end) puts the prescribed nodes among the nodes [begin, end) at their targets
@@ -102,8 +102,8 @@ class GridKernel {
   // v is written by the batch's last step only (the prescribed nodes' by `prescribe` at every
   // step): no step reads it, and its 24 bytes a node (written, so also read for ownership) were
   // written besides the 168 bytes a step then moved per node (112 since, see above).
-  int step_n(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
-             Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v, int steps,
+  int step_n(const Model& model, const StepParams& params, Matrix3Xd& x,
+             Matrix3Xd& x_prev, Matrix3Xd& v, int steps,
              const Prescribe& prescribe);
 
   // Threads the last step ran on: the team's, or 1 while ThreadChoice finds one thread faster.

@@ -357,8 +357,8 @@ int LatticeKernel::run(const Model& model, const StepConstants& c, double* x, do
   return finite_steps;
 }
 
-int LatticeKernel::step_n(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
-                          Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v, int steps,
+int LatticeKernel::step_n(const Model& model, const StepParams& params, Matrix3Xd& x,
+                          Matrix3Xd& x_prev, Matrix3Xd& v, int steps,
                           const GridKernel::Prescribe& prescribe) {
   const int threads = std::max(1, std::min(params.threads, kMaxThreads));
   if (threads != blocks_threads_) make_blocks(threads);  // World prepares on a thread change

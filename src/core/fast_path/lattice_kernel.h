@@ -72,8 +72,8 @@ class LatticeKernel {
   // written by the last step, each block's nodes given to `prescribe` after each step. Returns
   // the steps before the first that made a position non-finite (`steps` if none did); runs all
   // of them either way. Allocates nothing once the blocks are made.
-  int step_n(const Model& model, const StepParams& params, Eigen::Matrix3Xd& x,
-             Eigen::Matrix3Xd& x_prev, Eigen::Matrix3Xd& v, int steps,
+  int step_n(const Model& model, const StepParams& params, Matrix3Xd& x,
+             Matrix3Xd& x_prev, Matrix3Xd& v, int steps,
              const GridKernel::Prescribe& prescribe);
   // Threads the last batch ran on.
   int last_step_threads() const { return last_step_threads_; }

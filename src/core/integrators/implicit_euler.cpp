@@ -72,10 +72,10 @@ class ImplicitEuler final : public Integrator {
   }
 
   // The conjugate-gradient warm start (the last dv, 3N): it changes the iterates' rounding.
-  std::vector<Eigen::Matrix3Xd> carried() const override {
-    return {Eigen::Map<const Eigen::Matrix3Xd>(dv_.data(), 3, dv_.size() / 3)};
+  std::vector<Matrix3Xd> carried() const override {
+    return {Eigen::Map<const Matrix3Xd>(dv_.data(), 3, dv_.size() / 3)};
   }
-  void set_carried(const std::vector<Eigen::Matrix3Xd>& fields) override {
+  void set_carried(const std::vector<Matrix3Xd>& fields) override {
     dv_ = Eigen::Map<const Eigen::VectorXd>(fields.at(0).data(), fields.at(0).size());
   }
   bool step(const Model& model, const Springs& springs, const StepParams& p, State& s,
@@ -146,7 +146,7 @@ class ImplicitEuler final : public Integrator {
   SparseMatrix a_;
   std::vector<std::array<int, 9>> diag_, off_ij_, off_ji_;
   Eigen::VectorXd rhs_, dv_;
-  Eigen::Matrix3Xd kv_;
+  Matrix3Xd kv_;
   Eigen::ConjugateGradient<SparseMatrix, Eigen::Lower | Eigen::Upper> solver_;
 };
 

@@ -22,7 +22,7 @@ class Rk4 final : public Integrator {
   void prepare(const Model& model, const Springs&, const StepParams&, const State&,
                StepScratch&) override {
     const int n = model.node_count();
-    for (Eigen::Matrix3Xd* m : {&kx_[0], &kx_[1], &kx_[2], &kx_[3], &kv_[0], &kv_[1], &kv_[2],
+    for (Matrix3Xd* m : {&kx_[0], &kx_[1], &kx_[2], &kx_[3], &kv_[0], &kv_[1], &kv_[2],
                                 &kv_[3], &xt_, &vt_}) {
       m->setZero(3, n);
     }
@@ -50,7 +50,7 @@ class Rk4 final : public Integrator {
   }
 
  private:
-  Eigen::Matrix3Xd kx_[4], kv_[4], xt_, vt_;
+  Matrix3Xd kx_[4], kv_[4], xt_, vt_;
 };
 
 }  // namespace

@@ -37,7 +37,7 @@ class SymplecticEuler final : public Integrator {
   }
 
  private:
-  Eigen::Matrix3Xd a_;
+  Matrix3Xd a_;
 };
 
 }  // namespace

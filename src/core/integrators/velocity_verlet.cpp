@@ -36,8 +36,8 @@ class VelocityVerlet final : public Integrator {
   }
   // a_t is the acceleration at the predictor velocity of the last step, not at v_t: it cannot be
   // recomputed from the State, so a saved state carries it.
-  std::vector<Eigen::Matrix3Xd> carried() const override { return {a_}; }
-  void set_carried(const std::vector<Eigen::Matrix3Xd>& fields) override { a_ = fields.at(0); }
+  std::vector<Matrix3Xd> carried() const override { return {a_}; }
+  void set_carried(const std::vector<Matrix3Xd>& fields) override { a_ = fields.at(0); }
   bool step(const Model& model, const Springs& springs, const StepParams& p, State& s,
             StepScratch& scratch) override {
     const double dt = p.dt_s;
@@ -58,7 +58,7 @@ class VelocityVerlet final : public Integrator {
   }
 
  private:
-  Eigen::Matrix3Xd a_, a_next_, v_pred_;
+  Matrix3Xd a_, a_next_, v_pred_;
 };
 
 }  // namespace

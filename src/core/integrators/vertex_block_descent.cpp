@@ -219,14 +219,14 @@ class VertexBlockDescent final : public Integrator {
                StepScratch& scratch) override {
     v_prev_ = state.v;
     if (!bdf2_) return;
-    Eigen::Matrix3Xd a(3, state.x.cols());
+    Matrix3Xd a(3, state.x.cols());
     accelerations(model, springs, p, state.x, state.v, scratch, a);
     state.x_prev = state.x - p.dt_s * state.v + (0.5 * p.dt_s * p.dt_s) * a;
     v_prev_ = state.v - p.dt_s * a;
   }
   // v_{t-h}, for the start of the next step's sweeps.
-  std::vector<Eigen::Matrix3Xd> carried() const override { return {v_prev_}; }
-  void set_carried(const std::vector<Eigen::Matrix3Xd>& fields) override {
+  std::vector<Matrix3Xd> carried() const override { return {v_prev_}; }
+  void set_carried(const std::vector<Matrix3Xd>& fields) override {
     v_prev_ = fields.at(0);
   }
 
@@ -570,7 +570,7 @@ class VertexBlockDescent final : public Integrator {
   std::vector<double> stiffness_, rest_length_, damping_;
   // Shape N + 1 each [m]: positions, u_t, the inertial target.
   Eigen::VectorXd px_, py_, pz_, ux_, uy_, uz_, yx_, yy_, yz_;
-  Eigen::Matrix3Xd v_prev_;  // v_{t-h} [m/s], 3 x N: carried from step to step
+  Matrix3Xd v_prev_;  // v_{t-h} [m/s], 3 x N: carried from step to step
   const bool bdf2_;          // BDF2 rather than backward Euler
   bool multigrid_on_ = false;
   static constexpr int kChunk = 64;

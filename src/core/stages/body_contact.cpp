@@ -100,7 +100,7 @@ class Pair {
  public:
   // `before`: the positions one step back as the step left them, before any correction: the
   // side a node came from is judged on them (a correction moves x_prev, and would move it).
-  Pair(const Model& m, const std::vector<std::uint8_t>& fixed, const Eigen::Matrix3Xd& before,
+  Pair(const Model& m, const std::vector<std::uint8_t>& fixed, const Matrix3Xd& before,
        State* s)
       : model_(m), fixed_(fixed), before_(before), s_(s) {}
 
@@ -186,7 +186,7 @@ class Pair {
 
   const Model& model_;
   const std::vector<std::uint8_t>& fixed_;
-  const Eigen::Matrix3Xd& before_;
+  const Matrix3Xd& before_;
   State* s_;
 };
 

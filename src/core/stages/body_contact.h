@@ -36,7 +36,7 @@ struct BodyContactScratch {
   std::vector<int> slot_start;  // counting sort of the entries by slot, size slots + 1
   std::vector<int> sorted;      // triangles by slot
   std::vector<int> seen;        // last node that tested each triangle
-  Eigen::Matrix3Xd before;      // x_prev before this step's corrections
+  Matrix3Xd before;      // x_prev before this step's corrections
   std::vector<Eigen::Vector3d> box_lo, box_hi;  // per triangle: its swept box, grown
   double cell_m = 0.0;
   int contacts = 0;  // node-triangle pairs corrected in the last step
