@@ -2,8 +2,10 @@
 """The install space works on its own: `catkin_make install` into .ws/install, then, in an
 environment that sources only .ws/install/setup.bash (not the devel space, not the checkout),
 the package is found there, its launch file starts the node from there with the shipped scene,
-the node answers a service and publishes its state, and the messages, services, scenes, meshes
-and rviz configs are all there. One JUnit case per check:
+the node answers a service and publishes its state, the batch runner and the sweep run the
+installed scenes, and the messages, services, scenes, meshes and rviz configs are all there; no
+text file there names the checkout (but for the install space's own prefix). One JUnit case per
+check:
 
     test/install/test_install_space.py OUTDIR
 
@@ -19,6 +21,27 @@ from install_space import (INSTALL, SHARE, Cases, catkin_make_install,  # noqa: 
                            clean_env, shell)
 
 PORT = 11399
+
+
+def refers_to_checkout():
+    """None if no text file of the install space names a path of the checkout other than the
+    install space's own (its prefix, which catkin writes into its setup and CMake files): then
+    nothing there reads the sources, and the checkout could be anywhere."""
+    found = []
+    for dirpath, _, files in os.walk(INSTALL):
+        for name in files:
+            path = os.path.join(dirpath, name)
+            try:
+                with open(path, 'rb') as f:
+                    data = f.read()
+            except OSError:
+                continue
+            if b'\0' in data[:4096]:
+                continue  # a binary: its RUNPATH is checked by where the node runs from
+            text = data.decode('utf-8', 'replace').replace(INSTALL, '')
+            if ROOT in text:
+                found.append(os.path.relpath(path, INSTALL))
+    return 'these refer to the checkout: ' + ', '.join(sorted(found)[:10]) if found else None
 
 
 def main():
@@ -44,13 +67,37 @@ def main():
               'config/meshes/tissue_block.ele', 'config/cloth.rviz', 'config/cube.rviz',
               'msg/Event.msg', 'srv/Pin.srv']
     missing = [w for w in wanted if not os.path.exists(os.path.join(SHARE, w))]
-    for exe in ('mass_spring_node', 'mass_spring_run'):
+    wanted.append('config/sweeps/cloth_stiffness.yaml')
+    for exe in ('mass_spring_node', 'mass_spring_run', 'mass_spring_sweep'):
         if not os.access(os.path.join(INSTALL, 'lib', 'mass_spring_sim', exe), os.X_OK):
             missing.append('lib/mass_spring_sim/' + exe)
     case('files_installed', 'missing in .ws/install: ' + ', '.join(missing) if missing else None,
          t0)
 
+    t0 = time.time()
+    case('nothing_refers_to_the_checkout', refers_to_checkout(), t0)
+
     cenv = clean_env(os.path.join(out, 'install-space-home'), PORT)
+    t0 = time.time()
+    rc, text = shell('rosrun mass_spring_sim mass_spring_run '
+                     '"$(rospack find mass_spring_sim)/config/cloth.yaml" '
+                     '--duration 0.1 --quiet', cenv)
+    case('batch_runner_from_install', None if rc == 0 and '"nodes": 400' in text
+         else 'the installed batch runner on the installed cloth: exit %d: %s'
+         % (rc, text.strip()[-300:]), t0)
+    t0 = time.time()
+    sweep_out = os.path.join(out, 'install-space-sweep')
+    rc, text = shell('rosrun mass_spring_sim mass_spring_sweep --quiet -j 2 --out %s '
+                     '"$(rospack find mass_spring_sim)/config/sweeps/cloth_stiffness.yaml"'
+                     % sweep_out, cenv, timeout=120)
+    rows = 0
+    if os.path.exists(os.path.join(sweep_out, 'results.csv')):
+        with open(os.path.join(sweep_out, 'results.csv')) as f:
+            rows = sum(1 for line in f if ',ok,' in line)
+    case('sweep_from_install', None if rc == 0 and rows == 9
+         else 'the installed sweep of the installed example: exit %d, %d runs ok of 9: %s'
+         % (rc, rows, text.strip()[-300:]), t0)
+
     t0 = time.time()
     rc, text = shell('rospack find mass_spring_sim', cenv)
     found = text.strip().splitlines()[-1] if text.strip() else ''
