@@ -6,6 +6,7 @@
 #include "mass_spring_sim/core/forces.h"
 #include "fast_path/grid_kernel.h"
 #include "fast_path/lattice_kernel.h"
+#include "fast_path/line_vector.h"
 #include "fast_path/thread_choice.h"
 
 namespace mass_spring_sim {
@@ -146,25 +147,52 @@ class CentralDifference final : public Integrator {
     if (!scratch.fast_path) {
       return Integrator::step_n(model, springs, params, state, scratch, steps);
     }
+    // A batch of kAlignedBatch steps or more runs on 64-byte aligned copies of x, x_prev and v,
+    // copied back after it: malloc puts the state's arrays (large blocks) 16 bytes past a page,
+    // and the kernels' vector loads and stores of them then split across two cache lines
+    // (docs/performance.md, "Instruction-set levels"). The same operations on the same values:
+    // the same bits. A shorter batch works on the state itself.
+    const bool aligned = steps >= kAlignedBatch;
+    double* x = state.x.data();
+    double* xp = state.x_prev.data();
+    double* v = state.v.data();
+    if (aligned) {
+      const std::size_t n = static_cast<std::size_t>(state.x.size());
+      for (PageVector<double>* a : {&aligned_x_, &aligned_xp_, &aligned_v_}) {
+        if (a->size() != n) a->resize(n);
+      }
+      std::copy(x, x + n, aligned_x_.data());
+      std::copy(xp, xp + n, aligned_xp_.data());
+      std::copy(v, v + n, aligned_v_.data());
+      x = aligned_x_.data();
+      xp = aligned_xp_.data();
+      v = aligned_v_.data();
+    }
     struct Context {
-      State* state;
+      const State* state;
       const StepScratch* scratch;
       double dt_s;
-    } context{&state, &scratch, params.dt_s};
+      double *x, *xp, *v;
+    } context{&state, &scratch, params.dt_s, x, xp, v};
     GridKernel::Prescribe prescribe;
     prescribe.fn = [](void* c, int begin, int end) {
       const Context& p = *static_cast<const Context*>(c);
-      apply_prescribed(*p.state, *p.scratch, p.dt_s, begin, end);
+      apply_prescribed(*p.state, *p.scratch, p.dt_s, begin, end, p.x, p.xp, p.v);
     };
     prescribe.context = &context;
     int finite_steps = 0;
     if (grid_.active()) {
-      finite_steps = grid_.step_n(model, params, state.x, state.x_prev, state.v, steps, prescribe);
+      finite_steps = grid_.step_n(model, params, x, xp, v, steps, prescribe);
       scratch.threads_used = grid_.last_step_threads();
     } else {
-      finite_steps =
-          lattice_.step_n(model, params, state.x, state.x_prev, state.v, steps, prescribe);
+      finite_steps = lattice_.step_n(model, params, x, xp, v, steps, prescribe);
       scratch.threads_used = lattice_.last_step_threads();
+    }
+    if (aligned) {
+      const std::size_t n = aligned_x_.size();
+      std::copy(x, x + n, state.x.data());
+      std::copy(xp, xp + n, state.x_prev.data());
+      std::copy(v, v + n, state.v.data());
     }
     for (int k = 0; k < steps; ++k) state.time_s += params.dt_s;  // the bits of `steps` steps
     state.step += steps;
@@ -204,8 +232,10 @@ class CentralDifference final : public Integrator {
     });
   }
 
+  static constexpr int kAlignedBatch = 8;
   GridKernel grid_;
   LatticeKernel lattice_;
+  PageVector<double> aligned_x_, aligned_xp_, aligned_v_;  // a batch's copies of the state
   ThreadChoice general_choice_;
   int general_threads_ = 0;  // the thread count general_choice_ measures
 };

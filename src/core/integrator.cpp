@@ -51,20 +51,33 @@ void apply_prescribed(State& state, const StepScratch& scratch, double dt_s) {
 
 void apply_prescribed(State& state, const StepScratch& scratch, double dt_s, int begin_node,
                       int end_node) {
+  apply_prescribed(state, scratch, dt_s, begin_node, end_node, state.x.data(),
+                   state.x_prev.data(), state.v.data());
+}
+
+void apply_prescribed(const State& state, const StepScratch& scratch, double dt_s,
+                      int begin_node, int end_node, double* x, const double* x_prev, double* v) {
   const double inv_dt = 1.0 / dt_s;
   // fixed_nodes is in ascending order (World::rebuild_fixed_nodes).
   const auto first = std::lower_bound(scratch.fixed_nodes.begin(), scratch.fixed_nodes.end(),
                                       begin_node);
   for (auto it = first; it != scratch.fixed_nodes.end() && *it < end_node; ++it) {
     const int n = *it;
+    double* xn = x + 3 * n;
+    const double* xp = x_prev + 3 * n;
+    double* vn = v + 3 * n;
     if (state.alive[n] && (state.pinned[n] || state.grabbed[n])) {
       // Prescribed displacement: u_{t+dt} = target (a still pin has target = u_t).
-      state.x.col(n) = state.target.col(n);
-      state.v.col(n) = (state.x.col(n) - state.x_prev.col(n)) * inv_dt;
+      for (int c = 0; c < 3; ++c) {
+        xn[c] = state.target(c, n);
+        vn[c] = (xn[c] - xp[c]) * inv_dt;
+      }
     } else {
       // Cut off the model: stays where it was, out of the simulation.
-      state.x.col(n) = state.x_prev.col(n);
-      state.v.col(n).setZero();
+      for (int c = 0; c < 3; ++c) {
+        xn[c] = xp[c];
+        vn[c] = 0.0;
+      }
     }
   }
 }

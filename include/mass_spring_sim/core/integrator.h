@@ -113,6 +113,10 @@ void apply_prescribed(State& state, const StepScratch& scratch, double dt_s);
 // threads, each over the nodes of its rows).
 void apply_prescribed(State& state, const StepScratch& scratch, double dt_s, int begin_node,
                       int end_node);
+// The same on arrays that stand for the state's x, x_prev and v (3 per node, as Matrix3Xd
+// stores them; the fast paths' aligned copies), the targets and flags taken from `state`.
+void apply_prescribed(const State& state, const StepScratch& scratch, double dt_s,
+                      int begin_node, int end_node, double* x, const double* x_prev, double* v);
 // True if every entry is finite (a reduction the compiler vectorises).
 bool all_finite(const Matrix3Xd& m);
 

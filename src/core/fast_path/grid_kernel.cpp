@@ -371,12 +371,14 @@ bool GridKernel::step(const Model& model, const StepParams& params, Matrix3Xd& x
 int GridKernel::step_n(const Model& model, const StepParams& params, Matrix3Xd& x,
                        Matrix3Xd& x_prev, Matrix3Xd& v, int steps,
                        const Prescribe& prescribe) {
+  return step_n(model, params, x.data(), x_prev.data(), v.data(), steps, prescribe);
+}
+
+int GridKernel::step_n(const Model& model, const StepParams& params, double* px, double* pp,
+                       double* pv, int steps, const Prescribe& prescribe) {
   const int threads = std::max(1, std::min(params.threads, kMaxThreads));
   if (threads != blocks_threads_) make_blocks(threads);  // World prepares on a thread change
   const StepConstants k(params);
-  double* px = x.data();
-  double* pp = x_prev.data();
-  double* pv = v.data();
   const int nb = static_cast<int>(blocks_.size());
   // `n` steps on the team or on this thread; returns the steps before the first non-finite one.
   const auto run = [&](bool team, int n) {

@@ -105,6 +105,9 @@ class GridKernel {
   int step_n(const Model& model, const StepParams& params, Matrix3Xd& x,
              Matrix3Xd& x_prev, Matrix3Xd& v, int steps,
              const Prescribe& prescribe);
+  // The same on arrays of 3 values a node (x, x_prev, v as Matrix3Xd stores them).
+  int step_n(const Model& model, const StepParams& params, double* x, double* x_prev, double* v,
+             int steps, const Prescribe& prescribe);
 
   // Threads the last step ran on: the team's, or 1 while ThreadChoice finds one thread faster.
   int last_step_threads() const { return last_step_threads_; }

@@ -360,11 +360,17 @@ int LatticeKernel::run(const Model& model, const StepConstants& c, double* x, do
 int LatticeKernel::step_n(const Model& model, const StepParams& params, Matrix3Xd& x,
                           Matrix3Xd& x_prev, Matrix3Xd& v, int steps,
                           const GridKernel::Prescribe& prescribe) {
+  return step_n(model, params, x.data(), x_prev.data(), v.data(), steps, prescribe);
+}
+
+int LatticeKernel::step_n(const Model& model, const StepParams& params, double* x,
+                          double* x_prev, double* v, int steps,
+                          const GridKernel::Prescribe& prescribe) {
   const int threads = std::max(1, std::min(params.threads, kMaxThreads));
   if (threads != blocks_threads_) make_blocks(threads);  // World prepares on a thread change
   const StepConstants c(params);
   const auto batch = [&](bool team, int n) {
-    return run(model, c, x.data(), x_prev.data(), v.data(), n, prescribe, team);
+    return run(model, c, x, x_prev, v, n, prescribe, team);
   };
   // With a team, ThreadChoice times every batch and picks the team or this thread alone.
   return run_batches(steps, threads > 1 && team_ ? team_threads_ : 1, choice_,

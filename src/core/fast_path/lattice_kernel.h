@@ -75,6 +75,9 @@ class LatticeKernel {
   int step_n(const Model& model, const StepParams& params, Matrix3Xd& x,
              Matrix3Xd& x_prev, Matrix3Xd& v, int steps,
              const GridKernel::Prescribe& prescribe);
+  // The same on arrays of 3 values a node (x, x_prev, v as Matrix3Xd stores them).
+  int step_n(const Model& model, const StepParams& params, double* x, double* x_prev, double* v,
+             int steps, const GridKernel::Prescribe& prescribe);
   // Threads the last batch ran on.
   int last_step_threads() const { return last_step_threads_; }
   // For the tests: the planes' shares of the team's threads (RowBalance::set_shares, the blocks
