@@ -108,6 +108,7 @@ void World::reset() {
   d_.recovery_scale = 1.0;
   torn_.clear();
   contact_loads_.clear();
+  contact_nodes_.clear();
   d_.obstacle_poses.assign(model_.obstacles.size(), Pose3d::Identity());
   d_.time_step_auto = model_.settings.time_step_auto;
   if (!d_.time_step_auto) d_.time_step_s = model_.settings.time_step_s;
@@ -341,15 +342,23 @@ bool World::step() {
 
 bool World::finish_step(bool finite) {
   // Only what the scene declares: no pass at all without obstacles or tear strains.
+  const bool contact = !model_.obstacles.empty() || model_.settings.contact.active();
+  if (contact) contact_nodes_.clear();
   if (finite && !model_.obstacles.empty()) {
     const double per_displacement = contact_force_per_displacement(
         integrator_->type(), d_.environment_damping_per_s, d_.time_step_s);
     apply_obstacle_contact(model_, d_.obstacle_poses, scratch_.fixed, per_displacement,
-                           &d_.state, &contact_loads_);
+                           &d_.state, &contact_loads_, &contact_nodes_);
   }
   if (finite && model_.settings.contact.active()) {
     if (!body_contact_) body_contact_ = std::make_unique<BodyContactScratch>();
-    apply_body_contact(model_, live_triangles_, scratch_.fixed, &d_.state, body_contact_.get());
+    apply_body_contact(model_, live_triangles_, scratch_.fixed, &d_.state, body_contact_.get(),
+                       &contact_nodes_);
+  }
+  if (contact) {  // in place: no allocation once the vector has held a step's contacts
+    std::sort(contact_nodes_.begin(), contact_nodes_.end());
+    contact_nodes_.erase(std::unique(contact_nodes_.begin(), contact_nodes_.end()),
+                         contact_nodes_.end());
   }
   if (finite && model_.has_tearing) check_tearing();
   std::string reason;

@@ -22,6 +22,7 @@ Status World::set_state(const WorldState& w) {
   d_.carried.clear();  // the integrator holds them
   torn_.clear();
   contact_loads_.clear();
+  contact_nodes_.clear();
   instability_ = InstabilityReport{};
   live_triangles_.clear();
   for (std::size_t t = 0; t < model_.triangles.size(); ++t) {

@@ -39,6 +39,12 @@ void finish(Marker& m) {
   }
 }
 
+// Made once: a build copies the name, never makes it.
+const std::string& contacts_namespace() {
+  static const std::string ns = "contacts";
+  return ns;
+}
+
 // The five lists of a body, in this order in the array.
 enum List { kSprings = 0, kSurface, kNodes, kPinned, kGrabbed, kLists };
 
@@ -66,6 +72,11 @@ void capture(const World& world, MarkerInput& out, const MarkerStyle& style) {
     out.spring_i.clear();
     out.spring_j.clear();
     out.rest_length_m.clear();
+  }
+  if (style.contacts) {
+    out.contact_nodes = world.contact_nodes();
+  } else {
+    out.contact_nodes.clear();
   }
   const std::vector<int>& live = world.live_triangles();
   out.triangles.resize(live.size());
@@ -108,7 +119,7 @@ void MarkerBuilder::build(const MarkerInput& in, const std::string& frame_id,
                           visualization_msgs::MarkerArray& out) const {
   const std::size_t nb = namespaces_.size() / kLists;
   const std::size_t first = delete_all_first ? 1 : 0;
-  out.markers.resize(first + kLists * nb);
+  out.markers.resize(first + kLists * nb + (style_.contacts ? 1 : 0));
   if (delete_all_first) {
     Marker& m = out.markers[0];
     m = Marker();  // once per new scene
@@ -179,6 +190,17 @@ void MarkerBuilder::build(const MarkerInput& in, const std::string& frame_id,
     if (style_.nodes) list(b, kNodes).points.push_back(p);
     if (in.pinned[k]) list(b, kPinned).points.push_back(p);
     if (in.grabbed[k]) list(b, kGrabbed).points.push_back(p);
+  }
+
+  if (style_.contacts) {
+    Marker& m = out.markers.back();
+    const double d = node_diameter_m_.empty() ? 0.02 : node_diameter_m_[0];
+    reset_marker(m, frame_id, stamp, contacts_namespace(), Marker::SPHERE_LIST, 1.5 * d,
+                 rgba(1.0f, 0.1f, 0.1f));
+    for (int n : in.contact_nodes) {
+      const Eigen::Vector3d p = x.col(n);
+      if (p.allFinite()) m.points.push_back(to_point(p));
+    }
   }
 
   for (std::size_t m = first; m < out.markers.size(); ++m) finish(out.markers[m]);

@@ -6,6 +6,8 @@
 //   <body>/nodes    SPHERE_LIST of every live node
 //   <body>/pinned   SPHERE_LIST of the pinned nodes, larger, in a distinct colour
 //   <body>/grabbed  SPHERE_LIST of the grabbed nodes, highlighted
+//   contacts        SPHERE_LIST of the nodes in contact in the last step (World::contact_nodes),
+//                   red, only with ~marker_contacts (one list for the scene, after the bodies')
 // A list that becomes empty (all pins released, everything cut) is sent as DELETE, so cut parts
 // disappear. Read-only, no physics: build() reads a MarkerInput, the few arrays of a World that
 // markers show, which capture() copies out on the node's loop thread so that the output thread
@@ -32,6 +34,7 @@ struct MarkerInput {
   std::vector<int> spring_i, spring_j;               // the live springs' ends, shape S'
   std::vector<double> rest_length_m;                 // their l0 [m], shape S'
   std::vector<std::array<int, 3>> triangles;         // the live surface triangles
+  std::vector<int> contact_nodes;                    // with style.contacts only
 };
 
 struct MarkerStyle {
@@ -41,6 +44,7 @@ struct MarkerStyle {
   // pinned and grabbed lists are always sent.
   bool springs = true;  // ~marker_springs
   bool nodes = true;    // ~marker_nodes
+  bool contacts = false;  // ~marker_contacts: the `contacts` list
 };
 
 // Copies the arrays markers need out of `world` (the springs only when `style.springs`); no

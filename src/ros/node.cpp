@@ -183,6 +183,7 @@ void SimulationNode::world_changed(WorldChange change) {
     style.strain_color_scale = params_.strain_color_scale;
     style.springs = params_.marker_springs;
     style.nodes = params_.marker_nodes;
+    style.contacts = params_.marker_contacts;
     markers_ = std::make_shared<const MarkerBuilder>(world().model(), style);
     tuning_->set_world(world());  // one ~tuning/<body> per body; the new scene's values shown
     last_substeps_ = session_->substeps(params_.outer_step_s);

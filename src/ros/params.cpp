@@ -64,6 +64,7 @@ NodeParams read_params(const ros::NodeHandle& pnh) {
   pnh.param("strain_color_scale", p.strain_color_scale, p.strain_color_scale);
   pnh.param("marker_springs", p.marker_springs, p.marker_springs);
   pnh.param("marker_nodes", p.marker_nodes, p.marker_nodes);
+  pnh.param("marker_contacts", p.marker_contacts, p.marker_contacts);
   pnh.param("start_paused", p.start_paused, p.start_paused);
   if (pnh.hasParam("scene_dirs")) {
     // A list of directories, or one directory as a plain string (what `_scene_dirs:=DIR` on

@@ -37,6 +37,7 @@ struct NodeParams {
   double strain_color_scale = 0.05;   // ~strain_color_scale: |strain| drawn fully red / blue
   bool marker_springs = true;         // ~marker_springs: the <body>/springs lists
   bool marker_nodes = true;           // ~marker_nodes: the <body>/nodes lists
+  bool marker_contacts = false;       // ~marker_contacts: the contacts list (markers.h)
   bool start_paused = false;          // ~start_paused
 
   // What ~load_scene may read (file_access.h). ~scene_dirs: the directories it may read from

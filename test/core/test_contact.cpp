@@ -124,6 +124,38 @@ TEST(Friction, AFrictionlessSceneHasNoFrictionAndItsFingerprint) {
   EXPECT_NE(model_fingerprint(plain), model_fingerprint(some));
 }
 
+// Five nodes 0.1 m apart along x at height z over a level table, the last one pinned.
+std::string rope_over_table(double z) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, R"(
+obstacles:
+  - {name: table, type: plane, point: [0, 0, 0], normal: [0, 0, 1]}
+bodies:
+  - {name: r, type: rope, nodes: 5, start: [0, 0, %g], end: [0.4, 0, %g], node_mass: 0.1,
+     stiffness: 100, pinned: [4]})",
+                z, z);
+  return buf;
+}
+
+TEST(Contact, TheNodesInContactAreListedOnce) {
+  // 1 cm below the table: a step pushes the four free nodes out onto it (the pinned one is
+  // prescribed), listed in order, each once; 0.5 m above it, none.
+  World below(model_from_yaml(rope_over_table(-0.01)));
+  EXPECT_TRUE(below.contact_nodes().empty());  // before the first step
+  ASSERT_TRUE(below.step());
+  EXPECT_EQ(below.contact_nodes(), (std::vector<int>{0, 1, 2, 3}));
+  for (int n : below.contact_nodes()) EXPECT_NEAR(below.state().x(2, n), 0.0, 1e-12) << n;
+  ASSERT_TRUE(below.step());
+  EXPECT_EQ(below.contact_nodes(), (std::vector<int>{0, 1, 2, 3}));  // resting: still pressed
+  World above(model_from_yaml(rope_over_table(0.5)));
+  ASSERT_TRUE(above.step());
+  EXPECT_TRUE(above.contact_nodes().empty());
+  World none(model_from_yaml(rope_over_table(-0.01).substr(
+      rope_over_table(-0.01).find("bodies:"))));
+  ASSERT_TRUE(none.step());
+  EXPECT_TRUE(none.contact_nodes().empty());  // no obstacle, no contact stage
+}
+
 TEST(Friction, BadFrictionIsRefusedNamingTheKey) {
   const auto error = [](const std::string& friction) {
     return test::scene_error(sled(0.5, friction));
@@ -211,6 +243,12 @@ TEST(BodyContact, ASheetFallingOnAnotherRestsOnItWithoutContactItFallsThrough) {
   // Every node of the sheet lies above the floor's lowest node, kept off its triangles.
   EXPECT_GT(min_z(on, 81, 25), floor_lowest) << min_z(on, 81, 25);
   EXPECT_LT(on.diagnostics().kinetic_energy_j, 1e-3);  // it came to rest on the floor
+  // Resting, it is held off the floor every step: both bodies' nodes are in contact.
+  const std::vector<int>& touching = on.contact_nodes();
+  ASSERT_FALSE(touching.empty());
+  EXPECT_LT(touching.front(), 81);   // a floor corner of a pair
+  EXPECT_GE(touching.back(), 81);    // a sheet node
+  EXPECT_LT(touching.back(), 106);
   const World off = run(two_cloths(""), 1.0);
   EXPECT_LT(min_z(off, 81, 25), -3.0);  // without contact: free fall through the floor
 }

@@ -193,6 +193,45 @@ TEST(Markers, SpringAndNodeListsCanBeLeftOut) {
   EXPECT_EQ(in.spring_i.size(), static_cast<std::size_t>(world.active_springs().size()));
 }
 
+TEST(Markers, ContactsListOnlyWhenAsked) {
+  // A rope 1 cm below a table, its last node pinned: after a step its four free nodes lie on
+  // the table, in contact (World::contact_nodes).
+  mss::World world(mss::build_model(mss::parse_scene(R"(
+obstacles:
+  - {name: table, type: plane, point: [0, 0, 0], normal: [0, 0, 1]}
+bodies:
+  - {name: r, type: rope, nodes: 5, start: [0, 0, -0.01], end: [0.4, 0, -0.01], node_mass: 0.1,
+     stiffness: 100, pinned: [4]})", "inline")));
+  ASSERT_TRUE(world.step());
+  ASSERT_EQ(world.contact_nodes().size(), 4u);
+  rl::MarkerStyle with;
+  with.contacts = true;
+  visualization_msgs::MarkerArray a, b;
+  rl::MarkerBuilder(world.model(), rl::MarkerStyle{}).build(world, "lab", ros::Time(0), false, a);
+  rl::MarkerBuilder(world.model(), with).build(world, "lab", ros::Time(0), false, b);
+  EXPECT_EQ(by_ns(a).count("contacts"), 0u);  // not asked: not sent at all
+  ASSERT_EQ(b.markers.size(), a.markers.size() + 1);
+  const Marker& m = b.markers.back();
+  EXPECT_EQ(m.ns, "contacts");
+  EXPECT_EQ(m.type, Marker::SPHERE_LIST);
+  EXPECT_EQ(m.action, Marker::ADD);
+  ASSERT_EQ(m.points.size(), 4u);
+  for (std::size_t k = 0; k < 4; ++k) {
+    EXPECT_DOUBLE_EQ(m.points[k].x, world.state().x(0, static_cast<int>(k)));
+    EXPECT_NEAR(m.points[k].z, 0.0, 1e-12);
+  }
+  // Lifted off the table (every node put 0.5 m up, at rest): the list empties, sent as DELETE.
+  mss::WorldState lifted = world.world_state();
+  lifted.state.x.row(2).array() += 0.5;
+  lifted.state.x_prev = lifted.state.x;
+  lifted.state.target = lifted.state.x;
+  ASSERT_TRUE(world.set_state(lifted).ok);
+  ASSERT_TRUE(world.step());
+  rl::MarkerBuilder(world.model(), with).build(world, "lab", ros::Time(0), false, b);
+  EXPECT_EQ(by_ns(b)["contacts"].action, Marker::DELETE);
+  EXPECT_TRUE(by_ns(b)["contacts"].points.empty());
+}
+
 TEST(Markers, StrainColours) {
   mss::World world = make_world();
   rl::MarkerBuilder builder(world.model(), rl::MarkerStyle{});

@@ -185,6 +185,10 @@ class World {
   // the force [N] and its moment [N m] about the origin of the obstacle's pose, both in the
   // world frame, and the nodes in contact. Zero before the first step and without contact.
   ContactLoad contact_load(int body, int obstacle) const;
+  // The nodes a contact stage moved in the last step, ascending, each once: those an obstacle
+  // pushed out and, with body contact, the node and the triangle's corners of every pair.
+  // Empty before the first step and without contact (rviz's `contacts` markers show them).
+  const std::vector<int>& contact_nodes() const { return contact_nodes_; }
   // FNV-1a hash of the state's bits (positions now and one step back, velocities, targets,
   // flags, time, step, obstacle poses): equal hashes mean bit-identical sessions (record and
   // replay).
@@ -250,6 +254,7 @@ class World {
   StepScratch scratch_;
   std::vector<int> torn_;            // springs torn since take_torn_springs()
   std::vector<ContactLoad> contact_loads_;  // the last step's, [body * obstacles + obstacle]
+  std::vector<int> contact_nodes_;          // the last step's (contact_nodes())
   InstabilityReport instability_;
   std::unique_ptr<BlowUpMonitor> monitor_;  // its chunk slots; its memory is d_.monitor
   std::unique_ptr<BodyContactScratch> body_contact_;  // with a scene contact only

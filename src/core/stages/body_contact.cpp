@@ -256,7 +256,7 @@ void build_hash(const Model& model, const std::vector<int>& live, const State& s
 
 void apply_body_contact(const Model& model, const std::vector<int>& live_triangles,
                         const std::vector<std::uint8_t>& fixed, State* state,
-                        BodyContactScratch* sc) {
+                        BodyContactScratch* sc, std::vector<int>* touched) {
   const BodyContact& c = model.settings.contact;
   prepare(model, live_triangles, sc);
   build_hash(model, live_triangles, *state, sc);
@@ -284,8 +284,11 @@ void apply_body_contact(const Model& model, const std::vector<int>& live_triangl
         if (tri[0] == p || tri[1] == p || tri[2] == p) continue;
         const bool same = sc->node_body[static_cast<std::size_t>(tri[0])] == body;
         if (same ? !c.self : !c.bodies) continue;
-        if (pair.resolve(p, tri, c.thickness_m, c.friction_static, c.friction_kinetic))
+        if (pair.resolve(p, tri, c.thickness_m, c.friction_static, c.friction_kinetic)) {
           ++sc->contacts;
+          touched->push_back(p);
+          for (int corner : tri) touched->push_back(corner);
+        }
       }
     });
   }

@@ -45,6 +45,6 @@ struct BodyContactScratch {
 // `live_triangles`: indices into model.triangles; `fixed`: shape N, 1 for a prescribed node.
 void apply_body_contact(const Model& model, const std::vector<int>& live_triangles,
                         const std::vector<std::uint8_t>& fixed, State* state,
-                        BodyContactScratch* scratch);
+                        BodyContactScratch* scratch, std::vector<int>* touched);
 
 }  // namespace mass_spring_sim

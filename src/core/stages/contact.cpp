@@ -87,7 +87,8 @@ double contact_force_per_displacement(IntegratorType integrator, double c_per_s,
 
 void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses,
                             const std::vector<std::uint8_t>& fixed, double per_displacement,
-                            State* state, std::vector<ContactLoad>* loads) {
+                            State* state, std::vector<ContactLoad>* loads,
+                            std::vector<int>* touched) {
   // Each free node found inside an obstacle is put back on its surface along the outward normal
   // (respond). Positions are corrected every step, so the scheme's next step sees the node
   // outside. The obstacle receives minus the forces that made the changes of the nodes' step
@@ -112,6 +113,7 @@ void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses
         load.force += force;
         load.moment += (state->x.col(n) - pose.translation()).cross(force);
         ++load.nodes;
+        touched->push_back(n);
       }
     }
   }

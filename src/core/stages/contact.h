@@ -29,6 +29,7 @@ double contact_force_per_displacement(IntegratorType integrator, double c_per_s,
 // body put on each obstacle in this step.
 void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses,
                             const std::vector<std::uint8_t>& fixed, double per_displacement,
-                            State* state, std::vector<ContactLoad>* loads);
+                            State* state, std::vector<ContactLoad>* loads,
+                            std::vector<int>* touched);
 
 }  // namespace mass_spring_sim
