@@ -31,7 +31,7 @@ MAX_FUNCTION_LINES = 80
 MAX_FILE_LINES = 800
 # The functions over the limit, at their lengths: they may shrink, not grow (the aim is none).
 LONG = {
-    ("src/core/fast_path/grid_kernel.cpp", "GridKernel::step_n"): 91,
+    ("src/core/fast_path/grid_kernel.cpp", "GridKernel::step_n"): 87,
 }
 CITED = re.compile(r"(?<![\w/.-])([\w./-]*[\w-]\.(?:md|h|cpp|py|sh|cmake))\b")
 DEFINITION_EXCLUDED = re.compile(

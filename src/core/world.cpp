@@ -355,11 +355,7 @@ bool World::finish_step(bool finite) {
     apply_body_contact(model_, live_triangles_, scratch_.fixed, &d_.state, body_contact_.get(),
                        &contact_nodes_);
   }
-  if (contact) {  // in place: no allocation once the vector has held a step's contacts
-    std::sort(contact_nodes_.begin(), contact_nodes_.end());
-    contact_nodes_.erase(std::unique(contact_nodes_.begin(), contact_nodes_.end()),
-                         contact_nodes_.end());
-  }
+  if (contact) sort_contact_nodes(&contact_nodes_);
   if (finite && model_.has_tearing) check_tearing();
   std::string reason;
   if (!finite) {

@@ -45,6 +45,26 @@ const std::string& contacts_namespace() {
   return ns;
 }
 
+// A DELETEALL (once per new scene).
+void delete_all(const std::string& frame_id, const ros::Time& stamp, Marker& m) {
+  m = Marker();
+  m.header.frame_id = frame_id;
+  m.header.stamp = stamp;
+  m.action = Marker::DELETEALL;
+  m.pose.orientation.w = 1.0;
+}
+
+// The nodes in contact, red, larger than the first body's nodes (diameter d).
+void contacts_list(const MarkerInput& in, double d, const std::string& frame_id,
+                   const ros::Time& stamp, Marker& m) {
+  reset_marker(m, frame_id, stamp, contacts_namespace(), Marker::SPHERE_LIST, 1.5 * d,
+               rgba(1.0f, 0.1f, 0.1f));
+  for (int n : in.contact_nodes) {
+    const Eigen::Vector3d p = in.x.col(n);
+    if (p.allFinite()) m.points.push_back(to_point(p));
+  }
+}
+
 // The five lists of a body, in this order in the array.
 enum List { kSprings = 0, kSurface, kNodes, kPinned, kGrabbed, kLists };
 
@@ -120,14 +140,7 @@ void MarkerBuilder::build(const MarkerInput& in, const std::string& frame_id,
   const std::size_t nb = namespaces_.size() / kLists;
   const std::size_t first = delete_all_first ? 1 : 0;
   out.markers.resize(first + kLists * nb + (style_.contacts ? 1 : 0));
-  if (delete_all_first) {
-    Marker& m = out.markers[0];
-    m = Marker();  // once per new scene
-    m.header.frame_id = frame_id;
-    m.header.stamp = stamp;
-    m.action = Marker::DELETEALL;
-    m.pose.orientation.w = 1.0;
-  }
+  if (delete_all_first) delete_all(frame_id, stamp, out.markers[0]);
   const auto list = [&](std::size_t b, List l) -> Marker& {
     return out.markers[first + kLists * b + l];
   };
@@ -193,14 +206,8 @@ void MarkerBuilder::build(const MarkerInput& in, const std::string& frame_id,
   }
 
   if (style_.contacts) {
-    Marker& m = out.markers.back();
-    const double d = node_diameter_m_.empty() ? 0.02 : node_diameter_m_[0];
-    reset_marker(m, frame_id, stamp, contacts_namespace(), Marker::SPHERE_LIST, 1.5 * d,
-                 rgba(1.0f, 0.1f, 0.1f));
-    for (int n : in.contact_nodes) {
-      const Eigen::Vector3d p = x.col(n);
-      if (p.allFinite()) m.points.push_back(to_point(p));
-    }
+    contacts_list(in, node_diameter_m_.empty() ? 0.02 : node_diameter_m_[0], frame_id, stamp,
+                  out.markers.back());
   }
 
   for (std::size_t m = first; m < out.markers.size(); ++m) finish(out.markers[m]);

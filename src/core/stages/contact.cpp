@@ -85,6 +85,11 @@ double contact_force_per_displacement(IntegratorType integrator, double c_per_s,
   return scheme / (dt_s * dt_s);
 }
 
+void sort_contact_nodes(std::vector<int>* nodes) {
+  std::sort(nodes->begin(), nodes->end());
+  nodes->erase(std::unique(nodes->begin(), nodes->end()), nodes->end());
+}
+
 void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses,
                             const std::vector<std::uint8_t>& fixed, double per_displacement,
                             State* state, std::vector<ContactLoad>* loads,

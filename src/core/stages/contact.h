@@ -27,6 +27,9 @@ double contact_force_per_displacement(IntegratorType integrator, double c_per_s,
 // node (left where it is held); `per_displacement`: contact_force_per_displacement() of the
 // step just taken. `loads` (bodies x obstacles, [body * obstacles + obstacle]) receives what each
 // body put on each obstacle in this step.
+// Sorts the stages' touched nodes and keeps each once, in place (no allocation).
+void sort_contact_nodes(std::vector<int>* nodes);
+
 void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses,
                             const std::vector<std::uint8_t>& fixed, double per_displacement,
                             State* state, std::vector<ContactLoad>* loads,
