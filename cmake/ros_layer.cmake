@@ -8,6 +8,7 @@ set(MSS_ROS_LIBRARIES ${catkin_LIBRARIES} ${roslib_LIBRARIES})
 
 add_library(mass_spring_ros
   src/ros/conversions.cpp
+  src/ros/drag_geometry.cpp
   src/ros/file_access.cpp
   src/ros/interaction.cpp
   src/ros/markers.cpp

@@ -15,6 +15,8 @@ add_rostest(test/ros/services.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/scene_access.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/markers.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/interaction.test DEPENDENCIES mass_spring_node)
+# ~drag_mode paper: the node nearest the camera's ray, moved to the pointer.
+add_rostest(test/ros/paper_drag.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/state_hz.test DEPENDENCIES mass_spring_node)
 # 30 s of recording (scripts/rosbag_soak.sh: 5 minutes).
 add_rostest(test/ros/rosbag.test DEPENDENCIES mass_spring_node)

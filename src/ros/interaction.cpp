@@ -38,6 +38,11 @@ Interaction::Interaction(ros::NodeHandle& pnh, int max_pin_handles)
           pnh.resolveName("interaction"), "", false)),
       max_pin_handles_(max_pin_handles) {}
 
+void Interaction::set_drag_mode(DragMode mode, EyeLookup eye) {
+  drag_mode_ = mode;
+  eye_ = std::move(eye);
+}
+
 std::string Interaction::pin_marker_name(const std::string& body, int node) {
   return body + "/pin/" + std::to_string(node);
 }
@@ -224,6 +229,29 @@ int Interaction::nearest_in_body(int b, const Eigen::Vector3d& p, bool pinned_on
   return best;
 }
 
+int Interaction::pick(int b, const Eigen::Vector3d& p, bool pinned_only) const {
+  Eigen::Vector3d eye;
+  if (drag_mode_ != DragMode::kPaper || !eye_ || !eye_(&eye)) {
+    if (drag_mode_ == DragMode::kPaper)
+      ROS_WARN_THROTTLE(5.0, "interaction: drag_mode paper without the camera's tf frame "
+                             "(~camera_frame): picking the node nearest the point under the "
+                             "cursor");
+    return nearest_in_body(b, p, pinned_only);
+  }
+  const Body& body = world_->model().bodies[static_cast<std::size_t>(b)];
+  const State& s = world_->state();
+  std::vector<Eigen::Vector3d> points;
+  std::vector<int> local;
+  for (int n = 0; n < body.node_count; ++n) {
+    const auto k = static_cast<std::size_t>(body.first_node + n);
+    if (!s.alive[k] || (pinned_only && !s.pinned[k])) continue;
+    points.push_back(s.x.col(body.first_node + n));
+    local.push_back(n);
+  }
+  const int k = nearest_to_ray(points, eye, p);
+  return k < 0 ? -1 : local[static_cast<std::size_t>(k)];
+}
+
 Status Interaction::check_feedback(const InteractiveMarkerFeedback& f) const {
   if (f.header.frame_id != frame_id_) {
     return Status::error("feedback on '" + f.marker_name + "': header.frame_id '" +
@@ -260,6 +288,35 @@ void Interaction::restore_pose(const std::string& marker) {
                                                                   : Eigen::Vector3d::Zero()));
 }
 
+void Interaction::start_drag(int b, const InteractiveMarkerFeedback& f) {
+  const std::string& name = world_->model().bodies[static_cast<std::size_t>(b)].name;
+  const Eigen::Vector3d click = to_eigen(f.mouse_point);
+  const int n = pick(b, click, false);
+  if (n < 0) return;
+  // A press while another drag is on (a lost MOUSE_UP): that drag ends here, released.
+  if (drag_.active) {
+    pending_.push_back(
+        Command{Command::Type::kRelease,
+                world_->model().bodies[static_cast<std::size_t>(drag_.body)].name,
+                {drag_.node},
+                {}});
+    const int previous = drag_.body;
+    drag_ = Drag();
+    if (previous != b) insert_body_marker(previous);
+  }
+  drag_.active = true;
+  drag_.marker = name;
+  drag_.body = b;
+  drag_.node = n;
+  const Eigen::Vector3d node =
+      world_->state().x.col(world_->model().bodies[static_cast<std::size_t>(b)].first_node + n);
+  drag_.node_start = drag_anchor(drag_mode_, node, click);
+  drag_.pose_start = drag_.pose_current = to_eigen_pos(f.pose);
+  pending_.push_back(Command{Command::Type::kGrab, name, {n}, {drag_.node_start}});
+  insert_body_marker(b);  // only the grabbed node's sphere follows the mouse
+  server_->applyChanges();
+}
+
 void Interaction::on_body_feedback(int b,
                                    const visualization_msgs::InteractiveMarkerFeedbackConstPtr& f) {
   if (!accept(*f)) return;
@@ -271,35 +328,13 @@ void Interaction::on_body_feedback(int b,
                           name.c_str());
         return;
       }
-      const Eigen::Vector3d click = to_eigen(f->mouse_point);
-      const int n = nearest_in_body(b, click, false);
-      if (n < 0) return;
-      // A press while another drag is on (a lost MOUSE_UP): that drag ends here, released.
-      if (drag_.active) {
-        pending_.push_back(
-            Command{Command::Type::kRelease,
-                    world_->model().bodies[static_cast<std::size_t>(drag_.body)].name,
-                    {drag_.node},
-                    {}});
-        const int previous = drag_.body;
-        drag_ = Drag();
-        if (previous != b) insert_body_marker(previous);
-      }
-      drag_.active = true;
-      drag_.marker = name;
-      drag_.body = b;
-      drag_.node = n;
-      drag_.node_start =
-          world_->state().x.col(world_->model().bodies[static_cast<std::size_t>(b)].first_node + n);
-      drag_.pose_start = drag_.pose_current = to_eigen_pos(f->pose);
-      pending_.push_back(Command{Command::Type::kGrab, name, {n}, {drag_.node_start}});
-      insert_body_marker(b);  // only the grabbed node's sphere follows the mouse
-      server_->applyChanges();
+      start_drag(b, *f);
       break;
     }
     case InteractiveMarkerFeedback::POSE_UPDATE: {
       if (!drag_.active || drag_.body != b) return;
-      const Eigen::Vector3d target = drag_.node_start + (to_eigen_pos(f->pose) - drag_.pose_start);
+      const Eigen::Vector3d target =
+          drag_target(drag_.node_start, drag_.pose_start, to_eigen_pos(f->pose));
       if (!target.allFinite()) return;
       drag_.pose_current = to_eigen_pos(f->pose);
       pending_.push_back(Command{Command::Type::kGrab, name, {drag_.node}, {target}});
@@ -354,13 +389,13 @@ void Interaction::on_menu(int b, const visualization_msgs::InteractiveMarkerFeed
   }
   const Eigen::Vector3d p = to_eigen(f->mouse_point);
   if (f->menu_entry_id == pin_entry_) {
-    const int n = nearest_in_body(b, p, false);
+    const int n = pick(b, p, false);
     if (n >= 0) pending_.push_back(Command{Command::Type::kPin, body.name, {n}, {}});
   } else if (f->menu_entry_id == unpin_entry_) {
-    const int n = nearest_in_body(b, p, true);
+    const int n = pick(b, p, true);
     if (n >= 0) pending_.push_back(Command{Command::Type::kUnpin, body.name, {n}, {}});
   } else if (f->menu_entry_id == cut_entry_) {
-    const int n = nearest_in_body(b, p, false);
+    const int n = pick(b, p, false);
     if (n >= 0) pending_.push_back(Command{Command::Type::kCut, body.name, {n}, {}});
   }
 }

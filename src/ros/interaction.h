@@ -16,6 +16,7 @@
 #include <ros/node_handle.h>
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -23,6 +24,7 @@
 
 #include "mass_spring_sim/core/world.h"
 #include "mass_spring_sim/core/command.h"
+#include "drag_geometry.h"
 #include "markers.h"
 
 namespace mass_spring_sim {
@@ -33,6 +35,14 @@ class Interaction {
   // The server lives at <private namespace>/interaction. Its callbacks run on the global
   // callback queue (no spin thread), i.e. inside the node's ros::spinOnce().
   Interaction(ros::NodeHandle& private_nh, int max_pin_handles);
+
+  // Where rviz's camera is, in the markers' frame; false when unknown (then a pick falls back
+  // to the node nearest the point under the cursor).
+  using EyeLookup = std::function<bool(Eigen::Vector3d* eye)>;
+  // How a drag picks and moves its node (drag_geometry.h; default offset). With kPaper every
+  // pick (drag, Pin here, Unpin, Cut here) takes the node nearest the ray from `eye` through the
+  // pointer, and a drag moves the node to the pointer.
+  void set_drag_mode(DragMode mode, EyeLookup eye);
 
   // A new world (scene load): everything is rebuilt. `world` and `markers` must outlive the
   // next set_world() call.
@@ -56,7 +66,7 @@ class Interaction {
     std::string marker;       // interactive marker being dragged
     int body = -1;
     int node = -1;            // local index
-    Eigen::Vector3d node_start{0.0, 0.0, 0.0};
+    Eigen::Vector3d node_start{0.0, 0.0, 0.0};    // the drag's anchor (drag_anchor)
     Eigen::Vector3d pose_start{0.0, 0.0, 0.0};    // marker position at MOUSE_DOWN
     Eigen::Vector3d pose_current{0.0, 0.0, 0.0};  // marker position now (rviz moves it)
   };
@@ -75,6 +85,10 @@ class Interaction {
   void update_pin_handles();
   // Nearest live node of `body` to p (local index); pinned_only restricts to pinned nodes.
   int nearest_in_body(int body, const Eigen::Vector3d& p, bool pinned_only) const;
+  // The node a click at the 3-D point p picks: nearest_in_body, or with kPaper the node nearest
+  // the ray from the camera through p (nearest_to_ray).
+  int pick(int body, const Eigen::Vector3d& p, bool pinned_only) const;
+  void start_drag(int body, const visualization_msgs::InteractiveMarkerFeedback& f);
   static std::string pin_marker_name(const std::string& body, int node);
 
   std::unique_ptr<interactive_markers::InteractiveMarkerServer> server_;
@@ -82,6 +96,8 @@ class Interaction {
   interactive_markers::MenuHandler::EntryHandle pin_entry_ = 0, unpin_entry_ = 0,
                                                 cut_entry_ = 0, release_entry_ = 0;
   int max_pin_handles_ = 16;
+  DragMode drag_mode_ = DragMode::kOffset;
+  EyeLookup eye_;
   const World* world_ = nullptr;            // observed, not owned
   const MarkerBuilder* markers_ = nullptr;  // observed, not owned
   std::string frame_id_;

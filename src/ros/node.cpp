@@ -67,7 +67,7 @@ Status SimulationNode::init() {
   // that a recorder keeps every one (a few hundred bytes each).
   events_pub_ = pnh_.advertise<Event>("events", kEventQueue);
   if (params_.publish_clock) clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
-  interaction_ = std::make_unique<Interaction>(pnh_, params_.max_pin_handles);
+  init_interaction();
   tf_listener_ = std::make_unique<tf2_ros::TransformListener>(tf_buffer_, nh_);
   Tuning::Hooks hooks;
   hooks.paused = [this] { return session_->paused(); };
@@ -203,6 +203,19 @@ bool SimulationNode::outer_step() {
   return !r.unstable;
 }
 
+void SimulationNode::init_interaction() {
+  interaction_ = std::make_unique<Interaction>(pnh_, params_.max_pin_handles);
+  DragMode drag_mode = DragMode::kOffset;
+  parse_drag_mode(params_.drag_mode, &drag_mode);  // validated in init()
+  // Called by the server's callbacks, i.e. on the loop thread; tf_buffer_ is thread-safe.
+  interaction_->set_drag_mode(drag_mode, [this](Eigen::Vector3d* eye) {
+    Eigen::Isometry3d pose;
+    if (!lookup(params_.camera_frame, &pose, nullptr)) return false;
+    *eye = pose.translation();
+    return true;
+  });
+}
+
 bool SimulationNode::lookup(const std::string& frame, Eigen::Isometry3d* pose,
                             std::string* error) const {
   geometry_msgs::TransformStamped t;
@@ -297,8 +310,9 @@ void SimulationNode::publish_reactions(const ros::Time& stamp) {
         const ContactLoad load = world().contact_load(static_cast<int>(b), static_cast<int>(k));
         const Obstacle& o = model.obstacles[k];
         const Eigen::Matrix3d to_frame =
-            o.frame_id.empty() ? Eigen::Matrix3d::Identity()
-                               : Eigen::Matrix3d(world().obstacle_pose(static_cast<int>(k)).linear().transpose());
+            o.frame_id.empty()
+                ? Eigen::Matrix3d::Identity()
+                : Eigen::Matrix3d(world().obstacle_pose(static_cast<int>(k)).linear().transpose());
         publish_wrench(pub, stamp, o.frame_id.empty() ? frame_id_ : o.frame_id,
                        to_frame * load.force, to_frame * load.moment);
         continue;

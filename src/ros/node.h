@@ -86,6 +86,8 @@ class SimulationNode {
   bool outer_step();
   // Obstacles with a frame_id and attached nodes follow their tf frames (looked up now).
   void follow_tf();
+  // The Interaction with ~drag_mode; with paper its camera is ~camera_frame (tf).
+  void init_interaction();
   bool lookup(const std::string& frame, Eigen::Isometry3d* pose, std::string* error) const;
   // Advertises ~reaction/<body>/pins, ~reaction/<body>/grab and ~reaction/<body>/<obstacle>
   // (contact) for the current scene.

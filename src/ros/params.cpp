@@ -5,6 +5,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "drag_geometry.h"
+
 namespace mass_spring_sim {
 namespace ros_layer {
 
@@ -37,6 +39,12 @@ Status NodeParams::validate() const {
     return Status::error(describe("max_pin_handles", max_pin_handles, ">= 0"));
   if (!std::isfinite(strain_color_scale) || strain_color_scale <= 0.0)
     return Status::error(describe("strain_color_scale", strain_color_scale, "> 0"));
+  DragMode mode = DragMode::kOffset;
+  if (!parse_drag_mode(drag_mode, &mode))
+    return Status::error("~drag_mode: must be paper or offset, got '" + drag_mode + "'");
+  if (mode == DragMode::kPaper && (camera_frame.empty() || camera_frame[0] == '/'))
+    return Status::error("~camera_frame: must be a tf frame name (not empty, no leading '/') "
+                         "with ~drag_mode paper, got '" + camera_frame + "'");
   if (scene_dirs_malformed)
     return Status::error("~scene_dirs: must be a directory name or a list of them (strings)");
   if (max_nodes < 1) return Status::error(describe("max_nodes", max_nodes, ">= 1"));
@@ -65,6 +73,8 @@ NodeParams read_params(const ros::NodeHandle& pnh) {
   pnh.param("marker_springs", p.marker_springs, p.marker_springs);
   pnh.param("marker_nodes", p.marker_nodes, p.marker_nodes);
   pnh.param("start_paused", p.start_paused, p.start_paused);
+  pnh.param("drag_mode", p.drag_mode, p.drag_mode);
+  pnh.param("camera_frame", p.camera_frame, p.camera_frame);
   if (pnh.hasParam("scene_dirs")) {
     // A list of directories, or one directory as a plain string (what `_scene_dirs:=DIR` on
     // the command line and <param> in a launch file give: roscpp does not parse lists there).

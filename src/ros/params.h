@@ -38,6 +38,13 @@ struct NodeParams {
   bool marker_springs = true;         // ~marker_springs: the <body>/springs lists
   bool marker_nodes = true;           // ~marker_nodes: the <body>/nodes lists
   bool start_paused = false;          // ~start_paused
+  // ~drag_mode: how the Interact tool drags (drag_geometry.h): "offset" (the node nearest the
+  // point under the cursor follows the pointer's displacement) or "paper" (the node nearest the
+  // ray from the camera through the pointer is moved to the pointer).
+  std::string drag_mode = "offset";
+  // ~camera_frame: with drag_mode paper, the tf frame whose origin is rviz's camera (rviz does
+  // not publish it: the launch files publish one for their shipped view).
+  std::string camera_frame = "rviz_camera";
 
   // What ~load_scene may read (file_access.h). ~scene_dirs: the directories it may read from
   // (default: the package's config/); the directory of the ~scene the node started with is

@@ -1,4 +1,5 @@
-// ROS layer without a master: markers built from a small inline scene, parameter validation.
+// ROS layer without a master: markers built from a small inline scene, parameter validation,
+// the geometry of a drag (drag_geometry.h).
 #include <gtest/gtest.h>
 
 #include <sys/stat.h>
@@ -8,11 +9,14 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "mass_spring_sim/core/scene.h"
 #include "mass_spring_sim/core/world.h"
+#include "drag_geometry.h"
 #include "file_access.h"
 #include "markers.h"
 #include "params.h"
@@ -228,6 +232,88 @@ TEST(Params, ErrorsNameTheKeyAndValue) {
   p = rl::NodeParams();
   p.state_rate_hz = -3.0;
   EXPECT_FALSE(p.validate().ok);
+}
+
+TEST(Params, DragModeIsPaperOrOffset) {
+  rl::NodeParams p;
+  EXPECT_EQ(p.drag_mode, "offset");
+  p.drag_mode = "paper";
+  EXPECT_TRUE(p.validate().ok);
+  p.drag_mode = "Paper";
+  mss::Status st = p.validate();
+  EXPECT_FALSE(st.ok);
+  EXPECT_NE(st.message.find("~drag_mode"), std::string::npos) << st.message;
+  EXPECT_NE(st.message.find("'Paper'"), std::string::npos) << st.message;
+  p.drag_mode = "paper";
+  p.camera_frame = "";
+  st = p.validate();
+  EXPECT_FALSE(st.ok);
+  EXPECT_NE(st.message.find("~camera_frame"), std::string::npos) << st.message;
+  p.camera_frame = "/rviz_camera";
+  EXPECT_FALSE(p.validate().ok);
+  p.drag_mode = "offset";  // the camera frame is not used
+  EXPECT_TRUE(p.validate().ok);
+}
+
+// A camera at (0, -4, 1) looking along +y through the pointer's point (0.3, 0, 1.1).
+TEST(DragGeometry, DistanceToTheRay) {
+  const Eigen::Vector3d eye(0.0, -4.0, 1.0), through(0.3, 0.0, 1.1);
+  EXPECT_NEAR(rl::distance_to_ray(eye, through, through), 0.0, 1e-12);
+  EXPECT_NEAR(rl::distance_to_ray(eye, through, eye + 2.0 * (through - eye)), 0.0, 1e-12);
+  // Behind the eye: the distance to the eye.
+  EXPECT_DOUBLE_EQ(rl::distance_to_ray(eye, through, Eigen::Vector3d(0.0, -7.0, 1.0)), 3.0);
+  // Axis-aligned ray: the distance across it.
+  const Eigen::Vector3d e2(0.0, -4.0, 0.0), t2(0.0, 0.0, 0.0);
+  EXPECT_DOUBLE_EQ(rl::distance_to_ray(e2, t2, Eigen::Vector3d(0.3, 1.0, 0.4)), 0.5);
+  EXPECT_DOUBLE_EQ(rl::distance_to_ray(t2, t2, Eigen::Vector3d(0.3, 0.0, 0.4)), 0.5);
+}
+
+TEST(DragGeometry, NearestToTheRayNotToTheHitPoint) {
+  // The pointer's 3-D point is on the front of a body; the ray from the eye through it passes
+  // exactly through node 2, far behind; node 0 is nearest the hit point itself.
+  const Eigen::Vector3d eye(0.0, -4.0, 0.0), hit(0.1, -1.0, 0.0);
+  const Eigen::Vector3d dir = (hit - eye).normalized();
+  const std::vector<Eigen::Vector3d> nodes = {
+      hit + Eigen::Vector3d(0.0, 0.0, 0.05),  // 0: 5 cm from the hit point, off the ray
+      eye + 4.0 * dir + Eigen::Vector3d(0.0, 0.0, 0.02),  // 1: 2 cm off the ray
+      eye + 5.0 * dir,                                    // 2: on the ray, 2 m behind the hit
+      Eigen::Vector3d(0.0, -5.0, 0.0)};                   // 3: behind the eye
+  EXPECT_EQ(rl::nearest_to_ray(nodes, eye, hit), 2);
+  // Offset mode's criterion picks node 0 on the same click.
+  int nearest_hit = 0;
+  for (int k = 1; k < 4; ++k)
+    if ((nodes[static_cast<std::size_t>(k)] - hit).norm() <
+        (nodes[static_cast<std::size_t>(nearest_hit)] - hit).norm())
+      nearest_hit = k;
+  EXPECT_EQ(nearest_hit, 0);
+  // Two nodes on the ray: the one in front (nearer the eye) wins, whatever their order.
+  const std::vector<Eigen::Vector3d> stacked = {eye + 6.0 * dir, eye + 3.0 * dir,
+                                                eye + 9.0 * dir};
+  EXPECT_EQ(rl::nearest_to_ray(stacked, eye, hit), 1);
+  EXPECT_EQ(rl::nearest_to_ray({}, eye, hit), -1);
+  // Non-finite positions are never picked.
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<Eigen::Vector3d> one_finite = {Eigen::Vector3d(inf, 0, 0),
+                                                   Eigen::Vector3d(1, 0, 0)};
+  EXPECT_EQ(rl::nearest_to_ray(one_finite, eye, hit), 1);
+}
+
+TEST(DragGeometry, PaperSnapsTheNodeToThePointerOffsetKeepsItsOffset) {
+  const Eigen::Vector3d node(0.95, -0.02, 0.05), pointer(1.0, 0.01, 0.07);
+  const Eigen::Vector3d pose_start(0.0, 0.0, 0.0), pose_now(0.25, -0.5, 0.125);
+  rl::DragMode mode;
+  ASSERT_TRUE(rl::parse_drag_mode("paper", &mode));
+  EXPECT_EQ(mode, rl::DragMode::kPaper);
+  const Eigen::Vector3d anchor = rl::drag_anchor(mode, node, pointer);
+  EXPECT_EQ(anchor, pointer);  // at MOUSE_DOWN the node goes to the pointer, exactly
+  EXPECT_EQ(rl::drag_target(anchor, pose_start, pose_start), pointer);
+  // rviz moves the marker by (pose_now - pose_start) and the pointer's point with it.
+  EXPECT_EQ(rl::drag_target(anchor, pose_start, pose_now), Eigen::Vector3d(pointer + pose_now));
+  ASSERT_TRUE(rl::parse_drag_mode("offset", &mode));
+  EXPECT_EQ(rl::drag_anchor(mode, node, pointer), node);
+  EXPECT_EQ(rl::drag_target(rl::drag_anchor(mode, node, pointer), pose_start, pose_now),
+            Eigen::Vector3d(node + pose_now));
+  EXPECT_FALSE(rl::parse_drag_mode("screen", &mode));
 }
 
 TEST(Params, ResolvePath) {

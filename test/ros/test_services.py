@@ -268,7 +268,9 @@ class ServicesTest(unittest.TestCase):
                                            "~scene_dirs[0]: '/no_such_dir_mss': No such file"),
                                           (['_scene_dirs:=3'], '~scene_dirs: must be a directory'),
                                           (['_max_nodes:=100'], 'limit 100 nodes'),
-                                          (['_isa:=sse9'], "~isa: 'sse9': no such level"))):
+                                          (['_isa:=sse9'], "~isa: 'sse9': no such level"),
+                                          (['_drag_mode:=screen'],
+                                           "~drag_mode: must be paper or offset, got 'screen'"))):
             p = subprocess.run(['rosrun', 'mass_spring_sim', 'mass_spring_node',
                                 '__name:=bad_params_node_%d' % k] + args,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=30)
