@@ -295,11 +295,12 @@ void Interaction::start_drag(int b, const InteractiveMarkerFeedback& f) {
   if (n < 0) return;
   // A press while another drag is on (a lost MOUSE_UP): that drag ends here, released.
   if (drag_.active) {
-    pending_.push_back(
-        Command{Command::Type::kRelease,
-                world_->model().bodies[static_cast<std::size_t>(drag_.body)].name,
-                {drag_.node},
-                {}});
+    if (!drag_.pin)
+      pending_.push_back(
+          Command{Command::Type::kRelease,
+                  world_->model().bodies[static_cast<std::size_t>(drag_.body)].name,
+                  {drag_.node},
+                  {}});
     const int previous = drag_.body;
     drag_ = Drag();
     if (previous != b) insert_body_marker(previous);
@@ -308,11 +309,14 @@ void Interaction::start_drag(int b, const InteractiveMarkerFeedback& f) {
   drag_.marker = name;
   drag_.body = b;
   drag_.node = n;
-  const Eigen::Vector3d node =
-      world_->state().x.col(world_->model().bodies[static_cast<std::size_t>(b)].first_node + n);
-  drag_.node_start = drag_anchor(drag_mode_, node, click);
+  const int g = world_->model().bodies[static_cast<std::size_t>(b)].first_node + n;
+  drag_.node_start = drag_anchor(drag_mode_, world_->state().x.col(g), click);
   drag_.pose_start = drag_.pose_current = to_eigen_pos(f.pose);
-  pending_.push_back(Command{Command::Type::kGrab, name, {n}, {drag_.node_start}});
+  // A pinned node (its handle may be hidden behind the body's click targets) is dragged by
+  // moving its pin, and stays pinned where it is let go.
+  drag_.pin = world_->state().pinned[static_cast<std::size_t>(g)] != 0;
+  pending_.push_back(Command{drag_.pin ? Command::Type::kPin : Command::Type::kGrab, name, {n},
+                             {drag_.node_start}});
   insert_body_marker(b);  // only the grabbed node's sphere follows the mouse
   server_->applyChanges();
 }
@@ -337,12 +341,13 @@ void Interaction::on_body_feedback(int b,
           drag_target(drag_.node_start, drag_.pose_start, to_eigen_pos(f->pose));
       if (!target.allFinite()) return;
       drag_.pose_current = to_eigen_pos(f->pose);
-      pending_.push_back(Command{Command::Type::kGrab, name, {drag_.node}, {target}});
+      pending_.push_back(Command{drag_.pin ? Command::Type::kPin : Command::Type::kGrab, name,
+                                 {drag_.node}, {target}});
       break;
     }
     case InteractiveMarkerFeedback::MOUSE_UP: {
       if (!drag_.active || drag_.body != b) return;
-      pending_.push_back(Command{Command::Type::kRelease, name, {drag_.node}, {}});
+      if (!drag_.pin) pending_.push_back(Command{Command::Type::kRelease, name, {drag_.node}, {}});
       drag_ = Drag();
       insert_body_marker(b);  // back to the origin with every node
       server_->applyChanges();

@@ -66,6 +66,7 @@ class Interaction {
     std::string marker;       // interactive marker being dragged
     int body = -1;
     int node = -1;            // local index
+    bool pin = false;         // the node is pinned: the drag moves its pin (no grab, no release)
     Eigen::Vector3d node_start{0.0, 0.0, 0.0};    // the drag's anchor (drag_anchor)
     Eigen::Vector3d pose_start{0.0, 0.0, 0.0};    // marker position at MOUSE_DOWN
     Eigen::Vector3d pose_current{0.0, 0.0, 0.0};  // marker position now (rviz moves it)

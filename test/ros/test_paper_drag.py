@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """~drag_mode paper: a press on the cloth picks the node nearest the ray from the camera (the tf
 frame rviz_camera) through the pointer's 3-D point, not the node nearest that point, and moves
-it exactly to the pointer; the drag keeps it there; the menu picks by the same ray."""
+it exactly to the pointer; the drag keeps it there; the menu picks by the same ray; a press on a
+pinned node moves its pin."""
 import os
 import sys
 import time
@@ -81,6 +82,24 @@ class PaperDragTest(unittest.TestCase):
         s = self.state.wait_next(10.0, lambda m: m.pinned[node])
         self.assertIsNotNone(s, 'Pin here did not pin the node on the ray')
         self.assertEqual([k for k, p in enumerate(s.pinned) if p], [0, 19, node])
+        # Pressed on the pinned node, a drag moves its pin: nothing grabbed, pinned where let go.
+        pinned_at = s.positions[node]
+        x = np.array([pinned_at.x, pinned_at.y, pinned_at.z])
+        hit = Point(*(x + 0.1 * (EYE - x) / np.linalg.norm(EYE - x)))
+        self.feedback.publish(util.feedback(Feedback.MOUSE_DOWN, point=hit))
+        time.sleep(0.3)
+        self.feedback.publish(util.feedback(Feedback.POSE_UPDATE,
+                                            pose=util.pose_at(-0.2, 0.0, 0.3)))
+        self.feedback.publish(util.feedback(Feedback.MOUSE_UP, pose=util.pose_at(-0.2, 0.0, 0.3)))
+        time.sleep(0.5)
+        self.assertTrue(self.step(steps=5).success)
+        want = (hit.x - 0.2, hit.y + 0.0, hit.z + 0.3)
+        s = self.state.wait_next(10.0, lambda m: m.positions[node].z == want[2])
+        self.assertIsNotNone(s, 'the pin did not move to the pointer')
+        p = s.positions[node]
+        self.assertEqual((p.x, p.y, p.z), want)
+        self.assertTrue(s.pinned[node])
+        self.assertFalse(any(s.grabbed))
 
 
 if __name__ == '__main__':
