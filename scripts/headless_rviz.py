@@ -71,29 +71,37 @@ class Session(object):
     def stop(self):
         """SIGINT to each process group (roslaunch and rosbag close cleanly), then TERM, KILL."""
         while self.procs:
-            name, p = self.procs.pop()
-            for sig, wait_s in ((signal.SIGINT, 8.0), (signal.SIGTERM, 3.0), (signal.SIGKILL, 2.0)):
-                try:
-                    os.killpg(p.pid, sig)
-                except ProcessLookupError:
-                    break
-                try:
-                    p.wait(timeout=wait_s)
-                    # The leader is gone; its children (same group) get the same signal once more.
-                    try:
-                        os.killpg(p.pid, signal.SIGKILL if sig == signal.SIGKILL else sig)
-                    except ProcessLookupError:
-                        pass
-                    break
-                except subprocess.TimeoutExpired:
-                    continue
-            try:
-                os.killpg(p.pid, signal.SIGKILL)  # anything left in the group
-            except ProcessLookupError:
-                pass
+            self._stop_group(self.procs.pop()[1])
         for sig, h in self._old_handlers.items():
             signal.signal(sig, h)
         self._old_handlers = {}
+
+    def stop_one(self, proc):
+        """Stops one process this session started (e.g. a roslaunch, to launch another)."""
+        self.procs = [(n, p) for n, p in self.procs if p is not proc]
+        self._stop_group(proc)
+
+    @staticmethod
+    def _stop_group(p):
+        for sig, wait_s in ((signal.SIGINT, 8.0), (signal.SIGTERM, 3.0), (signal.SIGKILL, 2.0)):
+            try:
+                os.killpg(p.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                p.wait(timeout=wait_s)
+                # The leader is gone; its children (same group) get the same signal once more.
+                try:
+                    os.killpg(p.pid, signal.SIGKILL if sig == signal.SIGKILL else sig)
+                except ProcessLookupError:
+                    pass
+                break
+            except subprocess.TimeoutExpired:
+                continue
+        try:
+            os.killpg(p.pid, signal.SIGKILL)  # anything left in the group
+        except ProcessLookupError:
+            pass
 
     def check_alive(self):
         for name, p in self.procs:

@@ -60,6 +60,10 @@ if [ ${e2e_rc} -ne 0 ] && [ ! -s "${RESULTS}/e2e/e2e-rviz.xml" ]; then
   echo "[test] the end-to-end test ended without a result (exit ${e2e_rc})"
   build_rc=1
 fi
+# The paper's four figures done with the mouse in the real rviz, each checked for what it shows
+# (scripts/paper_figures.sh draws them into docs/paper/; here only the checks); about 2.5 min.
+echo "[test] end-to-end: the paper's figures"
+timeout -k 10 330 nice /usr/bin/python3 test/e2e/paper_figures.py "${RESULTS}/e2e" || true
 /usr/bin/python3 test/e2e/test_readme_commands.py "${RESULTS}/e2e" || true
 # The install space on its own (catkin_make install; the node launched from .ws/install).
 echo "[test] the install space"
@@ -76,7 +80,8 @@ expected=(mass_spring_sim/gtest-test_core.xml mass_spring_sim/gtest-test_ros_lay
           mass_spring_sim/tools-count_results.xml
           mass_spring_sim/gtest-test_core_asan.xml
           mass_spring_sim/tsan-canary.xml mass_spring_sim/gtest-test_core_tsan.xml
-          e2e/e2e-rviz.xml e2e/readme-commands.xml install/install-space.xml
+          e2e/e2e-rviz.xml e2e/paper-figures.xml e2e/readme-commands.xml
+          install/install-space.xml
           isa/emulated-cpus.xml)
 # (MSS_FUZZ_SECONDS=0 and MSS_TSAN_SECONDS=0 skip the fuzz burst and the node under TSan.)
 [ "${MSS_FUZZ_SECONDS:-60}" != "0" ] && expected+=(mass_spring_sim/fuzz-scene_burst.xml)
