@@ -522,12 +522,13 @@ def fig4_cube(rig, log):
 
 def montage(panels, path, tile):
     """Panels side by side (tile 'Nx1', or rows of 3: '3x'), each 360 px wide, then 48 colours
-    without dithering in a palette PNG: a figure of a few tens of KB."""
+    without dithering in a palette PNG: a figure of a few tens of KB. No metadata (-strip): the
+    same run gives the same file."""
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     full = path + '.full.png'
     subprocess.run([MONTAGE] + panels + ['-tile', tile, '-geometry', '360x+3+3',
                                          '-background', '#202020', full], check=True, timeout=60)
-    subprocess.run([hr.CONVERT, full, '+dither', '-colors', '48', '-define',
+    subprocess.run([hr.CONVERT, full, '-strip', '+dither', '-colors', '48', '-define',
                     'png:compression-level=9', 'PNG8:' + path], check=True, timeout=60)
     os.remove(full)
     return path
