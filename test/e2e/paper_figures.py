@@ -197,7 +197,7 @@ class Rig(object):
         marker pressed is down.marker_name."""
         markers = (marker,) if isinstance(marker, str) else tuple(marker)
         down = None
-        for _attempt in (1, 2):  # rviz may miss a press right after its markers changed
+        for attempt in (1, 2, 3, 4):  # rviz may miss a press right after its markers changed
             since = self.fb.mark()
             self.hover(start)
             self.s.xdotool('mousedown', 1)
@@ -212,8 +212,8 @@ class Rig(object):
             pressed = sorted({m.marker_name for m in self.fb.msgs[since:]
                               if m.event_type == MOUSE_DOWN})
             self.log('no MOUSE_DOWN on %s at %s (pressed: %s); again' % (markers, start, pressed))
-            self.step(1)
-            time.sleep(1.0)
+            self.s.xdotool('mousemove', start[0] - 40, start[1] - 40)  # away, then back
+            time.sleep(1.0 * attempt)
         if down is None:
             raise AssertionError('rviz sent no MOUSE_DOWN on %s at %s' % (markers, start))
         try:
@@ -221,16 +221,40 @@ class Rig(object):
                 self.s.xdotool('mousemove', px[0], px[1])
                 time.sleep(0.12)  # rviz's POSE_UPDATE reaches the node
                 self.step(steps_per_move)
-            time.sleep(0.3)
+            self.quiet()
             self.step(max(hold_steps, 1))
             last = self.last(since, POSE_UPDATE, down.marker_name)
             if before_up is not None:
                 before_up(down, last)
         finally:
             self.s.xdotool('mouseup', 1)
-        time.sleep(0.3)
+        self.quiet()
         self.step(1)  # MOUSE_UP applied
         return down, last
+
+    def quiet(self, quiet_s=0.4, timeout_s=5.0):
+        """Waits until rviz's feedback has said nothing new for quiet_s: the node has taken it
+        all (its loop takes feedback between steps), so a ~step now applies the last pointer
+        position."""
+        def events():
+            # While a drag is held rviz keeps sending KEEP_ALIVE (0) and the same POSE_UPDATE:
+            # what counts is any other event, and the last pose.
+            with self.fb.lock:
+                others = sum(1 for m in self.fb.msgs if m.event_type not in (0, POSE_UPDATE))
+                poses = [m.pose.position for m in self.fb.msgs if m.event_type == POSE_UPDATE]
+            last = (poses[-1].x, poses[-1].y, poses[-1].z) if poses else None
+            return others, last
+
+        deadline = time.time() + timeout_s
+        count, since = events(), time.time()
+        while time.time() < deadline:
+            time.sleep(0.05)
+            now = events()
+            if now != count:
+                count, since = now, time.time()
+            elif time.time() - since >= quiet_s:
+                return
+        raise AssertionError('rviz kept sending feedback for %.0f s' % timeout_s)
 
     def last(self, since, event, marker):
         with self.fb.lock:
@@ -252,6 +276,7 @@ class Rig(object):
                 self.s.xdotool('key', 'Down')
             self.s.xdotool('key', 'Return')
             sel = self.fb.wait(since, MENU_SELECT, 3.0, self.body)
+            self.quiet(0.2)
             self.step(1)
             st = self.now()
             if sel is not None and bool(self.flags(st, flag)[node]) == want:
@@ -523,7 +548,7 @@ def fig4_cube(rig, log):
 def montage(panels, path, tile):
     """Panels side by side (tile 'Nx1', or rows of 3: '3x'), each 360 px wide, then 48 colours
     without dithering in a palette PNG: a figure of a few tens of KB. No metadata (-strip): the
-    same run gives the same file."""
+    same panels give the same file."""
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     full = path + '.full.png'
     subprocess.run([MONTAGE] + panels + ['-tile', tile, '-geometry', '360x+3+3',
