@@ -61,7 +61,7 @@ if [ ${e2e_rc} -ne 0 ] && [ ! -s "${RESULTS}/e2e/e2e-rviz.xml" ]; then
   build_rc=1
 fi
 # The paper's four figures done with the mouse in the real rviz, each checked for what it shows
-# (scripts/paper_figures.sh draws them into docs/paper/; here only the checks); about 2.5 min.
+# (scripts/paper_figures.sh draws them into docs/paper/; here only the checks); about 2 min.
 echo "[test] end-to-end: the paper's figures"
 timeout -k 10 330 nice /usr/bin/python3 test/e2e/paper_figures.py "${RESULTS}/e2e" || true
 /usr/bin/python3 test/e2e/test_readme_commands.py "${RESULTS}/e2e" || true

@@ -18,7 +18,7 @@ writes docs/paper/). Needs the workspace in the environment (source devel/setup.
   Fig. 3  the Fig. 1 cloth with three more nodes fixed during the run (Pin here) and moved
           around by their handles: each at its handle's last position.
   Fig. 4  nodes cut off the cloth and the cube (Cut here): their springs gone, the pieces free
-          (the cloth's corner falls; the cube's corner node, dragged, leaves the cube behind).
+          (the cloth's corner falls; the cube's top front edge, dragged, leaves the cube behind).
 
 The node starts paused (~start_paused) and moves only when this script calls ~step, between
 mouse moves while a button is held: every run is the same. Screen positions of nodes come from
@@ -513,14 +513,17 @@ def cube_springs_touching(cut, n=4):
 
 
 def fig4_cube(rig, log):
+    """The cube's top front edge, 5 nodes, cut off: the 15 nodes around it (3 of them inside
+    the cube, reached through the hole the others leave: the paper's pick takes the node on the
+    pointer's ray) cut with the menu, then the edge, a piece of its own, dragged away."""
     rig.reset()
     st0 = rig.now()
-    corner = cube_index(4, 0, 4)
-    cut = [cube_index(i, j, k) for i in (3, 4) for j in (0, 1) for k in (3, 4)
-           if (i, j, k) != (4, 0, 4)]
-    inner = cube_index(3, 1, 3)  # inside the cube: reached through the hole the others leave
+    edge = [cube_index(i, 0, 4) for i in range(5)]
+    cut = [cube_index(i, j, k) for i in range(5) for j in (0, 1) for k in (3, 4)
+           if (j, k) != (0, 4)]
+    inner = [cube_index(i, 1, 3) for i in (1, 2, 3)]
     rig.before_flags = rig.flags(st0, 'alive')
-    for n in [c for c in cut if c != inner] + [inner]:
+    for n in [c for c in cut if c not in inner] + inner:
         rig.menu(rig.pixel(n, st0), CUT_HERE, n)
     panels = [rig.panel('fig4_d_cube_cut')]
     st1 = rig.now()
@@ -529,19 +532,20 @@ def fig4_cube(rig, log):
     if removed != want:
         raise AssertionError('%d springs removed, want the %d touching the cut nodes'
                              % (removed, want))
-    # The corner node is a piece of its own: dragged away, it leaves the cube where it was.
-    start = rig.pixel(corner, st1)
-    rig.drag(start, line(start, (160, -120), 8), 50, 'cube', hold_steps=200)
+    # Dragged by its end, the edge follows as a chain; the cube stays where it was.
+    start = rig.pixel(edge[-1], st1)
+    rig.drag(start, line(start, (170, -110), 10), 60, 'cube', hold_steps=400)
     st2 = rig.now()
-    panels.append(rig.panel('fig4_e_cube_corner_away'))
-    others = [n for n in range(rig.count) if n != corner and rig.flags(st2, 'alive')[n]]
+    panels.append(rig.panel('fig4_e_cube_edge_away'))
+    others = [n for n in range(rig.count) if n not in edge and rig.flags(st2, 'alive')[n]]
     shift = max(np.linalg.norm(rig.pos(st2, n) - rig.pos(st1, n)) for n in others)
-    away = np.linalg.norm(rig.pos(st2, corner) - rig.pos(st1, corner))
-    log('fig4 cube: %d springs removed; the corner moved %.3f m, the rest at most %.2e m' %
-        (removed, away, shift))
-    if away < 0.2 or shift > 1e-9:
-        raise AssertionError('the cut corner moved %.3f m and the cube %.3g m: not free' %
-                             (away, shift))
+    moved = [np.linalg.norm(rig.pos(st2, n) - rig.pos(st1, n)) for n in edge]
+    log('fig4 cube: %d springs removed; the edge\'s nodes moved %s m, the rest at most %.2e m'
+        % (removed, ', '.join('%.3f' % m for m in moved), shift))
+    if moved[-1] < 0.2 or min(moved) < 0.01:
+        raise AssertionError('the cut edge did not come away as one piece (moved %s m)' % moved)
+    if shift > 1e-9:
+        raise AssertionError('the rest of the cube moved %.3g m with the cut edge' % shift)
     return panels
 
 
@@ -606,7 +610,7 @@ def main(argv):
         rig.close()
         rig = Rig(s, 'cube.launch', os.path.join(config, 'paper_cube.rviz'), 'cube', log)
         case('fig2_free_cube_dragged_into_rigid_motion', fig2, rig, log)
-        case('fig4_cube_cut_corner_is_free', fig4_cube, rig, log)
+        case('fig4_cube_cut_edge_is_free', fig4_cube, rig, log)
         rig.close()
     except Exception as exc:  # the session itself failed: one case says why
         cases.append(('session', time.time() - t_start, '%s: %s\n%s' % (
@@ -618,7 +622,7 @@ def main(argv):
         names = {'fig1': ['fig1_lower_right_node_dragged_to_the_pointer'],
                  'fig2': ['fig2_free_cube_dragged_into_rigid_motion'],
                  'fig3': ['fig3_three_more_pins_moved_by_their_handles'],
-                 'fig4': ['fig4_cloth_cut_corner_falls_free', 'fig4_cube_cut_corner_is_free']}
+                 'fig4': ['fig4_cloth_cut_corner_falls_free', 'fig4_cube_cut_edge_is_free']}
         for fig, keys in names.items():
             if not all(k in panels for k in keys):
                 log('%s not written: its run failed' % fig)
