@@ -130,6 +130,7 @@ class Rig(object):
         self._step = rospy.ServiceProxy(NODE + '/step', srv.Step)
         self.reset = rospy.ServiceProxy(NODE + '/reset', Trigger)
         self.view = View(rviz_config)
+        self.strains = None
         st = self.state.next(10.0)
         if not st.paused:
             raise RuntimeError('the node is not paused (~start_paused was not read)')
@@ -161,6 +162,8 @@ class Rig(object):
             if not r.success:
                 raise AssertionError('~step: %s' % r.message)
             n -= r.steps_taken
+        if self.strains is not None:  # watched: the largest strain after every ~step
+            self.strains.append(self.state.next().max_strain)
 
     def now(self):
         """A state published after everything so far was applied."""
@@ -465,28 +468,27 @@ def fig2(rig, log):
     panels = [rig.panel('fig2_a_cube')]
     node = cube_index(4, 0, 4)  # the corner nearest the camera
     start = rig.pixel(node, st0)
-    strains = []
+    strains = rig.strains = []  # after every ~step of the run
 
     def hold(_down, _last):
-        strains.append(rig.now().max_strain)
         panels.append(rig.panel('fig2_c_dragged_up'))
 
     # Left, then up: slow mouse moves (12 px per 0.1 s simulated), the cube trailing its corner.
     leg1 = line(start, (-260, 20), 22)
     rig.drag(start, leg1, 100, 'cube', hold_steps=200)
-    strains.append(rig.now().max_strain)
     panels.append(rig.panel('fig2_b_dragged_left'))
     leg2 = line(leg1[-1], (40, -230), 20)
     n_moves = len(leg1) + len(leg2)
     rig.drag(leg1[-1], leg2, 100, 'cube', hold_steps=1500, before_up=hold)
     for _ in range(4):
         rig.step(250)
-        strains.append(rig.now().max_strain)
+    rig.strains = None
     st = rig.now()
     panels.append(rig.panel('fig2_d_let_go'))
     moved = np.linalg.norm(centre(rig, st) - c0)
-    log('fig2: %d mouse moves; centre of mass moved %.3f m (cube 0.4 m); strain at most %.3f, '
-        'at the end %.3f' % (n_moves, moved, max(strains), strains[-1]))
+    log('fig2: %d mouse moves; centre of mass moved %.3f m (cube 0.4 m); strain at most %.3f '
+        'in %d samples, at the end %.3f' % (n_moves, moved, max(strains), len(strains),
+                                             strains[-1]))
     if any(rig.flags(st, 'pinned')):
         raise AssertionError('the free cube has pinned nodes')
     if moved < 0.4:
