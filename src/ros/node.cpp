@@ -67,7 +67,7 @@ Status SimulationNode::init() {
   // that a recorder keeps every one (a few hundred bytes each).
   events_pub_ = pnh_.advertise<Event>("events", kEventQueue);
   if (params_.publish_clock) clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
-  interaction_ = std::make_unique<Interaction>(pnh_, params_.max_pin_handles);
+  init_interaction();
   tf_listener_ = std::make_unique<tf2_ros::TransformListener>(tf_buffer_, nh_);
   Tuning::Hooks hooks;
   hooks.paused = [this] { return session_->paused(); };
@@ -202,6 +202,19 @@ bool SimulationNode::outer_step() {
   ++outer_steps_;
   window_steps_ += r.steps_taken;
   return !r.unstable;
+}
+
+void SimulationNode::init_interaction() {
+  interaction_ = std::make_unique<Interaction>(pnh_, params_.max_pin_handles);
+  DragMode drag_mode = DragMode::kOffset;
+  parse_drag_mode(params_.drag_mode, &drag_mode);  // validated in init()
+  // Called by the server's callbacks, i.e. on the loop thread; tf_buffer_ is thread-safe.
+  interaction_->set_drag_mode(drag_mode, [this](Eigen::Vector3d* eye) {
+    Eigen::Isometry3d pose;
+    if (!lookup(params_.camera_frame, &pose, nullptr)) return false;
+    *eye = pose.translation();
+    return true;
+  });
 }
 
 bool SimulationNode::lookup(const std::string& frame, Eigen::Isometry3d* pose,
