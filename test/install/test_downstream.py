@@ -218,6 +218,15 @@ def run_programs(ws, out, case):
     client_case(case, home, 'cpp_client', 'cpp_messages_and_services')
     client_case(case, home, 'py_client', 'python_messages_and_services')
 
+    # A rostest from the install space: the consumer's test/clients.test starts the installed
+    # node and runs the Python client's checks as a unittest case (rostest's own master).
+    t0 = time.time()
+    rc, text = shell('rostest %s clients.test' % PACKAGE, env, setup=setup, timeout=240)
+    with open(os.path.join(out, 'downstream-rostest.log'), 'w') as f:
+        f.write(text)
+    case('rostest_from_install', None if rc == 0 and 'RESULT: SUCCESS' in text
+         else 'rostest %s clients.test: exit %d:\n%s' % (PACKAGE, rc, tail(text)), t0)
+
 
 def native_build(out, case):
     """free_fall built again for this CPU (-march=native: Eigen's AVX-512 alignment) and run:

@@ -20,4 +20,5 @@
   <exec_depend>mass_spring_sim</exec_depend>
   <exec_depend>roscpp</exec_depend>
   <exec_depend>rospy</exec_depend>
+  <test_depend>rostest</test_depend>  <!-- test/clients.test, run by test_downstream.py -->
 </package>
