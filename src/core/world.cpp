@@ -487,8 +487,10 @@ Status World::pin(const std::string& body, const std::vector<int>& nodes, bool p
       if (!st) return st;
     }
   }
+  bool flags_changed = false;
   for (std::size_t k = 0; k < nodes.size(); ++k) {
     const int g = model_.bodies[b].first_node + nodes[k];
+    flags_changed = flags_changed || (d_.state.pinned[g] != 0) != pinned;
     if (pinned) {
       if (!d_.state.pinned[g] && !d_.state.grabbed[g]) d_.state.target.col(g) = d_.state.x.col(g);
       d_.state.pinned[g] = 1;
@@ -497,8 +499,15 @@ Status World::pin(const std::string& body, const std::vector<int>& nodes, bool p
       d_.state.pinned[g] = 0;
     }
   }
-  rebuild_fixed_nodes();
-  on_change();
+  if (flags_changed) {
+    rebuild_fixed_nodes();
+    on_change();
+  } else if (!positions.empty()) {
+    // Pins moved, none added or removed: no topology change, no re-estimate (as a grab's moved
+    // target; a drag of a pinned node in rviz moves its pin at the feedback's rate).
+    for (std::size_t k = 0; k < nodes.size(); ++k)
+      snapshot_.target.col(model_.bodies[b].first_node + nodes[k]) = positions[k];
+  }
   // A moved pin does work at the next step: the energy reference is taken after it.
   if (!positions.empty()) d_.monitor.energy_reference_pending = true;
   return Status::success();
