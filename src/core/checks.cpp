@@ -33,6 +33,21 @@ Status check_position(const Eigen::Vector3d& p, const std::string& field) {
   return Status::error(m.str());
 }
 
+Status check_points(const std::vector<Eigen::Vector3d>& points, std::size_t nodes,
+                    const std::string& name, const char* one) {
+  if (points.size() != nodes) {
+    std::ostringstream m;
+    m << name << ": " << points.size() << " given for " << nodes << " nodes";
+    return Status::error(m.str());
+  }
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const std::string field =
+        one != nullptr && nodes == 1 ? std::string(one) : name + "[" + std::to_string(k) + "]";
+    if (Status st = check_position(points[k], field); !st) return st;
+  }
+  return Status::success();
+}
+
 Status check_time_step(double dt_s) {
   if (std::isfinite(dt_s) && dt_s > 0.0) return Status::success();
   return refused("time_step", "> 0 s and finite", dt_s);

@@ -477,15 +477,7 @@ Status World::pin(const std::string& body, const std::vector<int>& nodes, bool p
   if (!s) return s;
   if (!positions.empty()) {
     if (!pinned) return Status::error("positions: only allowed when pinning");
-    if (positions.size() != nodes.size()) {
-      std::ostringstream m;
-      m << "positions: " << positions.size() << " given for " << nodes.size() << " nodes";
-      return Status::error(m.str());
-    }
-    for (std::size_t k = 0; k < positions.size(); ++k) {
-      Status st = check_position(positions[k], "positions[" + std::to_string(k) + "]");
-      if (!st) return st;
-    }
+    if (Status st = check_points(positions, nodes.size(), "positions"); !st) return st;
   }
   bool flags_changed = false;
   for (std::size_t k = 0; k < nodes.size(); ++k) {
@@ -522,16 +514,7 @@ Status World::grab(const std::string& body, const std::vector<int>& nodes,
   int b = 0;
   Status s = check_nodes(body, nodes, &b);
   if (!s) return s;
-  if (targets.size() != nodes.size()) {
-    std::ostringstream m;
-    m << "targets: " << targets.size() << " given for " << nodes.size() << " nodes";
-    return Status::error(m.str());
-  }
-  for (std::size_t k = 0; k < targets.size(); ++k) {
-    const std::string field =
-        nodes.size() == 1 ? std::string("target") : "targets[" + std::to_string(k) + "]";
-    if (Status st = check_position(targets[k], field); !st) return st;
-  }
+  if (Status st = check_points(targets, nodes.size(), "targets", "target"); !st) return st;
   bool newly_grabbed = false;
   for (std::size_t k = 0; k < nodes.size(); ++k) {
     const int g = model_.bodies[b].first_node + nodes[k];

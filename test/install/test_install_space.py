@@ -25,8 +25,8 @@ PORT = 11399
 
 def refers_to_checkout():
     """None if no text file of the install space names a path of the checkout other than the
-    install space's own (its prefix, which catkin writes into its setup and CMake files): then
-    nothing there reads the sources, and the checkout could be anywhere."""
+    workspace's prefixes (the install space's own, which catkin writes into its setup and CMake
+    files, and the devel space, which it chains after it): then nothing there reads the sources."""
     found = []
     for dirpath, _, files in os.walk(INSTALL):
         for name in files:
@@ -38,7 +38,8 @@ def refers_to_checkout():
                 continue
             if b'\0' in data[:4096]:
                 continue  # a binary: its RUNPATH is checked by where the node runs from
-            text = data.decode('utf-8', 'replace').replace(INSTALL, '')
+            text = data.decode('utf-8', 'replace').replace(INSTALL, '').replace(
+                os.path.join(ROOT, '.ws', 'devel'), '')
             if ROOT in text:
                 found.append(os.path.relpath(path, INSTALL))
     return 'these refer to the checkout: ' + ', '.join(sorted(found)[:10]) if found else None

@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "mass_spring_sim/core/model.h"
 #include "mass_spring_sim/core/status.h"
@@ -33,6 +34,10 @@ constexpr double kMaxSpringScale = 1e6;
 // Every component finite and |p_i| <= kMaxCoordinateM: "target: must be finite and within
 // 1e+09 m, got (nan, 0, 0)".
 Status check_position(const Eigen::Vector3d& p, const std::string& field);
+// `points` [m] for `nodes` nodes: one a node ("NAME: 2 given for 3 nodes"), each as
+// check_position, named NAME[k], or `one` for a single node when `one` is given.
+Status check_points(const std::vector<Eigen::Vector3d>& points, std::size_t nodes,
+                    const std::string& name, const char* one = nullptr);
 
 // time_step [s]: > 0 and finite.
 Status check_time_step(double dt_s);
