@@ -13,11 +13,12 @@
 // and bdf2 at several steps and iteration counts: the swing period and amplitude of the cloth
 // released flat and of its first mode pushed from the hanging drape (the periods between
 // crossings of the centre of mass's y, against central difference, whose own error is stated),
-// and the distance of the settled drape from the nearest static equilibrium.
+// and the distance of the settled drape from the nearest static equilibrium (--drape_large: at
+// 100x only).
 //
 //   mss_vbd_convergence [--n 128] [--preroll 0.05] [--steps 50] [--swing 1.0] [--implicit]
 //                       [--swing_sweeps 0,1,4,16,64] [--no_plain] [--period S]
-//                       [--small_period S] [--drape S] [--out vbd.csv]
+//                       [--small_period S] [--drape S] [--drape_large] [--out vbd.csv]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -169,7 +170,7 @@ void period_study(int n, double seconds, bool implicit, bool small, std::ofstrea
 // to rest can differ between methods (the springs have many equilibria), so each run is judged
 // against the equilibrium nearest to where it settled, reached from
 // there: backward-Euler steps by the Newton oracle, each converged to 1e-10 N, until they stop.
-void drape_study(int n, double seconds, std::ofstream& csv) {
+void drape_study(int n, double seconds, bool large_only, std::ofstream& csv) {
   const double dt_cr = mss::bench::make_world(scene(n, 1)).critical_time_step_s();
   std::printf("\nsettled drape after %g s with c = 3/s: distance to the nearest static "
               "equilibrium (Newton oracle)\n", seconds);
@@ -186,6 +187,7 @@ void drape_study(int n, double seconds, std::ofstream& csv) {
   };
   for (const Config& c : {Config{cd, 0.9, 1}, Config{vbd, 10, 3}, Config{vbd, 100, 2},
                           Config{vbd, 100, 3}}) {
+    if (large_only && c.factor < 100) continue;
     mss::World w = mss::bench::make_world(scene(n, c.iterations));
     if (!w.set_environment_damping(3.0)) std::abort();
     if (c.type != cd) {
@@ -238,6 +240,7 @@ int main(int argc, char** argv) {
   double preroll_s = 0.05, swing_s = 1.0;
   bool implicit = false, plain = true;
   double period_s = 0.0, small_period_s = 0.0, drape_s = 0.0;
+  bool drape_large = false;
   std::vector<int> swing_sweeps{0, 1, 4, 16, 64};
   std::string out_path = "vbd_convergence.csv";
   for (int k = 1; k < argc; ++k) {
@@ -252,6 +255,8 @@ int main(int argc, char** argv) {
       small_period_s = std::atof(argv[++k]);
     } else if (a == "--drape" && k + 1 < argc) {
       drape_s = std::atof(argv[++k]);
+    } else if (a == "--drape_large") {
+      drape_large = true;
     } else if (a == "--no_plain") {
       plain = false;
     } else if (a == "--implicit") {
@@ -273,7 +278,8 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr, "usage: mss_vbd_convergence [--n N] [--preroll S] [--steps N] "
                            "[--swing S] [--swing_sweeps 1,4] [--no_plain] [--implicit] "
-                           "[--period S] [--small_period S] [--drape S] [--out F]\n");
+                           "[--period S] [--small_period S] [--drape S] [--drape_large] "
+                           "[--out F]\n");
       return 2;
     }
   }
@@ -314,7 +320,7 @@ int main(int argc, char** argv) {
   }
   if (period_s > 0.0) period_study(n, period_s, implicit, false, csv);
   if (small_period_s > 0.0) period_study(n, small_period_s, implicit, true, csv);
-  if (drape_s > 0.0) drape_study(n, drape_s, csv);
+  if (drape_s > 0.0) drape_study(n, drape_s, drape_large, csv);
   if (swing_s <= 0.0) return 0;
   // The swing. A run's z(t) is sampled at its own steps; the reference's, every 1 ms, is
   // interpolated linearly between its steps (dt_cr / 0.9 apart: far below what is judged).

@@ -29,10 +29,9 @@ CODE_DIRS = ("src", "include", "test", "bench", "fuzz")
 MAX_COLUMNS = 100
 MAX_FUNCTION_LINES = 80
 MAX_FILE_LINES = 800
-# The functions over the limit, at their lengths: they may shrink, not grow (the aim is none).
-LONG = {
-    ("src/core/fast_path/grid_kernel.cpp", "GridKernel::step_n"): 87,
-}
+# The functions over the limit, at their lengths: they may shrink, not grow. None is left; a new
+# one needs a reason written beside its entry.
+LONG = {}
 CITED = re.compile(r"(?<![\w/.-])([\w./-]*[\w-]\.(?:md|h|cpp|py|sh|cmake))\b")
 DEFINITION_EXCLUDED = re.compile(
     r"(//|#|namespace|struct|class|enum|union|\}|using|extern|static_assert|typedef)")

@@ -19,10 +19,8 @@ GridKernel::~GridKernel() = default;
 
 void GridKernel::clear() {
   bodies_.clear();
-  blocks_.clear();
   buffers_.clear();
-  blocks_threads_ = 0;
-  // team_ stays: its threads are kept for the next build with the same thread count.
+  sweeper_.clear();
 }
 
 bool GridKernel::build(const Model& model, const Springs& active) {
@@ -86,23 +84,18 @@ bool GridKernel::build(const Model& model, const Springs& active) {
 }
 
 void GridKernel::make_blocks(int threads) {
-  threads = std::max(1, std::min(threads, kMaxThreads));
-  make_body_blocks(threads, static_cast<int>(bodies_.size()),
-                   [this](int b) { return bodies_[b].rows; }, blocks_);
-  buffers_.resize(blocks_.size());
-  flags_ = std::make_unique<BlockFlags[]>(blocks_.size());
-  team_steps_ = 0;
-  for (std::size_t i = 0; i < blocks_.size(); ++i) {
-    size_row_buffers(bodies_[blocks_[i].body].cols, buffers_[i]);
+  std::vector<int> rows(bodies_.size());
+  for (std::size_t b = 0; b < bodies_.size(); ++b) rows[b] = bodies_[b].rows;
+  sweeper_.make_blocks(threads, rows);
+  const std::vector<Block>& blocks = sweeper_.blocks();
+  buffers_.resize(blocks.size());
+  for (std::size_t i = 0; i < blocks.size(); ++i) {
+    size_row_buffers(bodies_[blocks[i].body].cols, buffers_[i]);
   }
   for (GridBody& g : bodies_) {
     g.wave_levels = g.rows * g.cols >= kWaveNodes ? kWaveLevels : 1;
   }
   size_wave_buffers();
-  blocks_threads_ = threads;
-  if (threads != balance_.threads()) balance_.reset(threads);
-  split_rows();
-  resize_team(threads, team_, team_threads_, choice_);
 }
 
 void GridKernel::set_wave_levels(int levels) {
@@ -164,38 +157,15 @@ void GridKernel::size_row_buffers(int cols, RowBuffers& buf) {
   carve(buf.accel, 3 * cols, as);
 }
 
-static_assert(RowBalance::kMaxThreads == kMaxThreads, "a share for every thread of a step");
-
-void GridKernel::split_rows() {
-  split_body_blocks(blocks_, balance_, [this](int b) { return bodies_[b].rows; },
-                    [](Block& blk, int begin, int end, int rows) {
-                      blk.row_begin = begin;
-                      blk.row_end = end;
-                      blk.first_slot = 0;
-                      blk.tail_slot = end < rows ? 2 : -1;
-                    });
-}
-
-std::pair<int, int> GridKernel::block_rows(int t) const {
-  for (const Block& b : blocks_) {
-    if (b.body == 0 && b.thread == t) return {b.row_begin, b.row_end};
-  }
-  return {0, 0};
-}
-
 void GridKernel::run_on_team(void (*fn)(void*, int), void* context) {
-  if (last_step_threads_ > 1 && team_) {
-    team_->run(fn, context);
-  } else {
-    fn(context, 0);
-  }
+  sweeper_.run_on_team(fn, context);
 }
 
 int GridKernel::node_thread(int node) const {
-  if (last_step_threads_ <= 1) return 0;
-  for (const Block& b : blocks_) {
+  if (sweeper_.last_step_threads() <= 1) return 0;
+  for (const Block& b : sweeper_.blocks()) {
     const GridBody& g = bodies_[b.body];
-    if (node >= g.first_node + b.row_begin * g.cols && node < g.first_node + b.row_end * g.cols) {
+    if (node >= g.first_node + b.begin * g.cols && node < g.first_node + b.end * g.cols) {
       return b.thread;
     }
   }
@@ -243,22 +213,23 @@ void GridKernel::prepare_block(const Block& b, const StepConstants& k, RowBuffer
   // What this block reads of rows that other blocks update: its first row, the row above it
   // (for the springs across the upper boundary) and the row below its last one.
   const GridBody& g = bodies_[b.body];
-  load_row(*k.kernels, g, b.row_begin, x, xp, k.damping, buf, b.first_slot);
-  if (b.row_begin > 0) {
-    load_row(*k.kernels, g, b.row_begin - 1, x, xp, k.damping, buf, 1);
-    lower_springs(g, b.row_begin - 1, k, buf, 1, b.first_slot, buf.prev);
+  load_row(*k.kernels, g, b.begin, x, xp, k.damping, buf, 0);
+  if (b.begin > 0) {
+    load_row(*k.kernels, g, b.begin - 1, x, xp, k.damping, buf, 1);
+    lower_springs(g, b.begin - 1, k, buf, 1, 0, buf.prev);
   } else {
     for (auto& f : buf.prev)
       for (auto& c : f) std::fill(c.begin(), c.end(), 0.0f);
   }
-  if (b.tail_slot >= 0) load_row(*k.kernels, g, b.row_end, x, xp, k.damping, buf, b.tail_slot);
+  const int tail = tail_slot(b, g);
+  if (tail >= 0) load_row(*k.kernels, g, b.end, x, xp, k.damping, buf, tail);
 }
 
 bool GridKernel::sweep_block(const Model& model, const StepConstants& k, const Block& b,
                              RowBuffers& buf, double* x, double* xp, double* v,
                              const Neighbours& wait) const {
-  int cur = b.first_slot;
-  return sweep_rows(model, k, b, buf, x, xp, v, wait, b.row_begin, b.row_end, cur);
+  int cur = 0;  // prepare_block put row begin there
+  return sweep_rows(model, k, b, buf, x, xp, v, wait, b.begin, b.end, cur);
 }
 
 bool GridKernel::sweep_rows(const Model& model, const StepConstants& k, const Block& b,
@@ -273,8 +244,8 @@ bool GridKernel::sweep_rows(const Model& model, const StepConstants& k, const Bl
     // by prepare_block because the next block updates it).
     int next = -1;
     if (r + 1 < g.rows) {
-      if (r + 1 == b.row_end) {
-        next = b.tail_slot;
+      if (r + 1 == b.end) {
+        next = tail_slot(b, g);
       } else {
         next = cur == 0 ? 1 : 0;
         load_row(*k.kernels, g, r + 1, x, xp, k.damping, buf, next);
@@ -291,8 +262,8 @@ bool GridKernel::sweep_rows(const Model& model, const StepConstants& k, const Bl
     //   v_{t+dt} = (3 u_{t+dt} - 4 u_t + u_{t-dt}) / (2 dt).
     // Row r is about to be overwritten: the neighbour that reads it (the block above reads
     // the first row, the block below the last) must have read it.
-    if (r == b.row_begin) wait_for(wait.upper, wait.step);
-    if (r == b.row_end - 1) wait_for(wait.lower, wait.step);
+    if (r == b.begin) wait_for(wait.upper, wait.step);
+    if (r == b.end - 1) wait_for(wait.lower, wait.step);
     const int n0 = g.first_node + r * C;
     // The gather of the springs of each node (row buffers, unit stride) into dt^2 a per degree
     // of freedom, stored node by node (x, y, z) as the state is, then Eq. 11 over the row's
@@ -334,8 +305,8 @@ int GridKernel::run_waves(const Model& model, const StepConstants& k, double* x,
     const GridBody& g = bodies_[gb];
     Block whole;
     whole.body = gb;
-    whole.row_begin = 0;
-    whole.row_end = g.rows;
+    whole.begin = 0;
+    whole.end = g.rows;
     int cur[kMaxWaveLevels] = {};
     for (int s0 = 0; s0 < n; s0 += g.wave_levels) {
       const int levels = std::min(g.wave_levels, n - s0);
@@ -346,7 +317,7 @@ int GridKernel::run_waves(const Model& model, const StepConstants& k, double* x,
           RowBuffers& buf = wave_buffers_[g.wave_first + level];
           if (r == 0) {
             prepare_block(whole, k, buf, x, xp);
-            cur[level] = whole.first_slot;
+            cur[level] = 0;
           }
           const int step = s0 + level;
           const bool finite = sweep_rows(model, k, whole, buf, x, xp, step + 1 == n ? v : nullptr,
@@ -377,89 +348,41 @@ int GridKernel::step_n(const Model& model, const StepParams& params, Matrix3Xd& 
 int GridKernel::step_n(const Model& model, const StepParams& params, double* px, double* pp,
                        double* pv, int steps, const Prescribe& prescribe) {
   const int threads = std::max(1, std::min(params.threads, kMaxThreads));
-  if (threads != blocks_threads_) make_blocks(threads);  // World prepares on a thread change
+  // World prepares on a thread change.
+  if (threads != sweeper_.blocks_threads()) make_blocks(threads);
   const StepConstants k(params);
-  const int nb = static_cast<int>(blocks_.size());
-  // `n` steps on the team or on this thread; returns the steps before the first non-finite one.
+  const std::vector<Block>& blocks = sweeper_.blocks();
+  // Block b reads row begin, the row above it and the springs across the upper boundary, and
+  // the row below its last (prepare_block); it overwrites its first row once the block above
+  // has read it, its last once the block below has.
+  auto prepare = [&](int b) { prepare_block(blocks[b], k, buffers_[b], px, pp); };
+  auto sweep = [&](int b, bool last, const BlockFlags* upper, const BlockFlags* lower,
+                   std::uint64_t step) {
+    Neighbours wait;
+    wait.step = step;
+    if (upper != nullptr) wait.upper = &upper->prepared;
+    if (lower != nullptr) wait.lower = &lower->prepared;
+    return sweep_block(model, k, blocks[b], buffers_[b], px, pp, last ? pv : nullptr, wait);
+  };
+  auto prescribe_block = [&](int b) {
+    if (!prescribe.fn) return;
+    const GridBody& g = bodies_[blocks[b].body];
+    prescribe.fn(prescribe.context, g.first_node + blocks[b].begin * g.cols,
+                 g.first_node + blocks[b].end * g.cols);
+  };
+  auto prescribe_all = [&] {
+    if (prescribe.fn) prescribe.fn(prescribe.context, 0, model.node_count());
+  };
+  // `n` steps on the team or on this thread; one thread sweeps a large body in waves.
   const auto run = [&](bool team, int n) {
     if (!team && n > 1 && !wave_buffers_.empty()) {
       return run_waves(model, k, px, pp, pv, n, prescribe);
     }
-    for (RowBuffers& buf : buffers_) buf.finite_steps = n;
-    if (!team) {
-      for (int j = 0; j < n; ++j) {
-        for (int b = 0; b < nb; ++b) prepare_block(blocks_[b], k, buffers_[b], px, pp);
-        for (int b = 0; b < nb; ++b) {
-          RowBuffers& buf = buffers_[b];
-          const bool finite =
-              sweep_block(model, k, blocks_[b], buf, px, pp, j + 1 == n ? pv : nullptr, {});
-          if (!finite && buf.finite_steps == n) buf.finite_steps = j;
-        }
-        if (prescribe.fn) prescribe.fn(prescribe.context, 0, model.node_count());
-      }
-    } else {
-      // One phase for the n steps. In each, a thread first reads what its blocks need of the
-      // neighbours' rows (prepare_block) once those neighbours have updated them in the step
-      // before (`updated`), and says so (`prepared`); then it updates its rows in place, a row
-      // that a neighbour reads only after that neighbour's `prepared` says it has read it, puts
-      // its prescribed nodes at their targets and says so (`updated`). Block t of a body runs on
-      // thread t, its rows split by the threads' measured speeds (RowBalance, thread_choice.h).
-      struct Phase {
-        GridKernel* self;
-        const Model* model;
-        const StepConstants* k;
-        const Prescribe* prescribe;
-        double *px, *pp, *pv;
-        int blocks, steps;
-        std::uint64_t first_step;  // team step of the batch's first step (flags count on)
-      } phase{this, &model, &k, &prescribe, px, pp, pv, nb, n, team_steps_ + 1};
-      team_steps_ += static_cast<std::uint64_t>(n);
-      team_->run(
-          [](void* c, int t) {
-            const Phase& p = *static_cast<const Phase*>(c);
-            GridKernel& self = *p.self;
-            // The blocks of one body are consecutive, in row order: block b - 1 above, b + 1
-            // below.
-            const auto [rows, seconds] = block_steps(
-                t, p.blocks, p.steps, p.first_step, self.flags_.get(),
-                [&](int b) { return self.blocks_[b].thread; },
-                [&](int b) { return self.blocks_[b].body; },
-                [&](int b) {
-                  self.prepare_block(self.blocks_[b], *p.k, self.buffers_[b], p.px, p.pp);
-                },
-                [&](int b, int j, std::uint64_t step, const BlockFlags* upper,
-                    const BlockFlags* lower) {
-                  const Block& blk = self.blocks_[b];
-                  Neighbours wait;
-                  wait.step = step;
-                  if (upper != nullptr) wait.upper = &upper->prepared;
-                  if (lower != nullptr) wait.lower = &lower->prepared;
-                  RowBuffers& buf = self.buffers_[b];
-                  const bool finite = self.sweep_block(*p.model, *p.k, blk, buf, p.px, p.pp,
-                                                       j + 1 == p.steps ? p.pv : nullptr, wait);
-                  if (!finite && buf.finite_steps == p.steps) buf.finite_steps = j;
-                  if (p.prescribe->fn) {
-                    const GridBody& g = self.bodies_[blk.body];
-                    p.prescribe->fn(p.prescribe->context, g.first_node + blk.row_begin * g.cols,
-                                    g.first_node + blk.row_end * g.cols);
-                  }
-                  return blk.row_end - blk.row_begin;
-                });
-            self.balance_.record(t, rows, seconds);
-          },
-          &phase);
-      // Every thread's record is visible here (the barrier); the boundaries move between
-      // batches.
-      if (balance_.end_step(n)) split_rows();
-    }
-    int finite_steps = n;
-    for (const RowBuffers& buf : buffers_) finite_steps = std::min(finite_steps, buf.finite_steps);
-    return finite_steps;
+    return sweeper_.run_batch(team, n, prepare, sweep, prescribe_block, prescribe_all);
   };
   // With a team, ThreadChoice times every batch and picks the team or this thread alone; a
   // batch never spans two of its choices.
-  return run_batches(steps, threads > 1 && team_ ? team_threads_ : 1, choice_,
-                     &last_step_threads_, run);
+  return sweeper_.step_n(steps, threads, run);
 }
 
 }  // namespace mass_spring_sim

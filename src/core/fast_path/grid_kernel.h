@@ -57,15 +57,13 @@
 #include "fast_path/line_vector.h"
 #include "mass_spring_sim/core/model.h"
 #include "fast_path/spring_row.h"
+#include "fast_path/sweeper.h"
 #include "fast_path/thread_choice.h"
 
 namespace mass_spring_sim {
 
 struct StepParams;
 struct KernelTable;  // kernels.h
-
-class ThreadTeam;   // thread_team.h
-struct BlockFlags;  // thread_team.h
 
 class GridKernel {
  public:
@@ -110,7 +108,7 @@ class GridKernel {
              int steps, const Prescribe& prescribe);
 
   // Threads the last step ran on: the team's, or 1 while ThreadChoice finds one thread faster.
-  int last_step_threads() const { return last_step_threads_; }
+  int last_step_threads() const { return sweeper_.last_step_threads(); }
   // For passes over the state between steps (Integrator::run_on_team): fn(context, t) for every
   // t < last_step_threads(), t = 0 on this thread, returning when all have returned; and the
   // thread whose block updated node n in the last step (0 for a node of no block).
@@ -145,7 +143,6 @@ class GridKernel {
     RowSpan<float> cur[4][3];   // [family][component] springs of row r [N], 1 + cols
     RowSpan<float> prev[3][3];  // V, D, A of row r-1 [N], 1 + cols
     RowSpan<double> accel;      // dt^2 (g + f / m) of row r [m], (x, y, z) per node, 3 cols
-    int finite_steps = 0;  // steps of the last batch before the block's first non-finite sweep
   };
   struct GridBody {
     int first_node = 0, rows = 0, cols = 0;
@@ -157,12 +154,10 @@ class GridKernel {
     // Steps a batch on one thread sweeps together (run_waves), and their first row buffers.
     int wave_levels = 1, wave_first = 0;
   };
-  struct Block {
-    int body = 0, row_begin = 0, row_end = 0;
-    int thread = 0;      // the team thread that runs it (block t of a body: thread t)
-    int first_slot = 0;  // row buffer slot holding row_begin after prepare_block
-    int tail_slot = -1;  // slot holding row_end (read by prepare_block), -1 at the last row
-  };
+  // A block's rows [begin, end) of its body (sweeper.h). prepare_block puts row begin in slot 0
+  // and, unless end is the last row, row end (which the next block updates) in slot 2.
+  using Block = SweepBlock;
+  static int tail_slot(const Block& b, const GridBody& g) { return b.end < g.rows ? 2 : -1; }
 
   using StepConstants = detail::StepConstants;
 
@@ -197,35 +192,22 @@ class GridKernel {
                      int slot_r, int slot_next, RowSpan<float> (*out)[3]) const;
 
   std::vector<GridBody> bodies_;
-  std::vector<Block> blocks_;
   std::vector<RowBuffers> buffers_;   // one per block
   // Steps of a batch on one thread swept together (run_waves) on a body of at least kWaveNodes
   // nodes, and their row buffers: step L of a wave of body g at g.wave_first + L.
   static constexpr int kWaveLevels = 4, kMaxWaveLevels = 8, kWaveNodes = 300 * 300;
   std::vector<RowBuffers> wave_buffers_;
-  // Per block (thread_team.h): its reads of the neighbours' rows done, its rows updated.
-  std::unique_ptr<BlockFlags[]> flags_;
-  std::uint64_t team_steps_ = 0;
-  int blocks_threads_ = 0;            // thread count the blocks were made for
-  std::unique_ptr<ThreadTeam> team_;  // team_threads_ - 1 workers; none for one thread
-  int team_threads_ = 1;
-  ThreadChoice choice_;  // team or one thread, by measurement (reset with the team)
-  RowBalance balance_;   // the rows of each thread's blocks, by measurement (reset with the team)
-  int last_step_threads_ = 1;
+  // The blocks of rows, the team, the thread choice and the row shares (sweeper.h).
+  BlockSweeper sweeper_;
  public:
   // Splits each body's rows into min(threads, rows) blocks, sizes their buffers and starts
   // threads - 1 workers. Allocates: called by CentralDifference::prepare (and when the thread
   // count changes).
   void make_blocks(int threads);
-  // Moves the block boundaries of every body to balance_'s shares (no allocation).
-  void split_rows();
   // For the tests: setting the row shares of the team's threads (RowBalance::set_shares, then
   // the blocks follow), and the rows [begin, end) of body 0's block t.
-  void set_row_shares(const double* shares) {
-    balance_.set_shares(shares);
-    split_rows();
-  }
-  std::pair<int, int> block_rows(int t) const;
+  void set_row_shares(const double* shares) { sweeper_.set_shares(shares); }
+  std::pair<int, int> block_rows(int t) const { return sweeper_.block_units(t); }
   // For the tests: the steps a batch on one thread sweeps together, on every body (1 to
   // kMaxWaveLevels; make_blocks chooses by the body's size), and body b's.
   void set_wave_levels(int levels);

@@ -17,10 +17,8 @@ LatticeKernel::~LatticeKernel() = default;
 
 void LatticeKernel::clear() {
   bodies_.clear();
-  blocks_.clear();
   buffers_.clear();
-  blocks_threads_ = 0;
-  // team_ stays: its threads are kept for the next build with the same thread count.
+  sweeper_.clear();
 }
 
 int LatticeKernel::families(int body) const { return bodies_[body].present_count; }
@@ -137,39 +135,14 @@ void LatticeKernel::size_buffers(const LatticeBody& g, Buffers& buf) const {
 }
 
 void LatticeKernel::make_blocks(int threads) {
-  threads = std::max(1, std::min(threads, kMaxThreads));
-  make_body_blocks(threads, static_cast<int>(bodies_.size()),
-                   [this](int b) { return bodies_[b].planes; }, blocks_);
-  buffers_.resize(blocks_.size());
-  for (std::size_t i = 0; i < blocks_.size(); ++i) {
-    size_buffers(bodies_[blocks_[i].body], buffers_[i]);
+  std::vector<int> planes(bodies_.size());
+  for (std::size_t b = 0; b < bodies_.size(); ++b) planes[b] = bodies_[b].planes;
+  sweeper_.make_blocks(threads, planes);
+  const std::vector<Block>& blocks = sweeper_.blocks();
+  buffers_.resize(blocks.size());
+  for (std::size_t i = 0; i < blocks.size(); ++i) {
+    size_buffers(bodies_[blocks[i].body], buffers_[i]);
   }
-  flags_ = std::make_unique<BlockFlags[]>(blocks_.size());
-  team_steps_ = 0;
-  blocks_threads_ = threads;
-  if (threads != balance_.threads()) balance_.reset(threads);
-  split_planes();
-  resize_team(threads, team_, team_threads_, choice_);
-}
-
-void LatticeKernel::split_planes() {
-  split_body_blocks(blocks_, balance_, [this](int b) { return bodies_[b].planes; },
-                    [](Block& blk, int begin, int end, int) {
-                      blk.k_begin = begin;
-                      blk.k_end = end;
-                    });
-}
-
-void LatticeKernel::set_plane_shares(const double* shares) {
-  balance_.set_shares(shares);
-  split_planes();
-}
-
-std::pair<int, int> LatticeKernel::block_planes(int t) const {
-  for (const Block& b : blocks_) {
-    if (b.body == 0 && b.thread == t) return {b.k_begin, b.k_end};
-  }
-  return {0, 0};
 }
 
 std::size_t LatticeKernel::bytes() const {
@@ -193,10 +166,10 @@ void LatticeKernel::prepare(const Block& blk, const StepConstants& c, Buffers& b
                             const double* x, const double* xp) const {
   const LatticeBody& g = bodies_[blk.body];
   const int P = g.plane;
-  load_plane(*c.kernels, g, blk.k_begin, x, xp, c.damping, buf, 0);
-  if (blk.k_begin > 0) {
+  load_plane(*c.kernels, g, blk.begin, x, xp, c.damping, buf, 0);
+  if (blk.begin > 0) {
     // The springs from the plane below, as the sweep of a block below computes them.
-    const int k = blk.k_begin - 1;
+    const int k = blk.begin - 1;
     load_plane(*c.kernels, g, k, x, xp, c.damping, buf, 1);
     for (int q = 0; q < g.present_count; ++q) {
       const int f = g.present[q];
@@ -211,7 +184,7 @@ void LatticeKernel::prepare(const Block& blk, const StepConstants& c, Buffers& b
       for (auto& s : buf.prev[f]) std::fill(s.p, s.p + lanes, 0.0f);  // no plane below plane 0
     }
   }
-  if (blk.k_end < g.planes) load_plane(*c.kernels, g, blk.k_end, x, xp, c.damping, buf, 2);
+  if (blk.end < g.planes) load_plane(*c.kernels, g, blk.end, x, xp, c.damping, buf, 2);
 }
 
 int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Block& blk,
@@ -221,12 +194,12 @@ int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Block
   const int P = g.plane;
   const int lanes = whole_lanes(P);
   int finite = 1;
-  int cur = 0;  // prepare put plane k_begin there
-  for (int k = blk.k_begin; k < blk.k_end; ++k) {
+  int cur = 0;  // prepare put plane begin there
+  for (int k = blk.begin; k < blk.end; ++k) {
     const bool up = k + 1 < g.planes;
     int next = -1;
     if (up) {
-      if (k + 1 == blk.k_end) {
+      if (k + 1 == blk.end) {
         next = 2;  // the next block's first plane, read by prepare
       } else {
         next = cur == 0 ? 1 : 0;
@@ -282,8 +255,8 @@ int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Block
     double* pp = xp + 3 * n0;
     // Plane k is about to be overwritten: the neighbour that reads it (the block below reads
     // this block's first plane, the block above its last) must have read it.
-    if (k == blk.k_begin && below != nullptr) wait_for(&below->prepared, step);
-    if (k == blk.k_end - 1 && above != nullptr) wait_for(&above->prepared, step);
+    if (k == blk.begin && below != nullptr) wait_for(&below->prepared, step);
+    if (k == blk.end - 1 && above != nullptr) wait_for(&above->prepared, step);
     finite &=
         central_difference_update(c, 3 * P, accel, px, pp, v != nullptr ? v + 3 * n0 : nullptr);
     // Plane k's springs to k + 1 are plane k + 1's from below.
@@ -291,70 +264,6 @@ int LatticeKernel::sweep(const Model& model, const StepConstants& c, const Block
     cur = next;
   }
   return finite;
-}
-
-int LatticeKernel::run(const Model& model, const StepConstants& c, double* x, double* xp,
-                       double* v, int n, const GridKernel::Prescribe& prescribe, bool team) {
-  const int nb = static_cast<int>(blocks_.size());
-  for (Buffers& buf : buffers_) buf.finite_steps = n;
-  if (!team) {
-    for (int j = 0; j < n; ++j) {
-      for (int b = 0; b < nb; ++b) prepare(blocks_[b], c, buffers_[b], x, xp);
-      for (int b = 0; b < nb; ++b) {
-        Buffers& buf = buffers_[b];
-        const int finite = sweep(model, c, blocks_[b], buf, x, xp, j + 1 == n ? v : nullptr,
-                                 nullptr, nullptr, 0);
-        if (finite == 0 && buf.finite_steps == n) buf.finite_steps = j;
-      }
-      if (prescribe.fn) prescribe.fn(prescribe.context, 0, model.node_count());
-    }
-  } else {
-    // One phase for the n steps, by the protocol of the grid's (block_steps, thread_team.h):
-    // block b reads the plane below its first and the plane above its last (prepare), and
-    // overwrites its first and last planes once the neighbour reading them has read them.
-    struct Phase {
-      LatticeKernel* self;
-      const Model* model;
-      const StepConstants* c;
-      const GridKernel::Prescribe* prescribe;
-      double *x, *xp, *v;
-      int blocks, steps;
-      std::uint64_t first_step;
-    } phase{this, &model, &c, &prescribe, x, xp, v, nb, n, team_steps_ + 1};
-    team_steps_ += static_cast<std::uint64_t>(n);
-    team_->run(
-        [](void* context, int t) {
-          const Phase& p = *static_cast<const Phase*>(context);
-          LatticeKernel& self = *p.self;
-          // The blocks of a body are consecutive, in plane order: b - 1 below, b + 1 above.
-          const auto [planes, seconds] = block_steps(
-              t, p.blocks, p.steps, p.first_step, self.flags_.get(),
-              [&](int b) { return self.blocks_[b].thread; },
-              [&](int b) { return self.blocks_[b].body; },
-              [&](int b) { self.prepare(self.blocks_[b], *p.c, self.buffers_[b], p.x, p.xp); },
-              [&](int b, int j, std::uint64_t step, const BlockFlags* below,
-                  const BlockFlags* above) {
-                const Block& blk = self.blocks_[b];
-                Buffers& buf = self.buffers_[b];
-                const int finite = self.sweep(*p.model, *p.c, blk, buf, p.x, p.xp,
-                                              j + 1 == p.steps ? p.v : nullptr, below, above,
-                                              step);
-                if (finite == 0 && buf.finite_steps == p.steps) buf.finite_steps = j;
-                if (p.prescribe->fn) {
-                  const LatticeBody& g = self.bodies_[blk.body];
-                  p.prescribe->fn(p.prescribe->context, g.first_node + blk.k_begin * g.plane,
-                                  g.first_node + blk.k_end * g.plane);
-                }
-                return blk.k_end - blk.k_begin;
-              });
-          self.balance_.record(t, planes, seconds);
-        },
-        &phase);
-    if (balance_.end_step(n)) split_planes();  // between batches only
-  }
-  int finite_steps = n;
-  for (const Buffers& buf : buffers_) finite_steps = std::min(finite_steps, buf.finite_steps);
-  return finite_steps;
 }
 
 int LatticeKernel::step_n(const Model& model, const StepParams& params, Matrix3Xd& x,
@@ -367,14 +276,32 @@ int LatticeKernel::step_n(const Model& model, const StepParams& params, double* 
                           double* x_prev, double* v, int steps,
                           const GridKernel::Prescribe& prescribe) {
   const int threads = std::max(1, std::min(params.threads, kMaxThreads));
-  if (threads != blocks_threads_) make_blocks(threads);  // World prepares on a thread change
+  // World prepares on a thread change.
+  if (threads != sweeper_.blocks_threads()) make_blocks(threads);
   const StepConstants c(params);
+  const std::vector<Block>& blocks = sweeper_.blocks();
+  // Block b reads the plane below its first and the plane above its last (prepare), and
+  // overwrites its first and last planes once the neighbour reading them has read them.
+  auto prepare_b = [&](int b) { prepare(blocks[b], c, buffers_[b], x, x_prev); };
+  auto sweep_b = [&](int b, bool last, const BlockFlags* below, const BlockFlags* above,
+                     std::uint64_t step) {
+    return sweep(model, c, blocks[b], buffers_[b], x, x_prev, last ? v : nullptr, below, above,
+                 step) != 0;
+  };
+  auto prescribe_block = [&](int b) {
+    if (!prescribe.fn) return;
+    const LatticeBody& g = bodies_[blocks[b].body];
+    prescribe.fn(prescribe.context, g.first_node + blocks[b].begin * g.plane,
+                 g.first_node + blocks[b].end * g.plane);
+  };
+  auto prescribe_all = [&] {
+    if (prescribe.fn) prescribe.fn(prescribe.context, 0, model.node_count());
+  };
   const auto batch = [&](bool team, int n) {
-    return run(model, c, x, x_prev, v, n, prescribe, team);
+    return sweeper_.run_batch(team, n, prepare_b, sweep_b, prescribe_block, prescribe_all);
   };
   // With a team, ThreadChoice times every batch and picks the team or this thread alone.
-  return run_batches(steps, threads > 1 && team_ ? team_threads_ : 1, choice_,
-                     &last_step_threads_, batch);
+  return sweeper_.step_n(steps, threads, batch);
 }
 
 }  // namespace mass_spring_sim

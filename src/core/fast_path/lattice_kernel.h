@@ -39,14 +39,13 @@
 #include "fast_path/line_vector.h"
 #include "mass_spring_sim/core/model.h"
 #include "fast_path/spring_row.h"
+#include "fast_path/sweeper.h"
 #include "fast_path/thread_choice.h"
 
 namespace mass_spring_sim {
 
 struct StepParams;
 struct KernelTable;  // kernels.h
-class ThreadTeam;    // thread_team.h
-struct BlockFlags;   // thread_team.h
 
 class LatticeKernel {
  public:
@@ -79,11 +78,11 @@ class LatticeKernel {
   int step_n(const Model& model, const StepParams& params, double* x, double* x_prev, double* v,
              int steps, const GridKernel::Prescribe& prescribe);
   // Threads the last batch ran on.
-  int last_step_threads() const { return last_step_threads_; }
+  int last_step_threads() const { return sweeper_.last_step_threads(); }
   // For the tests: the planes' shares of the team's threads (RowBalance::set_shares, the blocks
   // follow), and the planes [begin, end) of body 0's block t.
-  void set_plane_shares(const double* shares);
-  std::pair<int, int> block_planes(int t) const;
+  void set_plane_shares(const double* shares) { sweeper_.set_shares(shares); }
+  std::pair<int, int> block_planes(int t) const { return sweeper_.block_units(t); }
 
   // Bytes held (parameters and plane buffers), for the memory report.
   std::size_t bytes() const;
@@ -122,16 +121,12 @@ class LatticeKernel {
     Span<float> prev[kAcross][3];  // springs from plane k - 1 to k [N]
     Span<double> sum[3];          // f per node of plane k [N]
     Span<double> accel;           // dt^2 (g + f / m), (x, y, z) per node [m]
-    int finite_steps = 0;  // steps of the last batch before the block's first non-finite sweep
   };
-  // Planes [k_begin, k_end) of a body, swept by team thread `thread` (block t of a body: t).
-  struct Block {
-    int body = 0, k_begin = 0, k_end = 0, thread = 0;
-  };
+  // A block's planes [begin, end) of its body (sweeper.h).
+  using Block = SweepBlock;
   using StepConstants = detail::StepConstants;
 
   void size_buffers(const LatticeBody& g, Buffers& buf) const;
-  void split_planes();
   void load_plane(const KernelTable& kernels, const LatticeBody& g, int k, const double* x,
                   const double* xp, bool damping, Buffers& buf, int slot) const;
   // What block b reads of its neighbours' planes: its first plane (slot 0), the plane below it
@@ -143,21 +138,11 @@ class LatticeKernel {
   int sweep(const Model& model, const StepConstants& c, const Block& b, Buffers& buf, double* x,
             double* xp, double* v, const BlockFlags* below, const BlockFlags* above,
             std::uint64_t step) const;
-  // n steps on the team (team) or this thread; the steps before the first non-finite one.
-  int run(const Model& model, const StepConstants& c, double* x, double* xp, double* v, int n,
-          const GridKernel::Prescribe& prescribe, bool team);
 
   std::vector<LatticeBody> bodies_;
-  std::vector<Block> blocks_;     // the blocks of a body consecutive, in plane order
   std::vector<Buffers> buffers_;  // one per block
-  std::unique_ptr<BlockFlags[]> flags_;  // one per block
-  std::uint64_t team_steps_ = 0;
-  int blocks_threads_ = 0;            // thread count the blocks were made for
-  std::unique_ptr<ThreadTeam> team_;  // team_threads_ - 1 workers; none for one thread
-  int team_threads_ = 1;
-  ThreadChoice choice_;  // team or one thread, by measurement (reset with the team)
-  RowBalance balance_;   // the planes of each thread's blocks, by measurement
-  int last_step_threads_ = 1;
+  // The blocks of planes, the team, the thread choice and the plane shares (sweeper.h).
+  BlockSweeper sweeper_;
 };
 
 }  // namespace mass_spring_sim
