@@ -101,6 +101,7 @@ add_library(mass_spring_core
   src/core/stages/blowup.cpp
   src/core/stages/body_contact.cpp
   src/core/stages/contact.cpp
+  src/core/stages/contact_point.cpp
   src/core/stages/reactions.cpp
   src/core/stages/tearing.cpp
   src/core/state_file.cpp

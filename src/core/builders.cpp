@@ -637,6 +637,10 @@ void add_obstacles(const Scene& scene, Model* model) {
     }
     if (o.type == ObstacleType::kPlane) {
       if (o.normal.norm() < 1e-12) fail("normal", "must not be zero");
+      // A triangle's deepest point in a half-space is one of its corners: the node test finds it.
+      if (o.surface)
+        fail("surface", "a plane meets a triangle first at a corner node, which every obstacle "
+                        "stops; surface is for spheres and capsules, got true");
       o.normal.normalize();
     } else if (!(std::isfinite(o.radius_m) && o.radius_m > 0.0)) {
       std::ostringstream m;

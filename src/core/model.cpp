@@ -83,6 +83,7 @@ std::uint64_t model_fingerprint(const Model& m) {
       h.value(o.friction_static);
       h.value(o.friction_kinetic);
     }
+    if (o.surface) h.value(o.surface);  // as friction: only when declared
   }
   h.bytes(m.settings.gravity_m_per_s2.data(), 3 * sizeof(double));
   h.value(m.settings.time_step_auto);

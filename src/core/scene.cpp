@@ -341,18 +341,21 @@ class Reader {
     const std::string type = string(node["type"], path + ".type");
     if (type == "plane") {
       o.type = ObstacleType::kPlane;
-      only_keys(node, path, {"name", "type", "point", "normal", "frame_id", "friction"});
+      only_keys(node, path,
+                {"name", "type", "point", "normal", "frame_id", "friction", "surface"});
       if (node["point"]) o.point = vec3(node["point"], path + ".point");
       if (node["normal"]) o.normal = vec3(node["normal"], path + ".normal");
       mark(path + ".normal", node["normal"] ? node["normal"] : node);
     } else if (type == "sphere" || type == "capsule") {
       o.type = type == "sphere" ? ObstacleType::kSphere : ObstacleType::kCapsule;
       if (o.type == ObstacleType::kSphere) {
-        only_keys(node, path, {"name", "type", "center", "radius", "frame_id", "friction"});
+        only_keys(node, path,
+                  {"name", "type", "center", "radius", "frame_id", "friction", "surface"});
         if (!node["center"]) fail(path + ".center", node, "missing ([x, y, z] m)");
         o.point = vec3(node["center"], path + ".center");
       } else {
-        only_keys(node, path, {"name", "type", "a", "b", "radius", "frame_id", "friction"});
+        only_keys(node, path,
+                  {"name", "type", "a", "b", "radius", "frame_id", "friction", "surface"});
         if (!node["a"] || !node["b"])
           fail(path + ".a", node, "missing: a capsule needs ends a and b");
         o.point = vec3(node["a"], path + ".a");
@@ -369,6 +372,7 @@ class Reader {
     if (node["frame_id"]) o.frame_id = string(node["frame_id"], path + ".frame_id");
     if (node["friction"])
       friction(node["friction"], path + ".friction", &o.friction_static, &o.friction_kinetic);
+    if (node["surface"]) o.surface = boolean(node["surface"], path + ".surface");
     return o;
   }
 

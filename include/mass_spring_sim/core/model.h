@@ -61,6 +61,9 @@ struct Obstacle {
   // Coulomb friction (scene key friction: mu, or {static, kinetic}); 0: frictionless.
   double friction_static = 0.0;
   double friction_kinetic = 0.0;  // <= friction_static
+  // Scene key surface (sphere, capsule): also kept off the bodies' triangles, not only their
+  // nodes, so that a tool thinner than the node spacing does not pass between nodes.
+  bool surface = false;
 };
 
 struct Body {

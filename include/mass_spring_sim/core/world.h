@@ -34,6 +34,7 @@ struct ContactLoad {
   Eigen::Vector3d force = Eigen::Vector3d::Zero();   // [N], on the obstacle
   Eigen::Vector3d moment = Eigen::Vector3d::Zero();  // [N m], about the obstacle pose's origin
   int nodes = 0;                                     // nodes in contact
+  int triangles = 0;  // with the obstacle's surface: triangles in contact (beside the nodes)
 };
 
 class BlowUpMonitor;  // src/core/stages/blowup.h

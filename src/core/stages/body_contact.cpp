@@ -5,6 +5,8 @@
 #include <array>
 #include <cmath>
 
+#include "contact_point.h"
+
 namespace mass_spring_sim {
 
 namespace {
@@ -14,56 +16,6 @@ using Eigen::Vector3d;
 // At most this many hash cells per box: a triangle stretched across the scene (a blow-up about
 // to be rolled back) must not stall the step; its far cells are then not searched.
 constexpr long kMaxCellsPerBox = 4096;
-
-// Closest point of triangle (a, b, c) to p, its barycentric weights `w`; whether it is inside
-// the triangle (not on an edge or a corner). The regions of the triangle's plane in turn.
-Vector3d closest_on_triangle(const Vector3d& p, const Vector3d& a, const Vector3d& b,
-                             const Vector3d& c, std::array<double, 3>* w, bool* inside) {
-  *inside = false;
-  const Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0.0 && d2 <= 0.0) return *w = {1, 0, 0}, a;
-  const Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0.0 && d4 <= d3) return *w = {0, 1, 0}, b;
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
-    const double t = d1 / (d1 - d3);
-    return *w = {1 - t, t, 0}, a + t * ab;
-  }
-  const Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0.0 && d5 <= d6) return *w = {0, 0, 1}, c;
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
-    const double t = d2 / (d2 - d6);
-    return *w = {1 - t, 0, t}, a + t * ac;
-  }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0) {
-    const double t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    return *w = {0, 1 - t, t}, b + t * (c - b);
-  }
-  const double inv = 1.0 / (va + vb + vc);
-  const double v = vb * inv, u = vc * inv;
-  *inside = true;
-  return *w = {1 - v - u, v, u}, a + v * ab + u * ac;
-}
-
-// Barycentric weights of `p` (in the plane of a, b, c) and whether it lies in the triangle or on
-// its border (to rounding): a node that crosses exactly through an edge or a corner counts.
-bool barycentric(const Vector3d& p, const Vector3d& a, const Vector3d& b, const Vector3d& c,
-                 std::array<double, 3>* w) {
-  const Vector3d v0 = b - a, v1 = c - a, v2 = p - a;
-  const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1);
-  const double d20 = v2.dot(v0), d21 = v2.dot(v1);
-  const double det = d00 * d11 - d01 * d01;
-  if (!(det > 0.0)) return false;
-  const double v = (d11 * d20 - d01 * d21) / det, u = (d00 * d21 - d01 * d20) / det;
-  *w = {1.0 - v - u, v, u};
-  constexpr double kBorder = -1e-9;
-  return (*w)[0] >= kBorder && (*w)[1] >= kBorder && (*w)[2] >= kBorder;
-}
 
 struct Cells {
   long lo[3], hi[3];
@@ -137,53 +89,19 @@ class Pair {
       normal = d > 1e-12 ? Vector3d(r / d) : (s_prev >= 0.0 ? n_now : Vector3d(-n_now));
       depth = thickness - d;
     }
-    double inv[4] = {weight(p), weight(tri[0]), weight(tri[1]), weight(tri[2])};
-    const double b[4] = {1.0, -w[0], -w[1], -w[2]};  // relative motion: node minus its point
-    const int id[4] = {p, tri[0], tri[1], tri[2]};
-    double total = 0.0;
-    for (int k = 0; k < 4; ++k) total += b[k] * b[k] * inv[k];
-    if (!(total > 0.0)) return false;
-    for (int k = 0; k < 4; ++k) inv[k] /= total;
-    // Apart by `depth`, x and x_prev together (no velocity added).
-    for (int k = 0; k < 4; ++k) {
-      const Vector3d shift = depth * b[k] * inv[k] * normal;
-      s_->x.col(id[k]) += shift;
-      s_->x_prev.col(id[k]) += shift;
-    }
-    take_approach(id, b, inv, normal, mu_s, mu_k);
+    // The relative motion: the node minus its point on the triangle.
+    ContactStencil c;
+    c.count = 4;
+    c.id[0] = p;
+    c.b[0] = 1.0;
+    for (int k = 0; k < 3; ++k) c.id[k + 1] = tri[k], c.b[k + 1] = -w[k];
+    if (!weigh_contact(model_, fixed_, &c)) return false;
+    push_contact(c, depth, normal, s_);  // apart by `depth`, x and x_prev together
+    take_contact_approach(c, normal, mu_s, mu_k, s_);
     return true;
   }
 
  private:
-  double weight(int n) const { return fixed_[n] ? 0.0 : model_.inv_mass[n]; }
-
-  // Relative step displacement and velocity of the node against its point; their approach along
-  // `normal` removed, then friction on what moves along the surface.
-  void take_approach(const int* id, const double* b, const double* inv, const Vector3d& normal,
-                     double mu_s, double mu_k) {
-    Vector3d r = Vector3d::Zero(), rv = Vector3d::Zero();
-    for (int k = 0; k < 4; ++k) {
-      r += b[k] * (s_->x.col(id[k]) - s_->x_prev.col(id[k]));
-      rv += b[k] * s_->v.col(id[k]);
-    }
-    const double rvn = rv.dot(normal);
-    if (rvn < 0.0)
-      for (int k = 0; k < 4; ++k) s_->v.col(id[k]) -= rvn * b[k] * inv[k] * normal;
-    const double rn = r.dot(normal);
-    if (rn >= 0.0) return;  // separating: no impulse
-    for (int k = 0; k < 4; ++k) s_->x_prev.col(id[k]) += rn * b[k] * inv[k] * normal;
-    if (mu_s <= 0.0) return;
-    const Vector3d rt = r - rn * normal;
-    const double slip = rt.norm();
-    if (!(slip > 0.0)) return;
-    const double fraction = std::min(1.0, (slip <= mu_s * -rn ? slip : mu_k * -rn) / slip);
-    const Vector3d rvt = rv - rv.dot(normal) * normal;
-    for (int k = 0; k < 4; ++k) {
-      s_->x.col(id[k]) -= fraction * b[k] * inv[k] * rt;
-      s_->v.col(id[k]) -= fraction * b[k] * inv[k] * rvt;
-    }
-  }
-
   const Model& model_;
   const std::vector<std::uint8_t>& fixed_;
   const Matrix3Xd& before_;

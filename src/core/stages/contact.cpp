@@ -2,7 +2,10 @@
 #include "contact.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+
+#include "contact_point.h"
 
 namespace mass_spring_sim {
 
@@ -77,6 +80,88 @@ Eigen::Vector3d respond(const Obstacle& o, double depth, const Eigen::Vector3d& 
   return change - fraction * tangential;
 }
 
+// Below this depth (a fraction of the radius) a triangle point is on the surface: one that the
+// node test or a neighbouring triangle has just put there, to rounding.
+constexpr double kOnSurface = 1e-9;
+
+// Where triangle `x` (its corners now) is inside obstacle `o` (a sphere: a segment of length 0):
+// its point at the barycentric weights `w` is `depth` [m] inside, to leave along `normal`.
+bool surface_point(const Placed& o, const std::array<Eigen::Vector3d, 3>& x,
+                   std::array<double, 3>* w, double* depth, Eigen::Vector3d* normal) {
+  Eigen::Vector3d face = (x[1] - x[0]).cross(x[2] - x[0]);
+  if (!(face.norm() > 0.0)) return false;  // degenerate
+  face.normalize();
+  double s = 0.0;
+  bool crossing = false;
+  const double d2 = closest_segment_triangle(o.p0, o.p1, x, &s, w, &crossing);
+  if (d2 >= o.radius_m * o.radius_m) return false;
+  const Eigen::Vector3d q = (*w)[0] * x[0] + (*w)[1] * x[1] + (*w)[2] * x[2];
+  if (crossing) {
+    // The axis passes through the triangle (it moved more than the radius in one step): the
+    // triangle leaves the whole axis by the radius, to the side that is nearer.
+    const double above = std::max((o.p0 - q).dot(face), (o.p1 - q).dot(face));
+    const double below = std::max((q - o.p0).dot(face), (q - o.p1).dot(face));
+    *normal = above <= below ? face : Eigen::Vector3d(-face);
+    *depth = o.radius_m + std::min(above, below);
+    return true;
+  }
+  const double d = std::sqrt(d2);
+  *depth = o.radius_m - d;
+  if (*depth <= kOnSurface * o.radius_m) return false;
+  const Eigen::Vector3d r = q - (o.p0 + s * (o.p1 - o.p0));
+  if (d > 1e-12) {
+    *normal = r / d;
+  } else {  // the axis touches the triangle: off its face, away from the axis' middle
+    *normal = (0.5 * (o.p0 + o.p1) - q).dot(face) > 0.0 ? Eigen::Vector3d(-face) : face;
+  }
+  return true;
+}
+
+// Obstacle `o` (a sphere or a capsule with surface) against the live triangles of one body
+// (`live`: model.triangles indices, ascending): each triangle point found inside is put back on
+// the surface with the triangle's corners (contact_point.h: by barycentric weight and inverse
+// mass, a prescribed corner does not move; x and x_prev together), its approach taken out and
+// friction applied as for a node. `load` receives minus the forces that made the corners' step
+// displacement changes.
+void surface_contact(const Model& model, const Obstacle& o, const Placed& placed,
+                     const Pose3d& pose, const Body& body, const std::vector<int>& live,
+                     const std::vector<std::uint8_t>& fixed, double per_displacement,
+                     State* state, ContactLoad* load, std::vector<int>* touched) {
+  // The obstacle's box, grown by its radius: most triangles are rejected on it.
+  const Eigen::Vector3d grow = Eigen::Vector3d::Constant(o.radius_m);
+  const Eigen::Vector3d lo = placed.p0.cwiseMin(placed.p1) - grow;
+  const Eigen::Vector3d hi = placed.p0.cwiseMax(placed.p1) + grow;
+  const int end = body.first_triangle + body.triangle_count;
+  for (auto it = std::lower_bound(live.begin(), live.end(), body.first_triangle);
+       it != live.end() && *it < end; ++it) {
+    const std::array<int, 3>& tri = model.triangles[static_cast<std::size_t>(*it)];
+    const std::array<Eigen::Vector3d, 3> x = {state->x.col(tri[0]), state->x.col(tri[1]),
+                                              state->x.col(tri[2])};
+    const Eigen::Vector3d tlo = x[0].cwiseMin(x[1]).cwiseMin(x[2]);
+    const Eigen::Vector3d thi = x[0].cwiseMax(x[1]).cwiseMax(x[2]);
+    if ((tlo.array() > hi.array()).any() || (thi.array() < lo.array()).any()) continue;
+    std::array<double, 3> w;
+    double depth = 0.0;
+    Eigen::Vector3d normal;
+    if (!surface_point(placed, x, &w, &depth, &normal)) continue;
+    ContactStencil c;
+    c.count = 3;
+    for (int k = 0; k < 3; ++k) c.id[k] = tri[k], c.b[k] = w[k];
+    if (!weigh_contact(model, fixed, &c)) continue;  // every corner held
+    push_contact(c, depth, normal, state);
+    const Eigen::Vector3d force =  // on the obstacle
+        -per_displacement *
+        take_contact_approach(c, normal, o.friction_static, o.friction_kinetic, state);
+    const Eigen::Vector3d at =
+        w[0] * state->x.col(tri[0]) + w[1] * state->x.col(tri[1]) + w[2] * state->x.col(tri[2]);
+    load->force += force;
+    load->moment += (at - pose.translation()).cross(force);
+    ++load->triangles;
+    for (int k = 0; k < 3; ++k)
+      if (c.inv[k] > 0.0) touched->push_back(tri[k]);
+  }
+}
+
 }  // namespace
 
 double contact_force_per_displacement(IntegratorType integrator, double c_per_s, double dt_s) {
@@ -91,7 +176,8 @@ void sort_contact_nodes(std::vector<int>* nodes) {
 }
 
 void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses,
-                            const std::vector<std::uint8_t>& fixed, double per_displacement,
+                            const std::vector<std::uint8_t>& fixed,
+                            const std::vector<int>& live_triangles, double per_displacement,
                             State* state, std::vector<ContactLoad>* loads,
                             std::vector<int>* touched) {
   // Each free node found inside an obstacle is put back on its surface along the outward normal
@@ -119,6 +205,10 @@ void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses
         load.moment += (state->x.col(n) - pose.translation()).cross(force);
         ++load.nodes;
         touched->push_back(n);
+      }
+      if (o.surface) {
+        surface_contact(model, o, placed, pose, body, live_triangles, fixed, per_displacement,
+                        state, &load, touched);
       }
     }
   }
