@@ -185,6 +185,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_recorded_bits.cpp
     test/core/test_session.cpp
     test/core/test_contact.cpp
+    test/core/test_contact_surface.cpp
     src/tools/backward_euler.cpp
     test/core/alloc_counter.cpp
     test/core/main.cpp)

@@ -84,54 +84,69 @@ Eigen::Vector3d respond(const Obstacle& o, double depth, const Eigen::Vector3d& 
 // node test or a neighbouring triangle has just put there, to rounding.
 constexpr double kOnSurface = 1e-9;
 
-// Where triangle `x` (its corners now) is inside obstacle `o` (a sphere: a segment of length 0):
-// its point at the barycentric weights `w` is `depth` [m] inside, to leave along `normal`.
+// Where triangle `x` (its corners now, `xp` one step back) is inside obstacle `o` (a sphere: an
+// axis of length 0): its point at the barycentric weights `w` is `depth` [m] inside, to leave
+// along `normal`. A triangle that passed the axis during the step (the axis through it, or the
+// axis' nearest point on the other side of its plane than one step back, as in body contact)
+// goes back to the side it came from, however far it went.
 bool surface_point(const Placed& o, const std::array<Eigen::Vector3d, 3>& x,
-                   std::array<double, 3>* w, double* depth, Eigen::Vector3d* normal) {
+                   const std::array<Eigen::Vector3d, 3>& xp, std::array<double, 3>* w,
+                   double* depth, Eigen::Vector3d* normal) {
   Eigen::Vector3d face = (x[1] - x[0]).cross(x[2] - x[0]);
-  if (!(face.norm() > 0.0)) return false;  // degenerate
+  Eigen::Vector3d face_prev = (xp[1] - xp[0]).cross(xp[2] - xp[0]);
+  if (!(face.norm() > 0.0) || !(face_prev.norm() > 0.0)) return false;  // degenerate
   face.normalize();
+  face_prev.normalize();
   double s = 0.0;
   bool crossing = false;
   const double d2 = closest_segment_triangle(o.p0, o.p1, x, &s, w, &crossing);
   if (d2 >= o.radius_m * o.radius_m) return false;
-  const Eigen::Vector3d q = (*w)[0] * x[0] + (*w)[1] * x[1] + (*w)[2] * x[2];
-  if (crossing) {
-    // The axis passes through the triangle (it moved more than the radius in one step): the
-    // triangle leaves the whole axis by the radius, to the side that is nearer.
+  const auto at = [&](const std::array<Eigen::Vector3d, 3>& c) -> Eigen::Vector3d {
+    return (*w)[0] * c[0] + (*w)[1] * c[1] + (*w)[2] * c[2];
+  };
+  const Eigen::Vector3d q = at(x), a = o.p0 + s * (o.p1 - o.p0);
+  const double side = (a - q).dot(face), side_prev = (a - at(xp)).dot(face_prev);
+  if (crossing || side * side_prev < 0.0) {
+    // Off the side the axis was on one step back (with none, the nearer side); through, clear
+    // of the part of the axis on the side it goes to.
     const double above = std::max((o.p0 - q).dot(face), (o.p1 - q).dot(face));
     const double below = std::max((q - o.p0).dot(face), (q - o.p1).dot(face));
-    *normal = above <= below ? face : Eigen::Vector3d(-face);
-    *depth = o.radius_m + std::min(above, below);
+    const bool up = side_prev != 0.0 ? side_prev < 0.0 : above <= below;
+    *normal = up ? face : Eigen::Vector3d(-face);
+    *depth = o.radius_m + (crossing ? std::max(0.0, up ? above : below) : std::abs(side));
     return true;
   }
   const double d = std::sqrt(d2);
   *depth = o.radius_m - d;
   if (*depth <= kOnSurface * o.radius_m) return false;
-  const Eigen::Vector3d r = q - (o.p0 + s * (o.p1 - o.p0));
   if (d > 1e-12) {
-    *normal = r / d;
-  } else {  // the axis touches the triangle: off its face, away from the axis' middle
-    *normal = (0.5 * (o.p0 + o.p1) - q).dot(face) > 0.0 ? Eigen::Vector3d(-face) : face;
+    *normal = (q - a) / d;
+  } else {  // the axis touches the triangle: to the side it was on
+    *normal = side_prev > 0.0 ? Eigen::Vector3d(-face) : face;
   }
   return true;
 }
 
-// Obstacle `o` (a sphere or a capsule with surface) against the live triangles of one body
+// Triangles share corners: a correction can push a neighbour back in. The pass is repeated while
+// it corrects something, at most this many times.
+constexpr int kSurfacePasses = 4;
+
+// One pass of obstacle `o` (`axis`: its axis at its pose) over the live triangles of `body`
 // (`live`: model.triangles indices, ascending): each triangle point found inside is put back on
 // the surface with the triangle's corners (contact_point.h: by barycentric weight and inverse
 // mass, a prescribed corner does not move; x and x_prev together), its approach taken out and
 // friction applied as for a node. `load` receives minus the forces that made the corners' step
-// displacement changes.
-void surface_contact(const Model& model, const Obstacle& o, const Placed& placed,
-                     const Pose3d& pose, const Body& body, const std::vector<int>& live,
-                     const std::vector<std::uint8_t>& fixed, double per_displacement,
-                     State* state, ContactLoad* load, std::vector<int>* touched) {
+// displacement changes. Returns the triangles it corrected.
+int surface_pass(const Model& model, const Obstacle& o, const Placed& axis, const Pose3d& pose,
+                 const Body& body, const std::vector<int>& live,
+                 const std::vector<std::uint8_t>& fixed, double per_displacement, State* state,
+                 ContactLoad* load, std::vector<int>* touched) {
   // The obstacle's box, grown by its radius: most triangles are rejected on it.
   const Eigen::Vector3d grow = Eigen::Vector3d::Constant(o.radius_m);
-  const Eigen::Vector3d lo = placed.p0.cwiseMin(placed.p1) - grow;
-  const Eigen::Vector3d hi = placed.p0.cwiseMax(placed.p1) + grow;
+  const Eigen::Vector3d lo = axis.p0.cwiseMin(axis.p1) - grow;
+  const Eigen::Vector3d hi = axis.p0.cwiseMax(axis.p1) + grow;
   const int end = body.first_triangle + body.triangle_count;
+  int corrected = 0;
   for (auto it = std::lower_bound(live.begin(), live.end(), body.first_triangle);
        it != live.end() && *it < end; ++it) {
     const std::array<int, 3>& tri = model.triangles[static_cast<std::size_t>(*it)];
@@ -143,7 +158,9 @@ void surface_contact(const Model& model, const Obstacle& o, const Placed& placed
     std::array<double, 3> w;
     double depth = 0.0;
     Eigen::Vector3d normal;
-    if (!surface_point(placed, x, &w, &depth, &normal)) continue;
+    const std::array<Eigen::Vector3d, 3> xp = {state->x_prev.col(tri[0]), state->x_prev.col(tri[1]),
+                                               state->x_prev.col(tri[2])};
+    if (!surface_point(axis, x, xp, &w, &depth, &normal)) continue;
     ContactStencil c;
     c.count = 3;
     for (int k = 0; k < 3; ++k) c.id[k] = tri[k], c.b[k] = w[k];
@@ -156,9 +173,28 @@ void surface_contact(const Model& model, const Obstacle& o, const Placed& placed
         w[0] * state->x.col(tri[0]) + w[1] * state->x.col(tri[1]) + w[2] * state->x.col(tri[2]);
     load->force += force;
     load->moment += (at - pose.translation()).cross(force);
-    ++load->triangles;
+    ++corrected;
     for (int k = 0; k < 3; ++k)
       if (c.inv[k] > 0.0) touched->push_back(tri[k]);
+  }
+  return corrected;
+}
+
+// Obstacle `o` (a sphere or a capsule with surface) against the triangles of one body: passes
+// until none corrects anything (at most kSurfacePasses). `load->triangles`: those the first
+// found inside.
+void surface_contact(const Model& model, const Obstacle& o, const Placed& placed,
+                     const Pose3d& pose, const Body& body, const std::vector<int>& live,
+                     const std::vector<std::uint8_t>& fixed, double per_displacement, State* state,
+                     ContactLoad* load, std::vector<int>* touched) {
+  Placed axis = placed;  // a sphere's is its centre
+  if (o.type == ObstacleType::kSphere) axis.p1 = axis.p0;
+  int found =
+      surface_pass(model, o, axis, pose, body, live, fixed, per_displacement, state, load, touched);
+  load->triangles += found;
+  for (int pass = 1; found > 0 && pass < kSurfacePasses; ++pass) {
+    found = surface_pass(model, o, axis, pose, body, live, fixed, per_displacement, state, load,
+                         touched);
   }
 }
 

@@ -15,8 +15,8 @@ double clamp01(double t) { return std::clamp(t, 0.0, 1.0); }
 // Closest points of the segments p + s dp and q + t dq, s and t in [0, 1]: where the gradient of
 // |p + s dp - q - t dq|^2 vanishes, a = dp.dp, e = dq.dq, b = dp.dq, c = dp.(p - q),
 // f = dq.(p - q): a s - b t = -c and b s - e t = -f; clamped to the segments, t then s again.
-void closest_segments(const Vector3d& p, const Vector3d& dp, const Vector3d& q,
-                      const Vector3d& dq, double* s, double* t) {
+void closest_segments(const Vector3d& p, const Vector3d& dp, const Vector3d& q, const Vector3d& dq,
+                      double* s, double* t) {
   const Vector3d r = p - q;
   const double a = dp.squaredNorm(), e = dq.squaredNorm(), f = dq.dot(r);
   if (!(a > 0.0) && !(e > 0.0)) {
@@ -120,8 +120,8 @@ double closest_segment_triangle(const Vector3d& p0, const Vector3d& p1,
   double best = (closest_on_triangle(p0, tri[0], tri[1], tri[2], w, &inside) - p0).squaredNorm();
   *s = 0.0;
   std::array<double, 3> w1;
-  const double d1 = (closest_on_triangle(p1, tri[0], tri[1], tri[2], &w1, &inside) - p1)
-                        .squaredNorm();
+  const double d1 =
+      (closest_on_triangle(p1, tri[0], tri[1], tri[2], &w1, &inside) - p1).squaredNorm();
   if (d1 < best) best = d1, *s = 1.0, *w = w1;
   for (int e = 0; e < 3; ++e) {
     const int f = (e + 1) % 3;
@@ -139,8 +139,7 @@ double closest_segment_triangle(const Vector3d& p0, const Vector3d& p1,
   return best;
 }
 
-bool weigh_contact(const Model& model, const std::vector<std::uint8_t>& fixed,
-                   ContactStencil* c) {
+bool weigh_contact(const Model& model, const std::vector<std::uint8_t>& fixed, ContactStencil* c) {
   for (int k = 0; k < c->count; ++k) c->inv[k] = fixed[c->id[k]] ? 0.0 : model.inv_mass[c->id[k]];
   c->total = 0.0;
   for (int k = 0; k < c->count; ++k) c->total += c->b[k] * c->b[k] * c->inv[k];

@@ -48,13 +48,11 @@ struct ContactStencil {
 
 // Sets `inv` and `total` from the model's masses; `fixed` (shape N): 1 for a prescribed node.
 // False when no node of the contact can move.
-bool weigh_contact(const Model& model, const std::vector<std::uint8_t>& fixed,
-                   ContactStencil* c);
+bool weigh_contact(const Model& model, const std::vector<std::uint8_t>& fixed, ContactStencil* c);
 
 // Moves the contact point by `depth` along `normal` [m]: each node by its share, x and x_prev
 // together (no velocity added).
-void push_contact(const ContactStencil& c, double depth, const Eigen::Vector3d& normal,
-                  State* s);
+void push_contact(const ContactStencil& c, double depth, const Eigen::Vector3d& normal, State* s);
 
 // Takes out the contact point's approach along `normal` over the step and its velocity into it,
 // then friction (mu_s, mu_k) on its motion along the surface. Returns the sum of m (x - x_prev)
