@@ -111,6 +111,8 @@ std::string json_contact(const mss::World& world) {
       out += (k + b > 0 ? ", " : "") + std::string("{\"obstacle\": \"") +
              model.obstacles[k].name + "\", \"body\": \"" + model.bodies[b].name +
              "\", \"nodes\": " + std::to_string(load.nodes) +
+             (model.obstacles[k].surface ? ", \"triangles\": " + std::to_string(load.triangles)
+                                         : std::string()) +
              ", \"force\": " + json_vector(load.force) +
              ", \"moment\": " + json_vector(load.moment) + "}";
     }

@@ -87,7 +87,8 @@ bodies: [{name: c, type: cloth, rows: 8, cols: 8, size: [0.5, 0.5], origin: [0, 
 
 TEST(Contact, AFastInstrumentPushesTissueAndDoesNotTunnel) {
   // A capsule tool sweeps down through a pinned cloth at 2 m/s: every step no node is inside.
-  // (Contact is per node: a tool thinner than the node spacing slips between nodes.)
+  // (Without the key surface contact is per node: a tool thinner than the node spacing slips
+  // between nodes; test_contact_surface.cpp.)
   World w(model_from_yaml(R"(
 environment_damping: 1
 obstacles: [{name: tool, type: capsule, a: [0.25, -0.2, 0.3], b: [0.25, 0.7, 0.3], radius: 0.1}]
