@@ -101,6 +101,7 @@ add_library(mass_spring_core
   src/core/stages/blowup.cpp
   src/core/stages/body_contact.cpp
   src/core/stages/contact.cpp
+  src/core/stages/contact_point.cpp
   src/core/stages/reactions.cpp
   src/core/stages/tearing.cpp
   src/core/state_file.cpp
@@ -184,6 +185,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_recorded_bits.cpp
     test/core/test_session.cpp
     test/core/test_contact.cpp
+    test/core/test_contact_surface.cpp
     src/tools/backward_euler.cpp
     test/core/alloc_counter.cpp
     test/core/main.cpp)

@@ -2,7 +2,10 @@
 #include "contact.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+
+#include "contact_point.h"
 
 namespace mass_spring_sim {
 
@@ -77,6 +80,124 @@ Eigen::Vector3d respond(const Obstacle& o, double depth, const Eigen::Vector3d& 
   return change - fraction * tangential;
 }
 
+// Below this depth (a fraction of the radius) a triangle point is on the surface: one that the
+// node test or a neighbouring triangle has just put there, to rounding.
+constexpr double kOnSurface = 1e-9;
+
+// Where triangle `x` (its corners now, `xp` one step back) is inside obstacle `o` (a sphere: an
+// axis of length 0): its point at the barycentric weights `w` is `depth` [m] inside, to leave
+// along `normal`. A triangle that passed the axis during the step (the axis through it, or the
+// axis' nearest point on the other side of its plane than one step back, as in body contact)
+// goes back to the side it came from, however far it went.
+bool surface_point(const Placed& o, const std::array<Eigen::Vector3d, 3>& x,
+                   const std::array<Eigen::Vector3d, 3>& xp, std::array<double, 3>* w,
+                   double* depth, Eigen::Vector3d* normal) {
+  Eigen::Vector3d face = (x[1] - x[0]).cross(x[2] - x[0]);
+  Eigen::Vector3d face_prev = (xp[1] - xp[0]).cross(xp[2] - xp[0]);
+  if (!(face.norm() > 0.0) || !(face_prev.norm() > 0.0)) return false;  // degenerate
+  face.normalize();
+  face_prev.normalize();
+  double s = 0.0;
+  bool crossing = false;
+  const double d2 = closest_segment_triangle(o.p0, o.p1, x, &s, w, &crossing);
+  if (d2 >= o.radius_m * o.radius_m) return false;
+  const auto at = [&](const std::array<Eigen::Vector3d, 3>& c) -> Eigen::Vector3d {
+    return (*w)[0] * c[0] + (*w)[1] * c[1] + (*w)[2] * c[2];
+  };
+  const Eigen::Vector3d q = at(x), a = o.p0 + s * (o.p1 - o.p0);
+  const double side = (a - q).dot(face), side_prev = (a - at(xp)).dot(face_prev);
+  if (crossing || side * side_prev < 0.0) {
+    // Off the side the axis was on one step back (with none, the nearer side); through, clear
+    // of the part of the axis on the side it goes to.
+    const double above = std::max((o.p0 - q).dot(face), (o.p1 - q).dot(face));
+    const double below = std::max((q - o.p0).dot(face), (q - o.p1).dot(face));
+    const bool up = side_prev != 0.0 ? side_prev < 0.0 : above <= below;
+    *normal = up ? face : Eigen::Vector3d(-face);
+    *depth = o.radius_m + (crossing ? std::max(0.0, up ? above : below) : std::abs(side));
+    return true;
+  }
+  const double d = std::sqrt(d2);
+  *depth = o.radius_m - d;
+  if (*depth <= kOnSurface * o.radius_m) return false;
+  if (d > 1e-12) {
+    *normal = (q - a) / d;
+  } else {  // the axis touches the triangle: to the side it was on
+    *normal = side_prev > 0.0 ? Eigen::Vector3d(-face) : face;
+  }
+  return true;
+}
+
+// Triangles share corners: a correction can push a neighbour back in. The pass is repeated while
+// it corrects something, at most this many times.
+constexpr int kSurfacePasses = 4;
+
+// One pass of obstacle `o` (`axis`: its axis at its pose) over the live triangles of `body`
+// (`live`: model.triangles indices, ascending): each triangle point found inside is put back on
+// the surface with the triangle's corners (contact_point.h: by barycentric weight and inverse
+// mass, a prescribed corner does not move; x and x_prev together), its approach taken out and
+// friction applied as for a node. `load` receives minus the forces that made the corners' step
+// displacement changes. Returns the triangles it corrected.
+int surface_pass(const Model& model, const Obstacle& o, const Placed& axis, const Pose3d& pose,
+                 const Body& body, const std::vector<int>& live,
+                 const std::vector<std::uint8_t>& fixed, double per_displacement, State* state,
+                 ContactLoad* load, std::vector<int>* touched) {
+  // The obstacle's box, grown by its radius: most triangles are rejected on it.
+  const Eigen::Vector3d grow = Eigen::Vector3d::Constant(o.radius_m);
+  const Eigen::Vector3d lo = axis.p0.cwiseMin(axis.p1) - grow;
+  const Eigen::Vector3d hi = axis.p0.cwiseMax(axis.p1) + grow;
+  const int end = body.first_triangle + body.triangle_count;
+  int corrected = 0;
+  for (auto it = std::lower_bound(live.begin(), live.end(), body.first_triangle);
+       it != live.end() && *it < end; ++it) {
+    const std::array<int, 3>& tri = model.triangles[static_cast<std::size_t>(*it)];
+    const std::array<Eigen::Vector3d, 3> x = {state->x.col(tri[0]), state->x.col(tri[1]),
+                                              state->x.col(tri[2])};
+    const Eigen::Vector3d tlo = x[0].cwiseMin(x[1]).cwiseMin(x[2]);
+    const Eigen::Vector3d thi = x[0].cwiseMax(x[1]).cwiseMax(x[2]);
+    if ((tlo.array() > hi.array()).any() || (thi.array() < lo.array()).any()) continue;
+    std::array<double, 3> w;
+    double depth = 0.0;
+    Eigen::Vector3d normal;
+    const std::array<Eigen::Vector3d, 3> xp = {state->x_prev.col(tri[0]), state->x_prev.col(tri[1]),
+                                               state->x_prev.col(tri[2])};
+    if (!surface_point(axis, x, xp, &w, &depth, &normal)) continue;
+    ContactStencil c;
+    c.count = 3;
+    for (int k = 0; k < 3; ++k) c.id[k] = tri[k], c.b[k] = w[k];
+    if (!weigh_contact(model, fixed, &c)) continue;  // every corner held
+    push_contact(c, depth, normal, state);
+    const Eigen::Vector3d force =  // on the obstacle
+        -per_displacement *
+        take_contact_approach(c, normal, o.friction_static, o.friction_kinetic, state);
+    const Eigen::Vector3d at =
+        w[0] * state->x.col(tri[0]) + w[1] * state->x.col(tri[1]) + w[2] * state->x.col(tri[2]);
+    load->force += force;
+    load->moment += (at - pose.translation()).cross(force);
+    ++corrected;
+    for (int k = 0; k < 3; ++k)
+      if (c.inv[k] > 0.0) touched->push_back(tri[k]);
+  }
+  return corrected;
+}
+
+// Obstacle `o` (a sphere or a capsule with surface) against the triangles of one body: passes
+// until none corrects anything (at most kSurfacePasses). `load->triangles`: those the first
+// found inside.
+void surface_contact(const Model& model, const Obstacle& o, const Placed& placed,
+                     const Pose3d& pose, const Body& body, const std::vector<int>& live,
+                     const std::vector<std::uint8_t>& fixed, double per_displacement, State* state,
+                     ContactLoad* load, std::vector<int>* touched) {
+  Placed axis = placed;  // a sphere's is its centre
+  if (o.type == ObstacleType::kSphere) axis.p1 = axis.p0;
+  int found =
+      surface_pass(model, o, axis, pose, body, live, fixed, per_displacement, state, load, touched);
+  load->triangles += found;
+  for (int pass = 1; found > 0 && pass < kSurfacePasses; ++pass) {
+    found = surface_pass(model, o, axis, pose, body, live, fixed, per_displacement, state, load,
+                         touched);
+  }
+}
+
 }  // namespace
 
 double contact_force_per_displacement(IntegratorType integrator, double c_per_s, double dt_s) {
@@ -91,7 +212,8 @@ void sort_contact_nodes(std::vector<int>* nodes) {
 }
 
 void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses,
-                            const std::vector<std::uint8_t>& fixed, double per_displacement,
+                            const std::vector<std::uint8_t>& fixed,
+                            const std::vector<int>& live_triangles, double per_displacement,
                             State* state, std::vector<ContactLoad>* loads,
                             std::vector<int>* touched) {
   // Each free node found inside an obstacle is put back on its surface along the outward normal
@@ -119,6 +241,10 @@ void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses
         load.moment += (state->x.col(n) - pose.translation()).cross(force);
         ++load.nodes;
         touched->push_back(n);
+      }
+      if (o.surface) {
+        surface_contact(model, o, placed, pose, body, live_triangles, fixed, per_displacement,
+                        state, &load, touched);
       }
     }
   }
