@@ -26,6 +26,8 @@ add_rostest(test/ros/flood.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/recovery.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/integrator.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/reaction.test DEPENDENCIES mass_spring_node)
+# The reactions at 1 kHz for a force-feedback loop (~reaction_rate) and their latency.
+add_rostest(test/ros/haptic.test DEPENDENCIES mass_spring_node)
 add_rostest(test/ros/tf_tools.test DEPENDENCIES mass_spring_node)
 # Live tuning with dynamic_reconfigure (~tuning, ~tuning/<body>).
 add_rostest(test/ros/tuning.test DEPENDENCIES mass_spring_node)

@@ -294,13 +294,14 @@ void SimulationNode::publish_wrench(ros::Publisher& pub, const ros::Time& stamp,
   pub.publish(w);
 }
 
-void SimulationNode::publish_reactions(const ros::Time& stamp) {
+int SimulationNode::publish_reactions(const ros::Time& stamp) {
   // The load of each group on its supports (World::group_load): force [N] and the moment about
   // the group's centroid [N m], in the node frame; the contact load on each obstacle
   // (World::contact_load, the last step's) about the obstacle frame's origin, in that frame
   // when the obstacle follows one. Only computed while someone subscribes.
   const Model& model = world().model();
   const State& s = world().state();
+  int published = 0;
   for (std::size_t b = 0; b < reaction_pubs_.size() && b < model.bodies.size(); ++b) {
     const Body& body = model.bodies[b];
     for (std::size_t kind = 0; kind < reaction_pubs_[b].size(); ++kind) {
@@ -316,6 +317,7 @@ void SimulationNode::publish_reactions(const ros::Time& stamp) {
                 : Eigen::Matrix3d(world().obstacle_pose(static_cast<int>(k)).linear().transpose());
         publish_wrench(pub, stamp, o.frame_id.empty() ? frame_id_ : o.frame_id,
                        to_frame * load.force, to_frame * load.moment);
+        ++published;
         continue;
       }
       std::vector<int> group;
@@ -329,8 +331,10 @@ void SimulationNode::publish_reactions(const ros::Time& stamp) {
       Eigen::Vector3d force, moment, centroid;
       if (!world().group_load(body.name, group, &force, &moment, &centroid)) continue;
       publish_wrench(pub, stamp, frame_id_, force, moment);
+      ++published;
     }
   }
+  return published;
 }
 
 void SimulationNode::publish_event(const SessionEvent& e) {
@@ -411,9 +415,17 @@ void SimulationNode::publish_tf(const ros::Time& stamp) {
 
 void SimulationNode::publish_outputs(const ros::WallTime& now) {
   const ros::Time stamp = stamp_now();
+  // At their own rate first, so that nothing else published in this round delays them.
+  if (params_.reaction_rate_hz > 0.0 && now >= next_reactions_) {
+    if (publish_reactions(stamp) > 0 && !session_->paused()) {
+      reaction_latency_.add((ros::WallTime::now() - step_end_).toSec());
+      ++reaction_rounds_;
+    }
+    next_reactions_ = next_due(next_reactions_, now, params_.reaction_rate_hz);
+  }
   if (params_.state_rate_hz > 0.0 && now >= next_state_) {
     publish_state(stamp);
-    publish_reactions(stamp);
+    if (params_.reaction_rate_hz <= 0.0) publish_reactions(stamp);
     publish_tf(stamp);
     next_state_ = next_due(next_state_, now, params_.state_rate_hz);
   }
@@ -436,6 +448,9 @@ void SimulationNode::measure(const ros::WallTime& now) {
   if (dt_wall < 1.0) return;
   measured_rtf_ = (clock_s_ - window_clock_s_) / dt_wall;
   outer_step_rate_hz_ = static_cast<double>(outer_steps_ - window_outer_steps_) / dt_wall;
+  reaction_rate_measured_hz_ =
+      static_cast<double>(reaction_rounds_ - window_reaction_rounds_) / dt_wall;
+  window_reaction_rounds_ = reaction_rounds_;
   step_rate_hz_ = static_cast<double>(window_steps_) / dt_wall;
   window_start_ = now;
   window_clock_s_ = clock_s_;
@@ -475,6 +490,7 @@ void SimulationNode::run() {
   wall_anchor_ = window_start_ = start;
   clock_anchor_s_ = window_clock_s_ = clock_s_;
   next_state_ = next_markers_ = next_interaction_ = next_diagnostics_ = next_clock_ = start;
+  next_reactions_ = step_end_ = start;
   output_.start(&state_pub_, &markers_pub_);
   while (!shutdown_requested()) {
     // Every callback (services, marker feedback, /clock) runs here, between two steps.
@@ -495,6 +511,7 @@ void SimulationNode::run() {
     }
     if (!session_->paused()) {
       outer_step();
+      step_end_ = ros::WallTime::now();
       publish_clock();
     } else {
       const ros::WallTime now = ros::WallTime::now();
@@ -544,6 +561,13 @@ void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat)
   stat.add("last rejected tuning", tuning_->last_rejection());
   stat.add("simulated time [s]", d.time_s);
   stat.add("outer step rate [Hz]", outer_step_rate_hz_);
+  if (params_.reaction_rate_hz > 0.0) {
+    // From the end of an outer step to its reactions handed to roscpp, over the last samples.
+    stat.add("reaction rate [Hz]", reaction_rate_measured_hz_);
+    stat.add("reaction latency p50 [ms]", 1e3 * reaction_latency_.percentile(0.5));
+    stat.add("reaction latency p99 [ms]", 1e3 * reaction_latency_.percentile(0.99));
+    stat.add("reaction latency samples", static_cast<int>(reaction_latency_.count()));
+  }
   stat.add("step rate [Hz]", step_rate_hz_);
   stat.add("real-time factor (measured)", measured_rtf_);
   stat.add("real-time factor (target)", params_.real_time_factor);

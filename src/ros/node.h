@@ -45,6 +45,7 @@
 #include "mass_spring_sim/core/world.h"
 #include "file_access.h"
 #include "interaction.h"
+#include "latency.h"
 #include "markers.h"
 #include "output_thread.h"
 #include "params.h"
@@ -92,7 +93,8 @@ class SimulationNode {
   // Advertises ~reaction/<body>/pins, ~reaction/<body>/grab and ~reaction/<body>/<obstacle>
   // (contact) for the current scene.
   void advertise_reactions();
-  void publish_reactions(const ros::Time& stamp);
+  // Returns the messages published (none without subscribers).
+  int publish_reactions(const ros::Time& stamp);
   // A finite wrench on `pub`; a non-finite one is not published.
   static void publish_wrench(ros::Publisher& pub, const ros::Time& stamp, const std::string& frame,
                              const Eigen::Vector3d& force, const Eigen::Vector3d& moment);
@@ -205,6 +207,13 @@ class SimulationNode {
   int last_substeps_ = 1;
 
   ros::WallTime next_state_, next_markers_, next_interaction_, next_diagnostics_, next_clock_;
+  ros::WallTime next_reactions_;
+  // With ~reaction_rate: when the last outer step ended, and the latency from there to the
+  // reactions handed to roscpp, and the reaction rounds published in the window.
+  ros::WallTime step_end_;
+  LatencyWindow reaction_latency_;
+  std::int64_t reaction_rounds_ = 0, window_reaction_rounds_ = 0;
+  double reaction_rate_measured_hz_ = 0.0;
 
   // Last member: destroyed (stopped) first, before the publishers it uses.
   OutputThread output_;

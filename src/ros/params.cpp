@@ -25,6 +25,8 @@ Status NodeParams::validate() const {
     return Status::error(describe("markers_rate", markers_rate_hz, ">= 0 Hz"));
   if (!std::isfinite(state_rate_hz) || state_rate_hz < 0.0)
     return Status::error(describe("state_rate", state_rate_hz, ">= 0 Hz"));
+  if (!std::isfinite(reaction_rate_hz) || reaction_rate_hz < 0.0)
+    return Status::error(describe("reaction_rate", reaction_rate_hz, ">= 0 Hz (0: with ~state)"));
   if (!std::isfinite(outer_step_s) || outer_step_s <= 0.0 || outer_step_s > 0.1)
     return Status::error(describe("outer_step", outer_step_s, "in (0, 0.1] s"));
   if (!std::isfinite(real_time_factor) || real_time_factor < 0.0)
@@ -63,6 +65,7 @@ NodeParams read_params(const ros::NodeHandle& pnh) {
   pnh.param("isa", p.isa, p.isa);
   pnh.param("markers_rate", p.markers_rate_hz, p.markers_rate_hz);
   pnh.param("state_rate", p.state_rate_hz, p.state_rate_hz);
+  pnh.param("reaction_rate", p.reaction_rate_hz, p.reaction_rate_hz);
   pnh.param("outer_step", p.outer_step_s, p.outer_step_s);
   pnh.param("real_time_factor", p.real_time_factor, p.real_time_factor);
   pnh.param("publish_clock", p.publish_clock, p.publish_clock);

@@ -26,6 +26,9 @@ struct NodeParams {
   std::string state_dir;
   double markers_rate_hz = 30.0;      // ~markers_rate (wall clock); 0 disables markers
   double state_rate_hz = 100.0;       // ~state_rate (wall clock); 0 disables ~state and tf
+  // ~reaction_rate (wall clock): the ~reaction topics' own rate, up to one message per outer
+  // step (a force-feedback loop: 1000 at the default outer step); 0: with ~state.
+  double reaction_rate_hz = 0.0;
   double outer_step_s = 0.001;        // ~outer_step: simulated time per loop iteration
   double real_time_factor = 1.0;      // ~real_time_factor; 0 runs as fast as possible
   bool publish_clock = false;         // ~publish_clock: publish /clock from simulated time

@@ -18,6 +18,7 @@
 #include "mass_spring_sim/core/world.h"
 #include "drag_geometry.h"
 #include "file_access.h"
+#include "latency.h"
 #include "markers.h"
 #include "params.h"
 
@@ -271,6 +272,37 @@ TEST(Params, ErrorsNameTheKeyAndValue) {
   p = rl::NodeParams();
   p.state_rate_hz = -3.0;
   EXPECT_FALSE(p.validate().ok);
+}
+
+TEST(Params, ReactionRateIsZeroOrPositive) {
+  rl::NodeParams p;
+  EXPECT_EQ(p.reaction_rate_hz, 0.0);  // with ~state
+  p.reaction_rate_hz = 1000.0;
+  EXPECT_TRUE(p.validate().ok);
+  p.reaction_rate_hz = -5.0;
+  const mss::Status st = p.validate();
+  EXPECT_FALSE(st.ok);
+  EXPECT_NE(st.message.find("~reaction_rate"), std::string::npos) << st.message;
+  EXPECT_NE(st.message.find("-5"), std::string::npos) << st.message;
+  p.reaction_rate_hz = std::nan("");
+  EXPECT_FALSE(p.validate().ok);
+}
+
+// Nearest rank: of 1, 2, ..., 200 ms the median is the 100th, p99 the 198th; once more samples
+// than the window holds came, only the last kSamples count.
+TEST(LatencyWindow, NearestRankPercentilesOfTheLastSamples) {
+  rl::LatencyWindow w;
+  EXPECT_EQ(w.percentile(0.99), 0.0);
+  for (int i = 200; i >= 1; --i) w.add(1e-3 * i);
+  EXPECT_EQ(w.count(), 200u);
+  EXPECT_DOUBLE_EQ(w.percentile(0.5), 0.100);
+  EXPECT_DOUBLE_EQ(w.percentile(0.99), 0.198);
+  EXPECT_DOUBLE_EQ(w.percentile(1.0), 0.200);
+  rl::LatencyWindow full;
+  for (std::size_t i = 0; i < rl::LatencyWindow::kSamples; ++i) full.add(1.0);
+  for (std::size_t i = 0; i < rl::LatencyWindow::kSamples; ++i) full.add(0.002);
+  EXPECT_EQ(full.count(), rl::LatencyWindow::kSamples);
+  EXPECT_DOUBLE_EQ(full.percentile(1.0), 0.002);
 }
 
 TEST(Params, DragModeIsPaperOrOffset) {
