@@ -8,6 +8,7 @@
 #include <random>
 
 #include "mass_spring_sim/core/forces.h"
+#include "spring_block.h"
 
 namespace mass_spring_sim {
 
@@ -78,10 +79,8 @@ Sparse free_stiffness(const Model& model, const Body& b, const Matrix3Xd& x,
     const Eigen::Vector3d d = x.col(i) - x.col(j);
     const double l = d.norm();
     if (k <= 0.0 || l < kMinSpringLength) continue;
-    const Eigen::Vector3d e = d / l;
-    const Eigen::Matrix3d ee = e * e.transpose();
     const Eigen::Matrix3d ks =
-        k * ee + k * (1.0 - model.springs.rest_length[s] / l) * (Eigen::Matrix3d::Identity() - ee);
+        spring_stiffness_block(k, model.springs.rest_length[s], d, l, /*clamp=*/false);
     const int fi = free_index[i], fj = free_index[j];
     for (int r = 0; r < 3; ++r) {
       for (int c = 0; c < 3; ++c) {

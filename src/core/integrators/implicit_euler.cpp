@@ -21,6 +21,7 @@
 
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/integrator.h"
+#include "spring_block.h"
 
 namespace mass_spring_sim {
 
@@ -99,9 +100,8 @@ class ImplicitEuler final : public Integrator {
       if (l < kMinSpringLength) continue;
       const Eigen::Vector3d e = r / l;
       const Eigen::Matrix3d ee = e * e.transpose();
-      const double geometric = std::max(0.0, 1.0 - springs.rest_length[k] / l);
-      const Eigen::Matrix3d stiff =
-          springs.stiffness[k] * (ee + geometric * (Eigen::Matrix3d::Identity() - ee));
+      const Eigen::Matrix3d stiff = spring_stiffness_block(
+          springs.stiffness[k], springs.rest_length[k], r, l, /*clamp=*/true);
       // B = h D + h^2 K, added as [B -B; -B B] over the spring's two nodes.
       const Eigen::Matrix3d b = (h * springs.damping[k]) * ee + (h * h) * stiff;
       const Eigen::Vector3d kdv = stiff * (s.v.col(i) - s.v.col(j));
