@@ -348,7 +348,8 @@ bool World::finish_step(bool finite) {
     const double per_displacement = contact_force_per_displacement(
         integrator_->type(), d_.environment_damping_per_s, d_.time_step_s);
     apply_obstacle_contact(model_, d_.obstacle_poses, scratch_.fixed, live_triangles_,
-                           per_displacement, &d_.state, &contact_loads_, &contact_nodes_);
+                           per_displacement, &d_.state, &contact_loads_, &contact_nodes_,
+                           &surface_candidates_);
   }
   if (finite && model_.settings.contact.active()) {
     if (!body_contact_) body_contact_ = std::make_unique<BodyContactScratch>();

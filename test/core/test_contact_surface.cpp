@@ -136,9 +136,14 @@ TEST(ContactSurface, AThinCapsuleBetweenTheNodesIsStoppedByTheSurface) {
   EXPECT_GT(on.triangles, 0);
   EXPECT_GT(on.load.z(), 0.05) << on.load.transpose();  // N: the drum pushes the tool up
   // At rest the pins take off the body what the tool puts on it: their load changes by minus
-  // the tool's (the cloth's springs and weight balance both), to 1 % along the press. (The
-  // contacts at the capsule's ends alternate step by step between 6 and 7 triangles: the mean
-  // of two steps is taken, and across the press the two differ by 0.45 N of 3.8 N.)
+  // the tool's (the cloth's springs and weight balance both), to 1 % along the press. Only
+  // along it: the contacts at the capsule's ends alternate step by step between 6 and 7
+  // triangles (the 7th adds about 0.9 N across the press every other step), so no single step
+  // balances and the mean of two is taken; and that chatter drives the drum's motion across the
+  // press, which environment damping 5 /s does not hold: the middle swings there by a growing
+  // amount over the next seconds, and the pins' load across the press is not at rest when read.
+  // With damping 20 /s the drum holds still in the same two-step cycle and the mean of two
+  // steps balances the free nodes' springs and weight in all three components to 0.2 %.
   EXPECT_NEAR(on.pin_change.z(), -on.load.z(), 0.01 * on.load.z())
       << on.pin_change.transpose() << " / " << on.load.transpose();
   // Without the key the nodes alone are tested: the tool passes between them, carrying nothing.

@@ -256,6 +256,7 @@ class World {
   std::vector<int> torn_;            // springs torn since take_torn_springs()
   std::vector<ContactLoad> contact_loads_;  // the last step's, [body * obstacles + obstacle]
   std::vector<int> contact_nodes_;          // the last step's (contact_nodes())
+  std::vector<int> surface_candidates_;     // scratch of the obstacles' surface passes
   InstabilityReport instability_;
   std::unique_ptr<BlowUpMonitor> monitor_;  // its chunk slots; its memory is d_.monitor
   std::unique_ptr<BodyContactScratch> body_contact_;  // with a scene contact only

@@ -131,70 +131,112 @@ bool surface_point(const Placed& o, const std::array<Eigen::Vector3d, 3>& x,
 // it corrects something, at most this many times.
 constexpr int kSurfacePasses = 4;
 
-// One pass of obstacle `o` (`axis`: its axis at its pose) over the live triangles of `body`
-// (`live`: model.triangles indices, ascending): each triangle point found inside is put back on
-// the surface with the triangle's corners (contact_point.h: by barycentric weight and inverse
-// mass, a prescribed corner does not move; x and x_prev together), its approach taken out and
-// friction applied as for a node. `load` receives minus the forces that made the corners' step
-// displacement changes. Returns the triangles it corrected.
-int surface_pass(const Model& model, const Obstacle& o, const Placed& axis, const Pose3d& pose,
-                 const Body& body, const std::vector<int>& live,
-                 const std::vector<std::uint8_t>& fixed, double per_displacement, State* state,
-                 ContactLoad* load, std::vector<int>* touched) {
-  // The obstacle's box, grown by its radius: most triangles are rejected on it.
-  const Eigen::Vector3d grow = Eigen::Vector3d::Constant(o.radius_m);
-  const Eigen::Vector3d lo = axis.p0.cwiseMin(axis.p1) - grow;
-  const Eigen::Vector3d hi = axis.p0.cwiseMax(axis.p1) + grow;
-  const int end = body.first_triangle + body.triangle_count;
+// What one pass over a body's triangles reads and writes beside the state.
+struct SurfacePass {
+  const Obstacle& o;
+  const Placed& axis;  // its axis at its pose (a sphere's: its centre)
+  const Pose3d& pose;
+  const std::vector<std::uint8_t>& fixed;
+  double per_displacement;
+  ContactLoad* load;
+  std::vector<int>* touched;
+  // The box the triangles are tested against (the obstacle's, grown by its radius), and the
+  // wider one of the candidates for the passes after the first (grown by `margin` more).
+  Eigen::Vector3d lo, hi;
+  double margin;
+};
+
+// Whether the box of triangle `x` misses [lo - grow, hi + grow].
+bool misses(const std::array<Eigen::Vector3d, 3>& x, const Eigen::Vector3d& lo,
+            const Eigen::Vector3d& hi, double grow) {
+  const Eigen::Vector3d tlo = x[0].cwiseMin(x[1]).cwiseMin(x[2]);
+  const Eigen::Vector3d thi = x[0].cwiseMax(x[1]).cwiseMax(x[2]);
+  return ((tlo.array() > hi.array() + grow).any() || (thi.array() < lo.array() - grow).any());
+}
+
+// One pass of the obstacle over the triangles [first, last) (model.triangles indices,
+// ascending): each triangle point found inside is put back on the surface with the triangle's
+// corners (contact_point.h: by barycentric weight and inverse mass, a prescribed corner does not
+// move; x and x_prev together), its approach taken out and friction applied as for a node.
+// `load` receives minus the forces that made the corners' step displacement changes.
+// `candidates` (if not null) receives the triangles within the wider box; `shift` is raised by
+// a bound on how far any node moved. Returns the triangles it corrected.
+int surface_pass(const Model& model, const SurfacePass& p, const int* first, const int* last,
+                 State* state, std::vector<int>* candidates, double* shift) {
   int corrected = 0;
-  for (auto it = std::lower_bound(live.begin(), live.end(), body.first_triangle);
-       it != live.end() && *it < end; ++it) {
+  for (const int* it = first; it != last; ++it) {
     const std::array<int, 3>& tri = model.triangles[static_cast<std::size_t>(*it)];
     const std::array<Eigen::Vector3d, 3> x = {state->x.col(tri[0]), state->x.col(tri[1]),
                                               state->x.col(tri[2])};
-    const Eigen::Vector3d tlo = x[0].cwiseMin(x[1]).cwiseMin(x[2]);
-    const Eigen::Vector3d thi = x[0].cwiseMax(x[1]).cwiseMax(x[2]);
-    if ((tlo.array() > hi.array()).any() || (thi.array() < lo.array()).any()) continue;
+    if (candidates) {
+      if (misses(x, p.lo, p.hi, p.margin)) continue;
+      candidates->push_back(*it);
+    }
+    if (misses(x, p.lo, p.hi, 0.0)) continue;
     std::array<double, 3> w;
     double depth = 0.0;
     Eigen::Vector3d normal;
     const std::array<Eigen::Vector3d, 3> xp = {state->x_prev.col(tri[0]), state->x_prev.col(tri[1]),
                                                state->x_prev.col(tri[2])};
-    if (!surface_point(axis, x, xp, &w, &depth, &normal)) continue;
+    if (!surface_point(p.axis, x, xp, &w, &depth, &normal)) continue;
     ContactStencil c;
     c.count = 3;
     for (int k = 0; k < 3; ++k) c.id[k] = tri[k], c.b[k] = w[k];
-    if (!weigh_contact(model, fixed, &c)) continue;  // every corner held
+    if (!weigh_contact(model, p.fixed, &c)) continue;  // every corner held
     push_contact(c, depth, normal, state);
     const Eigen::Vector3d force =  // on the obstacle
-        -per_displacement *
-        take_contact_approach(c, normal, o.friction_static, o.friction_kinetic, state);
+        -p.per_displacement *
+        take_contact_approach(c, normal, p.o.friction_static, p.o.friction_kinetic, state);
     const Eigen::Vector3d at =
         w[0] * state->x.col(tri[0]) + w[1] * state->x.col(tri[1]) + w[2] * state->x.col(tri[2]);
-    load->force += force;
-    load->moment += (at - pose.translation()).cross(force);
+    p.load->force += force;
+    p.load->moment += (at - p.pose.translation()).cross(force);
     ++corrected;
+    double moved = 0.0;  // the farthest corner's move (push and friction)
+    for (int k = 0; k < 3; ++k) moved = std::max(moved, (state->x.col(tri[k]) - x[k]).norm());
+    *shift += moved;
     for (int k = 0; k < 3; ++k)
-      if (c.inv[k] > 0.0) touched->push_back(tri[k]);
+      if (c.inv[k] > 0.0) p.touched->push_back(tri[k]);
   }
   return corrected;
 }
 
 // Obstacle `o` (a sphere or a capsule with surface) against the triangles of one body: passes
 // until none corrects anything (at most kSurfacePasses). `load->triangles`: those the first
-// found inside.
+// found inside. The first pass tests every live triangle of the body and keeps those within a
+// radius of the tested box (`candidates`); the later ones test only them while no node has
+// moved farther than half that radius in all (a triangle farther out cannot have reached the box),
+// else all again: the same triangles are tested as by a full pass each time.
 void surface_contact(const Model& model, const Obstacle& o, const Placed& placed,
                      const Pose3d& pose, const Body& body, const std::vector<int>& live,
                      const std::vector<std::uint8_t>& fixed, double per_displacement, State* state,
-                     ContactLoad* load, std::vector<int>* touched) {
+                     ContactLoad* load, std::vector<int>* touched, std::vector<int>* candidates) {
   Placed axis = placed;  // a sphere's is its centre
   if (o.type == ObstacleType::kSphere) axis.p1 = axis.p0;
-  int found =
-      surface_pass(model, o, axis, pose, body, live, fixed, per_displacement, state, load, touched);
+  const Eigen::Vector3d grow = Eigen::Vector3d::Constant(o.radius_m);
+  const SurfacePass p{o,
+                      axis,
+                      pose,
+                      fixed,
+                      per_displacement,
+                      load,
+                      touched,
+                      axis.p0.cwiseMin(axis.p1) - grow,
+                      axis.p0.cwiseMax(axis.p1) + grow,
+                      o.radius_m};
+  const int end = body.first_triangle + body.triangle_count;
+  const int* first = live.data() + (std::lower_bound(live.begin(), live.end(),
+                                                     body.first_triangle) - live.begin());
+  const int* last = live.data() + (std::lower_bound(live.begin(), live.end(), end) - live.begin());
+  candidates->clear();
+  double shift = 0.0;
+  int found = surface_pass(model, p, first, last, state, candidates, &shift);
   load->triangles += found;
   for (int pass = 1; found > 0 && pass < kSurfacePasses; ++pass) {
-    found = surface_pass(model, o, axis, pose, body, live, fixed, per_displacement, state, load,
-                         touched);
+    const bool near = shift < 0.5 * p.margin;  // half: clear of the boxes' rounding
+    found = surface_pass(model, p, near ? candidates->data() : first,
+                         near ? candidates->data() + candidates->size() : last, state, nullptr,
+                         &shift);
   }
 }
 
@@ -215,7 +257,7 @@ void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses
                             const std::vector<std::uint8_t>& fixed,
                             const std::vector<int>& live_triangles, double per_displacement,
                             State* state, std::vector<ContactLoad>* loads,
-                            std::vector<int>* touched) {
+                            std::vector<int>* touched, std::vector<int>* candidates) {
   // Each free node found inside an obstacle is put back on its surface along the outward normal
   // (respond). Positions are corrected every step, so the scheme's next step sees the node
   // outside. The obstacle receives minus the forces that made the changes of the nodes' step
@@ -244,7 +286,7 @@ void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses
       }
       if (o.surface) {
         surface_contact(model, o, placed, pose, body, live_triangles, fixed, per_displacement,
-                        state, &load, touched);
+                        state, &load, touched, candidates);
       }
     }
   }

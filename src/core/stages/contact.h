@@ -33,7 +33,8 @@ double contact_force_per_displacement(IntegratorType integrator, double c_per_s,
 // node (left where it is held); `live_triangles`: model.triangles indices, ascending (read only
 // for obstacles with surface); `per_displacement`: contact_force_per_displacement() of the
 // step just taken. `loads` (bodies x obstacles, [body * obstacles + obstacle]) receives what each
-// body put on each obstacle in this step.
+// body put on each obstacle in this step. `candidates`: scratch of the surface passes (reserved
+// by the caller; it grows only while a body has more triangles near an obstacle than ever).
 // Sorts the stages' touched nodes and keeps each once, in place (no allocation).
 void sort_contact_nodes(std::vector<int>* nodes);
 
@@ -41,6 +42,6 @@ void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses
                             const std::vector<std::uint8_t>& fixed,
                             const std::vector<int>& live_triangles, double per_displacement,
                             State* state, std::vector<ContactLoad>* loads,
-                            std::vector<int>* touched);
+                            std::vector<int>* touched, std::vector<int>* candidates);
 
 }  // namespace mass_spring_sim
