@@ -181,8 +181,9 @@ void SimulationNode::world_changed(WorldChange change) {
     frame_id_ = params_.frame_id.empty() ? world().model().settings.frame_id : params_.frame_id;
     MarkerStyle style;
     style.strain_color_scale = params_.strain_color_scale;
-    style.springs = params_.marker_springs;
-    style.nodes = params_.marker_nodes;
+    marker_detail_ = marker_detail(params_, world().model().node_count());
+    style.springs = marker_detail_.springs;
+    style.nodes = marker_detail_.nodes;
     style.contacts = params_.marker_contacts;
     markers_ = std::make_shared<const MarkerBuilder>(world().model(), style);
     tuning_->set_world(world());  // one ~tuning/<body> per body; the new scene's values shown
@@ -448,6 +449,12 @@ void SimulationNode::measure(const ros::WallTime& now) {
   if (dt_wall < 1.0) return;
   measured_rtf_ = (clock_s_ - window_clock_s_) / dt_wall;
   outer_step_rate_hz_ = static_cast<double>(outer_steps_ - window_outer_steps_) / dt_wall;
+  const std::int64_t state_bytes = output_.published_state_bytes();
+  const std::int64_t marker_bytes = output_.published_marker_bytes();
+  state_bytes_per_s_ = static_cast<double>(state_bytes - window_state_bytes_) / dt_wall;
+  marker_bytes_per_s_ = static_cast<double>(marker_bytes - window_marker_bytes_) / dt_wall;
+  window_state_bytes_ = state_bytes;
+  window_marker_bytes_ = marker_bytes;
   reaction_rate_measured_hz_ =
       static_cast<double>(reaction_rounds_ - window_reaction_rounds_) / dt_wall;
   window_reaction_rounds_ = reaction_rounds_;
@@ -583,6 +590,9 @@ void SimulationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat)
   stat.add("states published", output_.published_states());
   stat.add("marker frames published", output_.published_marker_frames());
   stat.add("marker frames skipped (output thread busy)", output_.skipped_marker_frames());
+  stat.add("marker detail", marker_detail_.why);
+  stat.add("marker bytes per second", marker_bytes_per_s_);
+  stat.add("state bytes per second", state_bytes_per_s_);
   stat.add("live nodes", d.live_nodes);
   stat.add("live springs", d.live_springs);
   stat.add("kinetic energy [J]", d.kinetic_energy_j);

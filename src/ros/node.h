@@ -171,6 +171,7 @@ class SimulationNode {
   std::unique_ptr<Interaction> interaction_;
   std::unique_ptr<Tuning> tuning_;  // ~tuning and ~tuning/<body> (dynamic_reconfigure)
   bool scene_changed_ = true;       // next marker array starts with DELETEALL
+  MarkerDetail marker_detail_;      // what the markers of this scene draw, and why
 
   StatePublisher state_pub_;
   ros::Publisher markers_pub_;
@@ -214,6 +215,9 @@ class SimulationNode {
   LatencyWindow reaction_latency_;
   std::int64_t reaction_rounds_ = 0, window_reaction_rounds_ = 0;
   double reaction_rate_measured_hz_ = 0.0;
+  // Serialised bytes a second of ~state and of the markers, over the last window.
+  std::int64_t window_state_bytes_ = 0, window_marker_bytes_ = 0;
+  double state_bytes_per_s_ = 0.0, marker_bytes_per_s_ = 0.0;
 
   // Last member: destroyed (stopped) first, before the publishers it uses.
   OutputThread output_;

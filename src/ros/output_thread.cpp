@@ -73,6 +73,16 @@ std::int64_t OutputThread::published_states() const {
   return published_states_;
 }
 
+std::int64_t OutputThread::published_state_bytes() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return state_bytes_;
+}
+
+std::int64_t OutputThread::published_marker_bytes() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return marker_bytes_;
+}
+
 std::int64_t OutputThread::published_marker_frames() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return published_frames_;
@@ -87,8 +97,9 @@ void OutputThread::work() {
     if (state_count_ > 0) {
       const int k = state_head_;
       lock.unlock();  // the slot is ours until it leaves the ring
-      state_pub_->publish(states_[k], state_stamps_[k]);
+      const std::uint32_t bytes = state_pub_->publish(states_[k], state_stamps_[k]);
       lock.lock();
+      state_bytes_ += bytes;
       state_head_ = (state_head_ + 1) % kStateSlots;
       --state_count_;
       ++published_states_;
@@ -100,7 +111,9 @@ void OutputThread::work() {
     f.builder->build(f.input, f.frame_id, f.stamp, f.delete_all_first, f.out);
     f.out.markers.insert(f.out.markers.end(), f.extra.markers.begin(), f.extra.markers.end());
     markers_pub_->publish(f.out);
+    const std::uint32_t bytes = ros::serialization::serializationLength(f.out);
     lock.lock();
+    marker_bytes_ += bytes;
     frame_head_ = (frame_head_ + 1) % kMarkerSlots;
     --frame_count_;
     ++published_frames_;

@@ -66,6 +66,9 @@ class OutputThread {
   std::int64_t skipped_marker_frames() const;
   std::int64_t published_states() const;
   std::int64_t published_marker_frames() const;
+  // Serialised bytes published so far: states, marker arrays.
+  std::int64_t published_state_bytes() const;
+  std::int64_t published_marker_bytes() const;
 
  private:
   static constexpr int kStateSlots = 3;   // one being published, one queued, one being filled
@@ -86,6 +89,7 @@ class OutputThread {
   MarkerFrame frames_[kMarkerSlots];
   int frame_head_ = 0, frame_count_ = 0;
   std::int64_t skipped_frames_ = 0, published_states_ = 0, published_frames_ = 0;
+  std::int64_t state_bytes_ = 0, marker_bytes_ = 0;
 };
 
 }  // namespace ros_layer

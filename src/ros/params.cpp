@@ -37,6 +37,8 @@ Status NodeParams::validate() const {
                                   "> 1 s (interactive markers drop feedback before 1 s)"));
   if (!std::isfinite(interaction_rate_hz) || interaction_rate_hz < 0.0)
     return Status::error(describe("interaction_rate", interaction_rate_hz, ">= 0 Hz"));
+  if (marker_detail_nodes < 0)
+    return Status::error(describe("marker_detail_nodes", marker_detail_nodes, ">= 0 nodes"));
   if (max_pin_handles < 0)
     return Status::error(describe("max_pin_handles", max_pin_handles, ">= 0"));
   if (!std::isfinite(strain_color_scale) || strain_color_scale <= 0.0)
@@ -56,6 +58,24 @@ Status NodeParams::validate() const {
   return Status::success();
 }
 
+MarkerDetail marker_detail(const NodeParams& p, int nodes) {
+  MarkerDetail d;
+  const bool detailed = nodes <= p.marker_detail_nodes;
+  d.springs = p.marker_springs_set ? p.marker_springs : detailed;
+  d.nodes = p.marker_nodes_set ? p.marker_nodes : detailed;
+  std::ostringstream why;
+  why << (d.springs && d.nodes ? "springs and nodes"
+          : d.springs          ? "springs, no nodes"
+          : d.nodes            ? "nodes, no springs"
+                               : "surface, pinned and grabbed nodes only");
+  if (!p.marker_springs_set || !p.marker_nodes_set) {
+    why << " (" << nodes << (detailed ? " <= " : " > ") << "~marker_detail_nodes "
+        << p.marker_detail_nodes << ")";
+  }
+  d.why = why.str();
+  return d;
+}
+
 NodeParams read_params(const ros::NodeHandle& pnh) {
   NodeParams p;
   pnh.param("scene", p.scene_path, p.scene_path);
@@ -73,8 +93,9 @@ NodeParams read_params(const ros::NodeHandle& pnh) {
   pnh.param("interaction_rate", p.interaction_rate_hz, p.interaction_rate_hz);
   pnh.param("max_pin_handles", p.max_pin_handles, p.max_pin_handles);
   pnh.param("strain_color_scale", p.strain_color_scale, p.strain_color_scale);
-  pnh.param("marker_springs", p.marker_springs, p.marker_springs);
-  pnh.param("marker_nodes", p.marker_nodes, p.marker_nodes);
+  p.marker_springs_set = pnh.getParam("marker_springs", p.marker_springs);
+  p.marker_nodes_set = pnh.getParam("marker_nodes", p.marker_nodes);
+  pnh.param("marker_detail_nodes", p.marker_detail_nodes, p.marker_detail_nodes);
   pnh.param("marker_contacts", p.marker_contacts, p.marker_contacts);
   pnh.param("start_paused", p.start_paused, p.start_paused);
   pnh.param("drag_mode", p.drag_mode, p.drag_mode);

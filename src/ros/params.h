@@ -38,8 +38,13 @@ struct NodeParams {
   double interaction_rate_hz = 20.0;  // ~interaction_rate: click-target refresh (wall clock)
   int max_pin_handles = 16;           // ~max_pin_handles: interactive markers for pins (few!)
   double strain_color_scale = 0.05;   // ~strain_color_scale: |strain| drawn fully red / blue
-  bool marker_springs = true;         // ~marker_springs: the <body>/springs lists
-  bool marker_nodes = true;           // ~marker_nodes: the <body>/nodes lists
+  // ~marker_springs, ~marker_nodes: the <body>/springs and <body>/nodes lists. Unset, they are
+  // drawn while the scene has at most ~marker_detail_nodes nodes; above, only the surface, the
+  // pinned and the grabbed nodes (marker_detail below).
+  bool marker_springs = true;
+  bool marker_nodes = true;
+  bool marker_springs_set = false, marker_nodes_set = false;
+  int marker_detail_nodes = 5000;     // ~marker_detail_nodes
   bool marker_contacts = false;       // ~marker_contacts: the contacts list (markers.h)
   bool start_paused = false;          // ~start_paused
   // ~drag_mode: how the Interact tool drags (drag_geometry.h): "offset" (the node nearest the
@@ -67,6 +72,15 @@ struct NodeParams {
 
 // Reads every private parameter onto the defaults (does not validate).
 NodeParams read_params(const ros::NodeHandle& private_nh);
+
+// What the markers of a scene of `nodes` nodes draw besides the surface, the pinned and the
+// grabbed nodes: the springs and the nodes as ~marker_springs and ~marker_nodes say or, where
+// unset, while nodes <= ~marker_detail_nodes. `why`: the choice in words, for /diagnostics.
+struct MarkerDetail {
+  bool springs = true, nodes = true;
+  std::string why;
+};
+MarkerDetail marker_detail(const NodeParams& params, int nodes);
 
 // "package://pkg/rest" -> <path of pkg>/rest; other paths unchanged. Empty on an unknown package.
 std::string resolve_path(const std::string& path);

@@ -11,7 +11,7 @@ void StatePublisher::advertise(ros::NodeHandle& nh, const std::string& topic, in
   pub_ = nh.advertise<mass_spring_sim::State>(topic, static_cast<std::uint32_t>(queue_size));
 }
 
-void StatePublisher::publish(const StateSnapshot& s, const ros::Time& stamp) {
+std::uint32_t StatePublisher::publish(const StateSnapshot& s, const ros::Time& stamp) {
   mass_spring_sim::State msg;
   msg.header.seq = seq_++;
   msg.header.stamp = stamp;
@@ -54,6 +54,7 @@ void StatePublisher::publish(const StateSnapshot& s, const ros::Time& stamp) {
   msg.instability_events = static_cast<std::uint32_t>(s.instability_events);
   msg.state_hash = s.state_hash;
   pub_.publish(msg);
+  return ros::serialization::serializationLength(msg);
 }
 
 }  // namespace ros_layer

@@ -18,8 +18,9 @@ namespace ros_layer {
 class StatePublisher {
  public:
   void advertise(ros::NodeHandle& nh, const std::string& topic, int queue_size);
-  // Publishes the snapshot with `stamp` and the next sequence number (no gaps).
-  void publish(const StateSnapshot& snapshot, const ros::Time& stamp);
+  // Publishes the snapshot with `stamp` and the next sequence number (no gaps); returns the
+  // message's serialised size [bytes].
+  std::uint32_t publish(const StateSnapshot& snapshot, const ros::Time& stamp);
   std::uint32_t published() const { return seq_; }
 
  private:

@@ -288,6 +288,35 @@ TEST(Params, ReactionRateIsZeroOrPositive) {
   EXPECT_FALSE(p.validate().ok);
 }
 
+// Unset, the springs and the nodes are drawn up to ~marker_detail_nodes nodes and left out above
+// (the surface, pinned and grabbed lists stay); set, each is as asked whatever the size.
+TEST(Params, MarkerDetailFollowsTheNodeCountUnlessSet) {
+  rl::NodeParams p;
+  EXPECT_EQ(p.marker_detail_nodes, 5000);
+  rl::MarkerDetail d = rl::marker_detail(p, 5000);
+  EXPECT_TRUE(d.springs && d.nodes);
+  EXPECT_EQ(d.why, "springs and nodes (5000 <= ~marker_detail_nodes 5000)");
+  d = rl::marker_detail(p, 16384);
+  EXPECT_FALSE(d.springs || d.nodes);
+  EXPECT_EQ(d.why, "surface, pinned and grabbed nodes only (16384 > ~marker_detail_nodes 5000)");
+  p.marker_springs_set = true;  // _marker_springs:=true on the 128^2 cloth
+  p.marker_springs = true;
+  d = rl::marker_detail(p, 16384);
+  EXPECT_TRUE(d.springs);
+  EXPECT_FALSE(d.nodes);
+  p.marker_nodes_set = true;
+  p.marker_nodes = false;
+  d = rl::marker_detail(p, 100);
+  EXPECT_TRUE(d.springs);
+  EXPECT_FALSE(d.nodes);
+  EXPECT_EQ(d.why, "springs, no nodes");
+  p = rl::NodeParams();
+  p.marker_detail_nodes = -1;
+  const mss::Status st = p.validate();
+  EXPECT_FALSE(st.ok);
+  EXPECT_NE(st.message.find("~marker_detail_nodes"), std::string::npos) << st.message;
+}
+
 // Nearest rank: of 1, 2, ..., 200 ms the median is the 100th, p99 the 198th; once more samples
 // than the window holds came, only the last kSamples count.
 TEST(LatencyWindow, NearestRankPercentilesOfTheLastSamples) {

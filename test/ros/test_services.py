@@ -240,8 +240,13 @@ class ServicesTest(unittest.TestCase):
         st = [s for s in d.status if 'simulation' in s.name][0]
         keys = {kv.key: kv.value for kv in st.values}
         for k in ('step rate [Hz]', 'real-time factor (measured)', 'time step [s]',
-                  'critical time step [s]', 'time step / critical', 'instability events'):
+                  'critical time step [s]', 'time step / critical', 'instability events',
+                  'marker detail', 'marker bytes per second', 'state bytes per second'):
             self.assertIn(k, keys)
+        # The services scene is small: everything drawn. ~state is published whether or not
+        # anyone listens (this test does): its bytes a second are more than zero.
+        self.assertTrue(keys['marker detail'].startswith('springs and nodes ('), keys)
+        self.assertGreater(float(keys['state bytes per second']), 0.0)
         self.assertLess(float(keys['time step / critical']), 1.0)
         self.assertIn(keys['isa'], ('baseline', 'avx2', 'avx512'))
 
