@@ -236,60 +236,49 @@ bool GridKernel::sweep_rows(const Model& model, const StepConstants& k, const Bl
                             RowBuffers& buf, double* x, double* xp, double* v,
                             const Neighbours& wait, int row_begin, int row_end,
                             int& cur) const {
+  // One call of the level's kernels for the rows (kernels.cpp, grid_sweep): row r + 1 into the
+  // free slot (slots 0 and 1 alternate; slot 2 holds the tail row, read by prepare_block because
+  // the next block updates it); H of row r, then V, D, A down to row r + 1; the gather and
+  // Eq. 11 for the nodes of row r (entry c + 1 of a padded buffer is column c): node (r, c) is
+  // end j of H(r, c-1), V(r-1, c), D(r-1, c-1), A(r-1, c) (sign +) and end i of H(r, c),
+  // V(r, c), D(r, c), A(r, c-1) (sign -);
+  //   u_{t+dt} = [dt^2 (g + f / m) + 2 u_t - (1 - c dt/2) u_{t-dt}] / (1 + c dt/2)
+  //   v_{t+dt} = (3 u_{t+dt} - 4 u_t + u_{t-dt}) / (2 dt),
+  // dt^2 a stored node by node (x, y, z) as the state is, then Eq. 11 over the row's 3 C
+  // degrees of freedom as one flat loop. Row r is about to be overwritten: the neighbour that
+  // reads it (the block above reads the first row, the block below the last) must have read it.
+  // A body of one node mass (the builder's) reads no 1/m per node.
   const GridBody& g = bodies_[b.body];
-  const int C = g.cols;
-  int finite = 1;
-  for (int r = row_begin; r < row_end; ++r) {
-    // Row r + 1 into the free slot (slots 0 and 1 alternate; slot 2 holds the tail row, read
-    // by prepare_block because the next block updates it).
-    int next = -1;
-    if (r + 1 < g.rows) {
-      if (r + 1 == b.end) {
-        next = tail_slot(b, g);
-      } else {
-        next = cur == 0 ? 1 : 0;
-        load_row(*k.kernels, g, r + 1, x, xp, k.damping, buf, next);
-      }
-    }
-    // H (r, c)-(r, c+1) of this row, then V, D, A down to row r + 1.
-    family_row(*k.kernels, k.damping, C - 1, buf, cur, 0, cur, 1, g.family[kH], r * C, k.inv_dt,
-               buf.cur[kH], 1);
-    lower_springs(g, r, k, buf, cur, next, &buf.cur[kV]);
-    // Gather and Eq. 11 for the nodes of row r (entry c + 1 of a padded buffer is column c):
-    // node (r, c) is end j of H(r, c-1), V(r-1, c), D(r-1, c-1), A(r-1, c) (sign +) and end i
-    // of H(r, c), V(r, c), D(r, c), A(r, c-1) (sign -). Then
-    //   u_{t+dt} = [dt^2 (g + f / m) + 2 u_t - (1 - c dt/2) u_{t-dt}] / (1 + c dt/2)
-    //   v_{t+dt} = (3 u_{t+dt} - 4 u_t + u_{t-dt}) / (2 dt).
-    // Row r is about to be overwritten: the neighbour that reads it (the block above reads
-    // the first row, the block below the last) must have read it.
-    if (r == b.begin) wait_for(wait.upper, wait.step);
-    if (r == b.end - 1) wait_for(wait.lower, wait.step);
-    const int n0 = g.first_node + r * C;
-    // The gather of the springs of each node (row buffers, unit stride) into dt^2 a per degree
-    // of freedom, stored node by node (x, y, z) as the state is, then Eq. 11 over the row's
-    // 3 C degrees of freedom as one flat, unit-stride loop. Only the gather interleaves (one
-    // array of doubles); a single pass that read and wrote the three state arrays as (x, y, z)
-    // groups spent more on shuffles than on arithmetic. A body of one node mass (the
-    // builder's) reads no 1/m per node.
-    GridGatherArgs gather;
-    gather.cur = buf.cur;  // kH, kV, kD, kA
-    gather.prev = buf.prev;
-    for (int comp = 0; comp < 3; ++comp) gather.g[comp] = k.g[comp];
-    gather.inv_mass = g.uniform_mass ? nullptr : model.inv_mass.data() + n0;
-    gather.inv_mass_all = g.inv_mass_all;
-    gather.dt2 = k.dt2;
-    // accel at the same offset within a 64-byte line as the row's x, so that the update, which
-    // peels x to a line boundary (kernels.cpp, head_to_line), reads whole lines of both.
-    double* accel = buf.accel.data() + line_offset(x + 3 * n0);
-    gather.accel = accel;
-    k.kernels->grid_gather(C, gather);
-    // With v, or without it (v left for the batch's last step).
-    finite &= central_difference_update(k, 3 * C, accel, x + 3 * n0, xp + 3 * n0,
-                                        v != nullptr ? v + 3 * n0 : nullptr);
-    for (int f = 0; f < 3; ++f) std::swap(buf.prev[f], buf.cur[f + 1]);
-    cur = next;
+  GridSweepArgs a;
+  a.buf = &buf;
+  for (int f = 0; f < kFamilies; ++f) a.family[f] = g.family[f].none ? nullptr : &g.family[f].view;
+  a.rows = g.rows;
+  a.cols = g.cols;
+  a.row_begin = row_begin;
+  a.row_end = row_end;
+  a.block_begin = b.begin;
+  a.block_end = b.end;
+  a.tail_slot = tail_slot(b, g);
+  a.x = x + 3 * g.first_node;
+  a.x_prev = xp + 3 * g.first_node;
+  a.v = v != nullptr ? v + 3 * g.first_node : nullptr;
+  a.inv_mass = g.uniform_mass ? nullptr : model.inv_mass.data() + g.first_node;
+  a.inv_mass_all = g.inv_mass_all;
+  a.dt2 = k.dt2;
+  a.prev_factor = k.prev_factor;
+  a.inv_denominator = k.inv_denominator;
+  a.half_inv_dt = k.half_inv_dt;
+  for (int comp = 0; comp < 3; ++comp) a.g[comp] = k.g[comp];
+  a.inv_dt = k.inv_dt;
+  a.damping = k.damping;
+  if (wait.upper != nullptr || wait.lower != nullptr) {
+    a.wait = [](void* context, int which) {
+      const Neighbours& n = *static_cast<const Neighbours*>(context);
+      wait_for(which == 0 ? n.upper : n.lower, n.step);
+    };
+    a.wait_context = const_cast<Neighbours*>(&wait);
   }
-  return finite != 0;
+  return k.kernels->grid_sweep(a, &cur) != 0;
 }
 
 int GridKernel::run_waves(const Model& model, const StepConstants& k, double* x, double* xp,

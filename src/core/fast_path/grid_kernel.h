@@ -54,6 +54,7 @@
 #include <utility>
 #include <vector>
 
+#include "fast_path/kernels.h"
 #include "fast_path/line_vector.h"
 #include "mass_spring_sim/core/model.h"
 #include "fast_path/spring_row.h"
@@ -135,14 +136,10 @@ class GridKernel {
   // allocations (2 kB apart for the 128^2 cloth) every other one started at the same address
   // modulo 4 kB; the arena was faster in some
   // periods and never slower (docs/performance.md, "Measured reasons").
-  struct alignas(kLinePair) RowBuffers {
+  // The spans (kernels.h, GridRowSpans: x, w, cur, prev, accel), each padded past cols to
+  // whole vectors (kLanes), point into the arena.
+  struct alignas(kLinePair) RowBuffers : GridRowSpans {
     PageVector<double> arena;
-    // Each padded past cols to whole vectors (grid_kernel.cpp, kLanes).
-    RowSpan<double> x[3][3];  // [slot][component]: x, y, z of a node row [m], cols
-    RowSpan<float> w[3][3];   // [slot][component]: x - x_prev of that row [m], cols
-    RowSpan<float> cur[4][3];   // [family][component] springs of row r [N], 1 + cols
-    RowSpan<float> prev[3][3];  // V, D, A of row r-1 [N], 1 + cols
-    RowSpan<double> accel;      // dt^2 (g + f / m) of row r [m], (x, y, z) per node, 3 cols
   };
   struct GridBody {
     int first_node = 0, rows = 0, cols = 0;

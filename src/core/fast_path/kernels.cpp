@@ -268,11 +268,96 @@ int update(int n, const UpdateArgs& a) {
   return a.v != nullptr ? update_split<true>(n, a) : update_split<false>(n, a);
 }
 
+// A family's spring row of the grid sweep from node-row slots a (column offset ci) and b (cj),
+// n springs rounded up to whole vectors, the force on j to entry s + 1 of out; zeros without
+// springs (spring_row.h, family_row).
+void sweep_family(const GridSweepArgs& g, int n, int a, int ci, int b, int cj, int f,
+                  int param_offset, detail::Span<float>* out) {
+  if (g.family[f] == nullptr) {
+    for (int c = 0; c < 3; ++c)
+      for (int e = 0; e < out[c].n; ++e) out[c].p[e] = 0.0f;
+    return;
+  }
+  GridRowSpans& buf = *g.buf;
+  const SpringRowArgs r{buf.x[a], buf.x[b], buf.w[a],     buf.w[b], out,     g.family[f],
+                        ci,       cj,       param_offset, 1,        g.inv_dt, g.damping};
+  constexpr int kVector = 16;  // spring_row.h, kLanes
+  any_spring_row((n + kVector - 1) / kVector * kVector, r);
+}
+
+void sweep_load(const GridSweepArgs& g, int r, int slot) {
+  GridRowSpans& buf = *g.buf;
+  double* const xs[3] = {buf.x[slot][0].p, buf.x[slot][1].p, buf.x[slot][2].p};
+  float* const ws[3] = {buf.w[slot][0].p, buf.w[slot][1].p, buf.w[slot][2].p};
+  load_nodes(g.cols, g.x + 3 * r * g.cols, g.x_prev + 3 * r * g.cols, g.damping, xs, ws);
+}
+
+int grid_sweep(const GridSweepArgs& g, int* cur_slot) {
+  GridRowSpans& buf = *g.buf;
+  const int C = g.cols;
+  int cur = *cur_slot, finite = 1;
+  for (int r = g.row_begin; r < g.row_end; ++r) {
+    int next = -1;
+    if (r + 1 < g.rows) {
+      if (r + 1 == g.block_end) {
+        next = g.tail_slot;
+      } else {
+        next = cur == 0 ? 1 : 0;
+        sweep_load(g, r + 1, next);
+      }
+    }
+    const int rs = r * C;
+    // H (r, c)-(r, c+1); V (r, c)-(r+1, c); D (r, c)-(r+1, c+1); A (r, c+1)-(r+1, c) at (r, c).
+    sweep_family(g, C - 1, cur, 0, cur, 1, 0, rs, buf.cur[0]);
+    if (r + 1 >= g.rows) {
+      for (int f = 1; f < 4; ++f)
+        for (int c = 0; c < 3; ++c)
+          for (int e = 0; e < buf.cur[f][c].n; ++e) buf.cur[f][c].p[e] = 0.0f;
+    } else {
+      sweep_family(g, C, cur, 0, next, 0, 1, rs, buf.cur[1]);
+      sweep_family(g, C - 1, cur, 0, next, 1, 2, rs, buf.cur[2]);
+      sweep_family(g, C - 1, cur, 1, next, 0, 3, rs, buf.cur[3]);
+    }
+    if (g.wait != nullptr && r == g.block_begin) g.wait(g.wait_context, 0);
+    if (g.wait != nullptr && r == g.block_end - 1) g.wait(g.wait_context, 1);
+    GridGatherArgs gather;
+    gather.cur = buf.cur;
+    gather.prev = buf.prev;
+    for (int comp = 0; comp < 3; ++comp) gather.g[comp] = g.g[comp];
+    gather.inv_mass = g.inv_mass != nullptr ? g.inv_mass + rs : nullptr;
+    gather.inv_mass_all = g.inv_mass_all;
+    gather.dt2 = g.dt2;
+    // accel at the row's x's offset within a line (update peels x to a line boundary).
+    double* const px = g.x + 3 * rs;
+    gather.accel = buf.accel.p + (reinterpret_cast<std::uintptr_t>(px) % 64) / sizeof(double);
+    grid_gather(C, gather);
+    UpdateArgs u;
+    u.accel = gather.accel;
+    u.x = px;
+    u.x_prev = g.x_prev + 3 * rs;
+    u.v = g.v != nullptr ? g.v + 3 * rs : nullptr;
+    u.prev_factor = g.prev_factor;
+    u.inv_denominator = g.inv_denominator;
+    u.half_inv_dt = g.half_inv_dt;
+    finite &= update(3 * C, u);
+    for (int f = 0; f < 3; ++f) {
+      for (int c = 0; c < 3; ++c) {
+        const detail::Span<float> t = buf.prev[f][c];
+        buf.prev[f][c] = buf.cur[f + 1][c];
+        buf.cur[f + 1][c] = t;
+      }
+    }
+    cur = next;
+  }
+  *cur_slot = cur;
+  return finite;
+}
+
 }  // namespace
 
 extern const KernelTable kTable;
-const KernelTable kTable = {any_spring_row, load_nodes,    grid_gather,
-                            add_difference, lattice_accel, update};
+const KernelTable kTable = {any_spring_row, load_nodes, grid_gather, add_difference,
+                            lattice_accel,  update,     grid_sweep};
 
 }  // namespace MSS_ISA_NS
 }  // namespace mass_spring_sim

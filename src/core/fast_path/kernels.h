@@ -1,7 +1,8 @@
 // The fast paths' hot loops, once per instruction-set level (isa.h). kernels.cpp is compiled
 // three times (CMakeLists.txt: mss_kernels_<level>, each with its own -march and MSS_ISA_NS),
-// each copy in its own namespace, and each fills a KernelTable; the fast paths (grid_kernel.cpp,
-// lattice_kernel.cpp) call the table of the level in use once per row or plane, never per node.
+// each copy in its own namespace, and each fills a KernelTable; the fast paths call the table of
+// the level in use once per run of rows of a block (grid_kernel.cpp, grid_sweep) or once per
+// plane and family (lattice_kernel.cpp), never per node.
 // Only plain pointers cross: no std:: or Eigen type is instantiated in the copies, so no inline
 // function compiled for one level can stand in for another's (the build checks the copies' symbols,
 // cmake/check_isa_objects.cmake). Internal to the core.
@@ -73,6 +74,43 @@ struct UpdateArgs {
   double prev_factor = 1.0, inv_denominator = 1.0, half_inv_dt = 0.0;
 };
 
+// The row buffers of one block of the grid path (grid_kernel.h, RowBuffers), each span padded
+// past cols to whole vectors.
+struct GridRowSpans {
+  detail::Span<double> x[3][3];  // [slot][component]: x, y, z of a node row [m]
+  detail::Span<float> w[3][3];   // [slot][component]: x - x_prev of that row [m]
+  detail::Span<float> cur[4][3];   // [family][component]: H, V, D, A springs of row r [N]
+  detail::Span<float> prev[3][3];  // V, D, A of row r - 1 [N]
+  detail::Span<double> accel;      // dt^2 (g + f / m) of row r [m], (x, y, z) per node
+};
+
+// Rows [row_begin, row_end) of a block [block_begin, block_end) of a cloth's sweep, as
+// GridKernel::sweep_rows describes it, in one call: row r + 1 loaded (slots 0 and 1 alternate,
+// the block's last row from `tail_slot`, where its prepare put it), the springs of row r and
+// down to row r + 1, the gather and Eq. 11 for row r, the spring rows of r moved to `prev`.
+struct GridSweepArgs {
+  GridRowSpans* buf = nullptr;
+  const FamilyView* family[4] = {};  // H, V, D, A (at slot 0); null: no spring of the family
+  int rows = 0, cols = 0, row_begin = 0, row_end = 0, block_begin = 0, block_end = 0;
+  int tail_slot = -1;  // the slot of row block_end; -1 when block_end is the last row
+  // The body's first node's entries, 3 per node; v null: not written. inv_mass: 1/m per node
+  // of the body [1/kg], or null: inv_mass_all for each.
+  double* x = nullptr;
+  double* x_prev = nullptr;
+  double* v = nullptr;
+  const double* inv_mass = nullptr;
+  double inv_mass_all = 0.0;
+  // The step's constants (spring_row.h, StepConstants).
+  double dt2 = 0.0, prev_factor = 1.0, inv_denominator = 1.0, half_inv_dt = 0.0;
+  double g[3] = {};
+  float inv_dt = 0.0f;
+  bool damping = false;
+  // Called before row block_begin is written (0) and before row block_end - 1 (1): the
+  // neighbour that reads that row must have read it. Null: no waits.
+  void (*wait)(void* context, int which) = nullptr;
+  void* wait_context = nullptr;
+};
+
 struct KernelTable {
   void (*spring_row)(int n, const SpringRowArgs& args);
   // Nodes [0, n) of x and x_prev (x, y, z per node) into component rows x[c] and, with
@@ -87,6 +125,9 @@ struct KernelTable {
                         double inv_mass_all, double dt2, const double g[3], double* accel);
   // Returns 0 if some new position is not finite, else 1.
   int (*update)(int n, const UpdateArgs& args);
+  // The grid path's rows (GridSweepArgs); *cur: the slot of row row_begin, on return that of
+  // row row_end. Returns 0 if some new position is not finite, else 1.
+  int (*grid_sweep)(const GridSweepArgs& args, int* cur);
 };
 
 // The table of each level (kernels.cpp), and the one in use (isa.cpp).
