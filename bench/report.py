@@ -40,6 +40,30 @@ def ns(runs, name):
     return b["ns_per_spring_step"] if b else math.nan
 
 
+def med(v):
+    v = sorted(v)
+    return v[len(v) // 2] if len(v) % 2 else 0.5 * (v[len(v) // 2 - 1] + v[len(v) // 2])
+
+
+def spread3(v):
+    return f"{fmt(med(v))} ({fmt(min(v))}-{fmt(max(v))})" if v else "-"
+
+
+def dispatch_rows(results):
+    """(scene, dispatched, native, baseline) ns per spring-step of every round of scripts/bench.sh's
+    dispatch comparison (dispatch_<side>_<round>.json), or [] without them."""
+    sides = {"dispatched": {}, "native": {}, "baseline": {}}
+    for f in sorted(os.listdir(results)):
+        m = re.match(r"dispatch_(dispatched|native|baseline)_\d+\.json$", f)
+        if not m:
+            continue
+        for name, b in load_runs(os.path.join(results, f))[1].items():
+            sides[m.group(1)].setdefault(name.split("/", 1)[1], []).append(b["ns_per_spring_step"])
+    names = sorted(sides["dispatched"], key=lambda n: (n[:5], int(re.sub(r"\D", "", n) or 0)))
+    return [(n, sides["dispatched"][n], sides["native"].get(n, []), sides["baseline"].get(n, []))
+            for n in names]
+
+
 def fmt(x, digits=2):
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return "-"
@@ -421,6 +445,23 @@ def main():
                   "the node's own (`State.real_time_factor`); sim/wall is measured by the "
                   "subscriber. Target: at least 1.0.\n")
         md.append("```\n" + open(rtf_path).read().strip() + "\n```\n")
+    dispatch = dispatch_rows(a.results)
+    if dispatch:
+        md.append("## The dispatch's cost (one core)\n")
+        md.append("The central-difference rows of this build (its kernels dispatched at run time, "
+                  "the rest for x86-64-v2) beside the same sources built for this CPU alone "
+                  "(`-march=native` on everything, the kernels too) and beside this build forced "
+                  "to the baseline level (`MASS_SPRING_SIM_ISA=baseline`: x86-64-v2, the C "
+                  "library's exact `fma` for the fused multiply-adds), alternated in rounds in "
+                  "this run; ns per spring-step, median of the rounds (min-max).\n")
+        md.append("| scene | dispatched ns | native build ns | dispatched / native | baseline "
+                  "ns | baseline / dispatched |")
+        md.append("|---|---|---|---|---|---|")
+        for name, d, n, b in dispatch:
+            ratio = lambda x, y: med(x) / med(y) if x and y else math.nan
+            md.append(f"| {name} | {spread3(d)} | {spread3(n)} | {fmt(ratio(d, n))} | "
+                      f"{spread3(b)} | {fmt(ratio(b, d))} |")
+        md.append("")
     md.append("## Checks from the same run\n")
     md.append("```\n" + "\n".join(section(step_txt, "== checks", "---")).strip() + "\n```\n")
     md.append("## Heap allocations per step (`mss_bench_alloc`)\n")

@@ -6,7 +6,9 @@
 set(MSS_ISA_LEVELS baseline avx2 avx512)
 set(MSS_ISA_MARCH_baseline x86-64-v2)
 set(MSS_ISA_MARCH_avx2 x86-64-v3)
-set(MSS_ISA_MARCH_avx512 x86-64-v4)
+# The top level's target; scripts/bench.sh's build for this CPU alone sets it to native (the
+# dispatch's cost, docs/benchmarks.md). Never native in a package that others run.
+set(MSS_ISA_MARCH_avx512 x86-64-v4 CACHE STRING "-march of the avx512 kernels")
 function(mss_isa_kernels prefix root out)
   set(objects)
   foreach(level ${MSS_ISA_LEVELS})

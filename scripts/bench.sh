@@ -64,6 +64,35 @@ echo "[bench] mss_bench_memory 500 100"
 MEMORY_ROWS="17 23 32 45 64 90 128 181 256 362 500"
 echo "[bench] mss_bench_memory ROWS 10, ROWS in ${MEMORY_ROWS}"
 for rows in ${MEMORY_ROWS}; do "${BIN}/mss_bench_memory" "${rows}" 10; done > "${OUT}/memory_curve.txt"
+# What the dispatch costs (docs/benchmarks.md, "The dispatch's cost"): the central-difference rows
+# of this build beside a build of the same sources for this CPU alone (-march=native on
+# everything, the kernels too; .ws/bench_native) and beside this build forced to the baseline
+# level, alternated DISPATCH_ROUNDS times. MSS_BENCH_DISPATCH=0 leaves it out.
+DISPATCH_FILTER='^ours_cd/(cloth32|cloth128|cube8|cube16)$'
+DISPATCH_ROUNDS=3
+NATIVE="${ROOT}/.ws/bench_native"
+if [ "${MSS_BENCH_DISPATCH:-1}" != "0" ]; then
+  if [ -z "${MSS_SKIP_BUILD:-}" ] || [ ! -x "${NATIVE}/devel/lib/mass_spring_sim/mss_bench_step" ]; then
+    echo "[bench] building the package for this CPU alone in ${NATIVE} (the dispatch's cost)"
+    cmake -S "${ROOT}" -B "${NATIVE}" -DCMAKE_BUILD_TYPE=Release -DMASS_SPRING_SIM_WITH_ROS=OFF \
+      -DMASS_SPRING_SIM_BENCHMARKS=ON -DMASS_SPRING_SIM_BENCH_NATIVE=ON \
+      -DCMAKE_CXX_FLAGS=-march=native -DMSS_ISA_MARCH_avx512=native \
+      -DCATKIN_DEVEL_PREFIX="${NATIVE}/devel" -DPYTHON_EXECUTABLE=/usr/bin/python3 \
+      > "${OUT}/native_build.log" 2>&1
+    make -C "${NATIVE}" -j"$(nproc)" mss_bench_step >> "${OUT}/native_build.log" 2>&1
+  fi
+  rm -f "${OUT}"/dispatch_*.json
+  for round in $(seq 1 "${DISPATCH_ROUNDS}"); do
+    for side in dispatched native baseline; do
+      exe="${BIN}/mss_bench_step"
+      [ "${side}" = native ] && exe="${NATIVE}/devel/lib/mass_spring_sim/mss_bench_step"
+      echo "[bench] dispatch's cost, round ${round}: ${side}"
+      (cd "${OUT}" && env $([ "${side}" = baseline ] && echo MASS_SPRING_SIM_ISA=baseline) \
+        "${exe}" --benchmark_filter="${DISPATCH_FILTER}" --benchmark_min_time="${MIN_TIME}" \
+        --benchmark_out="dispatch_${side}_${round}.json" --benchmark_out_format=json > /dev/null)
+    done
+  done
+fi
 echo "load_after=$(load)" >> "${OUT}/machine.txt"
 
 cat > "${OUT}/commands.txt" <<CMDS
@@ -73,6 +102,9 @@ ${STEP_CMD[*]}
 mss_bench_alloc 1000
 mss_bench_memory 500 100
 for rows in ${MEMORY_ROWS}; do mss_bench_memory \$rows 10; done
+# the dispatch's cost, ${DISPATCH_ROUNDS} rounds of (this build, the build for this CPU alone,
+# this build with MASS_SPRING_SIM_ISA=baseline):
+mss_bench_step --benchmark_filter='${DISPATCH_FILTER}' --benchmark_min_time=${MIN_TIME}
 CMDS
 python3 bench/report.py --results "${OUT}" --docs docs --commands "${OUT}/commands.txt"
 echo "[bench] wrote docs/benchmarks.md, docs/bench_ns_per_spring.png, docs/bench_rounds.png and docs/bench_memory.png"
