@@ -8,7 +8,9 @@ set(MSS_ISA_MARCH_baseline x86-64-v2)
 set(MSS_ISA_MARCH_avx2 x86-64-v3)
 # The top level's target; scripts/bench.sh's build for this CPU alone sets it to native (the
 # dispatch's cost, docs/benchmarks.md). Never native in a package that others run.
-set(MSS_ISA_MARCH_avx512 x86-64-v4 CACHE STRING "-march of the avx512 kernels")
+#catkin_lint: ignore_once global_var_collision
+set(MASS_SPRING_SIM_AVX512_MARCH x86-64-v4 CACHE STRING "-march of the avx512 kernels")
+set(MSS_ISA_MARCH_avx512 ${MASS_SPRING_SIM_AVX512_MARCH})
 function(mss_isa_kernels prefix root out)
   set(objects)
   foreach(level ${MSS_ISA_LEVELS})

@@ -76,7 +76,7 @@ if [ "${MSS_BENCH_DISPATCH:-1}" != "0" ]; then
     echo "[bench] building the package for this CPU alone in ${NATIVE} (the dispatch's cost)"
     cmake -S "${ROOT}" -B "${NATIVE}" -DCMAKE_BUILD_TYPE=Release -DMASS_SPRING_SIM_WITH_ROS=OFF \
       -DMASS_SPRING_SIM_BENCHMARKS=ON -DMASS_SPRING_SIM_BENCH_NATIVE=ON \
-      -DCMAKE_CXX_FLAGS=-march=native -DMSS_ISA_MARCH_avx512=native \
+      -DCMAKE_CXX_FLAGS=-march=native -DMASS_SPRING_SIM_AVX512_MARCH=native \
       -DCATKIN_DEVEL_PREFIX="${NATIVE}/devel" -DPYTHON_EXECUTABLE=/usr/bin/python3 \
       > "${OUT}/native_build.log" 2>&1
     make -C "${NATIVE}" -j"$(nproc)" mss_bench_step >> "${OUT}/native_build.log" 2>&1
