@@ -33,8 +33,9 @@ double contact_force_per_displacement(IntegratorType integrator, double c_per_s,
 // node (left where it is held); `live_triangles`: model.triangles indices, ascending (read only
 // for obstacles with surface); `per_displacement`: contact_force_per_displacement() of the
 // step just taken. `loads` (bodies x obstacles, [body * obstacles + obstacle]) receives what each
-// body put on each obstacle in this step. `candidates`: scratch of the surface passes (reserved
-// by the caller; it grows only while a body has more triangles near an obstacle than ever).
+// body put on each obstacle in this step. `candidates`: scratch of the surface passes, kept by
+// the caller between steps (not reserved: it allocates while a body has more triangles near an
+// obstacle than in any step before).
 // Sorts the stages' touched nodes and keeps each once, in place (no allocation).
 void sort_contact_nodes(std::vector<int>* nodes);
 
