@@ -11,7 +11,7 @@
 #include <utility>
 
 #include "body_builder.h"
-#include "mass_spring_sim/core/mesh_io.h"
+#include "mesh_io.h"
 
 namespace mass_spring_sim {
 namespace building {

@@ -13,8 +13,8 @@
 
 #include "body_builder.h"
 #include "mass_spring_sim/core/checks.h"
-#include "mass_spring_sim/core/modes.h"
 #include "mass_spring_sim/core/scene.h"
+#include "modes.h"
 
 namespace mass_spring_sim {
 

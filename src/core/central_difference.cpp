@@ -1,4 +1,4 @@
-#include "mass_spring_sim/core/central_difference.h"
+#include "central_difference.h"
 
 #include <algorithm>
 #include <cmath>

@@ -5,7 +5,10 @@
 #include <sstream>
 #include <utility>
 
+#include "mass_spring_sim/core/integrator.h"
+#include "mass_spring_sim/core/model.h"
 #include "mass_spring_sim/core/settings.h"
+#include "mass_spring_sim/core/world_state.h"
 
 namespace mass_spring_sim {
 

@@ -1,4 +1,4 @@
-#include "mass_spring_sim/core/command.h"
+#include "mass_spring_sim/core/session.h"
 
 namespace mass_spring_sim {
 

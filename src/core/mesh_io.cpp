@@ -1,4 +1,4 @@
-#include "mass_spring_sim/core/mesh_io.h"
+#include "mesh_io.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>

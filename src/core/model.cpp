@@ -1,6 +1,6 @@
 #include "mass_spring_sim/core/model.h"
 
-#include "mass_spring_sim/core/hash.h"
+#include "hash.h"
 
 namespace mass_spring_sim {
 

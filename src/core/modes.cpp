@@ -1,4 +1,4 @@
-#include "mass_spring_sim/core/modes.h"
+#include "modes.h"
 
 #include <Eigen/Geometry>
 #include <Eigen/Eigenvalues>

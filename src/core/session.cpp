@@ -5,7 +5,7 @@
 #include <cmath>
 #include <utility>
 
-#include "mass_spring_sim/core/state_file.h"
+#include "mass_spring_sim/core/world_state.h"
 
 namespace mass_spring_sim {
 

@@ -1,4 +1,4 @@
-#include "mass_spring_sim/core/stability.h"
+#include "stability.h"
 
 #include <algorithm>
 #include <cmath>

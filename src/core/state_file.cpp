@@ -1,4 +1,4 @@
-#include "mass_spring_sim/core/state_file.h"
+#include "mass_spring_sim/core/world_state.h"
 
 #include <cstdint>
 #include <cstdio>
@@ -6,8 +6,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "mass_spring_sim/core/hash.h"
+#include "hash.h"
 #include "mass_spring_sim/core/settings.h"
+#include "mass_spring_sim/core/world.h"
 
 namespace mass_spring_sim {
 

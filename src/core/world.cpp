@@ -9,9 +9,10 @@
 #include <emmintrin.h>
 #endif
 
+#include "hash.h"
 #include "mass_spring_sim/core/forces.h"
-#include "mass_spring_sim/core/hash.h"
 #include "mass_spring_sim/core/isa.h"
+#include "stability.h"
 #include "stages/blowup.h"
 #include "stages/body_contact.h"
 #include "stages/contact.h"

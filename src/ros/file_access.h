@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "mass_spring_sim/core/status.h"
+#include "mass_spring_sim/core/checks.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {

@@ -22,10 +22,10 @@
 #include <string>
 #include <vector>
 
-#include "mass_spring_sim/core/world.h"
-#include "mass_spring_sim/core/command.h"
 #include "drag_geometry.h"
 #include "markers.h"
+#include "mass_spring_sim/core/session.h"
+#include "mass_spring_sim/core/world.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {

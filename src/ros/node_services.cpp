@@ -2,8 +2,8 @@
 // (core/session.h), which validates, applies and emits its event; nothing changes on error.
 #include "node.h"
 
-#include "mass_spring_sim/core/state_file.h"
 #include "conversions.h"
+#include "mass_spring_sim/core/world_state.h"
 #include "shutdown.h"
 
 namespace mass_spring_sim {

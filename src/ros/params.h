@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "mass_spring_sim/core/status.h"
+#include "mass_spring_sim/core/checks.h"
 
 namespace mass_spring_sim {
 namespace ros_layer {

@@ -1,6 +1,7 @@
 // What ~state carries, in plain core-free types (Eigen and the core's Diagnostics struct only).
-// The generated message mass_spring_sim::State and the core's mass_spring_sim::State (state.h)
-// share one name, so no translation unit may see both: this header includes neither.
+// The generated message mass_spring_sim::State and the core's mass_spring_sim::State
+// (world_state.h) share one name, so no translation unit may see both: this header includes
+// neither.
 #pragma once
 
 #include <Eigen/Core>

@@ -1,5 +1,5 @@
 // The ~state publisher. The generated message type mass_spring_sim::State has the same name as
-// the core's mass_spring_sim::State (state.h), so the message is only ever named in
+// the core's mass_spring_sim::State (world_state.h), so the message is only ever named in
 // state_message.cpp, which includes no core header; everybody else goes through this interface.
 #pragma once
 

@@ -26,8 +26,8 @@
 
 #include "mass_spring_sim/BodyTuningConfig.h"
 #include "mass_spring_sim/TuningConfig.h"
-#include "mass_spring_sim/core/command.h"
-#include "mass_spring_sim/core/status.h"
+#include "mass_spring_sim/core/checks.h"
+#include "mass_spring_sim/core/session.h"
 #include "mass_spring_sim/core/world.h"
 
 namespace mass_spring_sim {

@@ -2,8 +2,8 @@
 // with; ABI_LAYOUT_FN names the function.
 #include "abi_layout.h"
 
-#include "mass_spring_sim/core/command.h"
 #include "mass_spring_sim/core/scene.h"
+#include "mass_spring_sim/core/session.h"
 #include "mass_spring_sim/core/world.h"
 #include "mass_spring_sim/core/world_state.h"
 

@@ -11,7 +11,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "mass_spring_sim/core/modes.h"
+#include "modes.h"
 #include "test_util.h"
 
 namespace mass_spring_sim {

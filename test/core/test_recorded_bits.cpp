@@ -12,11 +12,11 @@
 #include <map>
 #include <string>
 
-#include "mass_spring_sim/core/command.h"
-#include "mass_spring_sim/core/hash.h"
+#include "hash.h"
 #include "mass_spring_sim/core/isa.h"
 #include "mass_spring_sim/core/scene.h"
-#include "mass_spring_sim/core/state_file.h"
+#include "mass_spring_sim/core/session.h"
+#include "mass_spring_sim/core/world_state.h"
 #include "test_util.h"
 
 namespace mass_spring_sim {

@@ -8,9 +8,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "mass_spring_sim/core/command.h"
-#include "mass_spring_sim/core/hash.h"
-#include "mass_spring_sim/core/state_file.h"
+#include "hash.h"
+#include "mass_spring_sim/core/session.h"
+#include "mass_spring_sim/core/world_state.h"
 #include "test_util.h"
 
 namespace mass_spring_sim {

@@ -7,6 +7,7 @@
 #include <random>
 #include <sstream>
 
+#include "stability.h"
 #include "test_util.h"
 
 namespace mass_spring_sim {

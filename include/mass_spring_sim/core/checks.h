@@ -6,13 +6,25 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <utility>
 #include <vector>
 
-#include "mass_spring_sim/core/model.h"
-#include "mass_spring_sim/core/status.h"
-#include "mass_spring_sim/core/world_state.h"
-
 namespace mass_spring_sim {
+
+struct Model;       // model.h
+struct WorldState;  // world_state.h
+
+// Result of an operation on user input: ok, or a message that names what was wrong.
+// Bad input never throws out of the World API and never changes anything: every operation
+// validates first (world.h).
+struct Status {
+  bool ok = true;
+  std::string message;
+
+  static Status success(std::string msg = {}) { return Status{true, std::move(msg)}; }
+  static Status error(std::string msg) { return Status{false, std::move(msg)}; }
+  explicit operator bool() const { return ok; }
+};
 
 // Largest |coordinate| [m] of a position a command may give (pin positions, grab targets,
 // obstacle poses, query points). Far beyond any scene that keeps the precision it needs (README:

@@ -13,8 +13,8 @@
 #include "mass_spring_sim/core/forces.h"
 #include "mass_spring_sim/core/model.h"
 #include "mass_spring_sim/core/settings.h"
-#include "mass_spring_sim/core/state.h"
 #include "mass_spring_sim/core/unaligned.h"
+#include "mass_spring_sim/core/world_state.h"
 
 namespace mass_spring_sim {
 

@@ -1,5 +1,5 @@
 // The constant model: masses, springs, surface triangles and bodies, fixed once a scene is built
-// (like MuJoCo's mjModel). Everything that changes while simulating lives in State (state.h).
+// (like MuJoCo's mjModel). Everything that changes while simulating lives in State (world_state.h).
 //
 // Node indices are global and flat: node n of body b is global index bodies[b].first_node + n.
 // Shapes are documented beside each array; N = number of nodes, S = number of springs,

@@ -5,7 +5,7 @@
 #include <Eigen/Core>
 #include <string>
 
-#include "mass_spring_sim/core/status.h"
+#include "mass_spring_sim/core/checks.h"
 
 namespace mass_spring_sim {
 

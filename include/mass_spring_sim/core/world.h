@@ -21,9 +21,6 @@
 #include "mass_spring_sim/core/diagnostics.h"
 #include "mass_spring_sim/core/integrator.h"
 #include "mass_spring_sim/core/model.h"
-#include "mass_spring_sim/core/stability.h"
-#include "mass_spring_sim/core/state.h"
-#include "mass_spring_sim/core/status.h"
 #include "mass_spring_sim/core/unaligned.h"
 #include "mass_spring_sim/core/world_state.h"
 
@@ -195,7 +192,7 @@ class World {
   // replay).
   std::uint64_t state_hash() const;
 
-  // --- save and load (state_file.h writes it to a file) -------------------------------------
+  // --- save and load (world_state.h writes it to a file) ------------------------------------
   WorldState world_state() const;
   // Restores a WorldState of this model. Validated first, and nothing changes on error: sizes
   // (3 x N, N, S, one per body and per obstacle), finiteness, flags 0 or 1, a cut node neither

@@ -18,7 +18,7 @@
 
 #include "mass_spring_sim/core/integrator.h"
 #include "mass_spring_sim/core/model.h"
-#include "mass_spring_sim/core/state.h"
+#include "mass_spring_sim/core/world_state.h"
 #include "mass_spring_sim/core/unaligned.h"
 #include "mass_spring_sim/core/world.h"
 

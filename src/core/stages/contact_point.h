@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "mass_spring_sim/core/model.h"
-#include "mass_spring_sim/core/state.h"
+#include "mass_spring_sim/core/world_state.h"
 
 namespace mass_spring_sim {
 

@@ -9,14 +9,9 @@
 
 #include "mass_spring_sim/core/model.h"
 #include "mass_spring_sim/core/unaligned.h"
+#include "mass_spring_sim/core/world_state.h"
 
 namespace mass_spring_sim {
-
-struct StabilityEstimate {
-  double omega_max_rad_per_s = 0.0;  // upper bound on the highest angular eigenfrequency
-  double damping_ratio = 0.0;        // xi used in the correction (upper bound for the top mode)
-  double critical_time_step_s = 0.0; // +inf when no spring limits the step
-};
 
 // Power-iteration refinements of the bound (stability.cpp); each costs one pass over the springs.
 constexpr int kStabilityRefinements = 24;
