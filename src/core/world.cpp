@@ -348,9 +348,15 @@ bool World::finish_step(bool finite) {
   if (finite && !model_.obstacles.empty()) {
     const double per_displacement = contact_force_per_displacement(
         integrator_->type(), d_.environment_damping_per_s, d_.time_step_s);
+    const auto surface = [](const Obstacle& o) { return o.surface; };
+    if (!surface_contact_ &&
+        std::any_of(model_.obstacles.begin(), model_.obstacles.end(), surface)) {
+      surface_contact_ = std::make_unique<SurfaceContactScratch>();
+      surface_contact_->candidates.reserve(model_.triangles.size());
+    }
     apply_obstacle_contact(model_, d_.obstacle_poses, scratch_.fixed, live_triangles_,
-                           per_displacement, &d_.state, &contact_loads_, &contact_nodes_,
-                           &surface_candidates_);
+                           per_displacement, d_.time_step_s, &d_.state, &contact_loads_,
+                           &contact_nodes_, surface_contact_.get());
   }
   if (finite && model_.settings.contact.active()) {
     if (!body_contact_) body_contact_ = std::make_unique<BodyContactScratch>();

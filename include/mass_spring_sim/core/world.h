@@ -36,6 +36,7 @@ struct ContactLoad {
 
 class BlowUpMonitor;  // src/core/stages/blowup.h
 struct BodyContactScratch;  // src/core/stages/body_contact.h
+struct SurfaceContactScratch;  // src/core/stages/contact.h
 
 class World {
  public:
@@ -253,7 +254,7 @@ class World {
   std::vector<int> torn_;            // springs torn since take_torn_springs()
   std::vector<ContactLoad> contact_loads_;  // the last step's, [body * obstacles + obstacle]
   std::vector<int> contact_nodes_;          // the last step's (contact_nodes())
-  std::vector<int> surface_candidates_;     // scratch of the obstacles' surface passes
+  std::unique_ptr<SurfaceContactScratch> surface_contact_;  // with an obstacle's surface only
   InstabilityReport instability_;
   std::unique_ptr<BlowUpMonitor> monitor_;  // its chunk slots; its memory is d_.monitor
   std::unique_ptr<BodyContactScratch> body_contact_;  // with a scene contact only
