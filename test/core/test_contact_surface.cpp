@@ -89,13 +89,33 @@ struct Pressed {
   double rest_z = 0.0, middle_z = 0.0;  // middle_z() at rest, and pressed [m]
   Vector3d load = Vector3d::Zero(), pin_change = Vector3d::Zero();
   int triangles = 0;
+  // Over the last second held: the largest kinetic energy (of the reported velocities) [J] and
+  // move of a node in one step [m], the steps whose count of triangles in contact differed from
+  // the step before, and the largest |load - last load| [N].
+  double kinetic_j = 0.0, move_m = 0.0, load_spread_n = 0.0;
+  int count_changes = 0;
 };
+
+double kinetic_energy(const World& w) {
+  double e = 0.0;
+  for (int n = 0; n < w.model().node_count(); ++n)
+    e += 0.5 * w.model().mass[n] * w.state().v.col(n).squaredNorm();
+  return e;
+}
+
+// The last second of a press: what Pressed keeps of it.
+void watch(const World& w, const Matrix3Xd& before, int triangles_before, Pressed* out) {
+  out->kinetic_j = std::max(out->kinetic_j, kinetic_energy(w));
+  for (int n = 0; n < w.model().node_count(); ++n)
+    out->move_m = std::max(out->move_m, (w.state().x.col(n) - before.col(n)).norm());
+  out->count_changes += w.contact_load(0, 0).triangles != triangles_before;
+}
 
 // The drum left to settle under its weight for 2 s (its middle sags 7 mm), then the tool lowered
 // 2.2 cm at 2 cm/s (1.7 cm below the drum's plane, 1 cm below its sagging middle) and held for
-// 2 s. `pin_change`: the pins' load
-// then minus that of the drum at rest before the tool touched it.
-Pressed press(const std::string& tool, const std::string& surface) {
+// `hold_s`. `pin_change`: the pins' load then minus that of the drum at rest before the tool
+// touched it.
+Pressed press(const std::string& tool, const std::string& surface, double hold_s = 2.0) {
   World w(model_from_yaml(drum(tool, surface)));
   const double dt = w.time_step_s();
   const int settle = static_cast<int>(std::ceil(2.0 / dt));
@@ -104,10 +124,20 @@ Pressed press(const std::string& tool, const std::string& surface) {
   Pressed out;
   out.rest_z = middle_z(w);
   const int lower = static_cast<int>(std::ceil(1.1 / dt));
-  for (int n = 0; n < lower + settle; ++n) {
+  const int hold = static_cast<int>(std::ceil(hold_s / dt)), last = static_cast<int>(1.0 / dt);
+  Vector3d last_load = Vector3d::Zero();
+  for (int n = 0; n < lower + hold; ++n) {
     const double z = -0.02 * std::min(n + 1, lower) * dt;
     EXPECT_TRUE(w.set_obstacle_pose("tool", Eigen::Isometry3d(Eigen::Translation3d(0, 0, z))).ok);
+    const Matrix3Xd before = w.state().x;
+    const int triangles_before = w.contact_load(0, 0).triangles;
     EXPECT_TRUE(w.step());
+    if (n >= lower + hold - last) {
+      watch(w, before, triangles_before, &out);
+      out.load_spread_n =
+          std::max(out.load_spread_n, (w.contact_load(0, 0).force - last_load).norm());
+    }
+    last_load = w.contact_load(0, 0).force;
     // The capsule's axis and, 0.99 of the radius below it, its underside; the sphere's vertical
     // diameter, to 0.99 of the radius.
     const Vector3d below(0.0, 0.0, -0.99 * kRadius);
@@ -116,9 +146,9 @@ Pressed press(const std::string& tool, const std::string& surface) {
     const Vector3d q = tool == "capsule" ? Vector3d(0.065, 0.055, 0.505 + z) : Vector3d(c + below);
     const Vector3d down = tool == "capsule" ? below : Vector3d::Zero();
     if (crossed(w, p, q) + crossed(w, p + down, q + down) > 0) ++out.steps_crossed;
-    if (n >= lower + settle - 2) {  // the mean of the last two steps (see the capsule's test)
-      out.load += 0.5 * w.contact_load(0, 0).force;
-      out.pin_change += 0.5 * (pin_load(w) - resting);
+    if (n == lower + hold - 1) {
+      out.load = w.contact_load(0, 0).force;
+      out.pin_change = pin_load(w) - resting;
     }
   }
   out.middle_z = middle_z(w);
@@ -136,15 +166,8 @@ TEST(ContactSurface, AThinCapsuleBetweenTheNodesIsStoppedByTheSurface) {
   EXPECT_GT(on.triangles, 0);
   EXPECT_GT(on.load.z(), 0.05) << on.load.transpose();  // N: the drum pushes the tool up
   // At rest the pins take off the body what the tool puts on it: their load changes by minus
-  // the tool's (the cloth's springs and weight balance both), to 1 % along the press. Only
-  // along it: the contacts at the capsule's ends alternate step by step between 6 and 7
-  // triangles (the 7th adds about 0.9 N across the press every other step), so no single step
-  // balances and the mean of two is taken; and that chatter drives the drum's motion across the
-  // press, which environment damping 5 /s does not hold: the middle swings there by a growing
-  // amount over the next seconds, and the pins' load across the press is not at rest when read.
-  // With damping 20 /s the drum holds still in the same two-step cycle and the mean of two
-  // steps balances the free nodes' springs and weight in all three components to 0.2 %.
-  EXPECT_NEAR(on.pin_change.z(), -on.load.z(), 0.01 * on.load.z())
+  // the tool's (the cloth's springs and weight balance both), to 1 %.
+  EXPECT_LT((on.pin_change + on.load).norm(), 0.01 * on.load.norm())
       << on.pin_change.transpose() << " / " << on.load.transpose();
   // Without the key the nodes alone are tested: the tool passes between them, carrying nothing.
   const Pressed off = press("capsule", "");
@@ -174,6 +197,24 @@ TEST(ContactSurface, AThinSphereBetweenTheNodesIsStoppedByTheSurface) {
   EXPECT_EQ(off.load.norm(), 0.0);
 }
 
+// Held for 8 s after the press, the drum comes to rest under either tool. Over the last second
+// no node moves more than 1e-8 m in a step, the kinetic energy of the reported velocities stays
+// below 1e-9 J (the drum holds about 0.02 J of elastic energy), the count of triangles in contact
+// does not change, and the load changes by less than 1e-4 of itself from one step to the next.
+// Before the contacts of a step were solved together, on the planes where the triangles were one
+// step back (stages/contact.cpp), the capsule's end contacts switched on and off every step and
+// the drum's kinetic energy grew, to 4e-3 J by then; the sphere's to 3e-3 J.
+TEST(ContactSurface, APressedDrumComesToRestUnderAThinTool) {
+  for (const char* tool : {"capsule", "sphere"}) {
+    const Pressed on = press(tool, ", surface: true", 8.0);
+    EXPECT_LT(on.move_m, 1e-8) << tool;
+    EXPECT_LT(on.kinetic_j, 1e-9) << tool;
+    EXPECT_EQ(on.count_changes, 0) << tool;
+    EXPECT_LT(on.load_spread_n, 1e-4 * on.load.norm()) << tool << ": " << on.load.transpose();
+    EXPECT_LT((on.pin_change + on.load).norm(), 0.01 * on.load.norm()) << tool;
+  }
+}
+
 // A free cloth of 5 x 6 nodes 1 cm apart (0.01 kg) dropped from 0.5 mm onto a capsule of radius
 // 1 mm along x, 8 cm long, whose axis lies between its middle rows: it folds over the capsule
 // and hangs on it, held by friction.
@@ -191,7 +232,15 @@ bodies:
 TEST(ContactSurface, AThinCapsuleHoldingAClothUpCarriesItsWeight) {
   World w(model_from_yaml(towel(", surface: true")));
   const int n = static_cast<int>(std::ceil(4.0 / w.time_step_s()));
-  ASSERT_EQ(w.step_n(n), n);
+  const int last = static_cast<int>(0.5 / w.time_step_s());
+  ASSERT_EQ(w.step_n(n - last), n - last);
+  double lowest = 0.0, highest = -1.0;  // the rod's vertical load over the last 0.5 s [N]
+  for (int k = 0; k < last; ++k) {
+    ASSERT_TRUE(w.step());
+    const double z = w.contact_load(0, 0).force.z();
+    lowest = k == 0 ? z : std::min(lowest, z);
+    highest = k == 0 ? z : std::max(highest, z);
+  }
   // It hangs on the rod, draped over it: no node more than a radius above its top (the two rows
   // beside it are 5 mm off its axis, on the triangles that touch it), none fallen away.
   EXPECT_LT(w.state().x.row(2).maxCoeff(), 0.5 + 2.0 * kRadius);
@@ -202,6 +251,10 @@ TEST(ContactSurface, AThinCapsuleHoldingAClothUpCarriesItsWeight) {
   EXPECT_EQ(load.nodes, 0);
   EXPECT_GT(load.triangles, 0);
   EXPECT_LT((load.force - weight).norm(), 0.01 * weight.norm()) << load.force.transpose();
+  // And in every step: it changes by less than 1 % of the weight over the last 0.5 s (with the
+  // contacts resolved one after the other it ranged over 12 %, the line contact along the rod
+  // held at one end of the line and then at the other).
+  EXPECT_LT(highest - lowest, 0.01 * weight.norm()) << lowest << " .. " << highest;
   // Without the key it falls past the rod between the nodes.
   World off(model_from_yaml(towel("")));
   ASSERT_EQ(off.step_n(n), n);
