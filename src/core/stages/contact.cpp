@@ -304,29 +304,31 @@ double along(const ContactStencil& c, const Eigen::Vector3d& n, const Matrix3Xd&
 // accumulated over the sweeps that never goes below zero (a later sweep takes back what a
 // neighbour made too much: pushes one after the other on shared corners would otherwise leave a
 // triangle off the surface, pushed against its springs, which is energy the step did not have).
-// The pushes move x and x_prev together (no velocity added), as for a node. Returns a bound on
-// how far any node moved.
-double hold_on_planes(std::vector<SurfaceContact>* contacts, std::size_t first, double tolerance,
-                      State* state) {
-  double moved = 0.0;
+// The pushes move x and x_prev together (no velocity added), as for a node.
+void hold_on_planes(std::vector<SurfaceContact>* contacts, double tolerance, State* state) {
   for (int sweep = 0; sweep < kSurfaceSweeps; ++sweep) {
     double largest = 0.0;
-    for (std::size_t k = first; k < contacts->size(); ++k) {
-      SurfaceContact& c = (*contacts)[k];
+    for (SurfaceContact& c : *contacts) {
       const double gap = along(c.stencil, c.normal, state->x, nullptr) - c.offset;
       const double push = gap < 0.0 ? -gap : -std::min(gap, c.pushed);
       if (push == 0.0) continue;
       push_contact(c.stencil, push, c.normal, state);
       c.pushed += push;
-      double share = 0.0;
-      for (int j = 0; j < c.stencil.count; ++j)
-        share = std::max(share, c.stencil.b[j] * c.stencil.inv[j]);
-      moved += std::abs(push) * share;
       largest = std::max(largest, std::abs(push));
     }
     if (largest <= tolerance) break;
   }
-  return moved;
+}
+
+// How far the pushes have moved any corner since the first round found it: the pushes move
+// x_prev as x, and a corner's first listing saw it where the first round did (the others, where
+// an earlier push had taken it: less far).
+double farthest_push(const std::vector<SurfaceContact>& contacts, const State& state) {
+  double farthest = 0.0;
+  for (const SurfaceContact& c : contacts)
+    for (int k = 0; k < c.stencil.count; ++k)
+      farthest = std::max(farthest, (state.x_prev.col(c.stencil.id[k]) - c.from[k]).norm());
+  return farthest;
 }
 
 // The same sweeps on the contact points' step displacements: each one's approach along its normal
@@ -393,11 +395,12 @@ void take_approaches(std::vector<SurfaceContact>* contacts, const Obstacle& o, c
 
 // Obstacle `o` (a sphere or a capsule with surface) against the triangles of one body. Rounds of
 // detection and projected Gauss-Seidel (at most kSurfacePasses) while a round finds a triangle
-// inside that is not yet held; then the approaches. `load->triangles`: the contacts held.
-// The first round tests every live triangle of the body and keeps those within a radius of the
-// tested box (`candidates`); the later ones test only them while no node has moved farther than
-// half that radius in all (a triangle farther out cannot have reached the box), else all again:
-// the same triangles are tested as by a full round each time.
+// inside that is not yet held; then the approaches. `load->triangles`: the triangles held.
+// The first round tests every live triangle of the body and keeps those within two radii of the
+// tested box (`candidates`); the later ones test only them while no corner has been pushed
+// farther than one radius (a triangle farther out cannot have reached the box; a resting contact
+// is pushed back by what the step took it in, up to about a radius), else all again: the same
+// triangles are tested as by a full round each time.
 void surface_contact(const Model& model, const Obstacle& o, const Placed& placed,
                      const Pose3d& pose, const Body& body, const std::vector<int>& live,
                      const std::vector<std::uint8_t>& fixed, double per_displacement, double dt_s,
@@ -407,7 +410,7 @@ void surface_contact(const Model& model, const Obstacle& o, const Placed& placed
   if (o.type == ObstacleType::kSphere) axis.p1 = axis.p0;
   const Eigen::Vector3d grow = Eigen::Vector3d::Constant(o.radius_m * (1.0 + kSkin));
   const SurfaceScan p{axis, fixed, axis.p0.cwiseMin(axis.p1) - grow,
-                      axis.p0.cwiseMax(axis.p1) + grow, o.radius_m};
+                      axis.p0.cwiseMax(axis.p1) + grow, 2.0 * o.radius_m};
   const int end = body.first_triangle + body.triangle_count;
   const int* first =
       live.data() +
@@ -418,12 +421,12 @@ void surface_contact(const Model& model, const Obstacle& o, const Placed& placed
   candidates.clear();
   contacts.clear();
   const double tolerance = kOnSurface * o.radius_m;
-  double shift = 0.0;
   int found = detect(model, p, first, last, *state, 0, &contacts, &candidates);
   for (int round = 1; found > 0; ++round) {
-    shift += hold_on_planes(&contacts, 0, tolerance, state);
+    hold_on_planes(&contacts, tolerance, state);
     if (round == kSurfacePasses) break;
-    const bool near = shift < 0.5 * p.margin;  // half: clear of the boxes' rounding
+    // Half the margin: clear of the boxes' rounding.
+    const bool near = farthest_push(contacts, *state) < 0.5 * p.margin;
     found =
         detect(model, p, near ? candidates.data() : first,
                near ? candidates.data() + candidates.size() : last, *state, 0, &contacts, nullptr);
