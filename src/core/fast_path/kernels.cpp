@@ -356,7 +356,7 @@ int grid_sweep(const GridSweepArgs& g, int* cur_slot) {
 }  // namespace
 
 extern const KernelTable kTable;
-const KernelTable kTable = {any_spring_row, load_nodes, grid_gather, add_difference,
+const KernelTable kTable = {any_spring_row, load_nodes, add_difference,
                             lattice_accel,  update,     grid_sweep};
 
 }  // namespace MSS_ISA_NS

@@ -117,7 +117,6 @@ struct KernelTable {
   // damping, w[c] = x - x_prev in float.
   void (*load_nodes)(int n, const double* x, const double* x_prev, bool damping,
                      double* const out_x[3], float* const out_w[3]);
-  void (*grid_gather)(int cols, const GridGatherArgs& args);
   // sum[s] += double(to_j[s]) - double(to_i[s]) for s < n (the lattice's gather).
   void (*add_difference)(int n, const float* to_j, const float* to_i, double* sum);
   // accel[3 s + c] = dt2 (g[c] + f[c][s] / m_s) for s < n; inv_mass null: inv_mass_all.
