@@ -109,6 +109,7 @@ void World::reset() {
   d_.recovery_scale = 1.0;
   torn_.clear();
   contact_loads_.clear();
+  body_loads_.clear();
   contact_nodes_.clear();
   d_.obstacle_poses.assign(model_.obstacles.size(), Pose3d::Identity());
   d_.time_step_auto = model_.settings.time_step_auto;
@@ -345,23 +346,17 @@ bool World::finish_step(bool finite) {
   // Only what the scene declares: no pass at all without obstacles or tear strains.
   const bool contact = !model_.obstacles.empty() || model_.settings.contact.active();
   if (contact) contact_nodes_.clear();
+  const double per_displacement = contact_force_per_displacement(
+      integrator_->type(), d_.environment_damping_per_s, d_.time_step_s);  // a few flops
   if (finite && !model_.obstacles.empty()) {
-    const double per_displacement = contact_force_per_displacement(
-        integrator_->type(), d_.environment_damping_per_s, d_.time_step_s);
-    const auto surface = [](const Obstacle& o) { return o.surface; };
-    if (!surface_contact_ &&
-        std::any_of(model_.obstacles.begin(), model_.obstacles.end(), surface)) {
-      surface_contact_ = std::make_unique<SurfaceContactScratch>();
-      surface_contact_->candidates.reserve(model_.triangles.size());
-    }
     apply_obstacle_contact(model_, d_.obstacle_poses, scratch_.fixed, live_triangles_,
                            per_displacement, d_.time_step_s, &d_.state, &contact_loads_,
-                           &contact_nodes_, surface_contact_.get());
+                           &contact_nodes_, &surface_contact_);
   }
   if (finite && model_.settings.contact.active()) {
     if (!body_contact_) body_contact_ = std::make_unique<BodyContactScratch>();
-    apply_body_contact(model_, live_triangles_, scratch_.fixed, &d_.state, body_contact_.get(),
-                       &contact_nodes_);
+    apply_body_contact(model_, live_triangles_, scratch_.fixed, per_displacement, &d_.state,
+                       body_contact_.get(), &body_loads_, &contact_nodes_);
   }
   if (contact) sort_contact_nodes(&contact_nodes_);
   if (finite && model_.has_tearing) check_tearing();
@@ -759,6 +754,13 @@ ContactLoad World::contact_load(int body, int obstacle) const {
   const std::size_t k = static_cast<std::size_t>(body) * model_.obstacles.size() +
                         static_cast<std::size_t>(obstacle);
   return k < contact_loads_.size() ? contact_loads_[k] : ContactLoad{};
+}
+
+ContactLoad World::body_load(int from, int to) const {
+  const int bodies = static_cast<int>(model_.bodies.size());
+  if (from < 0 || to < 0 || from >= bodies || to >= bodies) return ContactLoad{};
+  const auto k = static_cast<std::size_t>(from * bodies + to);
+  return k < body_loads_.size() ? body_loads_[k] : ContactLoad{};
 }
 
 Status World::group_load(const std::string& body, const std::vector<int>& nodes,

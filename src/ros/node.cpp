@@ -258,19 +258,28 @@ void SimulationNode::follow_tf() {
 }
 
 void SimulationNode::advertise_reactions() {
-  // Per body: [0] pins, [1] grab, then one per obstacle (its contact load); a topic whose name
-  // ROS refuses (or an obstacle named like the first two) stays unadvertised, with a warning.
+  // Per body: [0] pins, [1] grab, then one per obstacle (its contact load), then with body
+  // contact between bodies one per body (what this body puts on it; its own slot unused). A
+  // topic whose name ROS refuses, or one named like an earlier one, stays unadvertised, with a
+  // warning.
   reaction_pubs_.clear();
   const Model& model = world().model();
+  const bool bodies = model.settings.contact.bodies && model.bodies.size() > 1;
   for (const Body& body : model.bodies) {
     std::vector<std::string> names{"pins", "grab"};
     for (const Obstacle& o : model.obstacles) names.push_back(o.name);
+    if (bodies)
+      for (const Body& other : model.bodies) names.push_back(other.name);
     std::vector<ros::Publisher> pubs(names.size());
     for (std::size_t k = 0; k < names.size(); ++k) {
       const std::string topic = "reaction/" + body.name + "/" + names[k];
-      if (k >= 2 && (names[k] == "pins" || names[k] == "grab")) {
-        ROS_WARN("no contact reaction topic for obstacle '%s' of '%s': the name is taken by the "
-                 "%s reaction", names[k].c_str(), body.name.c_str(), names[k].c_str());
+      const std::size_t other = k - 2 - model.obstacles.size();
+      if (k >= 2 + model.obstacles.size() && model.bodies[other].name == body.name) continue;
+      if (k >= 2 && std::find(names.begin(), names.begin() + static_cast<long>(k), names[k]) !=
+                        names.begin() + static_cast<long>(k)) {
+        ROS_WARN("no contact reaction topic '%s' for '%s' of '%s': the name is taken by an earlier "
+                 "reaction", names[k].c_str(), k < 2 + model.obstacles.size() ? "obstacle" : "body",
+                 body.name.c_str());
         continue;
       }
       try {
@@ -299,7 +308,8 @@ int SimulationNode::publish_reactions(const ros::Time& stamp) {
   // The load of each group on its supports (World::group_load): force [N] and the moment about
   // the group's centroid [N m], in the node frame; the contact load on each obstacle
   // (World::contact_load, the last step's) about the obstacle frame's origin, in that frame
-  // when the obstacle follows one. Only computed while someone subscribes.
+  // when the obstacle follows one; the load on each other body (World::body_load) about the
+  // origin of the node frame. Only computed while someone subscribes.
   const Model& model = world().model();
   const State& s = world().state();
   int published = 0;
@@ -308,6 +318,13 @@ int SimulationNode::publish_reactions(const ros::Time& stamp) {
     for (std::size_t kind = 0; kind < reaction_pubs_[b].size(); ++kind) {
       ros::Publisher& pub = reaction_pubs_[b][kind];
       if (!pub || pub.getNumSubscribers() == 0) continue;
+      if (kind >= 2 + model.obstacles.size()) {
+        const auto other = static_cast<int>(kind - 2 - model.obstacles.size());
+        const ContactLoad load = world().body_load(static_cast<int>(b), other);
+        publish_wrench(pub, stamp, frame_id_, load.force, load.moment);
+        ++published;
+        continue;
+      }
       if (kind >= 2) {
         const std::size_t k = kind - 2;
         const ContactLoad load = world().contact_load(static_cast<int>(b), static_cast<int>(k));

@@ -98,6 +98,26 @@ std::string json_vector(const Eigen::Vector3d& v) {
   return "[" + json_number(v.x()) + ", " + json_number(v.y()) + ", " + json_number(v.z()) + "]";
 }
 
+// With body contact between bodies: what each body put on each other in the last step
+// (World::body_load: force [N] on the other body, moment [N m] about the world's origin).
+std::string json_body_contact(const mss::World& world) {
+  const mss::Model& model = world.model();
+  if (!model.settings.contact.bodies || model.bodies.size() < 2) return "";
+  std::string out;
+  for (std::size_t from = 0; from < model.bodies.size(); ++from) {
+    for (std::size_t to = 0; to < model.bodies.size(); ++to) {
+      if (from == to) continue;
+      const mss::ContactLoad load = world.body_load(static_cast<int>(from), static_cast<int>(to));
+      out += std::string(out.empty() ? "" : ", ") + "{\"body\": \"" + model.bodies[from].name +
+             "\", \"on_body\": \"" + model.bodies[to].name +
+             "\", \"pairs\": " + std::to_string(load.nodes) +
+             ", \"force\": " + json_vector(load.force) +
+             ", \"moment\": " + json_vector(load.moment) + "}";
+    }
+  }
+  return ", \"body_contact\": [" + out + "]";
+}
+
 // With obstacles: the contact load of each body on each obstacle in the last step
 // (World::contact_load: force [N] on the obstacle, moment [N m] about its pose's origin).
 std::string json_contact(const mss::World& world) {
@@ -142,7 +162,8 @@ void print_result(const mss::World& world, double wall) {
             << ", \"max_strain\": " << json_number(d.max_strain)
             << ", \"instability_events\": " << d.instability_events
             << ", \"state_hash\": \"" << hex_hash(world.state_hash()) << "\""
-            << ", \"isa\": \"" << mss::isa_level_name() << "\"" << json_contact(world) << "}"
+            << ", \"isa\": \"" << mss::isa_level_name() << "\"" << json_contact(world)
+            << json_body_contact(world) << "}"
             << std::endl;
 }
 

@@ -4,7 +4,8 @@
 // it sticks and the normal force plus mu_k times it downhill when it slides; a frictionless
 // scene is unchanged; bad friction is refused naming the key. Contact between bodies and of a
 // body with itself (stages/body_contact.h): a sheet falling on a pinned sheet rests on it (and
-// falls through without contact), a folded body rests on itself only with self, the response
+// falls through without contact) and loads it with its weight, a folded body rests on itself
+// only with self, the response
 // adds no energy, bad contact settings are refused naming the key.
 #include <gtest/gtest.h>
 
@@ -150,8 +151,8 @@ TEST(Contact, TheNodesInContactAreListedOnce) {
   World above(model_from_yaml(rope_over_table(0.5)));
   ASSERT_TRUE(above.step());
   EXPECT_TRUE(above.contact_nodes().empty());
-  World none(model_from_yaml(rope_over_table(-0.01).substr(
-      rope_over_table(-0.01).find("bodies:"))));
+  World none(
+      model_from_yaml(rope_over_table(-0.01).substr(rope_over_table(-0.01).find("bodies:"))));
   ASSERT_TRUE(none.step());
   EXPECT_TRUE(none.contact_nodes().empty());  // no obstacle, no contact stage
 }
@@ -246,11 +247,46 @@ TEST(BodyContact, ASheetFallingOnAnotherRestsOnItWithoutContactItFallsThrough) {
   // Resting, it is held off the floor every step: both bodies' nodes are in contact.
   const std::vector<int>& touching = on.contact_nodes();
   ASSERT_FALSE(touching.empty());
-  EXPECT_LT(touching.front(), 81);   // a floor corner of a pair
-  EXPECT_GE(touching.back(), 81);    // a sheet node
+  EXPECT_LT(touching.front(), 81);  // a floor corner of a pair
+  EXPECT_GE(touching.back(), 81);   // a sheet node
   EXPECT_LT(touching.back(), 106);
   const World off = run(two_cloths(""), 1.0);
   EXPECT_LT(min_z(off, 81, 25), -3.0);  // without contact: free fall through the floor
+}
+
+// Resting on the floor, the sheet loads it with its weight and the floor holds it up with as
+// much (World::body_load; what ~reaction/sheet/floor publishes): the mean over the last 0.5 s,
+// to 1 %. Not each step's: the pairs are resolved one after the other, and a step's load is off
+// its weight by up to 25 % (0.12 N of 0.49 N measured), as the obstacles' surface contact was
+// before its contacts were solved together (docs/performance.md, "Surface contact at rest").
+TEST(BodyContact, TheSheetLoadsTheFloorWithItsWeight) {
+  World w(model_from_yaml(two_cloths("contact: {bodies: true, thickness: 0.005}", 5.0)));
+  const double dt = w.time_step_s();
+  const int settle = static_cast<int>(std::ceil(3.5 / dt)), last = static_cast<int>(0.5 / dt);
+  ASSERT_EQ(w.step_n(settle), settle);
+  const Eigen::Vector3d weight(0.0, 0.0, -0.05 * kG);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (int k = 0; k < last; ++k) {
+    ASSERT_TRUE(w.step());
+    const ContactLoad on_floor = w.body_load(1, 0), on_sheet = w.body_load(0, 1);
+    mean += on_floor.force / last;
+    EXPECT_GT(on_floor.nodes, 0);
+    EXPECT_EQ(on_sheet.nodes, on_floor.nodes);
+    // What the floor puts on the sheet is minus that, to the floor's pinned corners: a pair's
+    // response moves only free nodes, so when a corner is in it the sheet's share differs.
+    EXPECT_LT((on_sheet.force + on_floor.force).norm(), 0.01 * weight.norm())
+        << on_sheet.force.transpose() << " / " << on_floor.force.transpose();
+  }
+  EXPECT_LT((mean - weight).norm(), 0.01 * weight.norm()) << mean.transpose();
+  // A body and itself, and a body that is not there: nothing.
+  EXPECT_EQ(w.body_load(0, 0).nodes, 0);
+  EXPECT_EQ(w.body_load(0, 0).force.norm(), 0.0);
+  EXPECT_EQ(w.body_load(2, 0).force.norm(), 0.0);
+  EXPECT_EQ(w.body_load(-1, 0).nodes, 0);
+  // Without body contact the sheet falls through the floor, loading nothing.
+  World off(model_from_yaml(two_cloths("", 5.0)));
+  ASSERT_EQ(off.step_n(100), 100);
+  EXPECT_EQ(off.body_load(1, 0).force.norm(), 0.0);
 }
 
 TEST(BodyContact, AFoldedSheetRestsOnItselfOnlyWithSelf) {
@@ -292,7 +328,7 @@ TEST(BodyContact, TheShippedDrapeSettlesOnTheBallAndTheTable) {
   EXPECT_EQ(w.instability_events(), 0);
   const Eigen::Vector3d centre(0.5, 0.5, 0.15);
   for (int k = 0; k < w.model().node_count(); ++k) {
-    EXPECT_GE(w.state().x(2, k), -1e-12) << k;  // above the table
+    EXPECT_GE(w.state().x(2, k), -1e-12) << k;                          // above the table
     EXPECT_GE((w.state().x.col(k) - centre).norm(), 0.15 - 1e-9) << k;  // outside the ball
   }
   // Both carry it: the sum of their loads is about the cloth's weight once it has landed.

@@ -1,7 +1,9 @@
 #!/usr/bin/python3
 """~reaction/<body>/pins: a small damped cloth at rest loads its pins with its weight (0.1 %);
 ~reaction/<body>/grab appears once a node is grabbed; ~reaction/<body>/<obstacle>: the same
-cloth lying on a table (another scene, ~load_scene) loads the table with its weight."""
+cloth lying on a table (another scene, ~load_scene) loads the table with its weight;
+~reaction/<body>/<other body>: a sheet resting on a pinned floor loads it with its weight on
+average, and the floor holds it up with as much."""
 import math
 import os
 import sys
@@ -63,6 +65,28 @@ class ReactionTest(unittest.TestCase):
         f = w.wrench.force
         self.assertAlmostEqual(-f.z, WEIGHT_N, delta=1e-3 * WEIGHT_N)
         self.assertLess(math.hypot(f.x, f.y), 1e-3 * WEIGHT_N)
+
+    def test_d_body_load_on_the_floor(self):
+        on_floor = util.Latest(N + '/reaction/sheet/floor', WrenchStamped)
+        on_sheet = util.Latest(N + '/reaction/floor/sheet', WrenchStamped)
+        r = rospy.ServiceProxy(N + '/load_scene', LoadScene)(
+            'package://mass_spring_sim/test/ros/scenes/sheet_on_floor.yaml')
+        self.assertTrue(r.success, r.message)
+        weight = 0.05 * 9.81  # the sheet's
+        settled = self.state.wait_next(60.0, lambda m: m.sim_time > 3.5)
+        self.assertIsNotNone(settled, 'the scene did not reach 3.5 s')
+        forces = []
+        for _ in range(40):
+            w = on_floor.wait_next(10.0)
+            self.assertIsNotNone(w, 'no reaction of the sheet on the floor')
+            self.assertEqual(w.header.frame_id, 'world')
+            forces.append(w.wrench.force.z)
+        mean = sum(forces) / len(forces)
+        # One step's load is off by up to 25 %: 40 of them average to a few percent.
+        self.assertAlmostEqual(-mean, weight, delta=0.05 * weight)
+        back = on_sheet.wait_next(10.0)
+        self.assertIsNotNone(back, 'no reaction of the floor on the sheet')
+        self.assertGreater(back.wrench.force.z, 0.5 * weight)
 
 
 if __name__ == '__main__':

@@ -184,6 +184,11 @@ class World {
   // the force [N] and its moment [N m] about the origin of the obstacle's pose, both in the
   // world frame, and the nodes in contact. Zero before the first step and without contact.
   ContactLoad contact_load(int body, int obstacle) const;
+  // What body `from` put on body `to` by body contact in the last step (scene key contact, with
+  // bodies; stages/body_contact.h): the force [N] on `to`, its moment [N m] about the world's
+  // origin, and in `nodes` the node-triangle pairs between the two. Zero before the first step,
+  // without that contact, and for a body and itself.
+  ContactLoad body_load(int from, int to) const;
   // The nodes a contact stage moved in the last step, ascending, each once: those an obstacle
   // pushed out and, with body contact, the node and the triangle's corners of every pair.
   // Empty before the first step and without contact (rviz's `contacts` markers show them).
@@ -253,6 +258,7 @@ class World {
   StepScratch scratch_;
   std::vector<int> torn_;            // springs torn since take_torn_springs()
   std::vector<ContactLoad> contact_loads_;  // the last step's, [body * obstacles + obstacle]
+  std::vector<ContactLoad> body_loads_;     // the last step's, [from * bodies + to]
   std::vector<int> contact_nodes_;          // the last step's (contact_nodes())
   std::unique_ptr<SurfaceContactScratch> surface_contact_;  // with an obstacle's surface only
   InstabilityReport instability_;

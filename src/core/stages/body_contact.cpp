@@ -52,11 +52,13 @@ class Pair {
  public:
   // `before`: the positions one step back as the step left them, before any correction: the
   // side a node came from is judged on them (a correction moves x_prev, and would move it).
-  Pair(const Model& m, const std::vector<std::uint8_t>& fixed, const Matrix3Xd& before,
-       State* s)
+  Pair(const Model& m, const std::vector<std::uint8_t>& fixed, const Matrix3Xd& before, State* s)
       : model_(m), fixed_(fixed), before_(before), s_(s) {}
 
-  bool resolve(int p, const std::array<int, 3>& tri, double thickness, double mu_s, double mu_k) {
+  // `on_node`, `on_triangle`: the changes of m (x - x_prev) the response made [kg m], of the
+  // node and of the triangle's corners together.
+  bool resolve(int p, const std::array<int, 3>& tri, double thickness, double mu_s, double mu_k,
+               Vector3d* on_node, Vector3d* on_triangle) {
     const auto& x = s_->x;
     const auto& xp = before_;
     Vector3d n_now = (x.col(tri[1]) - x.col(tri[0])).cross(x.col(tri[2]) - x.col(tri[0]));
@@ -97,7 +99,14 @@ class Pair {
     for (int k = 0; k < 3; ++k) c.id[k + 1] = tri[k], c.b[k + 1] = -w[k];
     if (!weigh_contact(model_, fixed_, &c)) return false;
     push_contact(c, depth, normal, s_);  // apart by `depth`, x and x_prev together
+    const auto momentum = [&](int k) -> Vector3d {
+      return model_.mass[c.id[k]] * (s_->x.col(c.id[k]) - s_->x_prev.col(c.id[k]));
+    };
+    const Vector3d node_before = momentum(0);
+    const Vector3d triangle_before = momentum(1) + momentum(2) + momentum(3);
     take_contact_approach(c, normal, mu_s, mu_k, s_);
+    *on_node = momentum(0) - node_before;
+    *on_triangle = momentum(1) + momentum(2) + momentum(3) - triangle_before;
     return true;
   }
 
@@ -170,12 +179,22 @@ void build_hash(const Model& model, const std::vector<int>& live, const State& s
   sc->slot_start[0] = 0;
 }
 
+// One pair's force [N] on a body, at `at`, into what the other body put on it.
+void add_load(const Vector3d& force, const Vector3d& at, ContactLoad* load) {
+  load->force += force;
+  load->moment += at.cross(force);
+  ++load->nodes;
+}
+
 }  // namespace
 
 void apply_body_contact(const Model& model, const std::vector<int>& live_triangles,
-                        const std::vector<std::uint8_t>& fixed, State* state,
-                        BodyContactScratch* sc, std::vector<int>* touched) {
+                        const std::vector<std::uint8_t>& fixed, double per_displacement,
+                        State* state, BodyContactScratch* sc, std::vector<ContactLoad>* loads,
+                        std::vector<int>* touched) {
   const BodyContact& c = model.settings.contact;
+  const std::size_t bodies = model.bodies.size();
+  loads->assign(bodies * bodies, ContactLoad{});
   prepare(model, live_triangles, sc);
   build_hash(model, live_triangles, *state, sc);
   std::fill(sc->seen.begin(), sc->seen.end(), -1);
@@ -202,10 +221,20 @@ void apply_body_contact(const Model& model, const std::vector<int>& live_triangl
         if (tri[0] == p || tri[1] == p || tri[2] == p) continue;
         const bool same = sc->node_body[static_cast<std::size_t>(tri[0])] == body;
         if (same ? !c.self : !c.bodies) continue;
-        if (pair.resolve(p, tri, c.thickness_m, c.friction_static, c.friction_kinetic)) {
+        Vector3d on_node, on_triangle;
+        if (pair.resolve(p, tri, c.thickness_m, c.friction_static, c.friction_kinetic, &on_node,
+                         &on_triangle)) {
           ++sc->contacts;
           touched->push_back(p);
           for (int corner : tri) touched->push_back(corner);
+          if (!same) {
+            const auto other =
+                static_cast<std::size_t>(sc->node_body[static_cast<std::size_t>(tri[0])]);
+            const auto mine = static_cast<std::size_t>(body);
+            add_load(per_displacement * on_node, state->x.col(p), &(*loads)[other * bodies + mine]);
+            add_load(per_displacement * on_triangle, state->x.col(p),
+                     &(*loads)[mine * bodies + other]);
+          }
         }
       }
     });

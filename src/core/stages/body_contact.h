@@ -15,6 +15,11 @@
 // impulse of their relative motion along the surface, as for obstacles (contact.h). Corrections
 // are applied node by node in index order: deterministic, one thread.
 //
+// What each body put on each other body in the step is kept (ContactLoad, as an obstacle's): the
+// force [N] that made the step displacement changes of the other body's nodes, its moment about
+// the world's origin (at the pair's node), and the pairs between the two. A body's contact with
+// itself is inside it and not kept.
+//
 // Left out: edge-edge proximity (two edges crossing between nodes), a full continuous test for
 // triangles that move fast (the crossing test uses the triangle's plane now and a step back).
 #pragma once
@@ -24,6 +29,7 @@
 #include <vector>
 
 #include "mass_spring_sim/core/model.h"
+#include "mass_spring_sim/core/world.h"
 #include "mass_spring_sim/core/world_state.h"
 
 namespace mass_spring_sim {
@@ -36,15 +42,18 @@ struct BodyContactScratch {
   std::vector<int> slot_start;  // counting sort of the entries by slot, size slots + 1
   std::vector<int> sorted;      // triangles by slot
   std::vector<int> seen;        // last node that tested each triangle
-  Matrix3Xd before;      // x_prev before this step's corrections
+  Matrix3Xd before;             // x_prev before this step's corrections
   std::vector<Eigen::Vector3d> box_lo, box_hi;  // per triangle: its swept box, grown
   double cell_m = 0.0;
   int contacts = 0;  // node-triangle pairs corrected in the last step
 };
 
-// `live_triangles`: indices into model.triangles; `fixed`: shape N, 1 for a prescribed node.
+// `live_triangles`: indices into model.triangles; `fixed`: shape N, 1 for a prescribed node;
+// `per_displacement`: contact_force_per_displacement() of the step just taken (contact.h).
+// `loads` (bodies x bodies, [from * bodies + to]) receives what each body put on each other.
 void apply_body_contact(const Model& model, const std::vector<int>& live_triangles,
-                        const std::vector<std::uint8_t>& fixed, State* state,
-                        BodyContactScratch* scratch, std::vector<int>* touched);
+                        const std::vector<std::uint8_t>& fixed, double per_displacement,
+                        State* state, BodyContactScratch* scratch, std::vector<ContactLoad>* loads,
+                        std::vector<int>* touched);
 
 }  // namespace mass_spring_sim

@@ -442,6 +442,16 @@ void surface_contact(const Model& model, const Obstacle& o, const Placed& placed
   }
 }
 
+// The surface passes' scratch, made on first use.
+SurfaceContactScratch* surface_scratch(const Model& model,
+                                       std::unique_ptr<SurfaceContactScratch>* scratch) {
+  if (!*scratch) {
+    *scratch = std::make_unique<SurfaceContactScratch>();
+    (*scratch)->candidates.reserve(model.triangles.size());
+  }
+  return scratch->get();
+}
+
 }  // namespace
 
 double contact_force_per_displacement(IntegratorType integrator, double c_per_s, double dt_s) {
@@ -459,7 +469,8 @@ void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses
                             const std::vector<std::uint8_t>& fixed,
                             const std::vector<int>& live_triangles, double per_displacement,
                             double dt_s, State* state, std::vector<ContactLoad>* loads,
-                            std::vector<int>* touched, SurfaceContactScratch* surface) {
+                            std::vector<int>* touched,
+                            std::unique_ptr<SurfaceContactScratch>* surface) {
   // Each free node found inside an obstacle is put back on its surface along the outward normal
   // (respond). Positions are corrected every step, so the scheme's next step sees the node
   // outside. The obstacle receives minus the forces that made the changes of the nodes' step
@@ -488,7 +499,7 @@ void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses
       }
       if (o.surface) {
         surface_contact(model, o, placed, pose, body, live_triangles, fixed, per_displacement, dt_s,
-                        state, &load, touched, surface);
+                        state, &load, touched, surface_scratch(model, surface));
       }
     }
   }

@@ -16,6 +16,7 @@
 
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "mass_spring_sim/core/integrator.h"
@@ -54,19 +55,21 @@ struct SurfaceContactScratch {
   std::vector<SurfaceContact> contacts;
 };
 
+// Sorts the stages' touched nodes and keeps each once, in place (no allocation).
+void sort_contact_nodes(std::vector<int>* nodes);
+
 // `poses`: one per obstacle, applied to its scene shape; `fixed`: shape N, 1 for a prescribed
 // node (left where it is held); `live_triangles`: model.triangles indices, ascending (read only
 // for obstacles with surface); `per_displacement`: contact_force_per_displacement() of the
 // step just taken, `dt_s` its step. `loads` (bodies x obstacles, [body * obstacles + obstacle])
-// receives what each body put on each obstacle in this step. `surface`: the surface passes' scratch
-// (used only with an obstacle with surface; may be null without one). Sorts the stages' touched
-// nodes and keeps each once, in place (no allocation).
-void sort_contact_nodes(std::vector<int>* nodes);
-
+// receives what each body put on each obstacle in this step. `surface`: the surface passes'
+// scratch, made (and its candidates reserved for every triangle) in the first step that has an
+// obstacle with surface.
 void apply_obstacle_contact(const Model& model, const std::vector<Pose3d>& poses,
                             const std::vector<std::uint8_t>& fixed,
                             const std::vector<int>& live_triangles, double per_displacement,
                             double dt_s, State* state, std::vector<ContactLoad>* loads,
-                            std::vector<int>* touched, SurfaceContactScratch* surface);
+                            std::vector<int>* touched,
+                            std::unique_ptr<SurfaceContactScratch>* surface);
 
 }  // namespace mass_spring_sim
