@@ -5,8 +5,7 @@
 // scene is unchanged; bad friction is refused naming the key. Contact between bodies and of a
 // body with itself (stages/body_contact.h): a sheet falling on a pinned sheet rests on it (and
 // falls through without contact) and loads it with its weight, a folded body rests on itself
-// only with self, the response
-// adds no energy, bad contact settings are refused naming the key.
+// only with self, the response adds no energy, bad contact settings are refused naming the key.
 #include <gtest/gtest.h>
 
 #include <cmath>
