@@ -188,7 +188,7 @@ int surface_points(const Placed& o, const std::array<Eigen::Vector3d, 3>& x,
         for (double& v : wk) v /= sum;
         const double depth = n.dot(axis - at_weights(wk, x)) + r;
         if (depth > tolerance) out[count++] = {wk, depth, n};
-        if (hi - lo <= 1e-9) break;  // one point (a sphere's centre over the triangle)
+        if (hi - lo <= 1e-9 || d.squaredNorm() == 0.0) break;  // one point (a sphere's centre)
       }
       return count;
     }
