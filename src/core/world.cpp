@@ -23,7 +23,6 @@ namespace mass_spring_sim {
 
 namespace {
 
-
 std::string node_name(const Model& model, int b, int node) {
   std::ostringstream s;
   s << "node " << node << " of body '" << model.bodies[b].name << "'";
@@ -346,17 +345,18 @@ bool World::finish_step(bool finite) {
   // Only what the scene declares: no pass at all without obstacles or tear strains.
   const bool contact = !model_.obstacles.empty() || model_.settings.contact.active();
   if (contact) contact_nodes_.clear();
-  const double per_displacement = contact_force_per_displacement(
-      integrator_->type(), d_.environment_damping_per_s, d_.time_step_s);  // a few flops
+  const auto per_displacement = [this] {
+    return contact_force_per_displacement(integrator_->type(), d_.environment_damping_per_s,
+                                          d_.time_step_s);
+  };
   if (finite && !model_.obstacles.empty()) {
     apply_obstacle_contact(model_, d_.obstacle_poses, scratch_.fixed, live_triangles_,
-                           per_displacement, d_.time_step_s, &d_.state, &contact_loads_,
+                           per_displacement(), d_.time_step_s, &d_.state, &contact_loads_,
                            &contact_nodes_, &surface_contact_);
   }
   if (finite && model_.settings.contact.active()) {
-    if (!body_contact_) body_contact_ = std::make_unique<BodyContactScratch>();
-    apply_body_contact(model_, live_triangles_, scratch_.fixed, per_displacement, &d_.state,
-                       body_contact_.get(), &body_loads_, &contact_nodes_);
+    apply_body_contact(model_, live_triangles_, scratch_.fixed, per_displacement(), &d_.state,
+                       &body_contact_, &body_loads_, &contact_nodes_);
   }
   if (contact) sort_contact_nodes(&contact_nodes_);
   if (finite && model_.has_tearing) check_tearing();

@@ -273,12 +273,12 @@ void SimulationNode::advertise_reactions() {
     std::vector<ros::Publisher> pubs(names.size());
     for (std::size_t k = 0; k < names.size(); ++k) {
       const std::string topic = "reaction/" + body.name + "/" + names[k];
-      const std::size_t other = k - 2 - model.obstacles.size();
-      if (k >= 2 + model.obstacles.size() && model.bodies[other].name == body.name) continue;
+      const std::size_t first_body = 2 + model.obstacles.size();
+      if (k >= first_body && &model.bodies[k - first_body] == &body) continue;  // its own slot
       if (k >= 2 && std::find(names.begin(), names.begin() + static_cast<long>(k), names[k]) !=
                         names.begin() + static_cast<long>(k)) {
         ROS_WARN("no contact reaction topic '%s' for '%s' of '%s': the name is taken by an earlier "
-                 "reaction", names[k].c_str(), k < 2 + model.obstacles.size() ? "obstacle" : "body",
+                 "reaction", names[k].c_str(), k < first_body ? "obstacle" : "body",
                  body.name.c_str());
         continue;
       }

@@ -190,8 +190,10 @@ void add_load(const Vector3d& force, const Vector3d& at, ContactLoad* load) {
 
 void apply_body_contact(const Model& model, const std::vector<int>& live_triangles,
                         const std::vector<std::uint8_t>& fixed, double per_displacement,
-                        State* state, BodyContactScratch* sc, std::vector<ContactLoad>* loads,
-                        std::vector<int>* touched) {
+                        State* state, std::unique_ptr<BodyContactScratch>* scratch,
+                        std::vector<ContactLoad>* loads, std::vector<int>* touched) {
+  if (!*scratch) *scratch = std::make_unique<BodyContactScratch>();
+  BodyContactScratch* sc = scratch->get();
   const BodyContact& c = model.settings.contact;
   const std::size_t bodies = model.bodies.size();
   loads->assign(bodies * bodies, ContactLoad{});

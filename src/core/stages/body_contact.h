@@ -26,6 +26,7 @@
 
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "mass_spring_sim/core/model.h"
@@ -49,11 +50,12 @@ struct BodyContactScratch {
 };
 
 // `live_triangles`: indices into model.triangles; `fixed`: shape N, 1 for a prescribed node;
-// `per_displacement`: contact_force_per_displacement() of the step just taken (contact.h).
-// `loads` (bodies x bodies, [from * bodies + to]) receives what each body put on each other.
+// `per_displacement`: contact_force_per_displacement() of the step just taken (contact.h);
+// `scratch`: made in the first step. `loads` (bodies x bodies, [from * bodies + to]) receives
+// what each body put on each other.
 void apply_body_contact(const Model& model, const std::vector<int>& live_triangles,
                         const std::vector<std::uint8_t>& fixed, double per_displacement,
-                        State* state, BodyContactScratch* scratch, std::vector<ContactLoad>* loads,
-                        std::vector<int>* touched);
+                        State* state, std::unique_ptr<BodyContactScratch>* scratch,
+                        std::vector<ContactLoad>* loads, std::vector<int>* touched);
 
 }  // namespace mass_spring_sim

@@ -243,18 +243,18 @@ bool misses(const std::array<Eigen::Vector3d, 3>& x, const Eigen::Vector3d& lo,
   return ((tlo.array() > hi.array() + grow).any() || (thi.array() < lo.array() - grow).any());
 }
 
-bool listed(const std::vector<SurfaceContact>& contacts, std::size_t first, int triangle) {
-  for (std::size_t k = first; k < contacts.size(); ++k)
-    if (contacts[k].triangle == triangle) return true;
+bool listed(const std::vector<SurfaceContact>& contacts, int triangle) {
+  for (const SurfaceContact& c : contacts)
+    if (c.triangle == triangle) return true;
   return false;
 }
 
 // Tests the triangles [first, last) (model.triangles indices, ascending) against the obstacle and
-// adds each found inside, not yet in `contacts` from index `since`, with the planes its points
+// adds each found inside, not yet in `contacts`, with the planes its points
 // are to be held on (surface_points). `candidates` (if not null) receives the triangles within
 // the wider box. Returns the triangles added.
 int detect(const Model& model, const SurfaceScan& p, const int* first, const int* last,
-           const State& state, std::size_t since, std::vector<SurfaceContact>* contacts,
+           const State& state, std::vector<SurfaceContact>* contacts,
            std::vector<int>* candidates) {
   int added = 0;
   for (const int* it = first; it != last; ++it) {
@@ -270,7 +270,7 @@ int detect(const Model& model, const SurfaceScan& p, const int* first, const int
                                                state.x_prev.col(tri[2])};
     SurfacePoint points[2];
     const int count = surface_points(p.axis, x, xp, points);
-    if (count == 0 || listed(*contacts, since, *it)) continue;
+    if (count == 0 || listed(*contacts, *it)) continue;
     const std::size_t before = contacts->size();
     for (int j = 0; j < count; ++j) {
       SurfaceContact c;
@@ -300,7 +300,7 @@ double along(const ContactStencil& c, const Eigen::Vector3d& n, const Matrix3Xd&
   return sum;
 }
 
-// Projected Gauss-Seidel over the contacts [first, end): each is held on its plane by a push
+// Projected Gauss-Seidel over the contacts: each is held on its plane by a push
 // accumulated over the sweeps that never goes below zero (a later sweep takes back what a
 // neighbour made too much: pushes one after the other on shared corners would otherwise leave a
 // triangle off the surface, pushed against its springs, which is energy the step did not have).
@@ -421,7 +421,7 @@ void surface_contact(const Model& model, const Obstacle& o, const Placed& placed
   candidates.clear();
   contacts.clear();
   const double tolerance = kOnSurface * o.radius_m;
-  int found = detect(model, p, first, last, *state, 0, &contacts, &candidates);
+  int found = detect(model, p, first, last, *state, &contacts, &candidates);
   for (int round = 1; found > 0; ++round) {
     hold_on_planes(&contacts, tolerance, state);
     if (round == kSurfacePasses) break;
@@ -429,7 +429,7 @@ void surface_contact(const Model& model, const Obstacle& o, const Placed& placed
     const bool near = farthest_push(contacts, *state) < 0.5 * p.margin;
     found =
         detect(model, p, near ? candidates.data() : first,
-               near ? candidates.data() + candidates.size() : last, *state, 0, &contacts, nullptr);
+               near ? candidates.data() + candidates.size() : last, *state, &contacts, nullptr);
   }
   if (contacts.empty()) return;
   take_approaches(&contacts, o, pose, per_displacement, dt_s, tolerance, state, load);

@@ -5,13 +5,14 @@
 // friction (scene key friction) its motion along the surface is reduced by at most mu times that
 // normal impulse (Coulomb: it sticks below mu_static times it, slides with mu_kinetic above).
 // A sphere or capsule with the scene key surface is then also tested against the bodies' live
-// triangles: the point of each triangle nearest its axis, found inside, is held on a plane of the
-// surface with the triangle's corners in the same terms (contact_point.h), so that a tool thinner
-// than the node spacing does not pass between the nodes. The triangles in contact share corners:
-// their pushes and approaches are solved together (projected Gauss-Seidel, each contact's
-// accumulated push and approach kept at or above zero). Left out: a triangle that crosses the
-// axis within one step is pushed to the nearer side, not necessarily the one it came from; edges
-// of bodies without triangles (ropes) are not tested.
+// triangles: each triangle found inside is held, with its corners in the same terms
+// (contact_point.h), on the plane tangent to the obstacle where the triangle was one step back
+// (at its point nearest the axis, or at both ends of the part of the axis over it), so that a
+// tool thinner than the node spacing does not pass between the nodes. The triangles in contact
+// share corners: their pushes and approaches are solved together (projected Gauss-Seidel, each
+// contact's accumulated push and approach kept at or above zero). Left out: a triangle that crosses
+// the axis within one step is pushed to the nearer side, not necessarily the one it came from;
+// edges of bodies without triangles (ropes) are not tested.
 #pragma once
 
 #include <Eigen/Geometry>
